@@ -56,6 +56,17 @@ class LoadedScene:
     base_dir: Path
     name: str
     overrides: list[str] = field(default_factory=list)
+    locator: _Locator | None = field(default=None, repr=False, compare=False)
+
+    def error(self, path: Path_, message: str) -> SceneError:
+        """A :class:`SceneError` for key ``path`` (a tuple such as ``("pipeline", "white_balance")``)
+        located at its line in the scene file, or at the ``--set`` that gave it.
+
+        For problems only the render can reveal (a black scene under ``gray_world``): raise it.
+        """
+        if self.locator is None:
+            return SceneError(self.source, 1, format_key(path), message)
+        return self.locator.error(path, message)
 
     def resolve_path(self, relative: str) -> Path:
         return _resolve(self.base_dir, relative)
@@ -591,7 +602,12 @@ def scene_from_data(
             ("name",), f"got {resolved_name!r}; expected a folder name of letters, digits, '.', '_' or '-'"
         )
     return LoadedScene(
-        scene=scene, source=source, base_dir=base, name=resolved_name, overrides=list(overrides)
+        scene=scene,
+        source=source,
+        base_dir=base,
+        name=resolved_name,
+        overrides=list(overrides),
+        locator=loc,
     )
 
 
