@@ -86,8 +86,8 @@ def camera_record(geom: CameraGeometry) -> dict:
             "mask": geom.aperture_mask,
             "area_mm2": geom.aperture_area_mm2,
             "nominal_area_mm2": geom.nominal_area_mm2,
-            "light_fraction": geom.light_loss,
-            "light_loss_stops": float(-np.log2(geom.light_loss)) if geom.light_loss > 0 else None,
+            "light_fraction": geom.light_fraction,
+            "light_loss_stops": float(-np.log2(geom.light_fraction)) if geom.light_fraction > 0 else None,
         },
         "vignetting": vignetting_record(geom),
     }

@@ -83,7 +83,7 @@ class CameraGeometry:
         return float(np.pi * self.aperture_radius_mm**2)
 
     @property
-    def light_loss(self) -> float:
+    def light_fraction(self) -> float:
         """Fraction of the nominal circular aperture's light that the actual aperture passes."""
         nominal = self.nominal_area_mm2
         return self.aperture_area_mm2 / nominal if nominal > 0 else 1.0

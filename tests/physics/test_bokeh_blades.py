@@ -142,9 +142,9 @@ def test_bladed_aperture_passes_its_area_ratio_of_light(render_scene, blades, f_
     exact = axis(blades) / axis(0)
     print(
         f"f/{f_number}, {blades} blades: irradiance ratio {ratio:.5f}, ∫cos⁴ ratio {exact:.5f}, "
-        f"area ratio {area_ratio:.5f} (light loss in meta {g.light_loss:.5f})"
+        f"area ratio {area_ratio:.5f} (light fraction in meta {g.light_fraction:.5f})"
     )
-    assert g.light_loss == pytest.approx(area_ratio)
+    assert g.light_fraction == pytest.approx(area_ratio)
     assert ratio == pytest.approx(exact, rel=0.01)
     if f_number >= 5.6:
         assert ratio == pytest.approx(area_ratio, rel=0.01)
@@ -271,6 +271,6 @@ def test_aperture_mask_is_sampled_in_proportion_to_its_transmission(render_scene
 
     masked, circle = light({"mask": str(path)}), light({"blades": 0})
     ratio = masked.image.mean() / circle.image.mean()
-    print(f"half mask light ratio {ratio:.5f} vs {2 / np.pi:.5f}; geometry {masked.geometry.light_loss:.5f}")
-    assert masked.geometry.light_loss == pytest.approx(2 / np.pi)
+    print(f"half mask light ratio {ratio:.5f} vs {2 / np.pi:.5f}; geometry {masked.geometry.light_fraction:.5f}")
+    assert masked.geometry.light_fraction == pytest.approx(2 / np.pi)
     assert ratio == pytest.approx(2 / np.pi, rel=0.01)
