@@ -5,7 +5,7 @@ PY      := $(VENV)/bin/python
 STAMP   := $(VENV)/.lenssim-installed
 DEMO    ?= scenes/depth_of_field.yaml
 
-.PHONY: setup llvm demo test bench lint clean
+.PHONY: setup llvm demo test bench lint docs clean
 
 setup: $(STAMP) llvm
 
@@ -31,6 +31,10 @@ test: setup
 
 bench: setup
 	$(PY) benchmarks/bench_camera.py
+
+# The API reference (pdoc, numpydoc docstrings) in build/api/; fails on any pdoc warning.
+docs: setup
+	$(PY) tools/build_docs.py build/api
 
 lint: setup
 	$(VENV)/bin/ruff check .
