@@ -17,6 +17,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from lenssim.optics import analytic
+from lenssim.optics.aperture import Aperture, load_aperture_mask
+
+__all__ = [
+    "CameraGeometry",
+    "aperture_area_mm2",
+    "geometry_from_scene",
+    "intrinsics_matrix",
+    "load_aperture_mask",
+    "look_at_rotation",
+]
 
 
 @dataclass(frozen=True)
@@ -37,8 +47,11 @@ class CameraGeometry:
         Lens (or hole) to film distance v.
     pixel_pitch_mm : tuple of float
         (x, y) pixel pitch; equal for a physical sensor (square pixels).
-    aperture_diameter_mm : float
-        Lens diameter f/N (thin lens) or hole diameter (pinhole; 0 = ideal).
+    aperture : Aperture
+        The aperture's shape (:mod:`lenssim.optics.aperture`): its nominal diameter, f/N for a
+        thin lens or the hole's for a pinhole (0 = ideal), and its blades or mask. The properties
+        ``aperture_diameter_mm``, ``blades``, ``blade_rotation_deg``, ``aperture_area_mm2``,
+        ``nominal_area_mm2`` and ``light_fraction`` read it.
     focal_length_mm : float
         Thin lens focal length; for the pinhole the hole-to-film distance.
     f_number : float or None
@@ -47,14 +60,8 @@ class CameraGeometry:
         Thin lens only: the object distance S₁ conjugate to the film.
     radiometry : str
         ``"irradiance"`` or ``"radiance"``.
-    blades : int
-        0 for a circular aperture, n ≥ 3 for a regular polygon inscribed in its circle.
-    blade_rotation_deg : float
-        Angle of the polygon's first vertex from camera +x toward +y.
     aperture_mask : str or None
-        Transmission mask file spanning the square circumscribing the aperture circle.
-    aperture_area_mm2 : float
-        The aperture's true (transmission-weighted) area: π a², the polygon's, or ∫T dA.
+        The file ``aperture.mask`` was read from (the plugin reads it again), or None.
     stops : tuple of (diameter_mm, distance_mm)
         Front stops (optical vignetting).
     """
@@ -66,36 +73,54 @@ class CameraGeometry:
     t: np.ndarray
     image_distance_mm: float
     pixel_pitch_mm: tuple[float, float]
-    aperture_diameter_mm: float
+    aperture: Aperture
     focal_length_mm: float
     f_number: float | None
     focus_distance_m: float | None
     radiometry: str
-    blades: int = 0
-    blade_rotation_deg: float = 0.0
     aperture_mask: str | None = None
-    aperture_area_mm2: float = 0.0
     stops: tuple[tuple[float, float], ...] = ()
+
+    # The aperture's numbers, read from the one Aperture (kept for the callers of these names).
+
+    @property
+    def aperture_diameter_mm(self) -> float:
+        """Nominal aperture diameter: f/N (thin lens) or the hole's (pinhole; 0 = ideal)."""
+        return self.aperture.diameter_mm
+
+    @property
+    def aperture_radius_mm(self) -> float:
+        return self.aperture.radius_mm
+
+    @property
+    def blades(self) -> int:
+        """0 for a circle (or a mask), n ≥ 3 for the regular polygon inscribed in the circle."""
+        return self.aperture.blades
+
+    @property
+    def blade_rotation_deg(self) -> float:
+        """Angle of the polygon's first vertex from camera +x toward +y."""
+        return self.aperture.rotation_deg
+
+    @property
+    def aperture_area_mm2(self) -> float:
+        """The aperture's true (transmission-weighted) area: π a², the polygon's, or ∫T dA."""
+        return self.aperture.area_mm2
 
     @property
     def nominal_area_mm2(self) -> float:
         """Area of the circular aperture of the nominal diameter, π a²."""
-        return float(np.pi * self.aperture_radius_mm**2)
+        return self.aperture.nominal_area_mm2
 
     @property
     def light_fraction(self) -> float:
         """Fraction of the nominal circular aperture's light that the actual aperture passes."""
-        nominal = self.nominal_area_mm2
-        return self.aperture_area_mm2 / nominal if nominal > 0 else 1.0
+        return self.aperture.light_fraction
 
     @property
     def center_m(self) -> np.ndarray:
         """Camera centre (lens or hole centre) in world coordinates, ``C = -Rᵀ t``."""
         return -self.R.T @ self.t
-
-    @property
-    def aperture_radius_mm(self) -> float:
-        return 0.5 * self.aperture_diameter_mm
 
     @property
     def fov_deg(self) -> tuple[float, float]:
@@ -168,35 +193,17 @@ def intrinsics_matrix(fx: float, fy: float, cx: float, cy: float, skew: float = 
     return np.array([[fx, skew, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
 
 
-def load_aperture_mask(path) -> np.ndarray:
-    """A mask image as transmission in [0, 1] (grey = value / max code; colour is averaged)."""
-    from PIL import Image
-
-    with Image.open(path) as im:
-        arr = np.asarray(im)
-    if arr.ndim == 3:
-        arr = arr[..., :3].mean(axis=-1) if arr.shape[-1] >= 3 else arr[..., 0]
-    maxval = 65535.0 if arr.dtype == np.uint16 or arr.max() > 255 else 255.0
-    t = np.clip(arr.astype(float) / maxval, 0.0, 1.0) if arr.dtype.kind in "ui" else np.clip(arr, 0, 1)
-    if t.sum() <= 0:
-        raise ValueError(f"aperture mask {path} transmits nothing")
-    return t
-
-
 def aperture_area_mm2(diameter_mm: float, blades: int = 0, mask: np.ndarray | None = None) -> float:
     """True area of the aperture: circle, inscribed regular polygon, or ∫T dA of a mask.
+
+    Kept for its callers; it is ``Aperture(diameter_mm, blades, mask=mask).area_mm2``.
 
     Examples
     --------
     >>> round(aperture_area_mm2(2.0, blades=6), 6)  # hexagon in a unit circle: 3√3/2
     2.598076
     """
-    a = 0.5 * diameter_mm
-    if mask is not None:
-        return float(mask.mean()) * diameter_mm**2
-    if blades >= 3:
-        return 0.5 * blades * a * a * float(np.sin(2 * np.pi / blades))
-    return float(np.pi * a * a)
+    return Aperture(diameter_mm, blades, mask=mask).area_mm2
 
 
 def _aperture_fields(camera, diameter_mm: float, resolve) -> dict:
@@ -204,10 +211,8 @@ def _aperture_fields(camera, diameter_mm: float, resolve) -> dict:
     mask_path = str(resolve(ap.mask)) if ap.mask else None
     mask = load_aperture_mask(mask_path) if mask_path else None
     return {
-        "blades": ap.blades,
-        "blade_rotation_deg": ap.rotation_deg,
+        "aperture": Aperture(float(diameter_mm), ap.blades, ap.rotation_deg, mask),
         "aperture_mask": mask_path,
-        "aperture_area_mm2": aperture_area_mm2(diameter_mm, ap.blades, mask),
         "stops": tuple((s.stop_diameter_mm, s.stop_distance_mm) for s in camera.vignetting),
     }
 
@@ -240,7 +245,6 @@ def geometry_from_scene(camera, resolve=lambda p: p) -> CameraGeometry:
             t=t,
             image_distance_mm=v_mm,
             pixel_pitch_mm=(pitch, pitch),
-            aperture_diameter_mm=diameter,
             focal_length_mm=camera.focal_length_mm,
             f_number=camera.f_number,
             focus_distance_m=camera.focus_distance_m,
@@ -270,7 +274,6 @@ def geometry_from_scene(camera, resolve=lambda p: p) -> CameraGeometry:
         t=t,
         image_distance_mm=float(v_mm),
         pixel_pitch_mm=(pitch_x, pitch_y),
-        aperture_diameter_mm=camera.aperture_diameter_mm,
         focal_length_mm=float(v_mm),
         f_number=None,
         focus_distance_m=None,

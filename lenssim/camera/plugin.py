@@ -11,7 +11,11 @@ Ray generation, per sample (camera frame, metres; film point p_f, aperture sampl
 * film position (u, v) in pixels from Mitsuba's [0, 1]² position sample (box filter: uniform over
   the pixel); normalised coordinates (xₙ, yₙ, 1) = K⁻¹ (u, v, 1); the film point sits behind the
   aperture at p_f = −v_img·(xₙ, yₙ, 1).
-* p_a uniform on the aperture disc of radius a (a = 0: ideal pinhole).
+* p_a uniform over the aperture (a = 0: ideal pinhole): the disc of radius a, the polygon of
+  blades inscribed in it, or the mask's square with density ∝ its transmission. The shape is an
+  :class:`~lenssim.optics.aperture.Aperture` built once from the properties; the polygon's
+  vertices and the area come from it (:func:`polygon_fan_m`), as they do for the analytic
+  quadrature and the diffraction kernels.
 * pinhole: straight ray from p_f through p_a, direction p_a − p_f.
 * thin lens: the ray leaves p_a toward the point of the focus plane z = S₁ that the chief ray
   through the lens centre hits, S₁·(xₙ, yₙ, 1) (the thin lens sends every ray from p_f there).
@@ -21,16 +25,18 @@ Ray generation, per sample (camera frame, metres; film point p_f, aperture sampl
   (a = 0) reports the relative irradiance cos⁴θ. Radiance mode: weight 1.
 
 All plugin parameters are Python floats: a numpy scalar multiplied with a drjit array would pull
-the whole wavefront into numpy.
+the whole wavefront into numpy. (The Aperture's numpy results are turned into Python floats at
+construction.)
 """
 
 from __future__ import annotations
 
-import math
-
 import drjit as dr
 import mitsuba as mi
 import numpy as np
+
+from lenssim.optics.aperture import Aperture, load_aperture_mask
+from lenssim.units import MM2_PER_M2, MM_PER_M
 
 PLUGIN_NAME = "lenssim_camera"
 
@@ -45,6 +51,25 @@ _FLOAT_PROPS = (
     "aperture_radius_m",
     "focus_distance_m",
 )
+
+
+def polygon_fan_m(aperture: Aperture) -> tuple[list[float], list[float]]:
+    """The polygon's vertices in metres as Python floats, closed by repeating the first.
+
+    The plugin samples the polygon as a fan of n triangles (centre, v_k, v_k+1), so it needs
+    v_0 … v_n with v_n = v_0. Empty lists for a circle or a mask.
+
+    Examples
+    --------
+    >>> xs, ys = polygon_fan_m(Aperture(2000.0, blades=4))  # a 1 m circumradius
+    >>> [round(x, 9) + 0.0 for x in xs], [round(y, 9) + 0.0 for y in ys]
+    ([1.0, 0.0, -1.0, 0.0, 1.0], [0.0, 1.0, 0.0, -1.0, 0.0])
+    """
+    v = aperture.vertices_mm / MM_PER_M
+    if v.shape[0] == 0:
+        return [], []
+    closed = np.vstack([v, v[:1]])
+    return [float(x) for x in closed[:, 0]], [float(y) for y in closed[:, 1]]
 
 
 def _lenssim_camera_class():
@@ -73,24 +98,30 @@ def _lenssim_camera_class():
             self._crop = (float(crop[0]), float(crop[1]))
             self.m_needs_sample_3 = self._aperture_radius_m > 0.0
             a, v = self._aperture_radius_m, self._image_distance_m
+            scalar = mi.variant().startswith("scalar")
+            self._scalar = scalar
             # Aperture shape: circle (blades = 0), regular polygon inscribed in the circle of
-            # radius a, or a transmission mask spanning the square of side 2a.
-            self._blades = int(props.get("blades", 0))
-            self._rot0 = math.radians(float(props.get("blade_rotation_deg", 0.0)))
+            # radius a, or a transmission mask spanning the square of side 2a; one Aperture
+            # holds the convention, the plugin keeps its numbers as Python floats.
             mask_file = str(props.get("aperture_mask", ""))
+            mask = load_aperture_mask(mask_file) if mask_file and a > 0.0 else None
+            self.aperture = Aperture(
+                2.0 * a * MM_PER_M,
+                int(props.get("blades", 0)),
+                float(props.get("blade_rotation_deg", 0.0)),
+                mask,
+            )
+            self._blades = self.aperture.blades
+            # Fan vertices v_0 … v_n (v_n = v_0), metres; drjit arrays to gather from per ray.
+            self._fan_x, self._fan_y = polygon_fan_m(self.aperture)
+            if self._blades and not scalar:
+                self._fan_x_arr, self._fan_y_arr = mi.Float(self._fan_x), mi.Float(self._fan_y)
             self._mask = None
-            area = math.pi * a * a
-            if self._blades >= 3:
-                area = 0.5 * self._blades * a * a * math.sin(2 * math.pi / self._blades)
-            if mask_file and a > 0.0:
-                from lenssim.camera.geometry import load_aperture_mask
-
-                t = load_aperture_mask(mask_file)
-                self._mask_shape = (int(t.shape[1]), int(t.shape[0]))  # (W, H)
-                pmf = t.ravel().astype(np.float32)
-                pmf = dr.scalar.ArrayXf(pmf) if mi.variant().startswith("scalar") else mi.Float(pmf)
-                self._mask = mi.DiscreteDistribution(pmf)
-                area = float(t.mean()) * (2 * a) ** 2  # ∫ T dA over the square
+            if mask is not None:
+                self._mask_shape = (int(mask.shape[1]), int(mask.shape[0]))  # (W, H)
+                pmf = self.aperture.mask.ravel().astype(np.float32)
+                self._mask = mi.DiscreteDistribution(dr.scalar.ArrayXf(pmf) if scalar else mi.Float(pmf))
+            area = float(self.aperture.area_mm2) / MM2_PER_M2
             self._aperture_area_m2 = area
             # Front stops (lens barrel openings) at distance d in front of the lens: (r², d).
             self._stops = [
@@ -152,12 +183,19 @@ def _lenssim_camera_class():
                 n = self._blades
                 k_f = dr.minimum(dr.floor(sample.x * n), n - 1)
                 frac = sample.x * n - k_f
-                step = 2 * math.pi / n
-                s0, c0 = dr.sincos(self._rot0 + k_f * step)
-                s1, c1 = dr.sincos(self._rot0 + (k_f + 1.0) * step)
-                r = dr.sqrt(frac) * a
+                if self._scalar:
+                    k = int(k_f)
+                    x0, x1 = self._fan_x[k], self._fan_x[k + 1]
+                    y0, y1 = self._fan_y[k], self._fan_y[k + 1]
+                else:
+                    k = mi.UInt32(k_f)
+                    x0 = dr.gather(mi.Float, self._fan_x_arr, k)
+                    x1 = dr.gather(mi.Float, self._fan_x_arr, k + 1)
+                    y0 = dr.gather(mi.Float, self._fan_y_arr, k)
+                    y1 = dr.gather(mi.Float, self._fan_y_arr, k + 1)
+                r = dr.sqrt(frac)
                 b = sample.y
-                return (r * dr.lerp(c0, c1, b), r * dr.lerp(s0, s1, b))
+                return (r * dr.lerp(x0, x1, b), r * dr.lerp(y0, y1, b))
             disk = mi.warp.square_to_uniform_disk_concentric(sample)
             return disk.x * a, disk.y * a
 

@@ -15,6 +15,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from lenssim.optics.aperture import Aperture
+from lenssim.units import MM_PER_M, MM_PER_NM
+
 __all__ = [
     "vignetting_field_angles_deg",
     "polygon_contains",
@@ -47,9 +50,6 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64] | np.float64
-
-MM_PER_M = 1000.0
-MM_PER_NM = 1e-6
 
 #: Radius of the Airy pattern's first dark ring in units of lambda * v / d. The exact value is the
 #: first zero of J1 divided by pi, 3.8317 / pi = 1.21967; 1.22 is the customary rounding, kept
@@ -915,25 +915,21 @@ def vignetting_field_angles_deg(
     return angle(radius - aperture_radius_mm), angle(radius + aperture_radius_mm)
 
 
-def polygon_contains(x: ArrayLike, y: ArrayLike, radius: float, blades: int, rotation_deg: float):
+def polygon_contains(
+    x: ArrayLike, y: ArrayLike, radius: float, blades: int, rotation_deg: float
+) -> NDArray[np.bool_]:
     """Whether points lie inside the regular ``blades``-gon inscribed in a circle of ``radius``.
 
     The first vertex is at ``rotation_deg`` from +x toward +y. ``blades = 0`` is the circle.
+    This is ``Aperture(2 * radius, blades, rotation_deg).contains(x, y)``
+    (:class:`~lenssim.optics.aperture.Aperture`, where the convention is written).
 
     Examples
     --------
     >>> polygon_contains([0.0, 0.99, 0.95], [0.0, 0.0, 0.3], 1.0, 4, 0.0).tolist()
     [True, True, False]
     """
-    x, y = _f(x), _f(y)
-    if blades == 0:
-        return x * x + y * y <= radius * radius
-    inside = np.ones(np.broadcast(x, y).shape, dtype=bool)
-    apothem = radius * np.cos(np.pi / blades)
-    for k in range(blades):
-        mid = np.radians(rotation_deg) + (k + 0.5) * 2 * np.pi / blades
-        inside &= x * np.cos(mid) + y * np.sin(mid) <= apothem
-    return inside
+    return Aperture(2.0 * float(radius), blades, rotation_deg).contains(x, y)
 
 
 def vignetted_irradiance(
@@ -947,6 +943,8 @@ def vignetted_irradiance(
     rotation_deg: float = 0.0,
     n_radial: int = 160,
     n_angular: int = 320,
+    *,
+    aperture: Aperture | None = None,
 ) -> FloatArray:
     """Sensor irradiance behind an aperture clipped by front stops, by quadrature over the lens.
 
@@ -963,9 +961,14 @@ def vignetted_irradiance(
     conjugate_distance_mm : float
         See :func:`vignetting_field_angles_deg` (S₁ for a thin lens, −v for a pinhole).
     blades, rotation_deg : int, float
-        Aperture polygon (0: circle).
+        Aperture polygon (0: circle), inscribed in the circle of radius a.
     n_radial, n_angular : int
         Quadrature points: midpoints in r² (equal-area rings) and in angle.
+    aperture : Aperture, optional
+        The aperture itself (a :class:`~lenssim.camera.geometry.CameraGeometry`'s
+        ``geom.aperture``), in place of ``blades`` and ``rotation_deg``, which must then be left
+        at their defaults; its radius must be ``aperture_radius_mm``. A mask aperture weighs each
+        lens point by its transmission T (the quadrature then covers the mask's square).
 
     Returns
     -------
@@ -974,8 +977,9 @@ def vignetted_irradiance(
 
     Notes
     -----
-    E = L ∫_{aperture ∩ accepted} v² / |p − p_f|⁴ dA(p), the integral of the irradiance weight
-    cos⁴θ/v² (``shared/PHYSICS.md``) over the lens points p whose ray passes every stop: the ray
+    E = L ∫_{accepted} T(p) v² / |p − p_f|⁴ dA(p), the integral of the irradiance weight
+    cos⁴θ/v² (``shared/PHYSICS.md``) over the lens points p whose ray passes every stop, weighted
+    by the aperture's transmission T (1 inside a circle or polygon, 0 outside; a mask's value): the ray
     from p toward the conjugate point S·(xₙ, yₙ, 1) crosses the plane z = d at
     p·(1 − d/S) + (xₙ, yₙ)·d, which must lie within the stop's radius. Film point
     p_f = −v·(xₙ, yₙ, 1). This is an independent check of the renderer's Monte Carlo estimate:
@@ -989,24 +993,33 @@ def vignetted_irradiance(
     1.0
     """
     a, v = float(aperture_radius_mm), float(image_distance_mm)
+    if aperture is None:
+        aperture = Aperture(2.0 * a, blades, rotation_deg)
+    elif blades != 0 or rotation_deg != 0.0:
+        raise ValueError("give either an aperture or blades and rotation_deg, not both")
+    elif not np.isclose(aperture.radius_mm, a, rtol=1e-12, atol=0.0):
+        raise ValueError(f"aperture radius {aperture.radius_mm} mm differs from aperture_radius_mm {a}")
     n_xy = _f(normalized_xy)
     shape = n_xy.shape[:-1]
     n_xy = n_xy.reshape(-1, 2)
-    # Lens points: midpoints of equal-area rings and equal angles, weight = dA.
-    r = a * np.sqrt((np.arange(n_radial) + 0.5) / n_radial)
+    # Lens points: midpoints of equal-area rings and equal angles, weight = dA. A mask spans the
+    # square around the circle: rings out to its corners, at √2 a.
+    r_max = a * np.sqrt(2.0) if aperture.kind == "mask" else a
+    r = r_max * np.sqrt((np.arange(n_radial) + 0.5) / n_radial)
     phi = (np.arange(n_angular) + 0.5) * 2 * np.pi / n_angular
     px = (r[:, None] * np.cos(phi)[None, :]).ravel()
     py = (r[:, None] * np.sin(phi)[None, :]).ravel()
-    d_area = np.pi * a * a / px.size
-    keep = polygon_contains(px, py, a, blades, rotation_deg)
-    px, py = px[keep], py[keep]
+    d_area = np.pi * r_max * r_max / px.size
+    transmission = aperture.transmission(px, py)
+    keep = transmission > 0.0
+    px, py, transmission = px[keep], py[keep], transmission[keep]
     out = np.empty(n_xy.shape[0])
     chunk = max(1, 2_000_000 // max(px.size, 1))
     for start in range(0, n_xy.shape[0], chunk):
         xn = n_xy[start : start + chunk, 0:1]
         yn = n_xy[start : start + chunk, 1:2]
         wx, wy = px[None, :] + v * xn, py[None, :] + v * yn
-        weight = v * v / (wx * wx + wy * wy + v * v) ** 2
+        weight = transmission * (v * v) / (wx * wx + wy * wy + v * v) ** 2
         for diameter_mm, distance_mm in stops:
             k = 1.0 - distance_mm / conjugate_distance_mm
             sx, sy = px[None, :] * k + xn * distance_mm, py[None, :] * k + yn * distance_mm

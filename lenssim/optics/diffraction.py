@@ -17,8 +17,11 @@ Conventions (pinned by ``tests/optics/test_diffraction.py``):
 - A kernel ``psf`` has odd size (2R + 1) x (2R + 1); ``psf[R + dy, R + dx]`` is the fraction of a
   pixel's energy that lands on the pixel displaced by dx columns (right) and dy rows (down). The
   images use the same layout (row index = y, column index = x, pixel (0, 0) top left).
-- A mask image spans the square circumscribing the aperture circle, its rows along y and its
-  columns along x, and holds the intensity transmission T in [0, 1].
+- The aperture's shape (circle, inscribed polygon, or a mask spanning the square circumscribing
+  the aperture circle, rows along y and columns along x, holding the intensity transmission T in
+  [0, 1]) is an :class:`~lenssim.optics.aperture.Aperture`, the same object the camera renders.
+  `aperture_psf` and `diffract_image` take one; `psf_aperture` and `apply_diffraction` build one
+  from a diameter, blades, rotation and mask.
 """
 
 from __future__ import annotations
@@ -31,6 +34,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import signal, special
 
 from lenssim.optics.analytic import airy_first_zero_radius_mm
+from lenssim.optics.aperture import Aperture
+from lenssim.units import MM_PER_NM
 
 __all__ = [
     "DEFAULT_OVERSAMPLE",
@@ -39,11 +44,15 @@ __all__ = [
     "RADIUS_FIRST_ZEROS",
     "RGB_WAVELENGTHS_NM",
     "aperture_polygon_vertices",
+    "aperture_psf",
     "apply_diffraction",
     "convolve_image",
     "default_psf_radius_px",
+    "diffract_image",
+    "fresnel_pinhole_profile",
     "psf_airy",
     "psf_aperture",
+    "psf_fresnel_pinhole",
 ]
 
 #: Wavelengths, in nm, at which the R, G and B channels of lenssim's RGB variants are diffracted:
@@ -67,8 +76,6 @@ _MIN_PUPIL_SAMPLES = 128
 _MAX_PUPIL_SAMPLES = 512
 _PUPIL_SAMPLES_PER_KERNEL_UNIT = 12.0
 
-MM_PER_NM = 1e-6
-
 FloatArray = NDArray[np.float64]
 
 
@@ -77,16 +84,6 @@ def _positive(name: str, value: float) -> float:
     if not np.isfinite(value) or value <= 0.0:
         raise ValueError(f"{name} must be a positive finite number, got {value!r}")
     return value
-
-
-def _check_blades(blades: int) -> int:
-    try:
-        n = operator.index(blades)
-    except TypeError:
-        raise ValueError(f"blades must be an integer, got {blades!r}") from None
-    if n != 0 and n < 3:
-        raise ValueError(f"blades must be 0 (circle) or at least 3, got {n}")
-    return n
 
 
 def _check_oversample(oversample: int) -> int:
@@ -129,6 +126,9 @@ def aperture_polygon_vertices(diameter_mm: float, blades: int, rotation_deg: flo
     The edges are at distance (the apothem) a = (D/2) cos(pi/n) from the centre and the area is
     (n/2) (D/2)^2 sin(2 pi / n).
 
+    This is ``Aperture(diameter_mm, blades, rotation_deg).vertices_mm``
+    (:class:`~lenssim.optics.aperture.Aperture`), with a positive diameter required.
+
     References
     ----------
     H. S. M. Coxeter, *Regular Polytopes*, 3rd ed. (1973), section 2.1 (regular polygons).
@@ -145,11 +145,7 @@ def aperture_polygon_vertices(diameter_mm: float, blades: int, rotation_deg: flo
     (0, 2)
     """
     d = _positive("diameter_mm", diameter_mm)
-    n = _check_blades(blades)
-    if n == 0:
-        return np.empty((0, 2))
-    theta = np.radians(float(rotation_deg)) + 2.0 * np.pi * np.arange(n) / n
-    return 0.5 * d * np.stack([np.cos(theta), np.sin(theta)], axis=1)
+    return Aperture(d, blades, rotation_deg).vertices_mm
 
 
 def default_psf_radius_px(
@@ -326,32 +322,13 @@ def _coverage(sdf_mm: FloatArray, cell_mm: float) -> FloatArray:
     return np.clip(0.5 - sdf_mm / cell_mm, 0.0, 1.0)
 
 
-def _pupil_amplitude(
-    diameter_mm: float, blades: int, rotation_deg: float, mask: ArrayLike | None, n_samples: int
-) -> FloatArray:
-    if mask is not None:
-        t = np.asarray(mask, dtype=np.float64)
-        if t.ndim != 2 or min(t.shape) < 1:
-            raise ValueError(f"mask must be a 2-D array, got shape {t.shape}")
-        if not np.all(np.isfinite(t)) or t.min() < 0.0 or t.max() > 1.0:
-            raise ValueError("mask holds intensity transmission: values must lie in [0, 1]")
-        if not t.any():
-            raise ValueError("mask is opaque everywhere: no light passes")
-        # Intensity transmission T, field amplitude sqrt(T) (section 2 samples rays by T).
-        return np.sqrt(t)
-    cell = diameter_mm / n_samples
-    c = (np.arange(n_samples) + 0.5) * cell - 0.5 * diameter_mm
-    x, y = c[None, :], c[:, None]
-    r_rim = 0.5 * diameter_mm
-    if blades == 0:
-        sdf = np.hypot(x, y) - r_rim
-    else:
-        # Edge normals point halfway between consecutive vertices, at the apothem's distance.
-        phi = np.radians(rotation_deg) + np.pi * (2.0 * np.arange(blades) + 1.0) / blades
-        apothem = r_rim * np.cos(np.pi / blades)
-        proj = x[..., None] * np.cos(phi) + y[..., None] * np.sin(phi)
-        sdf = proj.max(axis=-1) - apothem
-    return _coverage(sdf, cell)
+def _pupil_amplitude(aperture: Aperture, n_samples: int) -> FloatArray:
+    if aperture.mask is not None:
+        # Intensity transmission T, field amplitude sqrt(T) (the renderer samples rays by T).
+        return np.sqrt(aperture.mask)
+    cell = aperture.diameter_mm / n_samples
+    c = (np.arange(n_samples) + 0.5) * cell - aperture.radius_mm
+    return _coverage(aperture.signed_distance_mm(c[None, :], c[:, None]), cell)
 
 
 def _dft_matrix(freq_per_mm: FloatArray, n_cells: int, extent_mm: float) -> NDArray[np.complex128]:
@@ -363,39 +340,26 @@ def _dft_matrix(freq_per_mm: FloatArray, n_cells: int, extent_mm: float) -> NDAr
     return phase * (cell * np.sinc(freq_per_mm * cell))[:, None]
 
 
-def psf_aperture(
+def aperture_psf(
+    aperture: Aperture,
     pixel_pitch_mm: float,
     image_distance_mm: float,
     wavelength_nm: float,
-    aperture_diameter_mm: float,
-    blades: int = 0,
-    rotation_deg: float = 0.0,
-    mask: ArrayLike | None = None,
     oversample: int = DEFAULT_OVERSAMPLE,
     radius_px: int | None = None,
 ) -> FloatArray:
-    """Pixel-integrated Fraunhofer PSF of a general aperture: |Fourier transform of the pupil|^2.
+    """Pixel-integrated Fraunhofer PSF of an aperture: |Fourier transform of the pupil|^2.
 
     Parameters
     ----------
+    aperture : Aperture
+        The aperture (circle, polygon or mask) of positive diameter D, in mm.
     pixel_pitch_mm : float
         Pixel pitch p on the sensor, in mm.
     image_distance_mm : float
         Aperture-to-sensor distance v, in mm.
     wavelength_nm : float
-        Wavelength lambda, in nm. (Note the order: before the diameter, unlike `psf_airy`; pass
-        both by keyword.)
-    aperture_diameter_mm : float
-        Diameter D of the aperture circle, in mm: the circle itself, the circle a polygon is
-        inscribed in, or the side of the square a mask spans.
-    blades : int, optional
-        0 (default) for a circle, n >= 3 for the regular polygon of `aperture_polygon_vertices`.
-    rotation_deg : float, optional
-        Angle of the polygon's first vertex from +x toward +y, in degrees.
-    mask : array_like, optional
-        2-D intensity transmission T in [0, 1] spanning the square of side D circumscribing the
-        aperture circle, rows along y (top row at y = -D/2), columns along x. Exclusive with
-        ``blades``.
+        Wavelength lambda, in nm.
     oversample : int, optional
         Sub-samples per pixel side for the pixel integral (default 5).
     radius_px : int, optional
@@ -445,7 +409,7 @@ def psf_aperture(
 
     Examples
     --------
-    >>> k = psf_aperture(0.002, 50.0, 540.0, 0.3, blades=6, radius_px=30, oversample=3)
+    >>> k = aperture_psf(Aperture(0.3, blades=6), 0.002, 50.0, 540.0, radius_px=30, oversample=3)
     >>> k.shape, round(float(k.sum()), 12)
     ((61, 61), 1.0)
     >>> bool(np.allclose(k, k[::-1, ::-1]))
@@ -454,10 +418,7 @@ def psf_aperture(
     p = _positive("pixel_pitch_mm", pixel_pitch_mm)
     v = _positive("image_distance_mm", image_distance_mm)
     lam = _positive("wavelength_nm", wavelength_nm)
-    d = _positive("aperture_diameter_mm", aperture_diameter_mm)
-    n_blades = _check_blades(blades)
-    if mask is not None and n_blades != 0:
-        raise ValueError("give either blades or mask, not both")
+    d = _positive("aperture_diameter_mm", aperture.diameter_mm)
     os_ = _check_oversample(oversample)
     radius = _resolve_radius(radius_px, p, v, d, lam)
 
@@ -471,7 +432,7 @@ def psf_aperture(
             _MAX_PUPIL_SAMPLES,
         )
     )
-    pupil = _pupil_amplitude(d, n_blades, float(rotation_deg), mask, n_pupil)
+    pupil = _pupil_amplitude(aperture, n_pupil)
 
     freq = _subpixel_offsets_px(radius, os_) * p / lam_v_mm2
     a_y = _dft_matrix(freq, pupil.shape[0], d)
@@ -479,6 +440,67 @@ def psf_aperture(
     field = a_y @ (pupil @ a_x.T)
     kernel = _bin_pixels(field.real**2 + field.imag**2, os_)
     return kernel / kernel.sum()
+
+
+def psf_aperture(
+    pixel_pitch_mm: float,
+    image_distance_mm: float,
+    wavelength_nm: float,
+    aperture_diameter_mm: float,
+    blades: int = 0,
+    rotation_deg: float = 0.0,
+    mask: ArrayLike | None = None,
+    oversample: int = DEFAULT_OVERSAMPLE,
+    radius_px: int | None = None,
+) -> FloatArray:
+    """Pixel-integrated Fraunhofer PSF of a circle, polygon or mask given by its numbers.
+
+    ``Aperture(aperture_diameter_mm, blades, rotation_deg, mask)`` passed to `aperture_psf`; see
+    there for the model.
+
+    Parameters
+    ----------
+    pixel_pitch_mm : float
+        Pixel pitch p on the sensor, in mm.
+    image_distance_mm : float
+        Aperture-to-sensor distance v, in mm.
+    wavelength_nm : float
+        Wavelength lambda, in nm. (Note the order: before the diameter, unlike `psf_airy`; pass
+        both by keyword.)
+    aperture_diameter_mm : float
+        Diameter D of the aperture circle, in mm: the circle itself, the circle a polygon is
+        inscribed in, or the side of the square a mask spans.
+    blades : int, optional
+        0 (default) for a circle, n >= 3 for the regular polygon of `aperture_polygon_vertices`.
+    rotation_deg : float, optional
+        Angle of the polygon's first vertex from +x toward +y, in degrees.
+    mask : array_like, optional
+        2-D intensity transmission T in [0, 1] spanning the square of side D circumscribing the
+        aperture circle, rows along y (top row at y = -D/2), columns along x. Exclusive with
+        ``blades``.
+    oversample : int, optional
+        Sub-samples per pixel side for the pixel integral (default 5).
+    radius_px : int, optional
+        Kernel half-width R in pixels; default `default_psf_radius_px` with d = D.
+
+    Returns
+    -------
+    numpy.ndarray
+        Kernel of shape (2R + 1, 2R + 1), centred, summing to 1.
+
+    Examples
+    --------
+    >>> k = psf_aperture(0.002, 50.0, 540.0, 0.3, blades=6, radius_px=30, oversample=3)
+    >>> k.shape, round(float(k.sum()), 12)
+    ((61, 61), 1.0)
+    >>> bool(np.allclose(k, k[::-1, ::-1]))
+    True
+    """
+    d = _positive("aperture_diameter_mm", aperture_diameter_mm)
+    aperture = Aperture(d, blades, rotation_deg, mask)
+    return aperture_psf(
+        aperture, pixel_pitch_mm, image_distance_mm, wavelength_nm, oversample=oversample, radius_px=radius_px
+    )
 
 
 def _check_kernel(psf: ArrayLike) -> FloatArray:
@@ -554,14 +576,11 @@ def convolve_image(image: ArrayLike, psf: ArrayLike | Sequence[ArrayLike]) -> Fl
     return out.astype(out_dtype, copy=False)
 
 
-def apply_diffraction(
+def diffract_image(
     image_rgb: ArrayLike,
+    aperture: Aperture,
     pixel_pitch_mm: float,
     image_distance_mm: float,
-    aperture_diameter_mm: float,
-    blades: int = 0,
-    rotation_deg: float = 0.0,
-    mask: ArrayLike | None = None,
     wavelengths_nm: Sequence[float] = RGB_WAVELENGTHS_NM,
 ) -> FloatArray:
     """Diffract a rendered sensor image through the camera's aperture, channel by channel.
@@ -571,18 +590,13 @@ def apply_diffraction(
     image_rgb : array_like
         H x W x C sensor irradiance (C = len(wavelengths_nm)); an H x W image is accepted with
         a single wavelength.
+    aperture : Aperture
+        The camera's aperture (circle, polygon or mask), of positive diameter D in mm; a
+        :class:`~lenssim.camera.geometry.CameraGeometry` holds it as ``geom.aperture``.
     pixel_pitch_mm : float
         Pixel pitch p, in mm.
     image_distance_mm : float
         Aperture-to-sensor distance v, in mm (the focal length for a lens focused at infinity).
-    aperture_diameter_mm : float
-        Aperture diameter D, in mm (circle, circumscribed circle of the polygon, or mask side).
-    blades : int, optional
-        0 (default) for a circle, n >= 3 for a regular polygon.
-    rotation_deg : float, optional
-        Angle of the polygon's first vertex from +x toward +y, in degrees.
-    mask : array_like, optional
-        Intensity transmission of the aperture (see `psf_aperture`); exclusive with ``blades``.
     wavelengths_nm : sequence of float, optional
         Wavelength of each channel, in nm; default `RGB_WAVELENGTHS_NM` (R, G, B).
 
@@ -594,7 +608,7 @@ def apply_diffraction(
     Notes
     -----
     Channel c is convolved (`convolve_image`) with the PSF at lambda_c: `psf_airy` for a circular
-    aperture, `psf_aperture` (|FT of the pupil|^2) for a polygon or a mask. This is the
+    aperture, `aperture_psf` (|FT of the pupil|^2) for a polygon or a mask. This is the
     shift-invariant, paraxial Fraunhofer approximation: one PSF for the whole field, evaluated at
     the image distance v,
 
@@ -621,7 +635,7 @@ def apply_diffraction(
     --------
     >>> img = np.zeros((41, 41, 3))
     >>> img[20, 20] = 1.0
-    >>> out = apply_diffraction(img, 0.01, 50.0, 0.3, wavelengths_nm=(610.0, 540.0, 465.0))
+    >>> out = diffract_image(img, Aperture(0.3), 0.01, 50.0, wavelengths_nm=(610.0, 540.0, 465.0))
     >>> print(np.round(out.sum(axis=(0, 1)), 9))
     [1. 1. 1.]
     >>> bool(out[20, 20, 0] < out[20, 20, 2])  # red spreads more than blue
@@ -635,29 +649,75 @@ def apply_diffraction(
             f"image of shape {img.shape} has {n_channels} channels but "
             f"{len(wavelengths)} wavelengths were given"
         )
-    _check_blades(blades)
+    d = _positive("aperture_diameter_mm", aperture.diameter_mm)
     largest_side = max(img.shape[0], img.shape[1])
     kernels = []
     for lam in wavelengths:
         radius = min(
-            default_psf_radius_px(pixel_pitch_mm, image_distance_mm, aperture_diameter_mm, lam),
+            default_psf_radius_px(pixel_pitch_mm, image_distance_mm, d, lam),
             largest_side,
         )
-        if blades == 0 and mask is None:
-            k = psf_airy(pixel_pitch_mm, image_distance_mm, aperture_diameter_mm, lam, radius)
+        if aperture.kind == "circle":
+            k = psf_airy(pixel_pitch_mm, image_distance_mm, d, lam, radius)
         else:
-            k = psf_aperture(
-                pixel_pitch_mm,
-                image_distance_mm,
-                lam,
-                aperture_diameter_mm,
-                blades=blades,
-                rotation_deg=rotation_deg,
-                mask=mask,
-                radius_px=radius,
-            )
+            k = aperture_psf(aperture, pixel_pitch_mm, image_distance_mm, lam, radius_px=radius)
         kernels.append(k)
     return convolve_image(img, kernels if img.ndim == 3 else kernels[0])
+
+
+def apply_diffraction(
+    image_rgb: ArrayLike,
+    pixel_pitch_mm: float,
+    image_distance_mm: float,
+    aperture_diameter_mm: float,
+    blades: int = 0,
+    rotation_deg: float = 0.0,
+    mask: ArrayLike | None = None,
+    wavelengths_nm: Sequence[float] = RGB_WAVELENGTHS_NM,
+) -> FloatArray:
+    """Diffract a rendered sensor image through an aperture given by its numbers.
+
+    ``Aperture(aperture_diameter_mm, blades, rotation_deg, mask)`` passed to `diffract_image`; see
+    there for the model.
+
+    Parameters
+    ----------
+    image_rgb : array_like
+        H x W x C sensor irradiance (C = len(wavelengths_nm)); an H x W image is accepted with
+        a single wavelength.
+    pixel_pitch_mm : float
+        Pixel pitch p, in mm.
+    image_distance_mm : float
+        Aperture-to-sensor distance v, in mm (the focal length for a lens focused at infinity).
+    aperture_diameter_mm : float
+        Aperture diameter D, in mm (circle, circumscribed circle of the polygon, or mask side).
+    blades : int, optional
+        0 (default) for a circle, n >= 3 for a regular polygon.
+    rotation_deg : float, optional
+        Angle of the polygon's first vertex from +x toward +y, in degrees.
+    mask : array_like, optional
+        Intensity transmission of the aperture (see `psf_aperture`); exclusive with ``blades``.
+    wavelengths_nm : sequence of float, optional
+        Wavelength of each channel, in nm; default `RGB_WAVELENGTHS_NM` (R, G, B).
+
+    Returns
+    -------
+    numpy.ndarray
+        The diffracted image, same shape (and float32 if the input is float32).
+
+    Examples
+    --------
+    >>> img = np.zeros((41, 41, 3))
+    >>> img[20, 20] = 1.0
+    >>> out = apply_diffraction(img, 0.01, 50.0, 0.3, wavelengths_nm=(610.0, 540.0, 465.0))
+    >>> print(np.round(out.sum(axis=(0, 1)), 9))
+    [1. 1. 1.]
+    >>> bool(out[20, 20, 0] < out[20, 20, 2])  # red spreads more than blue
+    True
+    """
+    d = _positive("aperture_diameter_mm", aperture_diameter_mm)
+    aperture = Aperture(d, blades, rotation_deg, mask)
+    return diffract_image(image_rgb, aperture, pixel_pitch_mm, image_distance_mm, wavelengths_nm)
 
 
 def fresnel_pinhole_profile(
@@ -732,7 +792,7 @@ def psf_fresnel_pinhole(
     """
     pitch = _positive("pixel_pitch_mm", pixel_pitch_mm)
     if radius_px is None:
-        airy = 1.22 * wavelength_nm * MM_PER_NM * image_distance_mm / hole_diameter_mm
+        airy = float(airy_first_zero_radius_mm(wavelength_nm, image_distance_mm, hole_diameter_mm))
         radius_px = int(
             min(MAX_RADIUS_PX, np.ceil(max(0.5 * hole_diameter_mm, RADIUS_FIRST_ZEROS * airy) / pitch) + 2)
         )
