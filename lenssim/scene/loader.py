@@ -9,20 +9,16 @@ from __future__ import annotations
 import difflib
 import re
 import typing
+import unicodedata
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-import yaml
 from pydantic import BaseModel, ValidationError
 
-from lenssim.scene.schema import Scene
-
-#: Tolerance for checking that a given R is a rotation: |RᵀR − I| and |det R − 1|.
-ORTHONORMAL_TOL = 1e-6
-
-_VARIANT_RE = re.compile(r"^(auto|rgb|spectral|(scalar|llvm_ad|cuda_ad)_(rgb|spectral)(_polarized)?)$")
+from lenssim.scene.checks import ORTHONORMAL_TOL, check_scene  # noqa: F401 (ORTHONORMAL_TOL re-exported)
+from lenssim.scene.schema import LIGHT_TYPES, OBJECT_TYPES, Scene
+from lenssim.scene.yaml_reader import MAX_FILE_BYTES, YamlProblem, read_yaml
 
 Path_ = tuple[str | int, ...]
 
@@ -82,24 +78,7 @@ class LoadedScene:
         return self.scene.model_dump(mode="json")
 
 
-# --- YAML with line numbers -------------------------------------------------------------------
-
-
-def _line_map(node: yaml.Node, path: Path_ = (), lines: dict | None = None) -> dict[Path_, int]:
-    """Map each key path to the 1-based line where its key (or list item) starts."""
-    if lines is None:
-        lines = {(): node.start_mark.line + 1}
-    if isinstance(node, yaml.MappingNode):
-        for key_node, value_node in node.value:
-            p = path + (key_node.value,)
-            lines[p] = key_node.start_mark.line + 1
-            _line_map(value_node, p, lines)
-    elif isinstance(node, yaml.SequenceNode):
-        for i, item in enumerate(node.value):
-            p = path + (i,)
-            lines[p] = item.start_mark.line + 1
-            _line_map(item, p, lines)
-    return lines
+# --- key paths and where they are ---------------------------------------------------------
 
 
 def format_key(path: Path_) -> str:
@@ -127,37 +106,39 @@ class _Locator:
 
 def _parse_yaml(text: str, file: str) -> tuple[Any, dict[Path_, int]]:
     try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
-        line = mark.line + 1 if mark is not None else 1
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise SceneError(file, line, "(yaml)", f"YAML syntax error: {problem}; expected valid YAML") from None
-    if node is None or data is None:
+        data, lines = read_yaml(text)
+    except YamlProblem as exc:
+        raise SceneError(
+            file, exc.line, format_key(exc.path) if exc.path is not None else "(yaml)", exc.message
+        ) from None
+    if data is None:
         raise SceneError(
             file, 1, "(scene)", "the file is empty; expected a mapping with at least a `camera` section"
         )
     if not isinstance(data, dict):
         raise SceneError(
             file,
-            node.start_mark.line + 1,
+            lines.get((), 1),
             "(scene)",
             "expected a mapping of scene keys (name, render, camera, objects, lights), "
             f"got a {type(data).__name__}",
         )
-    return data, _line_map(node)
+    return data, lines
 
 
 # --- overrides --------------------------------------------------------------------------------
 
 
 def _split_key(key: str) -> Path_:
+    """``objects[0].radius`` or ``objects.0.radius`` → ``("objects", 0, "radius")``; an empty part
+    (``camera..f_number``, a trailing dot) gives ``()``."""
     parts: list[str | int] = []
-    for token in re.split(r"\.(?![^\[]*\])", key.replace("[", ".[")):
-        if not token:
-            continue
+    for token in key.replace("[", ".[").split("."):
+        if token == "" and not parts and key.startswith("["):
+            continue  # "[0].x": the split leaves an empty first part before "[0]"
         m = re.fullmatch(r"\[(\d+)\]", token)
+        if not token or not (m or re.fullmatch(r"[^\[\]\s]+", token)):
+            return ()
         parts.append(int(m.group(1)) if m else (int(token) if token.isdigit() else token))
     return tuple(parts)
 
@@ -165,16 +146,22 @@ def _split_key(key: str) -> Path_:
 def apply_override(data: dict, spec: str, file: str) -> Path_:
     """Apply one ``key.path=value`` (value parsed as YAML) to ``data`` in place; return the path."""
     if "=" not in spec:
-        raise SceneError(file, f"--set {spec}", spec, "expected key.path=value")
+        raise SceneError(file, f"--set {spec}", spec or "(--set)", "expected key.path=value")
     key, _, raw = spec.partition("=")
     path = _split_key(key.strip())
     if not path:
-        raise SceneError(file, f"--set {spec}", key, "expected a non-empty key path")
+        raise SceneError(
+            file,
+            f"--set {spec}",
+            key.strip() or "(--set)",
+            "expected a non-empty key path of names and [index] parts joined by dots, e.g. camera.f_number",
+        )
     try:
-        value = yaml.safe_load(raw) if raw.strip() else None
-    except yaml.YAMLError as exc:
-        problem = getattr(exc, "problem", None) or "unreadable"
-        raise SceneError(file, f"--set {spec}", key, f"value is not valid YAML ({problem})") from None
+        value, _ = read_yaml(raw) if raw.strip() else (None, {})
+    except YamlProblem as exc:
+        raise SceneError(
+            file, f"--set {spec}", format_key(path), f"value is not valid YAML ({exc.message})"
+        ) from None
     node: Any = data
     for i, part in enumerate(path[:-1]):
         nxt = path[i + 1]
@@ -211,19 +198,6 @@ def _model_types(annotation: Any) -> list[type[BaseModel]]:
     return out
 
 
-_OBJECT_AND_LIGHT_TYPES = (
-    "sphere",
-    "rectangle",
-    "disk",
-    "cube",
-    "mesh",
-    "constant",
-    "point",
-    "directional",
-    "spot",
-)
-
-
 def _schema_field_names(model: type[BaseModel] = Scene, seen: set | None = None) -> set[str]:
     seen = set() if seen is None else seen
     names: set[str] = set()
@@ -249,7 +223,7 @@ def _clean_loc(loc: tuple, data: Any) -> Path_:
     """Turn a pydantic error location into the scene's key path."""
     # pydantic names union branches in loc ('literal[...]', 'constrained-float', 'str', a
     # model's class name): keep only parts that are keys of the schema or of the data.
-    known = _schema_field_names() | _data_keys(data) | set(_OBJECT_AND_LIGHT_TYPES)
+    known = _schema_field_names() | _data_keys(data) | set(OBJECT_TYPES) | set(LIGHT_TYPES)
     path: list[str | int] = []
     node = data
     for part in loc:
@@ -280,7 +254,7 @@ def _describe(err: dict, valid_keys: list[str]) -> str:
         ctx = err.get("ctx", {})
         return f"unknown type {ctx.get('tag')!r}; expected one of {ctx.get('expected_tags')}"
     if kind == "union_tag_not_found":
-        kinds = _OBJECT_AND_LIGHT_TYPES[:5] if err["loc"][:1] == ("objects",) else _OBJECT_AND_LIGHT_TYPES[5:]
+        kinds = OBJECT_TYPES if err["loc"][:1] == ("objects",) else LIGHT_TYPES
         tags = err.get("ctx", {}).get("expected_tags") or ", ".join(kinds)
         return f"missing `type`; expected one of {tags}"
     if kind == "literal_error":
@@ -291,9 +265,9 @@ def _describe(err: dict, valid_keys: list[str]) -> str:
     return f"got {value!r}; expected: {text}" if not isinstance(value, dict | list) else text
 
 
-def _validate(data: dict, loc: _Locator) -> Scene:
+def _validate(data: dict, loc: _Locator, base_dir: Path) -> Scene:
     try:
-        return Scene.model_validate(data)
+        return Scene.model_validate(data, context={"base_dir": base_dir})
     except ValidationError as exc:
         errors = exc.errors(include_url=False)
         located = []
@@ -332,236 +306,7 @@ def _valid_keys_at(path: Path_, data: dict) -> list[str]:
     return sorted(model.model_fields) if model is not None else []
 
 
-# --- checks across keys -----------------------------------------------------------------------
-
-
-def _nonzero(v, path, loc, what="a non-zero vector"):
-    if float(np.linalg.norm(v)) == 0.0:
-        raise loc.error(path, f"got {v}; expected {what}")
-
-
-def _check(scene: Scene, data: dict, loc: _Locator, base_dir: Path) -> None:
-    cam = scene.camera
-    set_keys = cam.model_fields_set
-    if not _VARIANT_RE.match(scene.render.variant):
-        raise loc.error(
-            ("render", "variant"),
-            f"got {scene.render.variant!r}; expected auto, rgb, spectral or a Mitsuba variant "
-            "such as llvm_ad_rgb",
-        )
-    if cam.model == "thin_lens":
-        for key in ("focal_length_mm", "f_number", "focus_distance_m"):
-            if getattr(cam, key) is None:
-                raise loc.error(("camera", key), "required key is missing for model thin_lens")
-        for key in ("aperture_diameter_mm", "intrinsics"):
-            if key in set_keys:
-                raise loc.error(
-                    ("camera", key),
-                    "applies to model pinhole only; remove it (thin_lens derives K from the lens)",
-                )
-        if cam.focus_distance_m * 1000.0 <= cam.focal_length_mm:
-            raise loc.error(
-                ("camera", "focus_distance_m"),
-                f"got {cam.focus_distance_m} m; expected a focus distance beyond the focal length "
-                f"({cam.focal_length_mm / 1000.0:g} m): nearer objects form no real image",
-            )
-    else:
-        for key in ("f_number", "focus_distance_m"):
-            if key in set_keys and getattr(cam, key) is not None:
-                raise loc.error(
-                    ("camera", key), "applies to model thin_lens only; a pinhole uses aperture_diameter_mm"
-                )
-        if cam.intrinsics is None and cam.focal_length_mm is None:
-            raise loc.error(
-                ("camera", "focal_length_mm"),
-                "required key is missing: a pinhole needs focal_length_mm or intrinsics",
-            )
-        if cam.intrinsics is not None and cam.focal_length_mm is not None:
-            raise loc.error(("camera", "intrinsics"), "give either intrinsics or focal_length_mm, not both")
-    if cam.diffraction == "fresnel" and (cam.model != "pinhole" or cam.aperture.blades or cam.aperture.mask):
-        raise loc.error(
-            ("camera", "diffraction"),
-            "fresnel diffraction is for a pinhole with a circular hole; use fraunhofer otherwise",
-        )
-    if cam.diffraction != "none" and cam.model == "pinhole" and cam.aperture_diameter_mm == 0:
-        raise loc.error(
-            ("camera", "diffraction"),
-            "an ideal pinhole (aperture_diameter_mm: 0) has no finite diffraction pattern; "
-            "give aperture_diameter_mm > 0",
-        )
-    if cam.intrinsics is not None and cam.intrinsics.fx != cam.intrinsics.fy:
-        if scene.pipeline is not None or cam.diffraction != "none":
-            raise loc.error(
-                ("camera", "intrinsics", "fy"),
-                "non-square pixels (fx != fy) cannot be used with the sensor pipeline or diffraction, "
-                "which assume square pixels; expected fy == fx",
-            )
-    _check_spectra(scene, loc)
-    sensor = cam.sensor
-    if sensor.sensitivities is not None:
-        key = ("camera", "sensor", "sensitivities")
-        if "spectral" not in scene.render.variant:
-            raise loc.error(
-                key, "spectral sensitivities need a spectral variant; set render.variant: spectral"
-            )
-        if sensor.sensitivities.lower().endswith(".csv"):
-            path = _resolve(base_dir, sensor.sensitivities)
-            if not path.is_file():
-                raise loc.error(
-                    key, f"sensitivity file {sensor.sensitivities!r} not found (looked in {base_dir})"
-                )
-            from lenssim.pipeline.colour_correction import load_sensitivities_csv
-
-            try:
-                load_sensitivities_csv(path)
-            except ValueError as exc:
-                raise loc.error(key, f"bad sensitivity CSV: {exc}") from None
-            # Resolved once here, so every later use reads the same file wherever it runs from.
-            sensor.sensitivities = str(path.resolve())
-        else:
-            import colour
-
-            known = sorted(colour.MSDS_CAMERA_SENSITIVITIES)
-            if sensor.sensitivities not in known:
-                raise loc.error(
-                    key,
-                    f"unknown camera {sensor.sensitivities!r}; expected a CSV file (wavelength_nm, r, g, b) "
-                    f"or one of: {', '.join(known)}",
-                )
-    if sensor.gain_dn_per_e is not None and sensor.iso is not None:
-        raise loc.error(("camera", "sensor", "iso"), "give either gain_dn_per_e or iso, not both")
-    ap = cam.aperture
-    if ap.blades in (1, 2):
-        raise loc.error(
-            ("camera", "aperture", "blades"),
-            f"got {ap.blades}; expected 0 (circular) or a polygon of ≥ 3 blades",
-        )
-    if ap.mask is not None:
-        if ap.blades:
-            raise loc.error(("camera", "aperture", "mask"), "give either blades or a mask, not both")
-        if not _resolve(base_dir, ap.mask).is_file():
-            raise loc.error(
-                ("camera", "aperture", "mask"), f"mask file {ap.mask!r} not found (looked in {base_dir})"
-            )
-        try:
-            from lenssim.camera.geometry import load_aperture_mask
-
-            load_aperture_mask(_resolve(base_dir, ap.mask))
-        except Exception as exc:  # unreadable image, or a mask that transmits nothing
-            raise loc.error(
-                ("camera", "aperture", "mask"),
-                f"cannot use {ap.mask!r} as a mask ({exc}); expected a grey PNG",
-            ) from None
-    pose = cam.pose
-    if pose.R is not None or pose.t is not None:
-        for key in ("position", "look_at", "up"):
-            if getattr(pose, key) is not None:
-                raise loc.error(
-                    ("camera", "pose", key),
-                    "cannot be combined with R, t; give either {position, look_at, up} or {R, t}",
-                )
-        if pose.R is None or pose.t is None:
-            missing = "R" if pose.R is None else "t"
-            raise loc.error(
-                ("camera", "pose", missing), "required key is missing: the extrinsics form needs both R and t"
-            )
-        R = np.asarray(pose.R, dtype=float)
-        err = float(np.abs(R.T @ R - np.eye(3)).max())
-        if err > ORTHONORMAL_TOL or abs(np.linalg.det(R) - 1.0) > ORTHONORMAL_TOL:
-            raise loc.error(
-                ("camera", "pose", "R"),
-                f"not a rotation (max |RᵀR − I| = {err:.3g}, det = {np.linalg.det(R):.6g}); "
-                f"expected an orthonormal matrix with det +1 (within {ORTHONORMAL_TOL:g})",
-            )
-    else:
-        pose.position = pose.position if pose.position is not None else [0.0, 0.0, 0.0]
-        pose.look_at = pose.look_at if pose.look_at is not None else [0.0, 0.0, 1.0]
-        pose.up = pose.up if pose.up is not None else [0.0, -1.0, 0.0]
-        view = np.subtract(pose.look_at, pose.position)
-        if float(np.linalg.norm(view)) == 0.0:
-            raise loc.error(
-                ("camera", "pose", "look_at"), f"equals position {pose.position}; expected a point to look at"
-            )
-        up = np.asarray(pose.up, dtype=float)
-        cross = np.linalg.norm(np.cross(view, up))
-        if cross <= 1e-9 * np.linalg.norm(view) * max(np.linalg.norm(up), 1e-300):
-            raise loc.error(
-                ("camera", "pose", "up"),
-                f"got {pose.up}, parallel to the view direction {view.tolist()} (or zero); "
-                "expected the world direction that appears up in the image",
-            )
-
-    for i, obj in enumerate(scene.objects):
-        base = ("objects", i)
-        if getattr(obj, "normal", None) is not None:
-            _nonzero(obj.normal, base + ("normal",), loc)
-        rot = getattr(obj, "rotate", None)
-        if obj.type == "mesh":
-            rot = obj.transform.rotate
-            path = base + ("file",)
-            if Path(obj.file).suffix.lower() not in (".obj", ".ply"):
-                raise loc.error(path, f"got {obj.file!r}; expected a .obj or .ply file")
-            if not _resolve(base_dir, obj.file).is_file():
-                raise loc.error(path, f"mesh file {obj.file!r} not found (looked in {base_dir})")
-        if rot is not None:
-            rpath = base + (("transform", "rotate", "axis") if obj.type == "mesh" else ("rotate", "axis"))
-            _nonzero(rot.axis, rpath, loc)
-        refl = obj.reflectance
-        if refl is not None and hasattr(refl, "image"):
-            if not _resolve(base_dir, refl.image).is_file():
-                raise loc.error(
-                    base + ("reflectance", "image"),
-                    f"texture file {refl.image!r} not found (looked in {base_dir})",
-                )
-    for i, light in enumerate(scene.lights):
-        base = ("lights", i)
-        if light.type == "directional":
-            _nonzero(light.direction, base + ("direction",), loc)
-        if light.type == "spot" and np.allclose(light.position, light.look_at):
-            raise loc.error(base + ("look_at",), "equals position; expected the point the spot is aimed at")
-
-
-def _check_spectra(scene: Scene, loc: _Locator) -> None:
-    """Named illuminants and ColorChecker patches must exist in colour-science's datasets."""
-    from lenssim.scene.schema import Spectral
-
-    found = []
-    for i, obj in enumerate(scene.objects):
-        for key in ("emission", "reflectance"):
-            if isinstance(getattr(obj, key), Spectral):
-                found.append((("objects", i, key), getattr(obj, key)))
-    for i, light in enumerate(scene.lights):
-        for key in ("radiance", "intensity", "irradiance"):
-            if isinstance(getattr(light, key, None), Spectral):
-                found.append((("lights", i, key), getattr(light, key)))
-    wb = scene.pipeline.white_balance if scene.pipeline is not None else None
-    needs_illuminant = wb is not None and wb.method == "illuminant" and wb.gains is None
-    if not found and not needs_illuminant:
-        return
-    import colour
-
-    illuminants = sorted(colour.SDS_ILLUMINANTS)
-    patches = list(colour.SDS_COLOURCHECKERS["ColorChecker N Ohta"])
-    for path, spec in found:
-        if spec.illuminant is not None and spec.illuminant not in colour.SDS_ILLUMINANTS:
-            raise loc.error(
-                path + ("illuminant",),
-                f"unknown illuminant {spec.illuminant!r}; "
-                f"expected one of colour-science's: {', '.join(illuminants)}",
-            )
-        cc = spec.colorchecker
-        if cc is not None and not (isinstance(cc, int) and 0 <= cc < len(patches)) and cc not in patches:
-            raise loc.error(
-                path + ("colorchecker",),
-                f"unknown ColorChecker patch {cc!r}; expected an index 0–{len(patches) - 1} or one of: "
-                + ", ".join(patches),
-            )
-    if needs_illuminant and wb.illuminant not in colour.SDS_ILLUMINANTS:
-        raise loc.error(
-            ("pipeline", "white_balance", "illuminant"),
-            f"unknown illuminant {wb.illuminant!r}; "
-            f"expected one of colour-science's: {', '.join(illuminants)}",
-        )
+# --- public -----------------------------------------------------------------------------------
 
 
 def _resolve(base_dir: Path, relative: str) -> Path:
@@ -569,7 +314,32 @@ def _resolve(base_dir: Path, relative: str) -> Path:
     return p if p.is_absolute() else base_dir / p
 
 
-# --- public -----------------------------------------------------------------------------------
+_NAME_RE = re.compile(r"[A-Za-z0-9._-]+")
+
+
+def safe_name(stem: str) -> str:
+    """An output folder name from a file stem: accents folded to ASCII (``szène`` → ``szene``),
+    every other character outside letters, digits, ``.``, ``_``, ``-`` replaced by ``_``.
+
+    >>> safe_name("my scène (2)")
+    'my_scene__2_'
+    """
+    folded = unicodedata.normalize("NFKD", stem).encode("ascii", "ignore").decode("ascii")
+    name = re.sub(r"[^A-Za-z0-9._-]", "_", folded).strip(".") or "scene"
+    return name
+
+
+def _created_prefixes(data: dict, path: Path_) -> list[Path_]:
+    """The prefixes of ``path`` (itself included) that do not exist in ``data`` yet."""
+    node: Any = data
+    for n, part in enumerate(path):
+        if isinstance(node, dict) and part in node:
+            node = node[part]
+        elif isinstance(node, list) and isinstance(part, int) and part < len(node):
+            node = node[part]
+        else:
+            return [path[:m] for m in range(n + 1, len(path) + 1)]
+    return [path]
 
 
 def scene_from_data(
@@ -581,7 +351,11 @@ def scene_from_data(
     overrides: list[str] | tuple[str, ...] = (),
     name: str | None = None,
 ) -> LoadedScene:
-    """Validate scene data (a mapping as from YAML) into a :class:`LoadedScene`."""
+    """Validate scene data (a mapping as from YAML) into a :class:`LoadedScene`.
+
+    ``name`` (a file stem) is made a safe folder name when the scene has no ``name`` key; an
+    explicit ``name`` must already be one.
+    """
     if not isinstance(data, dict):
         raise SceneError(
             source, 1, "(scene)", f"expected a mapping of scene keys, got a {type(data).__name__}"
@@ -591,16 +365,25 @@ def scene_from_data(
     data = copy.deepcopy(data)
     overridden: dict[Path_, str] = {}
     for spec in overrides:
-        overridden[apply_override(data, spec, source)] = spec
+        key, _, _ = spec.partition("=")
+        created = _created_prefixes(data, _split_key(key.strip())) if _split_key(key.strip()) else []
+        path = apply_override(data, spec, source)
+        # A problem inside what a --set created (camera.foo.bar=1: camera.foo) is the --set's.
+        for p in [path, *created]:
+            overridden[p] = spec
     loc = _Locator(source, lines or {}, overridden)
-    scene = _validate(data, loc)
     base = Path(base_dir)
-    _check(scene, data, loc, base)
-    resolved_name = scene.name or name or "scene"
-    if not re.fullmatch(r"[A-Za-z0-9._-]+", resolved_name) or resolved_name in (".", ".."):
-        raise loc.error(
-            ("name",), f"got {resolved_name!r}; expected a folder name of letters, digits, '.', '_' or '-'"
-        )
+    scene = _validate(data, loc, base)
+    check_scene(scene, loc, base)
+    if scene.name is not None:
+        resolved_name = scene.name
+        if not _NAME_RE.fullmatch(resolved_name) or resolved_name in (".", ".."):
+            raise loc.error(
+                ("name",),
+                f"got {resolved_name!r}; expected a folder name of letters, digits, '.', '_' or '-'",
+            )
+    else:
+        resolved_name = safe_name(name) if name else "scene"
     return LoadedScene(
         scene=scene,
         source=source,
@@ -617,7 +400,7 @@ def load_scene(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) ->
     Parameters
     ----------
     path : str or Path
-        The YAML scene file.
+        The YAML scene file (at most :data:`~lenssim.scene.yaml_reader.MAX_FILE_BYTES`).
     overrides : list of str
         ``key.path=value`` strings (value parsed as YAML), applied before validation.
 
@@ -632,7 +415,22 @@ def load_scene(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) ->
         what = "is a directory" if p.is_dir() else "no such file"
         raise SceneError(file, 1, "(file)", f"{what}; expected a path to a scene .yaml file")
     try:
-        text = p.read_text(encoding="utf-8")
+        size = p.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise SceneError(
+                file,
+                1,
+                "(file)",
+                f"the file is {size / 2**20:.1f} MiB; expected a scene file of at most "
+                f"{MAX_FILE_BYTES // 2**20} MiB",
+            )
+        with open(p, "rb") as fh:
+            raw = fh.read(MAX_FILE_BYTES + 1)  # the file may have grown since stat
+        if len(raw) > MAX_FILE_BYTES:
+            raise SceneError(
+                file, 1, "(file)", f"expected a scene file of at most {MAX_FILE_BYTES // 2**20} MiB"
+            )
+        text = raw.decode("utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise SceneError(file, 1, "(file)", f"cannot read it ({exc}); expected a UTF-8 YAML file") from None
     data, lines = _parse_yaml(text, file)

@@ -1,21 +1,52 @@
 """Scene format v1: typed models with unit-suffixed fields.
 
 The key names and meanings here are a contract (documented in ``docs/scene-format.md``). Structure,
-types and simple ranges are checked by pydantic; checks that relate several keys (a focus distance
-beyond the focal length, an orthonormal R, look_at ≠ position, files that exist) live in
-:mod:`lenssim.scene.loader`, where each can name its own key.
+types, ranges and the limits below are checked by pydantic (every float is :data:`Finite`); checks
+that relate several keys or read files (a focus distance beyond the focal length, an orthonormal
+R, look_at ≠ position, files that are what they claim, derived camera values) live in
+:mod:`lenssim.scene.checks`, where each can name its own key.
 """
 
 from __future__ import annotations
 
+import math
+import typing
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
-PositiveFloat = Annotated[float, Field(gt=0)]
-NonNegFloat = Annotated[float, Field(ge=0)]
-Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
-Vec2 = Annotated[list[float], Field(min_length=2, max_length=2)]
+#: Largest magnitude of any number in a scene. Mitsuba computes in 32-bit floats (largest 3.4e38):
+#: 1e18 leaves 20 orders of magnitude for the squares, sums and products a render makes.
+MAX_MAGNITUDE = 1e18
+#: Largest samples per pixel: a pixel's sample-weight sum is a float32, exact to 2**24.
+MAX_SPP = 2**24
+#: Longest path: after 1024 bounces a throughput below 1 is beneath float32 resolution.
+MAX_DEPTH = 1024
+#: Largest image side and pixel count (a float32 RGB film of 2**26 pixels is 805 MB, and the
+#: sensor pipeline holds several float64 copies).
+MAX_RESOLUTION_SIDE = 16384
+MAX_PIXELS = 2**26
+#: Longest exposure (one hour).
+MAX_EXPOSURE_S = 3600.0
+#: Most aperture blades (beyond, a polygon is a circle to any render) and checkerboard squares.
+MAX_BLADES = 1024
+MAX_SQUARES = 2**16
+#: colour-science's ColorChecker whose patches ``colorchecker`` names (its spectral reflectances).
+COLORCHECKER = "ColorChecker N Ohta"
+
+
+def _bounded(v: float) -> float:
+    if abs(v) > MAX_MAGNITUDE:
+        raise ValueError(f"got {v:g}; expected a number of magnitude at most {MAX_MAGNITUDE:g}")
+    return v
+
+
+#: Every float of the scene: finite and at most :data:`MAX_MAGNITUDE` in magnitude.
+Finite = Annotated[float, Field(allow_inf_nan=False), AfterValidator(_bounded)]
+PositiveFloat = Annotated[Finite, Field(gt=0)]
+NonNegFloat = Annotated[Finite, Field(ge=0)]
+Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
+Vec2 = Annotated[list[Finite], Field(min_length=2, max_length=2)]
 
 
 class _Model(BaseModel):
@@ -27,13 +58,13 @@ class Spectral(_Model):
 
     Exactly one of ``spectrum`` (``[[wavelength_nm, value], ...]``), ``illuminant`` (a
     colour-science illuminant name, e.g. D65, normalised to 1 at 560 nm) or ``colorchecker``
-    (a patch name or 0-based index of colour-science's "ColorChecker N Ohta"), times ``scale``.
+    (a patch name or 0-based index of colour-science's :data:`COLORCHECKER`), times ``scale``.
     """
 
-    spectrum: list[Annotated[list[float], Field(min_length=2, max_length=2)]] | None = None
+    spectrum: list[Vec2] | None = None
     illuminant: str | None = None
     colorchecker: str | int | None = None
-    scale: Annotated[float, Field(ge=0)] = 1.0
+    scale: NonNegFloat = 1.0
 
 
 def _spectral(value: dict, what: str) -> Spectral:
@@ -61,6 +92,8 @@ def _color(value: Any, *, what: str, upper: float | None = None) -> list[float] 
     rgb = [value] * 3 if isinstance(value, int | float) else value
     if len(rgb) != 3 or any(isinstance(c, bool) or not isinstance(c, int | float) for c in rgb):
         raise ValueError(f"expected {what}: a number or a list of 3 numbers [r, g, b], got {value!r}")
+    if not all(math.isfinite(c) and abs(c) <= MAX_MAGNITUDE for c in rgb):
+        raise ValueError(f"got {value!r}; expected {what} of finite numbers at most {MAX_MAGNITUDE:g}")
     if any(c < 0 for c in rgb) or (upper is not None and any(c > upper for c in rgb)):
         bound = f"in [0, {upper:g}]" if upper is not None else "≥ 0"
         raise ValueError(f"expected {what} {bound}, got {value!r}")
@@ -68,13 +101,13 @@ def _color(value: Any, *, what: str, upper: float | None = None) -> list[float] 
 
 
 class RenderSettings(_Model):
-    spp: Annotated[int, Field(gt=0)] = 64
+    spp: Annotated[int, Field(gt=0, le=MAX_SPP)] = 64
     """Samples per pixel."""
     seed: Annotated[int, Field(ge=0, lt=2**32)] = 0
     integrator: Literal["path", "direct"] = "path"
     sampler: Literal["independent", "stratified", "multijitter", "orthogonal", "ldsampler"] = "independent"
     """Mitsuba sampler; independent (the default) is what the tests' noise estimates assume."""
-    max_depth: Annotated[int, Field(ge=1)] = 8
+    max_depth: Annotated[int, Field(ge=1, le=MAX_DEPTH)] = 8
     """Longest path (path integrator only)."""
     variant: str = "auto"
     """auto (cuda > llvm > scalar) | rgb | spectral | an explicit Mitsuba variant."""
@@ -90,18 +123,20 @@ BASE_GAIN_DN_PER_E_AT_ISO100 = 0.25
 
 class Sensor(_Model):
     width_mm: PositiveFloat = 36.0
-    resolution: Annotated[list[Annotated[int, Field(gt=0)]], Field(min_length=2, max_length=2)] = [
+    resolution: Annotated[
+        list[Annotated[int, Field(gt=0, le=MAX_RESOLUTION_SIDE)]], Field(min_length=2, max_length=2)
+    ] = [
         768,
         512,
     ]
-    """[W, H] in pixels; pixels are square, so the height in mm is width_mm · H / W."""
+    """[W, H] in pixels, W·H ≤ MAX_PIXELS; pixels are square, so the height in mm is width_mm · H / W."""
     # --- capture (used when the scene has a `pipeline` section) ---
     cfa: Literal["RGGB", "BGGR", "GRBG", "GBRG", "none"] = "RGGB"
     """Bayer pattern read from the top-left 2×2 block row by row, or none (3 values per pixel)."""
     sensitivities: str | None = None
     """A colour-science camera (colour.MSDS_CAMERA_SENSITIVITIES) or a CSV file
     (wavelength_nm, r, g, b); spectral variants only. None: the RGB stand-in."""
-    quantum_efficiency: Annotated[float, Field(gt=0, le=1)] = 0.6
+    quantum_efficiency: Annotated[Finite, Field(gt=0, le=1)] = 0.6
     """Peak quantum efficiency (of the sensitivities, or of every channel in the RGB stand-in)."""
     full_well_e: PositiveFloat = 30000.0
     read_noise_e: NonNegFloat = 2.0
@@ -114,6 +149,20 @@ class Sensor(_Model):
     noise: bool = True
     """False gives the noise-free expected signal."""
 
+    @field_validator("sensitivities")
+    @classmethod
+    def _csv_beside_the_scene(cls, v: str | None, info: ValidationInfo) -> str | None:
+        # A CSV file is named relative to the scene file; it is made absolute as the scene is
+        # read (the loader passes base_dir), so every later use reads the same file wherever
+        # lenssim runs from.
+        base = (info.context or {}).get("base_dir")
+        if v is None or base is None or not v.lower().endswith(".csv"):
+            return v
+        from pathlib import Path
+
+        p = Path(v)
+        return str((p if p.is_absolute() else Path(base) / p).resolve())
+
     @property
     def gain(self) -> float:
         if self.gain_dn_per_e is not None:
@@ -124,15 +173,18 @@ class Sensor(_Model):
 class Intrinsics(_Model):
     fx: PositiveFloat
     fy: PositiveFloat
-    cx: float
-    cy: float
-    skew: float = 0.0
+    cx: Finite
+    cy: Finite
+    skew: Finite = 0.0
 
 
 class Pose(_Model):
-    position: Vec3 | None = None
-    look_at: Vec3 | None = None
-    up: Vec3 | None = None
+    """Either look-at form (position, look_at, up; the defaults) or extrinsics (R, t)."""
+
+    position: Vec3 = [0.0, 0.0, 0.0]
+    look_at: Vec3 = [0.0, 0.0, 1.0]
+    up: Vec3 = [0.0, -1.0, 0.0]
+    """The world direction that appears up in the image (OpenCV camera: −y)."""
     R: Annotated[list[Vec3], Field(min_length=3, max_length=3)] | None = None
     t: Vec3 | None = None
 
@@ -148,10 +200,10 @@ class Stop(_Model):
 class Aperture(_Model):
     """The aperture's shape: circular (blades = 0), a regular polygon, or a transmission mask."""
 
-    blades: Annotated[int, Field(ge=0)] = 0
+    blades: Annotated[int, Field(ge=0, le=MAX_BLADES)] = 0
     """0: circular; n ≥ 3: regular n-gon inscribed in the circle of diameter f/N (thin lens) or
     aperture_diameter_mm (pinhole)."""
-    rotation_deg: float = 0.0
+    rotation_deg: Finite = 0.0
     """Angle of the first vertex from camera +x toward +y (image right toward down)."""
     mask: str | None = None
     """Grey image (PNG, linear 8/16-bit transmission = value / max) spanning the square
@@ -160,8 +212,8 @@ class Aperture(_Model):
 
 class Camera(_Model):
     model: Literal["pinhole", "thin_lens"]
-    exposure_s: PositiveFloat = 0.01
-    """Exposure time (used by the sensor pipeline)."""
+    exposure_s: Annotated[PositiveFloat, Field(le=MAX_EXPOSURE_S)] | Literal["auto"] = 0.01
+    """Exposure time (used by the sensor pipeline), or ``auto``: chosen by the pipeline."""
     sensor: Sensor = Sensor()
     focal_length_mm: PositiveFloat | None = None
     f_number: PositiveFloat | None = None
@@ -190,7 +242,7 @@ class Camera(_Model):
 
 
 class Checkerboard(_Model):
-    squares: Annotated[list[Annotated[int, Field(gt=0)]], Field(min_length=2, max_length=2)]
+    squares: Annotated[list[Annotated[int, Field(gt=0, le=MAX_SQUARES)]], Field(min_length=2, max_length=2)]
     colors: Annotated[list[Any], Field(min_length=2, max_length=2)]
 
     @field_validator("colors")
@@ -266,7 +318,7 @@ class Disk(_Object):
 
 class Rotation(_Model):
     axis: Vec3
-    angle_deg: float
+    angle_deg: Finite
 
 
 class Transform(_Model):
@@ -293,6 +345,12 @@ class Mesh(_Object):
 
 
 SceneObject = Annotated[Sphere | Rectangle | Disk | Cube | Mesh, Field(discriminator="type")]
+
+
+def _type_tags(union) -> tuple[str, ...]:
+    """The ``type`` values of a discriminated union's models, in declaration order."""
+    members = typing.get_args(typing.get_args(union)[0])
+    return tuple(typing.get_args(m.model_fields["type"].annotation)[0] for m in members)
 
 
 class ConstantLight(_Model):
@@ -328,14 +386,18 @@ class SpotLight(_Model):
     look_at: Vec3
     intensity: Any
     """W·sr⁻¹ on the axis."""
-    cutoff_angle_deg: Annotated[float, Field(gt=0, le=90)] = 20.0
-    beam_width_deg: Annotated[float, Field(gt=0, le=90)] | None = None
+    cutoff_angle_deg: Annotated[Finite, Field(gt=0, le=90)] = 20.0
+    beam_width_deg: Annotated[Finite, Field(gt=0, le=90)] | None = None
     """Full-intensity half-angle; default 3/4 of the cutoff (Mitsuba's default)."""
 
     _v = field_validator("intensity")(lambda cls, v: _color(v, what="an intensity"))
 
 
 SceneLight = Annotated[ConstantLight | PointLight | DirectionalLight | SpotLight, Field(discriminator="type")]
+
+#: The ``type`` names of objects and of lights.
+OBJECT_TYPES = _type_tags(SceneObject)
+LIGHT_TYPES = _type_tags(SceneLight)
 
 
 class WhiteBalance(_Model):

@@ -1,0 +1,595 @@
+"""Checks across keys, on referenced files and on derived values, one function per scene section.
+
+They run after the schema has typed the scene and before anything is rendered. None of them changes
+the scene: defaults live in :mod:`lenssim.scene.schema`. Each problem is raised as the loader's
+located :class:`~lenssim.scene.loader.SceneError` through ``loc.error(key_path, message)``.
+
+The limits (see ``docs/scene-format.md``) are named constants here and in the schema.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from lenssim.scene.schema import COLORCHECKER, Scene, Spectral
+
+if TYPE_CHECKING:
+    from lenssim.scene.loader import _Locator
+
+#: Tolerance for checking that a given R is a rotation: |RᵀR − I| and |det R − 1|.
+ORTHONORMAL_TOL = 1e-6
+#: Variants lenssim renders with: RGB or spectral (Mitsuba's *_mono variants have one channel).
+VARIANT_RE = re.compile(r"^(auto|rgb|spectral|(scalar|llvm_ad|cuda_ad)_(rgb|spectral)(_polarized)?)$")
+#: Wavelengths of the visible range (nm) and how much of it a sensitivity CSV must cover.
+VISIBLE_NM = (380.0, 780.0)
+MIN_VISIBLE_OVERLAP_NM = 200.0
+#: Largest and smallest magnitude of a float32 (normal numbers).
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+FLOAT32_TINY = float(np.finfo(np.float32).tiny)
+#: Image formats Mitsuba's bitmap texture reads, by suffix; the first group is opened with Pillow.
+PILLOW_TEXTURES = (".png", ".jpg", ".jpeg", ".bmp", ".tga", ".ppm")
+MAGIC_TEXTURES = {".exr": (b"\x76\x2f\x31\x01",), ".hdr": (b"#?RADIANCE", b"#?RGBE"), ".pfm": (b"PF", b"Pf")}
+
+Key = tuple[str | int, ...]
+
+
+def check_variant(variant: str) -> str | None:
+    """The problem with a variant name (``render.variant`` or ``--variant``), or None."""
+    if VARIANT_RE.match(variant):
+        return None
+    return (
+        f"got {variant!r}; expected auto, rgb, spectral or a Mitsuba RGB or spectral variant such as "
+        "llvm_ad_rgb (lenssim does not render *_mono variants)"
+    )
+
+
+def check_scene(scene: Scene, loc: _Locator, base_dir: Path) -> None:
+    """Every check, section by section, in the order a reader meets the keys."""
+    check_render(scene, loc)
+    check_camera(scene, loc)
+    check_sensor(scene, loc, base_dir)
+    check_aperture(scene, loc, base_dir)
+    check_pose(scene, loc)
+    check_derived_camera(scene, loc, base_dir)
+    check_objects(scene, loc, base_dir)
+    check_lights(scene, loc)
+    check_spectra(scene, loc)
+
+
+# --- render -----------------------------------------------------------------------------------
+
+
+def check_render(scene: Scene, loc: _Locator) -> None:
+    problem = check_variant(scene.render.variant)
+    if problem:
+        raise loc.error(("render", "variant"), problem)
+
+
+# --- camera -----------------------------------------------------------------------------------
+
+
+def check_camera(scene: Scene, loc: _Locator) -> None:
+    """Which keys go with which camera model, and the focus distance."""
+    cam = scene.camera
+    set_keys = cam.model_fields_set
+    if cam.model == "thin_lens":
+        for key in ("focal_length_mm", "f_number", "focus_distance_m"):
+            if getattr(cam, key) is None:
+                raise loc.error(("camera", key), "required key is missing for model thin_lens")
+        for key in ("aperture_diameter_mm", "intrinsics"):
+            if key in set_keys:
+                raise loc.error(
+                    ("camera", key),
+                    "applies to model pinhole only; remove it (thin_lens derives K from the lens)",
+                )
+        if cam.focus_distance_m * 1000.0 <= cam.focal_length_mm:
+            raise loc.error(
+                ("camera", "focus_distance_m"),
+                f"got {cam.focus_distance_m} m; expected a focus distance beyond the focal length "
+                f"({cam.focal_length_mm / 1000.0:g} m): nearer objects form no real image",
+            )
+    else:
+        for key in ("f_number", "focus_distance_m"):
+            if key in set_keys and getattr(cam, key) is not None:
+                raise loc.error(
+                    ("camera", key), "applies to model thin_lens only; a pinhole uses aperture_diameter_mm"
+                )
+        if cam.intrinsics is None and cam.focal_length_mm is None:
+            raise loc.error(
+                ("camera", "focal_length_mm"),
+                "required key is missing: a pinhole needs focal_length_mm or intrinsics",
+            )
+        if cam.intrinsics is not None and cam.focal_length_mm is not None:
+            raise loc.error(("camera", "intrinsics"), "give either intrinsics or focal_length_mm, not both")
+    if cam.diffraction == "fresnel" and (cam.model != "pinhole" or cam.aperture.blades or cam.aperture.mask):
+        raise loc.error(
+            ("camera", "diffraction"),
+            "fresnel diffraction is for a pinhole with a circular hole; use fraunhofer otherwise",
+        )
+    if cam.diffraction != "none" and cam.model == "pinhole" and cam.aperture_diameter_mm == 0:
+        raise loc.error(
+            ("camera", "diffraction"),
+            "an ideal pinhole (aperture_diameter_mm: 0) has no finite diffraction pattern; "
+            "give aperture_diameter_mm > 0",
+        )
+    if cam.intrinsics is not None and cam.intrinsics.fx != cam.intrinsics.fy:
+        if scene.pipeline is not None or cam.diffraction != "none":
+            raise loc.error(
+                ("camera", "intrinsics", "fy"),
+                "non-square pixels (fx != fy) cannot be used with the sensor pipeline or diffraction, "
+                "which assume square pixels; expected fy == fx",
+            )
+
+
+# --- sensor -----------------------------------------------------------------------------------
+
+
+def check_sensor(scene: Scene, loc: _Locator, base_dir: Path) -> None:
+    from lenssim.scene.schema import MAX_PIXELS
+
+    sensor = scene.camera.sensor
+    w, h = sensor.resolution
+    if w * h > MAX_PIXELS:
+        raise loc.error(
+            ("camera", "sensor", "resolution"),
+            f"got {w}×{h} = {w * h:,} pixels; expected at most {MAX_PIXELS:,} (2**26) pixels",
+        )
+    if sensor.sensitivities is not None:
+        _check_sensitivities(scene, loc, base_dir)
+    if sensor.gain_dn_per_e is not None and sensor.iso is not None:
+        raise loc.error(("camera", "sensor", "iso"), "give either gain_dn_per_e or iso, not both")
+    adc_max = 2**sensor.adc_bits - 1
+    if sensor.black_level_dn >= adc_max:
+        key = "black_level_dn" if "black_level_dn" in sensor.model_fields_set else "adc_bits"
+        raise loc.error(
+            ("camera", "sensor", key),
+            f"black level {sensor.black_level_dn:g} DN is not below the ADC maximum {adc_max} DN of "
+            f"{sensor.adc_bits} bits; expected black_level_dn < 2**adc_bits − 1 (lower it or add bits)",
+        )
+
+
+def _check_sensitivities(scene: Scene, loc: _Locator, base_dir: Path) -> None:
+    sensor = scene.camera.sensor
+    key = ("camera", "sensor", "sensitivities")
+    if "spectral" not in scene.render.variant:
+        raise loc.error(key, "spectral sensitivities need a spectral variant; set render.variant: spectral")
+    if not sensor.sensitivities.lower().endswith(".csv"):
+        import colour
+
+        known = sorted(colour.MSDS_CAMERA_SENSITIVITIES)
+        if sensor.sensitivities not in known:
+            raise loc.error(
+                key,
+                f"unknown camera {sensor.sensitivities!r}; expected a CSV file (wavelength_nm, r, g, b) "
+                f"or one of: {', '.join(known)}",
+            )
+        return
+    path = _resolve(base_dir, sensor.sensitivities)
+    if not path.is_file():
+        raise loc.error(key, f"sensitivity file {sensor.sensitivities!r} not found (looked in {base_dir})")
+    from lenssim.pipeline.colour_correction import load_sensitivities_csv
+
+    try:
+        sens = load_sensitivities_csv(path)
+    except (ValueError, OSError, UnicodeDecodeError) as exc:
+        raise loc.error(key, f"bad sensitivity CSV: {exc}") from None
+    wl = np.asarray(sens.wavelengths, dtype=float)
+    values = np.asarray(sens.values, dtype=float)
+    lo, hi = max(wl.min(), VISIBLE_NM[0]), min(wl.max(), VISIBLE_NM[1])
+    if hi - lo < MIN_VISIBLE_OVERLAP_NM:
+        raise loc.error(
+            key,
+            f"bad sensitivity CSV {path.name}: sampled at {wl.min():g}–{wl.max():g} nm, which covers "
+            f"{max(hi - lo, 0):g} nm of the visible {VISIBLE_NM[0]:g}–{VISIBLE_NM[1]:g} nm; expected "
+            f"at least {MIN_VISIBLE_OVERLAP_NM:g} nm of it",
+        )
+    inside = (wl >= lo) & (wl <= hi)
+    for c, name in enumerate("rgb"):
+        if not np.any(values[inside, c] > 0):
+            raise loc.error(
+                key,
+                f"bad sensitivity CSV {path.name}: channel {name} is zero over the visible range; "
+                "expected a response to visible light in every channel",
+            )
+
+
+# --- aperture ---------------------------------------------------------------------------------
+
+
+def check_aperture(scene: Scene, loc: _Locator, base_dir: Path) -> None:
+    ap = scene.camera.aperture
+    if ap.blades in (1, 2):
+        raise loc.error(
+            ("camera", "aperture", "blades"),
+            f"got {ap.blades}; expected 0 (circular) or a polygon of ≥ 3 blades",
+        )
+    if ap.mask is None:
+        return
+    key = ("camera", "aperture", "mask")
+    if ap.blades:
+        raise loc.error(key, "give either blades or a mask, not both")
+    path = _resolve(base_dir, ap.mask)
+    if not path.is_file():
+        raise loc.error(key, f"mask file {ap.mask!r} not found (looked in {base_dir})")
+    from lenssim.camera.geometry import load_aperture_mask
+
+    try:
+        with np.errstate(invalid="ignore"):
+            mask = load_aperture_mask(path)
+    except Exception as exc:  # Pillow raises many kinds for a file that is not an image
+        raise loc.error(
+            key, f"cannot use {ap.mask!r} as a mask ({_short(exc)}); expected a grey PNG"
+        ) from None
+    if mask.ndim != 2 or min(mask.shape) < 1:
+        raise loc.error(key, f"{ap.mask!r} has shape {mask.shape}; expected a 2-D grey image")
+    if not np.all(np.isfinite(mask)):
+        raise loc.error(
+            key,
+            f"{ap.mask!r} holds {int(np.sum(~np.isfinite(mask)))} NaN or infinite values; "
+            "expected a transmission in [0, 1] everywhere",
+        )
+
+
+# --- pose -------------------------------------------------------------------------------------
+
+
+def check_pose(scene: Scene, loc: _Locator) -> None:
+    pose = scene.camera.pose
+    given = pose.model_fields_set
+    if pose.R is not None or pose.t is not None:
+        for key in ("position", "look_at", "up"):
+            if key in given:
+                raise loc.error(
+                    ("camera", "pose", key),
+                    "cannot be combined with R, t; give either {position, look_at, up} or {R, t}",
+                )
+        if pose.R is None or pose.t is None:
+            missing = "R" if pose.R is None else "t"
+            raise loc.error(
+                ("camera", "pose", missing), "required key is missing: the extrinsics form needs both R and t"
+            )
+        R = np.asarray(pose.R, dtype=float)
+        err = float(np.abs(R.T @ R - np.eye(3)).max())
+        if err > ORTHONORMAL_TOL or abs(np.linalg.det(R) - 1.0) > ORTHONORMAL_TOL:
+            raise loc.error(
+                ("camera", "pose", "R"),
+                f"not a rotation (max |RᵀR − I| = {err:.3g}, det = {np.linalg.det(R):.6g}); "
+                f"expected an orthonormal matrix with det +1 (within {ORTHONORMAL_TOL:g})",
+            )
+        return
+    view = np.subtract(pose.look_at, pose.position)
+    if float(np.linalg.norm(view)) == 0.0:
+        raise loc.error(
+            ("camera", "pose", "look_at"), f"equals position {pose.position}; expected a point to look at"
+        )
+    up = np.asarray(pose.up, dtype=float)
+    cross = np.linalg.norm(np.cross(view, up))
+    if cross <= 1e-9 * np.linalg.norm(view) * max(np.linalg.norm(up), 1e-300):
+        raise loc.error(
+            ("camera", "pose", "up"),
+            f"got {pose.up}, parallel to the view direction {view.tolist()} (or zero); "
+            "expected the world direction that appears up in the image",
+        )
+
+
+# --- derived camera values --------------------------------------------------------------------
+
+
+def check_derived_camera(scene: Scene, loc: _Locator, base_dir: Path) -> None:
+    """What reaches the Mitsuba plugin (K, image distance, aperture, stops, the irradiance weight)
+    must be finite 32-bit floats, and positive quantities must not round to zero."""
+    from lenssim.camera.geometry import geometry_from_scene
+
+    cam = scene.camera
+    if cam.model == "thin_lens":
+        focal_key: Key = ("camera", "focal_length_mm")
+        aperture_key: Key = ("camera", "f_number")
+    elif cam.intrinsics is not None:
+        focal_key, aperture_key = ("camera", "intrinsics", "fx"), ("camera", "aperture_diameter_mm")
+    else:
+        focal_key, aperture_key = ("camera", "focal_length_mm"), ("camera", "aperture_diameter_mm")
+    with np.errstate(all="ignore"):
+        geom = geometry_from_scene(cam, lambda p: _resolve(base_dir, p))
+        K = geom.K
+        v_m = geom.image_distance_mm / 1000.0
+        a_m = geom.aperture_radius_mm / 1000.0
+        values = [
+            (focal_key, "fx (px)", K[0, 0], True),
+            (
+                focal_key if cam.intrinsics is None else ("camera", "intrinsics", "fy"),
+                "fy (px)",
+                K[1, 1],
+                True,
+            ),
+            (focal_key, "cx (px)", K[0, 2], False),
+            (focal_key, "cy (px)", K[1, 2], False),
+            (focal_key, "the image distance (m)", v_m, True),
+            (aperture_key, "the aperture radius (m)", a_m, False),
+        ]
+        if geom.focus_distance_m is not None:
+            values.append(
+                (("camera", "focus_distance_m"), "the focus distance (m)", geom.focus_distance_m, True)
+            )
+        for i, (diameter_mm, distance_mm) in enumerate(geom.stops):
+            base = ("camera", "vignetting", i)
+            values.append(
+                (base + ("stop_diameter_mm",), "the stop radius² (m²)", (diameter_mm / 2000.0) ** 2, True)
+            )
+            values.append((base + ("stop_distance_mm",), "the stop distance (m)", distance_mm / 1000.0, True))
+    for key, what, value, positive in values:
+        value = float(value)
+        ok = math.isfinite(value) and abs(value) <= FLOAT32_MAX and not (positive and value < FLOAT32_TINY)
+        if not ok:
+            raise loc.error(
+                key,
+                f"gives {what} = {value:.6g}, which is not a {'positive ' if positive else ''}finite "
+                f"32-bit float (magnitude {FLOAT32_TINY:.3g} to {FLOAT32_MAX:.3g}); expected a value "
+                "of physically sensible size",
+            )
+    if cam.radiometry == "irradiance":
+        _check_irradiance_weight(geom, v_m, a_m, focal_key, loc)
+
+
+def _check_irradiance_weight(geom, v_m: float, a_m: float, key: Key, loc: _Locator) -> None:
+    """The plugin's per-ray weight area·v²/|p|⁴ at the image centre and corners, in float32."""
+    w, h = geom.resolution
+    K = geom.K
+    f32 = np.float32
+    with np.errstate(all="ignore"):
+        u = np.array([0.0, w, 0.0, w, geom.K[0, 2]], dtype=f32)
+        v = np.array([0.0, 0.0, h, h, geom.K[1, 2]], dtype=f32)
+        yn = (v - f32(K[1, 2])) * (f32(1.0) / f32(K[1, 1]))
+        xn = (u - f32(K[0, 2]) - f32(K[0, 1]) * yn) * (f32(1.0) / f32(K[0, 0]))
+        vd = f32(v_m)
+        wx, wy = xn * vd, yn * vd
+        r2 = wx * wx + (wy * wy + vd * vd)
+        area = float(geom.aperture_area_mm2) * 1e-6
+        k = area * v_m * v_m if a_m > 0.0 else v_m**4
+        weight = f32(k) / (r2 * r2)
+    if not np.all(np.isfinite(weight)) or not np.all(weight > 0):
+        raise loc.error(
+            key,
+            f"gives an irradiance weight area·v²/|p|⁴ of {float(np.min(weight)):.3g} to "
+            f"{float(np.max(weight)):.3g} across the image (image distance {v_m:.3g} m, aperture radius "
+            f"{a_m:.3g} m), not finite and positive in 32-bit floats; expected a lens of physically "
+            "sensible size",
+        )
+
+
+# --- objects ----------------------------------------------------------------------------------
+
+
+def check_objects(scene: Scene, loc: _Locator, base_dir: Path) -> None:
+    for i, obj in enumerate(scene.objects):
+        base = ("objects", i)
+        if getattr(obj, "normal", None) is not None:
+            _nonzero(obj.normal, base + ("normal",), loc)
+        rot = getattr(obj, "rotate", None)
+        if obj.type == "mesh":
+            rot = obj.transform.rotate
+            _check_mesh_file(obj.file, base + ("file",), loc, base_dir)
+        if rot is not None:
+            rpath = base + (("transform", "rotate", "axis") if obj.type == "mesh" else ("rotate", "axis"))
+            _nonzero(rot.axis, rpath, loc)
+        refl = obj.reflectance
+        if refl is not None and hasattr(refl, "image"):
+            _check_texture_file(refl.image, base + ("reflectance", "image"), loc, base_dir)
+
+
+def _check_mesh_file(name: str, key: Key, loc: _Locator, base_dir: Path) -> None:
+    suffix = Path(name).suffix.lower()
+    if suffix not in (".obj", ".ply"):
+        raise loc.error(key, f"got {name!r}; expected a .obj or .ply file")
+    path = _resolve(base_dir, name)
+    if not path.is_file():
+        raise loc.error(key, f"mesh file {name!r} not found (looked in {base_dir})")
+    try:
+        _obj_problem(path) if suffix == ".obj" else _ply_problem(path)
+    except _MeshProblem as exc:
+        raise loc.error(
+            key, f"mesh file {name!r}: {exc}; expected a valid {suffix[1:].upper()} mesh"
+        ) from None
+    except OSError as exc:
+        raise loc.error(key, f"cannot read mesh file {name!r} ({exc.strerror or exc})") from None
+
+
+class _MeshProblem(ValueError):
+    pass
+
+
+def _obj_problem(path: Path) -> None:
+    """Wavefront OBJ: finite vertices, faces of ≥ 3 vertices that exist."""
+    n_vertices = n_faces = 0
+    largest = 0
+    with open(path, encoding="utf-8", errors="replace") as fh:
+        for lineno, line in enumerate(fh, 1):
+            if line.startswith("v "):
+                parts = line.split()[1:4]
+                try:
+                    xyz = [float(p) for p in parts]
+                except ValueError:
+                    raise _MeshProblem(
+                        f"line {lineno}: vertex {line.strip()[:40]!r} is not 3 numbers"
+                    ) from None
+                if len(xyz) != 3 or not all(math.isfinite(c) for c in xyz):
+                    raise _MeshProblem(f"line {lineno}: vertex {line.strip()[:40]!r} is not 3 finite numbers")
+                n_vertices += 1
+            elif line.startswith("f "):
+                refs = line.split()[1:]
+                try:
+                    idx = [int(r.split("/")[0]) for r in refs]
+                except ValueError:
+                    raise _MeshProblem(
+                        f"line {lineno}: face {line.strip()[:40]!r} has non-integer indices"
+                    ) from None
+                if len(idx) < 3 or 0 in idx or any(-j > n_vertices for j in idx if j < 0):
+                    raise _MeshProblem(
+                        f"line {lineno}: face {line.strip()[:40]!r} is not ≥ 3 valid vertex indices"
+                    )
+                largest = max(largest, *idx)
+                n_faces += 1
+    if n_vertices < 3 or n_faces < 1:
+        raise _MeshProblem(f"{n_vertices} vertices and {n_faces} faces (is it an OBJ file?)")
+    if largest > n_vertices:
+        raise _MeshProblem(f"a face refers to vertex {largest} of {n_vertices}")
+
+
+_PLY_TYPES = {
+    "char": 1, "uchar": 1, "int8": 1, "uint8": 1, "short": 2, "ushort": 2, "int16": 2, "uint16": 2,
+    "int": 4, "uint": 4, "int32": 4, "uint32": 4, "float": 4, "float32": 4, "double": 8, "float64": 8,
+}  # fmt: skip
+
+
+def _ply_problem(path: Path) -> None:
+    """PLY: the header (format, a vertex element with x, y, z, a face element with a list), and
+    enough data after it for the counts it declares."""
+    with open(path, "rb") as fh:
+        head = fh.read(65536)
+    if not head.startswith(b"ply"):
+        raise _MeshProblem("it does not start with 'ply'")
+    end = head.find(b"end_header")
+    if end < 0:
+        raise _MeshProblem("no end_header within its first 64 KiB")
+    header = head[:end].decode("ascii", errors="replace").splitlines()
+    fmt, elements, current = None, {}, None
+    for line in header[1:]:
+        words = line.split()
+        if not words or words[0] in ("comment", "obj_info"):
+            continue
+        if words[0] == "format" and len(words) >= 2:
+            fmt = words[1]
+        elif words[0] == "element" and len(words) == 3 and words[2].isdigit():
+            current = elements.setdefault(words[1], {"count": int(words[2]), "props": []})
+        elif words[0] == "property" and current is not None:
+            current["props"].append(words[1:])
+    if fmt not in ("ascii", "binary_little_endian", "binary_big_endian"):
+        raise _MeshProblem(f"format {fmt!r}")
+    vertex, face = elements.get("vertex"), elements.get("face")
+    if vertex is None or vertex["count"] < 3 or not {"x", "y", "z"} <= {p[-1] for p in vertex["props"]}:
+        raise _MeshProblem("no vertex element of ≥ 3 vertices with x, y, z")
+    if face is None or face["count"] < 1 or not any(p[0] == "list" for p in face["props"]):
+        raise _MeshProblem("no face element with a list of vertex indices")
+    data_start = end + len(b"end_header")
+    size = path.stat().st_size
+    if fmt == "ascii":
+        with open(path, "rb") as fh:
+            fh.seek(data_start)
+            rows = sum(1 for line in fh if line.strip())
+        if rows < vertex["count"] + face["count"]:
+            raise _MeshProblem(f"{rows} data lines for {vertex['count']} vertices and {face['count']} faces")
+        return
+    stride = (
+        sum(_PLY_TYPES.get(p[0], 0) for p in vertex["props"])
+        if all(p[0] != "list" for p in vertex["props"])
+        else 0
+    )
+    face_min = face["count"] * 4  # at least a count byte and 3 one-byte indices per face
+    if size - data_start < vertex["count"] * stride + face_min:
+        raise _MeshProblem(
+            f"{size - data_start} bytes of data, fewer than {vertex['count']} vertices and {face['count']} "
+            "faces need"
+        )
+
+
+def _check_texture_file(name: str, key: Key, loc: _Locator, base_dir: Path) -> None:
+    path = _resolve(base_dir, name)
+    if not path.is_file():
+        raise loc.error(key, f"texture file {name!r} not found (looked in {base_dir})")
+    suffix = path.suffix.lower()
+    expected = "expected a PNG, JPEG, BMP, TGA, PPM, EXR, HDR or PFM image"
+    if suffix in MAGIC_TEXTURES:
+        with open(path, "rb") as fh:
+            head = fh.read(16)
+        if not any(head.startswith(m) for m in MAGIC_TEXTURES[suffix]):
+            raise loc.error(key, f"texture file {name!r} is not a {suffix[1:].upper()} image; {expected}")
+        return
+    if suffix not in PILLOW_TEXTURES:
+        raise loc.error(key, f"texture file {name!r} has suffix {suffix!r}; {expected}")
+    from PIL import Image
+
+    try:
+        with Image.open(path) as im:
+            im.verify()
+        with Image.open(path) as im:
+            im.load()
+    except Exception as exc:  # Pillow raises many kinds for a file that is not an image
+        raise loc.error(key, f"cannot read texture file {name!r} ({_short(exc)}); {expected}") from None
+
+
+# --- lights -----------------------------------------------------------------------------------
+
+
+def check_lights(scene: Scene, loc: _Locator) -> None:
+    for i, light in enumerate(scene.lights):
+        base = ("lights", i)
+        if light.type == "directional":
+            _nonzero(light.direction, base + ("direction",), loc)
+        if light.type == "spot" and np.allclose(light.position, light.look_at):
+            raise loc.error(base + ("look_at",), "equals position; expected the point the spot is aimed at")
+
+
+# --- spectra and the pipeline -----------------------------------------------------------------
+
+
+def check_spectra(scene: Scene, loc: _Locator) -> None:
+    """Named illuminants and ColorChecker patches must exist in colour-science's datasets."""
+    found = []
+    for i, obj in enumerate(scene.objects):
+        for key in ("emission", "reflectance"):
+            if isinstance(getattr(obj, key), Spectral):
+                found.append((("objects", i, key), getattr(obj, key)))
+    for i, light in enumerate(scene.lights):
+        for key in ("radiance", "intensity", "irradiance"):
+            if isinstance(getattr(light, key, None), Spectral):
+                found.append((("lights", i, key), getattr(light, key)))
+    wb = scene.pipeline.white_balance if scene.pipeline is not None else None
+    needs_illuminant = wb is not None and wb.method == "illuminant" and wb.gains is None
+    if not found and not needs_illuminant:
+        return
+    import colour
+
+    illuminants = sorted(colour.SDS_ILLUMINANTS)
+    patches = list(colour.SDS_COLOURCHECKERS[COLORCHECKER])
+    for path, spec in found:
+        if spec.illuminant is not None and spec.illuminant not in colour.SDS_ILLUMINANTS:
+            raise loc.error(
+                path + ("illuminant",),
+                f"unknown illuminant {spec.illuminant!r}; "
+                f"expected one of colour-science's: {', '.join(illuminants)}",
+            )
+        cc = spec.colorchecker
+        if cc is not None and not (isinstance(cc, int) and 0 <= cc < len(patches)) and cc not in patches:
+            raise loc.error(
+                path + ("colorchecker",),
+                f"unknown ColorChecker patch {str(cc)[:40]!r}; expected an index 0–{len(patches) - 1} or "
+                "one of: " + ", ".join(patches),
+            )
+    if needs_illuminant and wb.illuminant not in colour.SDS_ILLUMINANTS:
+        raise loc.error(
+            ("pipeline", "white_balance", "illuminant"),
+            f"unknown illuminant {wb.illuminant!r}; "
+            f"expected one of colour-science's: {', '.join(illuminants)}",
+        )
+
+
+# --- helpers ----------------------------------------------------------------------------------
+
+
+def _nonzero(v, path: Key, loc: _Locator, what: str = "a non-zero vector") -> None:
+    if float(np.linalg.norm(v)) == 0.0:
+        raise loc.error(path, f"got {v}; expected {what}")
+
+
+def _resolve(base_dir: Path, relative: str) -> Path:
+    p = Path(relative)
+    return p if p.is_absolute() else base_dir / p
+
+
+def _short(exc: BaseException) -> str:
+    text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    return text[:160]

@@ -1,0 +1,274 @@
+"""Reading scene YAML once, with line numbers, within bounds.
+
+The file is read in one pass over libyaml's events (PyYAML's C parser where it is installed, its
+pure-Python parser otherwise). The data and the line of every key are built from the same events,
+without recursion, so that hostile input is refused with one located message instead of a hang or
+a traceback:
+
+* a file larger than :data:`MAX_FILE_BYTES`;
+* nesting deeper than :data:`MAX_DEPTH`;
+* aliases that expand to more than :data:`MAX_ALIAS_NODES` nodes (an "alias bomb"), or that refer
+  to a collection they sit inside (a recursive alias);
+* a key given twice in one mapping (both lines are named);
+* integers too long for Python's int parser, tags other than YAML's own.
+
+Numbers follow YAML 1.2 as well as 1.1: ``1e-3``, ``1E5``, ``+1e3`` and ``-.5e-2`` are floats
+(PyYAML alone reads them as strings). Merge keys (``<<: *base``) work as in PyYAML.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from typing import Any
+
+import yaml
+
+#: Largest scene file read (bytes). Scenes are small; a larger file is a mistake or an attack.
+MAX_FILE_BYTES = 16 * 2**20
+#: Deepest nesting of mappings and lists.
+MAX_DEPTH = 100
+#: Most nodes that aliases may expand to in one file (each use counts its anchor's whole subtree).
+MAX_ALIAS_NODES = 10**6
+
+Path_ = tuple[str | int, ...]
+
+_BaseLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+# YAML 1.2's float forms that YAML 1.1 (PyYAML) leaves as strings: an exponent without a dot or
+# without a sign, a signed leading dot. Integers still match PyYAML's int resolver first.
+_FLOAT_12 = re.compile(
+    r"^[-+]?(?:(?:[0-9][0-9_]*\.[0-9_]*|\.[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)?|[0-9][0-9_]*[eE][-+]?[0-9]+)$"
+)
+
+_MAP = "tag:yaml.org,2002:map"
+_SEQ = "tag:yaml.org,2002:seq"
+_MERGE = "tag:yaml.org,2002:merge"
+
+
+class _Loader(_BaseLoader):
+    """libyaml's parser with PyYAML's safe scalar types and YAML 1.2 floats."""
+
+
+_Loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789."))
+
+
+class YamlProblem(ValueError):
+    """A problem at a 1-based ``line`` and key ``path`` of the YAML text."""
+
+    def __init__(self, line: int, path: Path_ | None, message: str):
+        self.line, self.path, self.message = line, path, message
+        super().__init__(f"{line}: {message}")
+
+
+@dataclass
+class _Open:
+    """A mapping or list being built."""
+
+    value: Any
+    path: Path_
+    line: int
+    anchor: str | None
+    is_map: bool
+    nodes: int = 1
+    key: Any = None
+    key_line: int = 0
+    has_key: bool = False
+    key_tag: str | None = None
+    merges: list = field(default_factory=list)
+    key_lines: dict = field(default_factory=dict)
+
+
+@dataclass
+class _Anchored:
+    value: Any
+    nodes: int
+    open: bool = False
+
+
+def read_yaml(text: str) -> tuple[Any, dict[Path_, int]]:
+    """Parse one YAML document into plain data and a map of key path → 1-based line.
+
+    Raises
+    ------
+    YamlProblem
+        For syntax errors and every bound in this module's docstring.
+    """
+    loader = _Loader(text)
+    try:
+        return _build(loader)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        problem = exc.problem or exc.context or "unreadable"
+        raise YamlProblem(
+            mark.line + 1 if mark else 1, None, f"YAML syntax error: {problem}; expected valid YAML"
+        ) from None
+    except yaml.YAMLError as exc:
+        raise YamlProblem(
+            1, None, f"YAML syntax error: {str(exc).splitlines()[0]}; expected valid YAML"
+        ) from None
+    finally:
+        loader.dispose()
+
+
+def _scalar(loader, event) -> Any:
+    tag = event.tag
+    if tag is None or tag == "!":
+        tag = loader.resolve(yaml.ScalarNode, event.value, event.implicit)
+    if tag == _MERGE:
+        return "<<"
+    node = yaml.ScalarNode(tag, event.value, event.start_mark, event.end_mark, event.style)
+    constructor = loader.yaml_constructors.get(tag)
+    line = event.start_mark.line + 1
+    if constructor is None or tag in (_MAP, _SEQ) or tag.startswith("tag:yaml.org,2002:python/"):
+        raise YamlProblem(line, None, f"unsupported YAML tag {event.tag!r}; expected plain values")
+    try:
+        return constructor(loader, node)
+    except ValueError as exc:  # e.g. an integer of more digits than Python converts
+        raise YamlProblem(
+            line, None, f"cannot read {event.value[:40]!r} ({exc}); expected a number of sensible size"
+        ) from None
+
+
+def _build(loader) -> tuple[Any, dict[Path_, int]]:
+    loader.get_event()  # StreamStart
+    if loader.check_event(yaml.StreamEndEvent):
+        return None, {}
+    loader.get_event()  # DocumentStart
+    lines: dict[Path_, int] = {(): loader.peek_event().start_mark.line + 1}
+    anchors: dict[str, _Anchored] = {}
+    stack: list[_Open] = []
+    alias_nodes = 0
+    result: Any = None
+    done = False
+
+    def place(value: Any, nodes: int, line: int) -> None:
+        """Put a finished value into the collection being built (or make it the result)."""
+        nonlocal result, done
+        if not stack:
+            result, done = value, True
+            return
+        top = stack[-1]
+        top.nodes += nodes
+        if not top.is_map:
+            top.value.append(value)
+            return
+        if not top.has_key:
+            if isinstance(value, dict | list):
+                raise YamlProblem(line, top.path, "a mapping or list used as a key; expected a plain key")
+            top.key, top.key_line, top.has_key = value, line, True
+            return
+        key, top.has_key = top.key, False
+        if top.key_tag == _MERGE:
+            top.merges.append((value, top.key_line))
+            return
+        if key in top.key_lines:
+            raise YamlProblem(
+                top.key_line,
+                top.path + (key,),
+                f"duplicate key (first at line {top.key_lines[key]}, again at line {top.key_line}); "
+                "expected each key once in a mapping",
+            )
+        top.key_lines[key] = top.key_line
+        top.value[key] = value
+
+    while not done:
+        event = loader.get_event()
+        line = event.start_mark.line + 1
+        if stack and stack[-1].is_map and stack[-1].has_key:
+            path = stack[-1].path + (stack[-1].key,)
+            child_line = stack[-1].key_line
+        elif stack and not stack[-1].is_map:
+            path = stack[-1].path + (len(stack[-1].value),)
+            child_line = line
+        else:
+            path, child_line = (stack[-1].path if stack else ()), line
+        is_value = not (stack and stack[-1].is_map and not stack[-1].has_key)
+        if isinstance(event, yaml.AliasEvent):
+            target = anchors.get(event.anchor)
+            if target is None:
+                raise YamlProblem(
+                    line,
+                    path if is_value else None,
+                    f"undefined alias *{event.anchor}; expected an anchor defined above it",
+                )
+            if target.open:
+                raise YamlProblem(
+                    line,
+                    path if is_value else None,
+                    f"recursive alias *{event.anchor} (it refers to a collection it is inside); "
+                    "expected an alias to a finished value",
+                )
+            alias_nodes += target.nodes
+            if alias_nodes > MAX_ALIAS_NODES:
+                raise YamlProblem(
+                    line,
+                    path if is_value else None,
+                    f"aliases expand to more than {MAX_ALIAS_NODES:,} nodes (at *{event.anchor}); "
+                    "expected a scene of sensible size",
+                )
+            if is_value:
+                lines.setdefault(path, child_line)
+            elif stack:
+                stack[-1].key_tag = None
+            place(target.value, target.nodes, line)
+        elif isinstance(event, yaml.ScalarEvent):
+            value = _scalar(loader, event)
+            if is_value:
+                lines.setdefault(path, child_line)
+            else:
+                stack[-1].key_tag = (
+                    loader.resolve(yaml.ScalarNode, event.value, event.implicit)
+                    if event.tag is None
+                    else event.tag
+                )
+            if event.anchor is not None:
+                anchors[event.anchor] = _Anchored(value, 1)
+            place(value, 1, line)
+        elif isinstance(event, yaml.MappingStartEvent | yaml.SequenceStartEvent):
+            is_map = isinstance(event, yaml.MappingStartEvent)
+            want = _MAP if is_map else _SEQ
+            if event.tag not in (None, "!", want):
+                raise YamlProblem(
+                    line, path, f"unsupported YAML tag {event.tag!r}; expected plain mappings and lists"
+                )
+            if not is_value:
+                raise YamlProblem(
+                    line, stack[-1].path, "a mapping or list used as a key; expected a plain key"
+                )
+            if len(stack) >= MAX_DEPTH:
+                raise YamlProblem(
+                    line, path, f"nested deeper than {MAX_DEPTH} levels; expected a scene of sensible depth"
+                )
+            lines.setdefault(path, child_line)
+            frame = _Open({} if is_map else [], path, line, event.anchor, is_map)
+            stack.append(frame)
+            if event.anchor is not None:
+                anchors[event.anchor] = _Anchored(frame.value, 0, open=True)
+        elif isinstance(event, yaml.MappingEndEvent | yaml.SequenceEndEvent):
+            frame = stack.pop()
+            if frame.is_map and frame.merges:
+                frame.value = _merged(frame)
+            if frame.anchor is not None:
+                anchors[frame.anchor] = _Anchored(frame.value, frame.nodes)
+            place(frame.value, frame.nodes, frame.line)
+        else:  # pragma: no cover - the parser yields nothing else inside a document
+            raise YamlProblem(line, None, f"unexpected YAML event {type(event).__name__}")
+    loader.get_event()  # DocumentEnd
+    if not loader.check_event(yaml.StreamEndEvent):
+        line = loader.peek_event().start_mark.line + 1
+        raise YamlProblem(line, None, "a second YAML document (---); expected one scene per file")
+    return result, lines
+
+
+def _merged(frame: _Open) -> dict:
+    """PyYAML's merge-key rule: explicit keys win, then earlier merged mappings over later ones."""
+    out: dict = {}
+    for value, line in reversed(frame.merges):
+        sources = value if isinstance(value, list) else [value]
+        for src in reversed(sources):
+            if not isinstance(src, dict):
+                raise YamlProblem(line, frame.path, "a merge key (<<) needs a mapping or a list of mappings")
+            out.update(src)
+    out.update(frame.value)
+    return out
