@@ -1,29 +1,38 @@
-"""Colour: camera sensitivities, camera RGB of spectra, ColorChecker colour correction, sRGB, ΔE.
+"""Colour correction: the camera RGB → XYZ fit on the ColorChecker, and the one XYZ → sRGB path.
 
-Everything spectral or colorimetric is colour-science's (:mod:`colour`): the camera sensitivity
-datasets (:data:`colour.MSDS_CAMERA_SENSITIVITIES`), the ColorChecker reflectances
-(:data:`colour.SDS_COLOURCHECKERS`, "ColorChecker N Ohta"), the CIE 1931 2° observer, the
-colour-correction fit (:func:`colour.matrix_colour_correction`), the sRGB encoding and CIE ΔE2000.
-This module chooses the conventions once:
+The spectra, illuminants, sensitivities and reference colours come from
+:mod:`lenssim.pipeline.spectra` (its names are re-exported here for older imports).
 
-- **Camera RGB** of a reflectance R under an illuminant S is the energy integral
-  ∫ R(λ) S(λ) s_c(λ) dλ with the camera's relative spectral sensitivities s_c, on the camera's own
-  wavelength samples (trapezoidal rule). The colour-science datasets are measured against
-  radiant power, so this is proportional, channel by channel, to the photoelectrons of
-  :func:`lenssim.pipeline.electrons.electrons_from_spectral_irradiance` with the quantum
-  efficiencies of :func:`quantum_efficiency_curves`; a white balance absorbs the constant.
-- **XYZ** is relative colorimetry: CIE 1931 2°, normalised so that the perfect white diffuser
-  under the illuminant has Y = 1. CIELAB and ΔE2000 use that white as reference white, and the
-  sRGB encoding adapts it (CAT02) to sRGB's D65.
 - **Colour correction** maps white-balanced camera RGB, scaled so that the perfect white reads
-  (1, 1, 1), to XYZ with one 3×3 matrix fitted on the 24 ColorChecker patches.
+  (1, 1, 1), to XYZ with one 3×3 matrix fitted on the 24 ColorChecker patches. The default fit,
+  "Finlayson 1997", is the white-point preserving least squares: the perfect white maps exactly
+  to the illuminant's white, so a white-balanced neutral stays neutral (the unconstrained
+  "Cheung 2004" fit leaves the perfect white under A at a* = −0.35, b* = +0.75 after adaptation).
+- **XYZ → sRGB** is :func:`xyz_to_linear_srgb`, used by the sensor chain and by
+  :func:`xyz_to_srgb_encoded`: a von Kries adaptation with the **Bradford** transform
+  (:data:`CHROMATIC_ADAPTATION_TRANSFORM`, colour-science's
+  :func:`colour.adaptation.matrix_chromatic_adaptation_VonKries`; Lam 1985, as ICC profiles and
+  Adobe's DNG use it) from the source white to sRGB's D65 white (x, y) = (0.3127, 0.3290), then
+  IEC 61966-2-1's XYZ → linear sRGB matrix. Y is preserved.
+
+**The source white** is the XYZ that a white-balanced neutral (camera R = G = B) has after the
+colour correction; :func:`lenssim.pipeline.chain.adaptation_source` picks it per case:
+
+- white balance ``illuminant`` (spectral film, ColorChecker fit): the fit is made under
+  ``white_balance.illuminant``, so a neutral maps to that illuminant's white point;
+- ``gray_world`` and given ``gains``: these also make a neutral read R = G = B, and the matrix is
+  the one fitted under ``white_balance.illuminant`` (default D65), so the same white point;
+- ``none``: nothing is balanced, so nothing is known to be neutral: D65, no adaptation (the raw
+  cast is shown, which is what ``none`` is for);
+- a given ``color_correction.matrix``: assumed to map to XYZ relative to
+  ``white_balance.illuminant`` (default D65: no adaptation);
+- RGB variants: the camera RGB is the renderer's linear sRGB and the white balance already
+  equalises the white in that space, so the white is sRGB's D65: no adaptation.
 """
 
 from __future__ import annotations
 
-import csv
 import os
-from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -31,23 +40,45 @@ from pathlib import Path
 import colour
 import numpy as np
 from colour.characterisation import RGB_CameraSensitivities
-from colour.colorimetry import sds_and_msds_to_msds
-from colour.utilities import suppress_warnings
 from numpy.typing import ArrayLike, NDArray
 
+# Re-exported: these lived here before the split (lenssim/scene/loader.py imports
+# load_sensitivities_csv from this module).
+from lenssim.pipeline.spectra import (  # noqa: F401
+    COLORCHECKER,
+    CSV_COLUMNS,
+    NEUTRAL_PATCHES,
+    OBSERVER,
+    ColorCheckerReference,
+    _readonly,
+    camera_rgb,
+    camera_sensitivities,
+    colorchecker_reference,
+    delta_e2000_from_xyz,
+    illuminant_sd,
+    load_sensitivities_csv,
+    quantum_efficiency_curves,
+    resolve_sensitivities,
+    white_xyz,
+    whitepoint_xy,
+)
 from lenssim.pipeline.white_balance import apply_gains, gains_from_illuminant
 
 __all__ = [
+    "CHROMATIC_ADAPTATION_TRANSFORM",
     "COLORCHECKER",
     "COLOUR_CORRECTION_METHODS",
     "CSV_COLUMNS",
+    "DEFAULT_METHOD",
     "NEUTRAL_PATCHES",
     "OBSERVER",
+    "SRGB_WHITE_XY",
     "ColorCheckerFit",
     "ColorCheckerReference",
     "apply_colour_correction",
     "camera_rgb",
     "camera_sensitivities",
+    "chromatic_adaptation_record",
     "colorchecker_reference",
     "delta_e2000_from_xyz",
     "fit_colorchecker_matrix",
@@ -56,550 +87,108 @@ __all__ = [
     "load_sensitivities_csv",
     "quantum_efficiency_curves",
     "whitepoint_xy",
+    "xyz_to_linear_srgb",
     "xyz_to_srgb_encoded",
 ]
 
-#: The colour-matching functions of all colorimetry here.
-OBSERVER = "CIE 1931 2 Degree Standard Observer"
+#: The chromatic adaptation transform of the one XYZ → sRGB path (colour-science's name).
+CHROMATIC_ADAPTATION_TRANSFORM = "Bradford"
 
-#: The ColorChecker reflectance set of colour-science used for the fit and the ΔE reference.
-COLORCHECKER = "ColorChecker N Ohta"
+#: sRGB's white, CIE 1931 xy (IEC 61966-2-1; colour-science's sRGB colourspace whitepoint).
+SRGB_WHITE_XY: tuple[float, float] = (0.3127, 0.3290)
 
-#: The six neutral patches (white 9.5 to black 2) are the last row of the chart: indices 18–23.
-NEUTRAL_PATCHES = slice(18, 24)
-
-#: Columns of a sensitivity CSV file (a header line, any order).
-CSV_COLUMNS = ("wavelength_nm", "r", "g", "b")
-
-#: 3×3 colour-correction fits, by colour-science method name, with the arguments that make
-#: :func:`colour.matrix_colour_correction` return a 3×3 matrix (linear terms only). At degree 1
-#: the root-polynomial fit of Finlayson 2015 is the same least-squares problem as Cheung 2004's
-#: three-term fit; both names are accepted.
+#: 3×3 colour-correction fits. "Cheung 2004" and "Finlayson 2015" are colour-science's
+#: :func:`colour.matrix_colour_correction` with the arguments that make it return a 3×3 matrix
+#: (linear terms only; at degree 1 the root-polynomial fit is Cheung's three-term least squares).
+#: "Finlayson 1997" is the same least squares constrained to map the perfect white exactly.
 COLOUR_CORRECTION_METHODS: dict[str, dict[str, int]] = {
+    "Finlayson 1997": {},
     "Cheung 2004": {"terms": 3},
     "Finlayson 2015": {"degree": 1},
 }
 
-Spectrum = colour.SpectralDistribution | colour.MultiSpectralDistributions
+#: The fit the sensor chain uses: white-point preserving (see the module notes).
+DEFAULT_METHOD = "Finlayson 1997"
 
 
-# --- spectra -------------------------------------------------------------------------------------
+# --- XYZ → sRGB: the one path ------------------------------------------------------------------
 
 
-def camera_sensitivities(name: str) -> RGB_CameraSensitivities:
-    """A camera's relative RGB spectral sensitivities from colour-science's datasets.
+@lru_cache(maxsize=64)
+def _xyz_to_srgb_matrix(source_white_xy: tuple[float, float]) -> NDArray[np.float64]:
+    cat = colour.adaptation.matrix_chromatic_adaptation_VonKries(
+        colour.xy_to_XYZ(np.asarray(source_white_xy, dtype=np.float64)),
+        colour.xy_to_XYZ(np.asarray(SRGB_WHITE_XY, dtype=np.float64)),
+        transform=CHROMATIC_ADAPTATION_TRANSFORM,
+    )
+    to_rgb = np.asarray(colour.RGB_COLOURSPACES["sRGB"].matrix_XYZ_to_RGB, dtype=np.float64)
+    return _readonly(to_rgb @ cat)
+
+
+def _white_key(source_white_xy: ArrayLike) -> tuple[float, float]:
+    xy = np.asarray(source_white_xy, dtype=np.float64)
+    if xy.shape != (2,) or not np.all(np.isfinite(xy)) or not (0 < xy[1] and 0 < xy[0] < 1):
+        raise ValueError(f"source_white_xy must be a chromaticity (x, y) with y > 0, got {xy}")
+    return (float(xy[0]), float(xy[1]))
+
+
+def xyz_to_linear_srgb(xyz: ArrayLike, source_white_xy: ArrayLike = SRGB_WHITE_XY) -> NDArray[np.float64]:
+    """Linear sRGB from XYZ relative to a source white, adapted to sRGB's D65 white (Bradford).
 
     Parameters
     ----------
-    name : str
-        A key of :data:`colour.MSDS_CAMERA_SENSITIVITIES`, for example ``"Nikon 5100 (NPL)"``.
+    xyz : array_like, shape (…, 3)
+        CIE XYZ (any scale; the perfect white of the scene at Y = 1 for display-referred use).
+    source_white_xy : array_like, shape (2,), optional
+        CIE 1931 xy of the white the XYZ are relative to (see the module notes for which white
+        the chain takes). sRGB's D65 by default: no adaptation.
 
     Returns
     -------
-    colour.characterisation.RGB_CameraSensitivities
-        A copy (the dataset is left untouched), each channel peaking at 1.
+    ndarray, shape (…, 3)
+        Linear sRGB, not clipped.
 
-    Raises
-    ------
-    ValueError
-        For an unknown name; the message lists the known cameras.
+    Notes
+    -----
+    .. math:: \\mathbf{rgb} = M_{\\mathrm{sRGB}}\\, M_A^{-1}\\,
+              \\mathrm{diag}\\!\\left(\\frac{M_A \\mathbf{w}_{D65}}{M_A \\mathbf{w}_s}\\right) M_A\\,
+              \\mathbf{XYZ}
+
+    with :math:`M_A` the Bradford cone-response matrix, :math:`\\mathbf{w}` the whites' XYZ at
+    Y = 1 and :math:`M_{\\mathrm{sRGB}}` IEC 61966-2-1's XYZ → linear sRGB matrix.
 
     References
     ----------
-    .. [1] Darrodi, M. M., Finlayson, G., Goodman, T., & Mackiewicz, M. (2015). Reference data set
-       for camera spectral sensitivity estimation. JOSA A, 32(3), 381–391 (the NPL datasets).
+    .. [1] Lam, K. M. (1985). Metamerism and colour constancy. PhD thesis, University of
+       Bradford (the Bradford transform).
+    .. [2] IEC 61966-2-1:1999, Multimedia systems and equipment — Colour measurement and
+       management — Part 2-1: Default RGB colour space — sRGB.
 
     Examples
     --------
-    >>> camera_sensitivities("Nikon 5100 (NPL)").shape
-    SpectralShape(380.0, 780.0, 5.0)
+    The white of illuminant A, adapted, is sRGB white:
+
+    >>> xyz_to_linear_srgb(white_xyz("A"), whitepoint_xy("A")).round(3)
+    array([1., 1., 1.])
     """
-    known = list(colour.MSDS_CAMERA_SENSITIVITIES)
-    if not isinstance(name, str) or name not in colour.MSDS_CAMERA_SENSITIVITIES:
-        raise ValueError(
-            f"unknown camera sensitivities {name!r}; known cameras: {', '.join(known)} "
-            "(or give a CSV file with columns wavelength_nm, r, g, b)"
-        )
-    return colour.MSDS_CAMERA_SENSITIVITIES[name].copy()
+    m = _xyz_to_srgb_matrix(_white_key(source_white_xy))
+    return np.asarray(xyz, dtype=np.float64) @ m.T
 
 
-def load_sensitivities_csv(path: str | os.PathLike[str]) -> RGB_CameraSensitivities:
-    """Read RGB spectral sensitivities from a CSV file.
-
-    Parameters
-    ----------
-    path : str or path-like
-        A text file with a header line naming the columns ``wavelength_nm, r, g, b`` (any order,
-        case and surrounding spaces ignored) and one row per wavelength: wavelengths in nanometres,
-        strictly increasing (not necessarily evenly spaced), sensitivities non-negative, in any
-        consistent relative unit per unit radiant power.
-
-    Returns
-    -------
-    colour.characterisation.RGB_CameraSensitivities
-        Named after the file's stem; linear interpolation between the samples and zero outside
-        them (a filter passes nothing where it was not measured).
-
-    Raises
-    ------
-    ValueError
-        When the columns are not those four, a row has the wrong number of fields, a value is not
-        a finite number, a sensitivity is negative, a channel is zero everywhere, the wavelengths
-        are not strictly increasing, or there are fewer than two rows. The message names the file
-        and line.
+def chromatic_adaptation_record(source_white_xy: ArrayLike) -> dict:
+    """What :func:`xyz_to_linear_srgb` did, for meta.json: transform and the two whites.
 
     Examples
     --------
-    >>> import tempfile
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = Path(tmp) / "cam.csv"
-    ...     _ = path.write_text("wavelength_nm,r,g,b\\n400,0,0,1\\n550,0,1,0\\n700,1,0,0\\n")
-    ...     sens = load_sensitivities_csv(path)
-    >>> sens.wavelengths
-    array([400., 550., 700.])
+    >>> chromatic_adaptation_record((0.3127, 0.329))["transform"]
+    'Bradford'
     """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except OSError as error:
-        raise ValueError(f"{path}: cannot read the sensitivity file ({error.strerror})") from error
-    # Keep each non-blank row with its line number, for messages that point into the file.
-    numbered = [
-        (line, row)
-        for line, row in enumerate(csv.reader(text.splitlines()), start=1)
-        if any(cell.strip() for cell in row)
-    ]
-    if not numbered:
-        raise ValueError(f"{path}: the file is empty; expected a header {', '.join(CSV_COLUMNS)}")
-    lines = [line for line, _ in numbered]
-    rows = [row for _, row in numbered]
-    header = [cell.strip().lower() for cell in rows[0]]
-    if sorted(header) != sorted(CSV_COLUMNS):
-        raise ValueError(
-            f"{path}:{lines[0]}: the columns must be {', '.join(CSV_COLUMNS)}, got {', '.join(header)}"
-        )
-    order = [header.index(column) for column in CSV_COLUMNS]
-    data = np.empty((len(rows) - 1, 4))
-    for k, (row, line) in enumerate(zip(rows[1:], lines[1:], strict=True)):
-        if len(row) != 4:
-            raise ValueError(f"{path}:{line}: expected 4 values, got {len(row)}")
-        for j, column in zip(order, CSV_COLUMNS, strict=True):
-            cell = row[j].strip()
-            try:
-                value = float(cell)
-            except ValueError:
-                raise ValueError(f"{path}:{line}: {column} {cell!r} is not a number") from None
-            if not np.isfinite(value):
-                raise ValueError(f"{path}:{line}: {column} {cell!r} is not finite")
-            data[k, CSV_COLUMNS.index(column)] = value
-    if data.shape[0] < 2:
-        raise ValueError(f"{path}: at least two wavelengths are needed, got {data.shape[0]}")
-    wavelengths_nm, values = data[:, 0], data[:, 1:]
-    steps = np.diff(wavelengths_nm)
-    if np.any(steps <= 0):
-        k = int(np.argmax(steps <= 0)) + 1
-        raise ValueError(
-            f"{path}:{lines[k + 1]}: wavelength_nm must be strictly increasing, "
-            f"got {wavelengths_nm[k]:g} after {wavelengths_nm[k - 1]:g}"
-        )
-    if np.any(wavelengths_nm <= 0):
-        raise ValueError(f"{path}: wavelength_nm must be positive")
-    if np.any(values < 0):
-        k, c = np.argwhere(values < 0)[0]
-        raise ValueError(
-            f"{path}:{lines[k + 1]}: {CSV_COLUMNS[c + 1]} must be non-negative, got {values[k, c]:g}"
-        )
-    for c, column in enumerate(CSV_COLUMNS[1:]):
-        if not np.any(values[:, c] > 0):
-            raise ValueError(f"{path}: channel {column} is zero at every wavelength")
-    return RGB_CameraSensitivities(
-        values,
-        wavelengths_nm,
-        name=path.stem,
-        interpolator=colour.LinearInterpolator,
-        extrapolator_kwargs={"method": "Constant", "left": 0.0, "right": 0.0},
-    )
-
-
-def _sensitivities(sensitivities: str | os.PathLike[str] | Spectrum) -> RGB_CameraSensitivities:
-    """A camera name, a CSV path or a three-channel MultiSpectralDistributions."""
-    if isinstance(sensitivities, colour.MultiSpectralDistributions):
-        if sensitivities.values.shape[1] != 3:
-            raise ValueError(f"sensitivities must have three channels, got {sensitivities.values.shape[1]}")
-        return sensitivities
-    if isinstance(sensitivities, os.PathLike) or (
-        isinstance(sensitivities, str) and sensitivities.lower().endswith(".csv")
-    ):
-        return load_sensitivities_csv(sensitivities)
-    return camera_sensitivities(sensitivities)
-
-
-def illuminant_sd(illuminant: str | colour.SpectralDistribution) -> colour.SpectralDistribution:
-    """The spectral power distribution of an illuminant, by CIE name or as given.
-
-    Parameters
-    ----------
-    illuminant : str or colour.SpectralDistribution
-        A key of :data:`colour.SDS_ILLUMINANTS` ("D65", "D50", "A", "FL2", …) or a spectrum.
-
-    Returns
-    -------
-    colour.SpectralDistribution
-        A copy of the named illuminant, or the spectrum itself.
-
-    Raises
-    ------
-    ValueError
-        For an unknown name; the message lists the known illuminants.
-
-    Examples
-    --------
-    >>> illuminant_sd("D65").shape
-    SpectralShape(300.0, 780.0, 5.0)
-    """
-    if isinstance(illuminant, colour.SpectralDistribution):
-        return illuminant
-    if isinstance(illuminant, str) and illuminant in colour.SDS_ILLUMINANTS:
-        return colour.SDS_ILLUMINANTS[illuminant].copy()
-    known = ", ".join(name for name in colour.SDS_ILLUMINANTS if not name.startswith("ISO"))
-    raise ValueError(f"unknown illuminant {illuminant!r}; known illuminants: {known}")
-
-
-def _as_msds(
-    spectra: Spectrum | Mapping | Sequence | ArrayLike, wavelengths_nm: ArrayLike | None
-) -> tuple[colour.MultiSpectralDistributions | None, bool]:
-    """Reflectances as one MultiSpectralDistributions, and whether a single one was given.
-
-    ``None`` stands for a scalar, spectrally flat reflectance (defined at every wavelength).
-    """
-    if isinstance(spectra, colour.SpectralDistribution):
-        return sds_and_msds_to_msds([spectra]), True
-    if isinstance(spectra, colour.MultiSpectralDistributions):
-        return spectra, False
-    if isinstance(spectra, Mapping):
-        return sds_and_msds_to_msds(list(spectra.values())), False
-    if (
-        isinstance(spectra, Sequence)
-        and spectra
-        and all(isinstance(s, colour.SpectralDistribution) for s in spectra)
-    ):
-        return sds_and_msds_to_msds(list(spectra)), False
-    values = np.asarray(spectra, dtype=np.float64)
-    if values.ndim == 0:
-        return None, True  # a spectrally flat reflectance: camera_rgb fills it in on its grid
-    if wavelengths_nm is None:
-        raise ValueError("reflectances given as an array need wavelengths_nm")
-    wavelengths_nm = np.asarray(wavelengths_nm, dtype=np.float64)
-    single = values.ndim == 1
-    values = np.atleast_2d(values)
-    if values.ndim != 2 or values.shape[1] != wavelengths_nm.size:
-        raise ValueError(
-            f"reflectances must have shape (N, {wavelengths_nm.size}) to match wavelengths_nm, "
-            f"got {np.shape(spectra)}"
-        )
-    msds = colour.MultiSpectralDistributions(
-        values.T,
-        wavelengths_nm,
-        labels=[f"reflectance {i}" for i in range(values.shape[0])],
-        interpolator=colour.LinearInterpolator,
-    )
-    return msds, single
-
-
-def _common_shape(*spectra: Spectrum, interval_nm: float) -> colour.SpectralShape:
-    """The grid of step ``interval_nm`` over the wavelengths where all spectra are defined."""
-    start = max(float(s.wavelengths[0]) for s in spectra)
-    end = min(float(s.wavelengths[-1]) for s in spectra)
-    if end <= start:
-        raise ValueError(f"the spectra share no wavelength range (overlap {start:g}–{end:g} nm)")
-    steps = np.floor((end - start) / interval_nm + 1e-9)
-    return colour.SpectralShape(start, start + steps * interval_nm, interval_nm)
-
-
-def camera_rgb(
-    reflectances: Spectrum | Mapping | Sequence | ArrayLike,
-    illuminant: str | colour.SpectralDistribution,
-    sensitivities: str | os.PathLike[str] | Spectrum,
-    wavelengths_nm: ArrayLike | None = None,
-) -> NDArray[np.float64]:
-    """Camera RGB of reflecting surfaces under an illuminant: the spectral integral.
-
-    Parameters
-    ----------
-    reflectances : SpectralDistribution, MultiSpectralDistributions, mapping or sequence of them, \
-or array_like
-        Spectral reflectances in [0, 1]. An array is (N, n_λ) or (n_λ,) on ``wavelengths_nm``; a
-        scalar is a spectrally flat reflectance (1.0: the perfect white diffuser).
-    illuminant : str or SpectralDistribution
-        The illuminant's spectral power distribution (see :func:`illuminant_sd`).
-    sensitivities : str, path or MultiSpectralDistributions
-        A camera of :data:`colour.MSDS_CAMERA_SENSITIVITIES`, a CSV file
-        (:func:`load_sensitivities_csv`) or three spectral sensitivities.
-    wavelengths_nm : array_like, optional
-        Wavelengths of an array of reflectances, in nanometres.
-
-    Returns
-    -------
-    ndarray, shape (N, 3) or (3,)
-        Camera R, G, B (relative units; (3,) for a single reflectance).
-
-    Notes
-    -----
-    .. math:: C_c = \\int R(\\lambda)\\, S(\\lambda)\\, s_c(\\lambda)\\, d\\lambda
-
-    evaluated with the trapezoidal rule on a common :class:`colour.SpectralShape`: the camera's
-    sampling interval, over the wavelengths where the sensitivities, the illuminant and the
-    reflectances are all defined (colour-science's ``align`` interpolates each onto it; nothing is
-    extrapolated).
-
-    Examples
-    --------
-    The perfect white under D65, as the Nikon 5100 sees it:
-
-    >>> white = camera_rgb(1.0, "D65", "Nikon 5100 (NPL)")
-    >>> (white / white[1]).round(3)
-    array([0.581, 1.   , 0.853])
-    """
-    sens = _sensitivities(sensitivities)
-    ill = illuminant_sd(illuminant)
-    msds, single = _as_msds(reflectances, wavelengths_nm)
-    interval_nm = float(np.min(np.diff(sens.wavelengths)))
-    defined = (sens, ill) if msds is None else (sens, ill, msds)
-    shape = _common_shape(*defined, interval_nm=interval_nm)
-    wl = shape.wavelengths
-    s = sens.copy().align(shape).values  # (n_λ, 3)
-    e = ill.copy().align(shape).values  # (n_λ,)
-    if msds is None:
-        r = np.full((1, wl.size), float(np.asarray(reflectances)))
-    else:
-        r = msds.copy().align(shape).values.T  # (N, n_λ)
-    rgb = np.trapezoid(r[:, :, None] * (e[:, None] * s)[None], wl, axis=1)
-    return rgb[0] if single else rgb
-
-
-def quantum_efficiency_curves(
-    sensitivities: str | os.PathLike[str] | Spectrum,
-    wavelengths_nm: ArrayLike,
-    peak_quantum_efficiency: float,
-) -> NDArray[np.float64]:
-    """Absolute quantum efficiency per channel from relative (per unit power) sensitivities.
-
-    Parameters
-    ----------
-    sensitivities : str, path or MultiSpectralDistributions
-        Relative spectral sensitivities per unit radiant power, as colour-science's camera
-        datasets are measured.
-    wavelengths_nm : array_like, shape (n_λ,)
-        Wavelengths at which to return η, in nanometres.
-    peak_quantum_efficiency : float
-        The largest quantum efficiency of any channel at any wavelength, in (0, 1] (the scene's
-        ``quantum_efficiency``: the datasets give shapes, not absolute values).
-
-    Returns
-    -------
-    ndarray, shape (n_λ, 3)
-        η_c(λ), electrons per photon, for
-        :func:`lenssim.pipeline.electrons.electrons_from_spectral_irradiance`; zero outside the
-        measured range, linear between the samples.
-
-    Notes
-    -----
-    A response per unit power s(λ) is a response per photon divided by the photon energy hc/λ,
-    so the quantum efficiency is proportional to s(λ)/λ:
-
-    .. math:: \\eta_c(\\lambda) = \\eta_\\mathrm{peak}\\, \\frac{s_c(\\lambda)/\\lambda}
-              {\\max_{c', \\lambda'} s_{c'}(\\lambda')/\\lambda'}
-
-    With it the electron count of a reflectance is proportional to :func:`camera_rgb`, channel by
-    channel, so the ColorChecker fit applies unchanged to the simulated raw data.
-
-    Examples
-    --------
-    >>> wl = np.array([450.0, 530.0, 600.0])
-    >>> bool(quantum_efficiency_curves("Nikon 5100 (NPL)", wl, 0.6).max() <= 0.6)
-    True
-    """
-    if not 0 < peak_quantum_efficiency <= 1:
-        raise ValueError(f"peak_quantum_efficiency must lie in (0, 1], got {peak_quantum_efficiency}")
-    sens = _sensitivities(sensitivities)
-    native_wl = np.asarray(sens.wavelengths, dtype=np.float64)
-    per_photon = np.asarray(sens.values, dtype=np.float64) / native_wl[:, None]
-    scale = peak_quantum_efficiency / per_photon.max()
-    wl = np.asarray(wavelengths_nm, dtype=np.float64)
-    return (
-        np.stack(
-            [np.interp(wl, native_wl, per_photon[:, c], left=0.0, right=0.0) for c in range(3)],
-            axis=-1,
-        )
-        * scale
-    )
-
-
-# --- colorimetry ---------------------------------------------------------------------------------
-
-
-def _cmfs() -> colour.MultiSpectralDistributions:
-    return colour.MSDS_CMFS[OBSERVER]
-
-
-@lru_cache(maxsize=32)
-def _white_xyz_named(name: str) -> tuple[float, float, float]:
-    return tuple(_white_xyz(illuminant_sd(name)))
-
-
-def _white_xyz(ill: colour.SpectralDistribution) -> NDArray[np.float64]:
-    white = colour.sd_ones(ill.shape)
-    with suppress_warnings(colour_runtime_warnings=True):
-        return colour.sd_to_XYZ(white, _cmfs(), ill) / 100.0
-
-
-def whitepoint_xy(illuminant: str | colour.SpectralDistribution = "D65") -> NDArray[np.float64]:
-    """Chromaticity of the perfect white diffuser under an illuminant (CIE 1931 2°).
-
-    Parameters
-    ----------
-    illuminant : str or SpectralDistribution
-        See :func:`illuminant_sd`.
-
-    Returns
-    -------
-    ndarray, shape (2,)
-        CIE xy, computed from the spectrum with :func:`colour.sd_to_XYZ` (so that the reference
-        white of CIELAB is exactly the white of the XYZ values here).
-
-    Examples
-    --------
-    >>> whitepoint_xy("D65").round(4)
-    array([0.3127, 0.329 ])
-    """
-    if isinstance(illuminant, str):
-        xyz = np.array(_white_xyz_named(illuminant))
-    else:
-        xyz = _white_xyz(illuminant_sd(illuminant))
-    return colour.XYZ_to_xy(xyz)
-
-
-@dataclass(frozen=True)
-class ColorCheckerReference:
-    """The 24 ColorChecker patches: names, spectral reflectances and XYZ under an illuminant.
-
-    Attributes
-    ----------
-    names : tuple of str
-        Patch names in chart order (dark skin … black 2); the last six are the neutrals.
-    reflectances : colour.MultiSpectralDistributions
-        Spectral reflectances (24 channels).
-    xyz : ndarray, shape (24, 3)
-        CIE 1931 2° XYZ, perfect white Y = 1 (read-only).
-    illuminant : str
-        The illuminant's name (or its spectrum's name).
-    whitepoint_xy : ndarray, shape (2,)
-        Chromaticity of the perfect white under the illuminant.
-    """
-
-    names: tuple[str, ...]
-    reflectances: colour.MultiSpectralDistributions
-    xyz: NDArray[np.float64]
-    illuminant: str
-    whitepoint_xy: NDArray[np.float64]
-
-
-def _readonly(a: ArrayLike) -> NDArray[np.float64]:
-    a = np.array(a, dtype=np.float64)
-    a.setflags(write=False)
-    return a
-
-
-def colorchecker_reference(
-    illuminant: str | colour.SpectralDistribution = "D65",
-) -> ColorCheckerReference:
-    """Spectral reflectances of the 24 ColorChecker patches and their XYZ under an illuminant.
-
-    Parameters
-    ----------
-    illuminant : str or SpectralDistribution, optional
-        See :func:`illuminant_sd`; D65 by default.
-
-    Returns
-    -------
-    ColorCheckerReference
-        The patches of colour-science's "ColorChecker N Ohta" reflectances and their CIE 1931 2°
-        XYZ, normalised so that the perfect white has Y = 1.
-
-    Notes
-    -----
-    .. math:: X = k \\int R(\\lambda) S(\\lambda) \\bar x(\\lambda)\\, d\\lambda, \\qquad
-              k = 1 / \\int S(\\lambda) \\bar y(\\lambda)\\, d\\lambda
-
-    computed by :func:`colour.msds_to_XYZ` (ASTM E308 weighting), divided by 100. The
-    reflectances are tabulated from 380 nm; ASTM E308 extends them to the observer's 360 nm by
-    repeating the end value, as colour-science does (its "Aligning … spectral data" runtime
-    warning is silenced here).
-
-    References
-    ----------
-    .. [1] Ohta, N. (1997). The basis of color reproduction engineering (ColorChecker spectral
-       reflectances), as packaged in colour-science.
-    .. [2] CIE 015:2018, *Colorimetry*, 4th edition.
-
-    Examples
-    --------
-    >>> ref = colorchecker_reference("D65")
-    >>> ref.names[18], round(float(ref.xyz[18, 1]), 3)
-    ('white 9.5 (.05 D)', 0.887)
-    """
-    ill = illuminant_sd(illuminant)
-    sds = colour.SDS_COLOURCHECKERS[COLORCHECKER]
-    msds = sds_and_msds_to_msds(list(sds.values()))
-    with suppress_warnings(colour_runtime_warnings=True):  # the 360–380 nm extension, below
-        xyz = colour.msds_to_XYZ(msds, _cmfs(), ill) / 100.0
-    name = illuminant if isinstance(illuminant, str) else ill.name
-    return ColorCheckerReference(
-        names=tuple(sds.keys()),
-        reflectances=msds,
-        xyz=_readonly(xyz),
-        illuminant=name,
-        whitepoint_xy=_readonly(whitepoint_xy(illuminant)),
-    )
-
-
-def delta_e2000_from_xyz(
-    xyz_a: ArrayLike, xyz_b: ArrayLike, illuminant: str | colour.SpectralDistribution = "D65"
-) -> NDArray[np.float64]:
-    """CIE ΔE2000 between two sets of XYZ colours.
-
-    Parameters
-    ----------
-    xyz_a, xyz_b : array_like, shape (…, 3)
-        CIE XYZ, perfect white Y = 1.
-    illuminant : str or SpectralDistribution, optional
-        The reference white of CIELAB: the perfect diffuser under this illuminant.
-
-    Returns
-    -------
-    ndarray, shape (…,)
-        ΔE2000 (k_L = k_C = k_H = 1).
-
-    Notes
-    -----
-    Both colours go to CIELAB with :func:`colour.XYZ_to_Lab` relative to
-    :func:`whitepoint_xy`, then :func:`colour.delta_E` with method "CIE 2000".
-
-    References
-    ----------
-    .. [1] Sharma, G., Wu, W., & Dalal, E. N. (2005). The CIEDE2000 color-difference formula:
-       Implementation notes, supplementary test data, and mathematical observations. Color
-       Research & Application, 30(1), 21–30.
-
-    Examples
-    --------
-    >>> float(delta_e2000_from_xyz([0.2, 0.2, 0.2], [0.2, 0.2, 0.2]))
-    0.0
-    """
-    wp = whitepoint_xy(illuminant)
-    lab_a = colour.XYZ_to_Lab(np.asarray(xyz_a, dtype=np.float64), wp)
-    lab_b = colour.XYZ_to_Lab(np.asarray(xyz_b, dtype=np.float64), wp)
-    return np.asarray(colour.delta_E(lab_a, lab_b, method="CIE 2000"), dtype=np.float64)
+    x, y = _white_key(source_white_xy)
+    return {
+        "transform": CHROMATIC_ADAPTATION_TRANSFORM,
+        "from_white_xy": [round(x, 6), round(y, 6)],
+        "to_white_xy": list(SRGB_WHITE_XY),
+    }
 
 
 def xyz_to_srgb_encoded(
@@ -607,14 +196,15 @@ def xyz_to_srgb_encoded(
     illuminant: str | colour.SpectralDistribution = "D65",
     clip: bool = False,
 ) -> NDArray[np.float64]:
-    """Display-encoded sRGB from XYZ (IEC 61966-2-1).
+    """Display-encoded sRGB from XYZ (IEC 61966-2-1), through :func:`xyz_to_linear_srgb`.
 
     Parameters
     ----------
     xyz : array_like, shape (…, 3)
         CIE XYZ with the scene's white at Y = 1.
     illuminant : str or SpectralDistribution, optional
-        The scene illuminant: its white is adapted to sRGB's D65 white with CAT02.
+        The scene illuminant: its white (:func:`whitepoint_xy`) is adapted to sRGB's D65 white
+        with the Bradford transform.
     clip : bool, optional
         Clip the encoded values to [0, 1] (for an 8-bit PNG). Off by default: out-of-gamut and
         over-exposed values are returned as they are.
@@ -623,31 +213,37 @@ def xyz_to_srgb_encoded(
     -------
     ndarray, shape (…, 3)
         sRGB R'G'B' with the sRGB transfer function (piecewise: 12.92·x below 0.0031308,
-        1.055·x^(1/2.4) − 0.055 above), as :func:`colour.XYZ_to_sRGB` computes it.
+        1.055·x^(1/2.4) − 0.055 above), colour-science's ``cctf_encoding(…, "sRGB")``.
 
     Examples
     --------
     The perfect white is sRGB white:
 
-    >>> xyz_white = colour.xy_to_XYZ(whitepoint_xy("D65"))
-    >>> xyz_to_srgb_encoded(xyz_white).round(3)
+    >>> xyz_to_srgb_encoded(white_xyz("D65")).round(3)
     array([1., 1., 1.])
     """
-    srgb = colour.XYZ_to_sRGB(
-        np.asarray(xyz, dtype=np.float64),
-        illuminant=whitepoint_xy(illuminant),
-        chromatic_adaptation_transform="CAT02",
-        apply_cctf_encoding=True,
-    )
-    srgb = np.asarray(srgb, dtype=np.float64)
+    linear = xyz_to_linear_srgb(xyz, whitepoint_xy(illuminant))
+    srgb = np.asarray(colour.cctf_encoding(linear, function="sRGB"), dtype=np.float64)
     return np.clip(srgb, 0.0, 1.0) if clip else srgb
 
 
 # --- colour correction ---------------------------------------------------------------------------
 
 
+def _check_method(method: str) -> None:
+    """The one check of a colour-correction method name."""
+    if method not in COLOUR_CORRECTION_METHODS:
+        raise ValueError(
+            f"unknown colour-correction method {method!r}; known methods: "
+            f"{', '.join(COLOUR_CORRECTION_METHODS)}"
+        )
+
+
 def fit_colour_correction_matrix(
-    camera_rgb_24: ArrayLike, xyz_24: ArrayLike, method: str = "Cheung 2004"
+    camera_rgb_24: ArrayLike,
+    xyz_24: ArrayLike,
+    method: str = "Cheung 2004",
+    white_target_xyz: ArrayLike | None = None,
 ) -> NDArray[np.float64]:
     """Least-squares 3×3 matrix from camera RGB to XYZ over a set of training colours.
 
@@ -658,7 +254,12 @@ def fit_colour_correction_matrix(
     xyz_24 : array_like, shape (N, 3)
         Their reference XYZ.
     method : str, optional
-        A key of :data:`COLOUR_CORRECTION_METHODS`: "Cheung 2004" (three linear terms) by default.
+        A key of :data:`COLOUR_CORRECTION_METHODS`: "Cheung 2004" (three linear terms,
+        unconstrained) by default, or "Finlayson 1997" (white-point preserving, which
+        :func:`fit_colorchecker_matrix` uses by default).
+    white_target_xyz : array_like, shape (3,), optional
+        For "Finlayson 1997": the XYZ that the camera white (1, 1, 1) must map to exactly
+        (required by that method, ignored by the others).
 
     Returns
     -------
@@ -672,7 +273,13 @@ def fit_colour_correction_matrix(
     .. math:: M = \\arg\\min_M \\sum_i \\lVert M\\, \\mathbf{c}_i - \\mathbf{x}_i \\rVert^2
 
     in XYZ (not in CIELAB): the fit is linear and unique, and a diagonal white balance applied
-    before it does not change the fitted colours (M absorbs it).
+    before it does not change the fitted colours (M absorbs it). "Finlayson 1997" adds the
+    constraint :math:`M\\,\\mathbf{1} = \\mathbf{x}_w`; with :math:`C` the N×3 camera RGB and
+    :math:`M_0` the unconstrained solution, each row :math:`\\mathbf{m}_k` of M is, by a Lagrange
+    multiplier,
+
+    .. math:: \\mathbf{m}_k = \\mathbf{m}_{0,k} - \\frac{\\mathbf{m}_{0,k}\\cdot\\mathbf{1} - x_{w,k}}
+              {\\mathbf{1}^T (C^T C)^{-1} \\mathbf{1}}\\,(C^T C)^{-1}\\mathbf{1}.
 
     References
     ----------
@@ -681,30 +288,41 @@ def fit_colour_correction_matrix(
        transforms. Coloration Technology, 120(1), 19–25.
     .. [2] Finlayson, G. D., Mackiewicz, M., & Hurlbert, A. (2015). Color correction using
        root-polynomial regression. IEEE Transactions on Image Processing, 24(5), 1460–1470.
+    .. [3] Finlayson, G. D., & Drew, M. S. (1997). White-point preserving color correction.
+       Proc. IS&T/SID 5th Color Imaging Conference, 258–261.
 
     Examples
     --------
     >>> rgb = np.eye(3)
-    >>> fit_colour_correction_matrix(rgb, 2 * rgb).round(6)
+    >>> fit_colour_correction_matrix(rgb, 2 * rgb, method="Cheung 2004").round(6)
     array([[2., 0., 0.],
            [0., 2., 0.],
            [0., 0., 2.]])
     """
-    if method not in COLOUR_CORRECTION_METHODS:
-        raise ValueError(
-            f"unknown colour-correction method {method!r}; known methods: "
-            f"{', '.join(COLOUR_CORRECTION_METHODS)}"
-        )
+    _check_method(method)
     rgb = np.asarray(camera_rgb_24, dtype=np.float64)
     xyz = np.asarray(xyz_24, dtype=np.float64)
     if rgb.ndim != 2 or rgb.shape[1] != 3 or rgb.shape != xyz.shape or rgb.shape[0] < 3:
         raise ValueError(
             f"camera_rgb_24 and xyz_24 must both be (N, 3) with N >= 3, got {rgb.shape} and {xyz.shape}"
         )
-    return np.asarray(
-        colour.matrix_colour_correction(rgb, xyz, method=method, **COLOUR_CORRECTION_METHODS[method]),
-        dtype=np.float64,
-    )
+    if method != "Finlayson 1997":
+        return np.asarray(
+            colour.matrix_colour_correction(rgb, xyz, method=method, **COLOUR_CORRECTION_METHODS[method]),
+            dtype=np.float64,
+        )
+    if white_target_xyz is None:
+        raise ValueError(
+            'method "Finlayson 1997" needs white_target_xyz, the XYZ of the camera white (1, 1, 1)'
+        )
+    target = np.asarray(white_target_xyz, dtype=np.float64)
+    if target.shape != (3,) or not np.all(np.isfinite(target)):
+        raise ValueError(f"white_target_xyz must be three finite numbers, got {target}")
+    unconstrained = np.linalg.lstsq(rgb, xyz, rcond=None)[0].T  # rows map rgb to X, Y, Z
+    ones = np.ones(3)
+    direction = np.linalg.solve(rgb.T @ rgb, ones)
+    excess = unconstrained @ ones - target
+    return unconstrained - np.outer(excess, direction) / (ones @ direction)
 
 
 def apply_colour_correction(rgb: ArrayLike, matrix: ArrayLike) -> NDArray[np.float64]:
@@ -813,7 +431,10 @@ def _fit(
     gains = gains_from_illuminant(white_rgb)
     # After the gains the white reads (W_G, W_G, W_G); dividing by W_G puts it at (1, 1, 1).
     balanced = apply_gains(patches_rgb, gains) / white_rgb[1]
-    matrix = fit_colour_correction_matrix(balanced, ref.xyz, method=method)
+    # The perfect white's reference XYZ, on the same (ASTM E308) footing as the patches'.
+    matrix = fit_colour_correction_matrix(
+        balanced, ref.xyz, method=method, white_target_xyz=white_xyz(illuminant)
+    )
     fitted = apply_colour_correction(balanced, matrix)
     return ColorCheckerFit(
         sensitivities=sens_name,
@@ -839,7 +460,7 @@ def _fit_cached(key: tuple, illuminant: str, method: str) -> ColorCheckerFit:
 def fit_colorchecker_matrix(
     sensitivities: str | os.PathLike[str] | colour.MultiSpectralDistributions,
     illuminant: str | colour.SpectralDistribution = "D65",
-    method: str = "Cheung 2004",
+    method: str = DEFAULT_METHOD,
 ) -> ColorCheckerFit:
     """Fit the camera-RGB → XYZ matrix on the 24 ColorChecker patches for a camera and illuminant.
 
@@ -867,22 +488,20 @@ def fit_colorchecker_matrix(
        scaled so that white is (1, 1, 1); 3. 3×3 least squares to the patches' XYZ
        (:func:`fit_colour_correction_matrix`); 4. ΔE2000 of the fitted colours.
 
-    For "Nikon 5100 (NPL)" under D65 with Cheung 2004, on the camera's 5 nm samples, this gives
-    ΔE2000 mean 0.988, max 2.767 (patch 18, cyan), neutral patches mean 0.611 and max 0.755.
+    For "Nikon 5100 (NPL)" under D65, on the camera's 5 nm samples, the default white-point
+    preserving fit (Finlayson 1997) gives ΔE2000 mean 0.885, max 3.318 (patch 17, cyan), neutral
+    patches mean 0.187 and max 0.633; the unconstrained Cheung 2004 fit mean 0.988, max 2.767,
+    neutral mean 0.611 and max 0.755 (it trades the neutrals for the saturated colours).
 
     Examples
     --------
     >>> fit = fit_colorchecker_matrix("Nikon 5100 (NPL)", "D65")
     >>> round(fit.delta_e_mean, 2), round(fit.delta_e_max, 2)
-    (0.99, 2.77)
+    (0.88, 3.32)
     """
-    if method not in COLOUR_CORRECTION_METHODS:
-        raise ValueError(
-            f"unknown colour-correction method {method!r}; known methods: "
-            f"{', '.join(COLOUR_CORRECTION_METHODS)}"
-        )
+    _check_method(method)  # before anything is computed or cached
     if isinstance(sensitivities, colour.MultiSpectralDistributions) or not isinstance(illuminant, str):
-        sens = _sensitivities(sensitivities)
+        sens = resolve_sensitivities(sensitivities)
         return _fit(sens, sens.name, illuminant, method)
     illuminant_sd(illuminant)  # a clear error for an unknown name before anything is cached
     if isinstance(sensitivities, os.PathLike) or str(sensitivities).lower().endswith(".csv"):

@@ -27,12 +27,18 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "POISSON_CAP_SIGMAS",
     "QUANTISATION_VARIANCE_DN2",
     "SensorNoise",
     "expected_dn",
     "expose",
+    "expose_counted",
+    "poisson_cap_e",
     "snr_emva1288",
 ]
+
+#: Shot and dark means are capped at :func:`poisson_cap_e`, k = 12 "sigmas" above the full well.
+POISSON_CAP_SIGMAS = 12.0
 
 #: Variance of the rounding error of an ideal ADC, in DN²: a uniform error on [−½, ½).
 QUANTISATION_VARIANCE_DN2 = 1.0 / 12.0
@@ -188,6 +194,83 @@ def expected_dn(mean_electrons: ArrayLike, exposure_s: float, params: SensorNois
     return np.clip(dn, 0.0, params.max_dn)
 
 
+def poisson_cap_e(full_well_e: float, k: float = POISSON_CAP_SIGMAS) -> float:
+    """The largest Poisson mean drawn: N_fw + k·√N_fw + k² electrons.
+
+    Notes
+    -----
+    numpy's Poisson sampler refuses means above about 1e19, which a finite but extreme exposure
+    (``exposure_s: 1e12`` on a bright scene) reaches. Above the full well the collected charge is
+    min(n, N_fw), so a mean μ can be replaced by any c ≤ μ for which n ~ Poisson(c) falls below
+    N_fw with negligible probability. With c = N_fw + k√N_fw + k², c − N_fw ≥ k√c, and the
+    Chernoff bound of the Poisson lower tail, P(n ≤ c − t) ≤ exp(−t²/(2c)), gives
+    P(n < N_fw) ≤ exp(−k²/2) = 5e-32 for k = 12: such a pixel reads exactly the full well, as it
+    would with the true mean, in any frame ever drawn. The mean is capped, not the draw replaced
+    by a Gaussian, so a pixel below saturation keeps its exact Poisson statistics.
+
+    Examples
+    --------
+    >>> poisson_cap_e(10000.0)
+    11344.0
+    """
+    return float(full_well_e + k * np.sqrt(full_well_e) + k * k)
+
+
+def expose_counted(
+    mean_electrons: ArrayLike,
+    exposure_s: float,
+    params: SensorNoise,
+    rng: np.random.Generator,
+    noise: bool = True,
+) -> tuple[NDArray[np.float64], dict[str, int | float]]:
+    """:func:`expose`, and how many pixels were clipped at the full well and at the ADC maximum.
+
+    Returns
+    -------
+    dn : ndarray of float64
+        As :func:`expose` (the same draws from ``rng``).
+    saturation : dict
+        ``full_well_px``: pixels whose collected charge reached the full well;
+        ``adc_max_px``: pixels at the ADC's largest code 2**adc_bits − 1; and both as fractions
+        of all pixels (``full_well_fraction``, ``adc_max_fraction``).
+
+    Examples
+    --------
+    >>> dn, sat = expose_counted([10.0, 1e9], 0.0, SensorNoise(), np.random.default_rng(0))
+    >>> sat["full_well_px"], sat["adc_max_px"], sat["full_well_fraction"]
+    (1, 1, 0.5)
+    """
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(
+            f"rng must be a numpy.random.Generator (np.random.default_rng(seed)), got {type(rng)}"
+        )
+    params.validate()
+    mu = _mean_electrons(mean_electrons)
+    dark_e = _dark_electrons(exposure_s, params)
+    if not noise:
+        dn = expected_dn(mu, exposure_s, params)
+        at_full_well = mu + dark_e >= params.full_well_e
+    else:
+        cap = poisson_cap_e(params.full_well_e)  # see poisson_cap_e: the output is unchanged
+        shot_e = rng.poisson(np.minimum(mu, cap))
+        dark_draw_e = rng.poisson(np.minimum(dark_e, cap), size=mu.shape)
+        read_e = rng.normal(0.0, params.read_noise_e, size=mu.shape)
+        charge_e = shot_e + dark_draw_e
+        at_full_well = charge_e >= params.full_well_e
+        collected_e = np.minimum(charge_e, params.full_well_e)
+        analog_dn = params.gain_dn_per_e * (collected_e + read_e) + params.black_level_dn
+        dn = np.clip(np.round(analog_dn), 0.0, params.max_dn)
+    total = max(int(np.size(dn)), 1)
+    full_well_px = int(np.count_nonzero(at_full_well))
+    adc_max_px = int(np.count_nonzero(dn >= params.max_dn))
+    return dn, {
+        "full_well_px": full_well_px,
+        "adc_max_px": adc_max_px,
+        "full_well_fraction": full_well_px / total,
+        "adc_max_fraction": adc_max_px / total,
+    }
+
+
 def expose(
     mean_electrons: ArrayLike,
     exposure_s: float,
@@ -233,7 +316,9 @@ def expose(
     pixel representable. Clipping after the read noise would truncate half of a dark pixel's
     distribution at zero and bias both the dark level and the measured read noise. Below
     saturation, mean and variance are μ_y = K(μ_e + μ_d) + y₀ and
-    σ_y² = K²(σ_r² + μ_d + μ_e) + 1/12 DN².
+    σ_y² = K²(σ_r² + μ_d + μ_e) + 1/12 DN². Means far above the full well are capped before the
+    Poisson draw (:func:`poisson_cap_e`), which leaves every output unchanged and lets any finite
+    exposure through.
 
     References
     ----------
@@ -247,22 +332,7 @@ def expose(
     >>> bool(np.all(dn == np.round(dn))), round(float(dn.mean()))
     (True, 314)
     """
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(
-            f"rng must be a numpy.random.Generator (np.random.default_rng(seed)), got {type(rng)}"
-        )
-    params.validate()
-    mu = _mean_electrons(mean_electrons)
-    dark_e = _dark_electrons(exposure_s, params)
-    if not noise:
-        return expected_dn(mu, exposure_s, params)
-
-    shot_e = rng.poisson(mu)
-    dark_draw_e = rng.poisson(dark_e, size=mu.shape)
-    read_e = rng.normal(0.0, params.read_noise_e, size=mu.shape)
-    collected_e = np.minimum(shot_e + dark_draw_e, params.full_well_e)
-    analog_dn = params.gain_dn_per_e * (collected_e + read_e) + params.black_level_dn
-    return np.clip(np.round(analog_dn), 0.0, params.max_dn)
+    return expose_counted(mean_electrons, exposure_s, params, rng, noise)[0]
 
 
 def snr_emva1288(

@@ -12,10 +12,15 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "NoLightError",
     "apply_gains",
     "gains_from_illuminant",
     "gains_gray_world",
 ]
+
+
+class NoLightError(ValueError):
+    """Grey world was asked for gains of an image with no light in some channel."""
 
 
 def _gains_from_neutral(rgb_of_neutral: NDArray[np.float64], what: str) -> NDArray[np.float64]:
@@ -69,6 +74,12 @@ def gains_gray_world(rgb: ArrayLike) -> NDArray[np.float64]:
     ndarray, shape (3,)
         Gains (mean G / mean R, 1, mean G / mean B).
 
+    Raises
+    ------
+    NoLightError
+        (a ValueError) when a channel's mean is zero or negative: a black image has no
+        illuminant to estimate.
+
     Notes
     -----
     The scene's average reflectance is assumed achromatic, so the image's channel means are
@@ -96,7 +107,11 @@ def gains_gray_world(rgb: ArrayLike) -> NDArray[np.float64]:
     pixels = pixels[np.all(np.isfinite(pixels), axis=1)]
     if pixels.size == 0:
         raise ValueError("rgb has no finite pixels")
-    return _gains_from_neutral(pixels.mean(axis=0), "the mean of rgb")
+    means = pixels.mean(axis=0)
+    if np.any(means <= 0):
+        dark = ", ".join("RGB"[c] for c in np.flatnonzero(means <= 0))
+        raise NoLightError(f"the image is black (mean {dark} ≤ 0); gray_world needs light in every channel")
+    return _gains_from_neutral(means, "the mean of rgb")
 
 
 def apply_gains(rgb: ArrayLike, gains: ArrayLike) -> NDArray[np.float64]:

@@ -106,7 +106,8 @@ def test_photon_transfer_of_rendered_flat_fields(render_scene):
     ≈ 0.3 % on the fitted K over the linear points; the read-noise estimate is biased −1.6 %
     at σ = 0.5 DN by the 1/12 DN² quantisation correction (see photon_transfer's Notes)."""
     n = 128
-    res = render_scene(flat_scene(1.0, cfa="none", n=n, exposure_s=1.0, spp=4))
+    with pytest.warns(UserWarning, match=r"100\.0 % of pixels clipped at full well"):
+        res = render_scene(flat_scene(1.0, cfa="none", n=n, exposure_s=1.0, spp=4))
     camera = res.sensor  # expected electrons for a 1 s exposure
     rate_e_per_s = camera.electrons[..., 1]  # green channel everywhere (cfa none, take green)
     from lenssim.scene.loader import scene_from_data

@@ -16,6 +16,7 @@ from lenssim.pipeline.colour_correction import (
     apply_colour_correction,
     camera_rgb,
     camera_sensitivities,
+    chromatic_adaptation_record,
     colorchecker_reference,
     delta_e2000_from_xyz,
     fit_colorchecker_matrix,
@@ -24,26 +25,36 @@ from lenssim.pipeline.colour_correction import (
     load_sensitivities_csv,
     quantum_efficiency_curves,
     whitepoint_xy,
+    xyz_to_linear_srgb,
     xyz_to_srgb_encoded,
 )
 from lenssim.pipeline.electrons import electrons_from_spectral_irradiance
+from lenssim.pipeline.spectra import white_xyz
 
 NIKON = "Nikon 5100 (NPL)"
-#: Measured for Nikon 5100 (NPL), D65, Cheung 2004, white balance from the perfect white.
-NIKON_D65_DELTA_E = {"mean": 0.988, "max": 2.767, "neutral_mean": 0.612, "neutral_max": 0.755}
+#: Measured for Nikon 5100 (NPL), D65, white balance from the perfect white, per fit method.
+NIKON_D65_DELTA_E = {
+    "Finlayson 1997": {"mean": 0.885, "max": 3.318, "neutral_mean": 0.187, "neutral_max": 0.633},
+    "Cheung 2004": {"mean": 0.988, "max": 2.767, "neutral_mean": 0.612, "neutral_max": 0.755},
+}
 #: Release-to-release drift of colour-science's tables and interpolators (not statistical).
 DELTA_E_ABS_TOL = 0.01
 
 
-def test_nikon_d65_colorchecker_fit_reaches_the_measured_delta_e():
-    fit = fit_colorchecker_matrix(NIKON, "D65")
+@pytest.mark.parametrize("method", list(NIKON_D65_DELTA_E))
+def test_nikon_d65_colorchecker_fit_reaches_the_measured_delta_e(method):
+    fit = fit_colorchecker_matrix(NIKON, "D65", method=method)
+    print(
+        f"\n{method}: mean {fit.delta_e_mean:.3f}, max {fit.delta_e_max:.3f}, "
+        f"neutral max {fit.delta_e_neutral_max:.3f}"
+    )
     measured = {
         "mean": fit.delta_e_mean,
         "max": fit.delta_e_max,
         "neutral_mean": fit.delta_e_neutral_mean,
         "neutral_max": fit.delta_e_neutral_max,
     }
-    assert measured == pytest.approx(NIKON_D65_DELTA_E, abs=DELTA_E_ABS_TOL)
+    assert measured == pytest.approx(NIKON_D65_DELTA_E[method], abs=DELTA_E_ABS_TOL)
     # The issue's thresholds for the full chain hold with room to spare without rendering.
     assert fit.delta_e_mean <= 2.0 and fit.delta_e_max <= 5.0 and fit.delta_e_neutral_max <= 1.0
     assert colorchecker_reference().names[int(np.argmax(fit.delta_e2000))] == "cyan"
@@ -68,7 +79,7 @@ def test_white_balance_makes_the_neutral_patches_neutral_before_the_matrix():
 
 def test_white_balance_does_not_change_a_free_3x3_fit():
     # M absorbs any diagonal scaling: fitting raw camera RGB gives the same fitted XYZ.
-    fit = fit_colorchecker_matrix(NIKON, "D65")
+    fit = fit_colorchecker_matrix(NIKON, "D65", method="Cheung 2004")
     raw = fit.camera_rgb / fit.gains
     m_raw = fit_colour_correction_matrix(raw, fit.xyz_reference)
     np.testing.assert_allclose(apply_colour_correction(raw, m_raw), fit.xyz_fitted, atol=1e-12)
@@ -156,8 +167,43 @@ def test_unknown_camera_lists_the_known_ones():
 def test_unknown_illuminant_and_method_are_rejected():
     with pytest.raises(ValueError, match="known illuminants: A, B, C, D50"):
         fit_colorchecker_matrix(NIKON, "D66")
-    with pytest.raises(ValueError, match="Cheung 2004, Finlayson 2015"):
+    with pytest.raises(ValueError, match="Finlayson 1997, Cheung 2004, Finlayson 2015"):
         fit_colorchecker_matrix(NIKON, "D65", method="Vandermonde")
+    with pytest.raises(ValueError, match="Finlayson 1997, Cheung 2004"):
+        fit_colour_correction_matrix(np.eye(3), np.eye(3), method="Vandermonde")
+
+
+@pytest.mark.parametrize("illuminant", ["A", "D50", "FL2", "D65"])
+def test_the_default_fit_maps_the_perfect_white_exactly_to_the_illuminant_white(illuminant):
+    """Finlayson & Drew 1997: M·(1, 1, 1) = the perfect white's XYZ, to rounding (1e-12)."""
+    fit = fit_colorchecker_matrix(NIKON, illuminant)
+    assert fit.method == "Finlayson 1997"
+    np.testing.assert_allclose(fit.matrix @ np.ones(3), white_xyz(illuminant), atol=1e-12)
+    # The constraint costs little: the mean over the 24 patches stays within 0.1 of Cheung's.
+    free = fit_colorchecker_matrix(NIKON, illuminant, method="Cheung 2004")
+    assert fit.delta_e_mean <= free.delta_e_mean + 0.1, (fit.delta_e_mean, free.delta_e_mean)
+    with pytest.raises(ValueError, match="white_target_xyz"):
+        fit_colour_correction_matrix(fit.camera_rgb, fit.xyz_reference, method="Finlayson 1997")
+
+
+@pytest.mark.parametrize("illuminant", ["A", "D50", "FL2"])
+def test_bradford_adapts_each_illuminant_white_to_srgb_white(illuminant):
+    """The one XYZ → sRGB path: the illuminant's white → (1, 1, 1) (sRGB's rounded IEC matrix
+    leaves 2e-4); without adaptation the white under A is orange (1.85, 0.83, 0.23)."""
+    rgb = xyz_to_linear_srgb(white_xyz(illuminant), whitepoint_xy(illuminant))
+    np.testing.assert_allclose(rgb, 1.0, atol=2e-4)
+    record = chromatic_adaptation_record(whitepoint_xy(illuminant))
+    assert record["transform"] == "Bradford" and record["to_white_xy"] == [0.3127, 0.329]
+    # The matrix is colour-science's Bradford von Kries transform, composed with sRGB's.
+    expected = colour.XYZ_to_RGB(
+        white_xyz(illuminant) * 0.5,
+        "sRGB",
+        illuminant=whitepoint_xy(illuminant),
+        chromatic_adaptation_transform="Bradford",
+    )
+    np.testing.assert_allclose(
+        xyz_to_linear_srgb(white_xyz(illuminant) * 0.5, whitepoint_xy(illuminant)), expected, atol=1e-9
+    )
 
 
 def test_delta_e2000_matches_sharma_2005_test_data():

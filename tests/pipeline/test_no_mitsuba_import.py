@@ -11,7 +11,9 @@ MODULES = (
     "lenssim.pipeline.noise",
     "lenssim.pipeline.demosaic",
     "lenssim.pipeline.white_balance",
+    "lenssim.pipeline.spectra",
     "lenssim.pipeline.colour_correction",
+    "lenssim.pipeline.chain",
     "lenssim.validation.photon_transfer",
 )
 
