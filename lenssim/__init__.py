@@ -1,7 +1,27 @@
 """lenssim: physically based image formation through real camera models, measured against optics.
 
-The public API (``load_scene``, ``render``, ``write_outputs``, ``scene_info``) is imported lazily so
-that ``lenssim.optics`` and ``lenssim.io`` stay importable without Mitsuba.
+Public API
+----------
+load_scene(path, overrides=())
+    Read and validate a YAML scene file; ``overrides`` are ``key.path=value`` strings (or one).
+scene_from_data(data, overrides=())
+    The same from a mapping laid out as a scene file.
+render(scene, overrides=(), variant=None, sensor=None)
+    Render a scene (a loaded scene, a path or a mapping) to a ``RenderResult``; ``result.image``
+    is an H×W×3 float32 numpy array.
+scene_info(scene, overrides=())
+    Derived camera quantities without rendering (what ``lenssim info`` prints).
+write_outputs(result, loaded, out_dir=None)
+    Write ``image.exr``, ``image.png`` and ``meta.json`` atomically into a folder.
+versions()
+    Versions of lenssim and of everything that shapes its numbers.
+SceneError
+    A scene problem, reported as ``file:line: key: message``.
+OutputError
+    An output folder that must not be replaced or could not be written (one line).
+
+These names are imported lazily, so that ``import lenssim`` is cheap and ``lenssim.optics`` and
+``lenssim.io`` stay importable without Mitsuba; ``dir(lenssim)`` and ``help(lenssim)`` list them.
 """
 
 import warnings as _warnings
@@ -12,19 +32,31 @@ __version__ = "0.1.0"
 # none of that API, so the warning would only confuse users of `lenssim render`.
 _warnings.filterwarnings("ignore", message='"Matplotlib" related API features are not available')
 
-_API = {"load_scene", "scene_from_data", "render", "write_outputs", "scene_info", "versions"}
+#: Public name -> the module that defines it (imported on first access).
+_LAZY = {
+    "load_scene": "lenssim.api",
+    "scene_from_data": "lenssim.api",
+    "render": "lenssim.api",
+    "scene_info": "lenssim.api",
+    "write_outputs": "lenssim.api",
+    "versions": "lenssim.api",
+    "SceneError": "lenssim.scene.loader",
+    "OutputError": "lenssim.io.outputs",
+}
+
+__all__ = sorted(_LAZY) + ["__version__"]
 
 
 def __getattr__(name):
-    if name in _API:
-        from lenssim import api
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'lenssim' has no attribute {name!r}")
+    import importlib
 
-        return getattr(api, name)
-    if name == "SceneError":
-        from lenssim.scene.loader import SceneError
-
-        return SceneError
-    raise AttributeError(f"module 'lenssim' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # later lookups skip __getattr__
+    return value
 
 
-__all__ = sorted(_API | {"SceneError"})
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))

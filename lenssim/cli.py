@@ -5,10 +5,16 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
+import signal
 import sys
+import threading
 import warnings
+from pathlib import Path
 
 EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130  # 128 + SIGINT
+EXIT_TERMINATED = 143  # 128 + SIGTERM
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -95,8 +101,83 @@ def _print_info(info: dict) -> None:
             )
 
 
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, handled like Ctrl-C (exit 143 instead of 130)."""
+
+
+def _raise_terminated(signum, frame):
+    raise _Terminated
+
+
+def _stop_message(exc: KeyboardInterrupt, out: Path | None, installed: bool) -> tuple[str, int]:
+    what, code = (
+        ("terminated", EXIT_TERMINATED) if isinstance(exc, _Terminated) else ("interrupted", EXIT_INTERRUPTED)
+    )
+    if out is None:
+        return f"lenssim: {what}", code
+    if installed:
+        return f"lenssim: {what}; the new outputs were installed in {out}", code
+    return f"lenssim: {what}; {out} unchanged", code
+
+
+def _render_in_thread(api, loaded, variant):
+    """Run the render in a worker thread and wait in short joins.
+
+    Mitsuba renders a whole pass in one C++ call that releases the GIL, so the main thread keeps
+    running and receives SIGINT/SIGTERM within a fraction of a second instead of at the end of
+    the render. The worker cannot be stopped; the caller exits the process instead (nothing has
+    been written while rendering).
+    """
+    box: dict = {}
+
+    def work():
+        try:
+            box["result"] = api.render(loaded, variant=variant)
+        except BaseException as exc:  # handed to the main thread
+            box["error"] = exc
+
+    worker = threading.Thread(target=work, name="lenssim-render", daemon=True)
+    worker.start()
+    from lenssim.io.atomic import _test_pause
+
+    _test_pause("render")
+    while worker.is_alive():
+        worker.join(0.05)
+    if "error" in box:
+        raise box["error"]
+    return box["result"]
+
+
+def _saturation_line(result) -> str | None:
+    sensor = getattr(result, "sensor", None)
+    info = getattr(sensor, "info", None) or {}
+    sat = info.get("saturation") if isinstance(info, dict) else None
+    if not sat:
+        return None
+    return (
+        f"saturation: {sat['full_well_px']} px at full well ({100 * sat['full_well_fraction']:.3g} %), "
+        f"{sat['adc_max_px']} px at the ADC maximum ({100 * sat['adc_max_fraction']:.3g} %)"
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit status (0 ok, 2 bad input, 130/143 interrupted).
+
+    A render interrupted by SIGINT or SIGTERM while rendering exits the process at once
+    (:func:`os._exit`, since the render thread cannot be stopped and nothing has been written).
+    """
     args = _parser().parse_args(argv)
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        return _main(args)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _main(args) -> int:
     from lenssim.scene.loader import SceneError, load_scene
 
     try:
@@ -106,13 +187,6 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
 
     from lenssim import api
-
-    if args.command == "render":
-        out = args.output if args.output is not None else f"renders/{loaded.name}"
-        problem = api.check_output_dir(out)
-        if problem:
-            print(f"{args.scene}:1: -o: {problem}", file=sys.stderr)
-            return EXIT_BAD_INPUT
 
     if args.command == "info":
         info = api.scene_info(loaded)
@@ -124,35 +198,77 @@ def main(argv: list[str] | None = None) -> int:
             _print_info(info)
         return 0
 
+    from lenssim.io.atomic import OutputDirError, probe_output_dir
+
+    out = Path(args.output if args.output is not None else f"renders/{loaded.name}")
+    try:
+        probe_output_dir(out)  # refused before rendering, stale staging folders cleaned
+    except OutputDirError as exc:
+        print(f"{args.scene}:1: -o: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
     with warnings.catch_warnings():
         warnings.formatwarning = lambda msg, *a, **k: f"{msg}\n"
         from lenssim.rendering.variant import VariantError
 
         try:
-            result = api.render(loaded, variant=args.variant)
+            result = _render_in_thread(api, loaded, args.variant)
         except VariantError as exc:  # an explicit variant this Mitsuba does not have
             where = "--variant" if args.variant else "render.variant"
             print(f"{args.scene}:1: {where}: {exc}", file=sys.stderr)
             return EXIT_BAD_INPUT
-    try:
-        out = api.write_outputs(result, loaded, args.output)
-    except KeyboardInterrupt:
-        print("lenssim: interrupted; the output folder is unchanged", file=sys.stderr)
-        return 130
+        except SceneError as exc:  # found only by rendering (e.g. gray_world on a black image)
+            print(str(exc), file=sys.stderr)
+            return EXIT_BAD_INPUT
+        except KeyboardInterrupt as exc:
+            message, code = _stop_message(exc, out, installed=False)
+            print(message, file=sys.stderr, flush=True)
+            sys.stdout.flush()
+            os._exit(code)  # the render thread cannot be stopped; nothing was written
+
+        installed: list[Path] = []
+        try:
+            api.write_outputs(result, loaded, out, on_installed=installed.append)
+        except OutputDirError as exc:  # a full disk, or the folder changed while rendering
+            print(f"{args.scene}:1: -o: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        except KeyboardInterrupt as exc:
+            message, code = _stop_message(exc, out, installed=bool(installed))
+            print(message, file=sys.stderr)
+            return code
     if not args.quiet:
         print(
             f"{out / 'image.exr'}  ({result.image.shape[1]}x{result.image.shape[0]}, "
             f"{result.spp} spp, {result.variant}, {result.render_seconds:.2f} s)"
         )
+        line = _saturation_line(result)
+        if line:
+            print(line)
     return 0
 
 
 def run() -> None:  # pragma: no cover - console entry
     try:
         sys.exit(main())
-    except KeyboardInterrupt:
-        print("lenssim: interrupted", file=sys.stderr)
-        sys.exit(130)
+    except KeyboardInterrupt as exc:
+        message, code = _stop_message(exc, None, installed=False)
+        print(message, file=sys.stderr)
+        sys.exit(code)
+    except BrokenPipeError:
+        sys.exit(1)
+    except Exception as exc:
+        if os.environ.get("LENSSIM_DEBUG"):
+            raise
+        where = exc.__traceback__
+        while where is not None and where.tb_next is not None:
+            where = where.tb_next
+        at = f" at {Path(where.tb_frame.f_code.co_filename).name}:{where.tb_lineno}" if where else ""
+        print(
+            f"lenssim: internal error: {type(exc).__name__}: {exc}{at} (please report it; "
+            "LENSSIM_DEBUG=1 shows the traceback)",
+            file=sys.stderr,
+        )
+        sys.exit(1)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
 
 from lenssim.cli import main
 from lenssim.io import read_exr
+from lenssim.io.atomic import atomic_output_dir
+from lenssim.io.outputs import EXR_HEADER_FROM_RECORD, exr_header
 
 SCENE = """\
 name: tiny
@@ -67,7 +70,9 @@ def _render(scene_file, out, *extra):
 def test_output_folder_holds_exr_png_and_meta(scene_file, tmp_path):
     out = tmp_path / "out"
     _render(scene_file, out)
-    assert sorted(p.name for p in out.iterdir()) == ["image.exr", "image.png", "meta.json"]
+    assert sorted(p.name for p in out.iterdir()) == [".lenssim", "image.exr", "image.png", "meta.json"]
+    marker = json.loads((out / ".lenssim").read_text())
+    assert marker["files"] == {n: (out / n).stat().st_size for n in ("image.exr", "image.png", "meta.json")}
     img, header = read_exr(out / "image.exr")
     assert img.dtype == np.float32 and img.shape == (32, 48, 3)
     assert EXR_KEYS <= set(header)
@@ -97,8 +102,8 @@ def test_rerender_replaces_folder_atomically(scene_file, tmp_path):
     """A previous render's folder is replaced whole (a stale raw.exr of an earlier pipeline
     render goes); a folder holding anything lenssim did not write is refused, untouched."""
     out = tmp_path / "out"
-    out.mkdir()
-    (out / "raw.exr").write_text("old")
+    with atomic_output_dir(out) as staging:  # an earlier (pipeline) render's outputs
+        (staging / "raw.exr").write_text("old")
     _render(scene_file, out)
     assert not (out / "raw.exr").exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
@@ -112,6 +117,76 @@ def test_rerender_replaces_folder_atomically(scene_file, tmp_path):
     afile.write_text("x")
     assert main(["render", str(scene_file), "-o", str(afile), "-q"]) == 2
     assert afile.read_text() == "x"
+
+
+def test_folder_with_output_names_but_no_marker_is_refused(scene_file, tmp_path, capsys):
+    """image.exr/precious.txt: lenssim's file names alone do not make a folder lenssim's."""
+    out = tmp_path / "v"
+    (out / "image.exr").mkdir(parents=True)
+    (out / "image.exr" / "precious.txt").write_text("x")
+    (out / "meta.json").write_text("{}")
+    assert main(["render", str(scene_file), "-o", str(out), "-q"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"{scene_file}:1: -o: ") and "no .lenssim marker" in err[0]
+    assert (out / "image.exr" / "precious.txt").read_text() == "x"
+    assert (out / "meta.json").read_text() == "{}"
+
+
+def test_meta_json_and_exr_header_come_from_one_record(scene_file, tmp_path):
+    """Every EXR attribute equals its field of meta.json, through the one mapping."""
+    out = tmp_path / "out"
+    _render(scene_file, out)
+    _, header = read_exr(out / "image.exr")
+    meta = json.loads((out / "meta.json").read_text())
+    expected = exr_header(meta)
+    assert set(EXR_HEADER_FROM_RECORD) <= set(header)
+    for attr, value in expected.items():
+        if isinstance(value, np.ndarray):
+            assert np.array_equal(header[attr], value), attr
+        else:
+            assert header[attr] == value, attr
+    assert meta["scene_name"] == "tiny" and header["lenssim:scene_name"] == "tiny"
+
+
+def test_full_disk_names_the_file_and_the_space_needed(scene_file, tmp_path, capsys, monkeypatch):
+    """ENOSPC while writing: one line naming the file and the size, exit 2, old outputs intact."""
+    import errno
+
+    from lenssim.io import outputs
+
+    out = tmp_path / "out"
+    _render(scene_file, out)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    capsys.readouterr()
+
+    def full(path, *a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+
+    monkeypatch.setattr(outputs, "write_meta_json", full)
+    assert main(["render", str(scene_file), "-o", str(out), "--set", "render.seed=9"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert f"{out / 'meta.json'}: could not be written: no space left" in err[0]
+    assert re.search(r"the outputs need about \d+\.\d MB, [\d.]+ MB free", err[0])
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "tiny.yaml"]
+
+
+def test_scene_error_raised_while_rendering_is_one_line_and_writes_nothing(
+    scene_file, tmp_path, capsys, monkeypatch
+):
+    """A check only the render can make (e.g. gray_world on a black image) exits 2, no output."""
+    from lenssim import api
+    from lenssim.scene.loader import SceneError
+
+    def black(*a, **k):
+        raise SceneError(str(scene_file), 1, "pipeline.white_balance", "the image is black")
+
+    monkeypatch.setattr(api, "render", black)
+    out = tmp_path / "out"
+    assert main(["render", str(scene_file), "-o", str(out)]) == 2
+    assert capsys.readouterr().err.strip() == f"{scene_file}:1: pipeline.white_balance: the image is black"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["tiny.yaml"]
 
 
 def test_passes_average_to_the_same_expectation(render_scene):
@@ -156,3 +231,24 @@ def test_relative_sensitivity_csv_resolves_against_the_scene_file(tmp_path, monk
     monkeypatch.chdir(elsewhere)
     assert main(["render", str(scene_dir / "s.yaml"), "-o", str(tmp_path / "out"), "-q"]) == 0
     assert (tmp_path / "out" / "raw.exr").exists()
+
+
+def test_sensor_render_prints_its_saturation_counts(tmp_path, capsys, variant):
+    """After a render with a sensor, one line gives the pixels clipped at full well and at the ADC."""
+    scene = tmp_path / "s.yaml"
+    scene.write_text(
+        "render: {spp: 4}\n"
+        "camera: {model: pinhole, focal_length_mm: 20, exposure_s: 0.001, sensor: {resolution: [16, 12]}}\n"
+        "lights: [{type: constant, radiance: 1.0}]\n"
+        "pipeline: {demosaic: bilinear}\n"
+    )
+    out = tmp_path / "out"
+    assert main(["render", str(scene), "-o", str(out), "--variant", variant]) == 0
+    sat = json.loads((out / "meta.json").read_text())["sensor"]["saturation"]
+    lines = [line for line in capsys.readouterr().out.splitlines() if line.startswith("saturation: ")]
+    assert lines == [
+        f"saturation: {sat['full_well_px']} px at full well ({100 * sat['full_well_fraction']:.3g} %), "
+        f"{sat['adc_max_px']} px at the ADC maximum ({100 * sat['adc_max_fraction']:.3g} %)"
+    ]
+    assert main(["render", str(scene), "-o", str(out), "--variant", variant, "-q"]) == 0
+    assert capsys.readouterr().out == ""

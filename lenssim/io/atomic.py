@@ -8,24 +8,57 @@ Two granularities are offered:
   names are on one filesystem, which a shared directory guarantees).
 * :func:`atomic_output_dir` for a whole output folder (EXR + PNG + meta.json of one render): the
   block writes into a fresh hidden sibling directory, and only a block that completes swaps it in
-  place of the old folder.
+  place of the old folder. The rules it follows (which folders may be replaced, the ``.lenssim``
+  marker, locking, the atomic exchange and what is guaranteed where) are in ``docs/outputs.md``.
 
-Temporary names start with a dot and contain ``.tmp-`` so that they are easy to recognise (and to
-ignore) should a process be killed hard enough (``SIGKILL``, power loss) to skip the clean-up.
+Never deleting a user's data is the first rule: a folder is replaced only when it is empty or when
+its ``.lenssim`` marker lists exactly the files in it, with their sizes; lenssim removes only files
+that such a marker names, and hidden staging folders only when their owner process is gone.
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import errno
+import json
 import os
+import re
 import shutil
+import signal
 import stat
+import sys
 import tempfile
+import threading
+import time
 import uuid
-from collections.abc import Iterator
+import warnings
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
-__all__ = ["atomic_output_dir", "atomic_write_bytes", "atomic_write_text"]
+__all__ = [
+    "MARKER_NAME",
+    "OUTPUT_FILES",
+    "OutputDirError",
+    "atomic_output_dir",
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "check_replaceable",
+    "probe_output_dir",
+    "resolve_output_dir",
+]
+
+#: The marker lenssim writes into every output folder: JSON listing the files it wrote, with sizes.
+MARKER_NAME = ".lenssim"
+
+#: Files lenssim writes into an output folder (what a killed staging folder may hold).
+OUTPUT_FILES = frozenset({"image.exr", "image.png", "meta.json", "raw.exr", "raw.png", "demosaiced.exr"})
+
+_MARKER_FORMAT = 1
+
+
+class OutputDirError(Exception):
+    """An output folder that must not be replaced or cannot be written; the message is one line."""
 
 
 def _current_umask() -> int:
@@ -172,45 +205,430 @@ def atomic_write_text(path: str | Path, text: str, encoding: str = "utf-8") -> N
     atomic_write_bytes(path, text.encode(encoding))
 
 
+# --------------------------------------------------------------------------------------------
+# Output folders: ownership, the marker, the lock, the exchange.
+
+
+def _start_ticks(pid: int) -> str | None:
+    """The start time of process ``pid`` in clock ticks since boot (Linux), to tell PID reuse."""
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii", errors="replace") as handle:
+            # The command name (field 2) may hold spaces and parentheses: split after the last ')'.
+            return handle.read().rsplit(")", 1)[1].split()[19]
+    except (OSError, IndexError):
+        return None
+
+
+def _boot_id() -> str | None:
+    try:
+        with open("/proc/sys/kernel/random/boot_id", encoding="ascii") as handle:
+            return handle.read().strip()
+    except OSError:
+        return None
+
+
+def _owner_token() -> str:
+    """``PID.START``: names the process that owns a staging folder, PID reuse included."""
+    return f"{os.getpid()}.{_start_ticks(os.getpid()) or 0}"
+
+
+_OWNER_RE = re.compile(r"^(?P<pid>\d+)\.(?P<start>\d+)-[0-9a-z]+$")
+
+
+def _parse_owner(suffix: str) -> tuple[int, str] | None:
+    match = _OWNER_RE.match(suffix)
+    return (int(match["pid"]), match["start"]) if match else None
+
+
+def _owner_alive(pid: int, start: str) -> bool:
+    """Whether the process that made a staging folder may still be using it."""
+    if pid == os.getpid():
+        return start in ("0", _start_ticks(pid) or "0")
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        pass  # alive, owned by another user
+    except OSError:
+        return True  # cannot tell: keep the folder
+    now = _start_ticks(pid)
+    return not (now is not None and start != "0" and now != start)  # a different process, same PID
+
+
+def _owner_record() -> dict:
+    return {
+        "pid": os.getpid(),
+        "start_ticks": _start_ticks(os.getpid()),
+        "boot_id": _boot_id(),
+        "created_unix_s": time.time(),
+    }
+
+
+def _write_marker(folder: Path, files: dict[str, int], state: str) -> None:
+    data = {"lenssim_output": _MARKER_FORMAT, "state": state, "files": files, "owner": _owner_record()}
+    with open(folder / MARKER_NAME, "w", encoding="utf-8") as handle:
+        handle.write(json.dumps(data, indent=2) + "\n")
+        handle.flush()
+        os.fsync(handle.fileno())
+
+
+def _read_marker(folder: Path) -> dict | None:
+    """The marker of ``folder`` if it is a well-formed lenssim marker (a regular file), else None."""
+    path = folder / MARKER_NAME
+    try:
+        if not stat.S_ISREG(path.lstat().st_mode):
+            return None
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError, UnicodeDecodeError):
+        return None
+    if not (
+        isinstance(data, dict)
+        and data.get("lenssim_output") == _MARKER_FORMAT
+        and data.get("state") in ("staging", "complete")
+        and isinstance(data.get("files"), dict)
+        and all(isinstance(k, str) and type(v) is int for k, v in data["files"].items())
+    ):
+        return None
+    return data
+
+
+def _listing(folder: Path) -> dict[str, os.stat_result]:
+    with os.scandir(folder) as entries:
+        return {e.name: e.stat(follow_symlinks=False) for e in entries}
+
+
+def _shown(names) -> str:
+    names = sorted(names)
+    return ", ".join(names[:3]) + (", ..." if len(names) > 3 else "")
+
+
+def _is_staging_name(name: str) -> bool:
+    """A file a killed staging folder may hold: an output, the marker, or their temporary files."""
+    if name in OUTPUT_FILES or name == MARKER_NAME:
+        return True
+    return any(name.startswith(f".{f}.tmp-") for f in (*OUTPUT_FILES, MARKER_NAME))
+
+
+def _why_not_lenssims(folder: Path, *, allow_staging: bool = False) -> str | None:
+    """Why ``folder`` is not (entirely) lenssim's to delete; None if it is empty or it is.
+
+    It is lenssim's when its marker lists exactly its entries, all regular files with the sizes
+    recorded; a staging folder (``allow_staging``) may instead hold any of lenssim's own names.
+    """
+    entries = _listing(folder)
+    if not entries:
+        return None
+    marker = _read_marker(folder)
+    if marker is None:
+        return f"holds files lenssim did not write ({_shown(entries)}; no {MARKER_NAME} marker)"
+    others = {n: s for n, s in entries.items() if n != MARKER_NAME}
+    not_files = [n for n, s in others.items() if not stat.S_ISREG(s.st_mode)]
+    if not_files:
+        return f"holds entries that are not files lenssim wrote ({_shown(not_files)})"
+    if marker["state"] == "staging":
+        if not allow_staging:
+            return f"holds an unfinished lenssim output ({MARKER_NAME} says 'staging')"
+        unknown = [n for n in others if not _is_staging_name(n)]
+        return f"holds files lenssim did not write ({_shown(unknown)})" if unknown else None
+    listed = marker["files"]
+    extra = set(others) - set(listed)
+    if extra:
+        return f"holds files lenssim did not write ({_shown(extra)})"
+    missing = set(listed) - set(others)
+    if missing:
+        return f"lacks files its {MARKER_NAME} marker lists ({_shown(missing)})"
+    changed = [n for n, s in others.items() if s.st_size != listed[n]]
+    if changed:
+        return f"holds files changed since lenssim wrote them ({_shown(changed)})"
+    return None
+
+
+def resolve_output_dir(path: str | Path) -> Path:
+    """The absolute output folder; a symbolic link is followed (its target is written).
+
+    Raises
+    ------
+    OutputDirError
+        For a symbolic link that does not resolve (a loop).
+    """
+    given = Path(path).absolute()
+    resolved = Path(os.path.realpath(given))
+    if resolved.is_symlink():
+        raise OutputDirError(f"{path} is a symbolic link that does not resolve (a loop)")
+    return resolved
+
+
+def check_replaceable(final_dir: str | Path) -> str | None:
+    """Why the folder ``final_dir`` must not be replaced by new outputs, or None if it may be.
+
+    It may be if it does not exist, is empty, or is a complete previous output: its ``.lenssim``
+    marker lists exactly the files in it, with their sizes. Anything else (a file, a folder of
+    someone's files, a sub-directory, a file edited since) is refused, so nothing lenssim did not
+    write is ever deleted. A symbolic link is judged by its target.
+    """
+    try:
+        final = resolve_output_dir(final_dir)
+    except OutputDirError as exc:
+        return str(exc)
+    try:
+        st = final.lstat()
+    except FileNotFoundError:
+        return None
+    except NotADirectoryError:
+        above = next((p for p in final.parents if p.exists()), None)
+        return f"{final_dir} cannot be created: {above} is a file, not a folder"
+    except OSError as exc:
+        return f"{final_dir} cannot be read ({exc.strerror})"
+    if not stat.S_ISDIR(st.st_mode):
+        return f"{final_dir} is a file; expected a folder for image.exr, image.png and meta.json"
+    try:
+        why = _why_not_lenssims(final)
+    except OSError as exc:
+        return f"{final_dir} cannot be read ({exc.strerror})"
+    if why:
+        return f"{final_dir} {why}; choose an empty or new folder"
+    return None
+
+
 @contextlib.contextmanager
-def atomic_output_dir(final_dir: str | Path) -> Iterator[Path]:
+def _locked(parent: Path, name: str) -> Iterator[None]:
+    """Hold an exclusive ``flock`` that serialises swaps into ``parent/name``.
+
+    The lock is taken on the parent directory itself, so no lock file is left behind; where a
+    filesystem refuses ``flock`` on a directory, a ``.NAME.lock`` file beside the folder is used
+    (and left there: removing a lock file races with the next locker).
+    """
+    try:
+        import fcntl
+    except ImportError:  # Windows: no flock; swaps are not serialised (docs/outputs.md)
+        yield
+        return
+    fd = os.open(parent, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        except OSError:
+            os.close(fd)
+            fd = os.open(parent / f".{name}.lock", os.O_RDWR | os.O_CREAT, 0o666)
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # releases the lock
+
+
+@contextlib.contextmanager
+def _signals_deferred() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM back while the folder is swapped and the old one removed.
+
+    A signal that arrives meanwhile is delivered right after, so the interrupted run can say
+    truthfully whether the new outputs were installed.
+    """
+    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def _test_pause(phase: str) -> None:
+    """Stop at a named phase when ``LENSSIM_TEST_PAUSE_AT`` names it (tests kill the process there).
+
+    Prints ``lenssim-test: paused at PHASE`` on stderr, then sleeps ``LENSSIM_TEST_PAUSE_S``
+    seconds (60 by default). Never set outside tests.
+    """
+    if os.environ.get("LENSSIM_TEST_PAUSE_AT") == phase:
+        print(f"lenssim-test: paused at {phase}", file=sys.stderr, flush=True)
+        time.sleep(float(os.environ.get("LENSSIM_TEST_PAUSE_S", "60")))
+
+
+_AT_FDCWD = -100
+_RENAME_NOREPLACE = 1
+_RENAME_EXCHANGE = 2
+#: Tests set this to exercise the two-rename scheme used where renameat2 is missing.
+_USE_RENAMEAT2 = sys.platform.startswith("linux")
+_renameat2_func = None
+
+
+def _renameat2(src: Path, dst: Path, flags: int) -> bool:
+    """``renameat2(src, dst, flags)`` through libc; False where the system cannot do it."""
+    global _renameat2_func
+    if not _USE_RENAMEAT2:
+        return False
+    if _renameat2_func is None:
+        try:
+            func = ctypes.CDLL(None, use_errno=True).renameat2
+        except (OSError, AttributeError):  # glibc < 2.28, musl without it
+            func = False
+        else:
+            func.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+            func.restype = ctypes.c_int
+        _renameat2_func = func
+    if not _renameat2_func:
+        return False
+    if _renameat2_func(_AT_FDCWD, os.fsencode(src), _AT_FDCWD, os.fsencode(dst), flags) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):  # old kernel, or a filesystem without it
+        return False
+    raise OSError(err, os.strerror(err), str(src), None, str(dst))
+
+
+def _remove_lenssims(folder: Path) -> None:
+    """Delete a folder lenssim owns, file by file; leave it (with a warning) if it holds others."""
+    try:
+        why = _why_not_lenssims(folder, allow_staging=True)
+        if why is None:
+            for name, st in _listing(folder).items():
+                if name != MARKER_NAME and stat.S_ISREG(st.st_mode):
+                    os.unlink(folder / name)
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(folder / MARKER_NAME)
+            os.rmdir(folder)
+            return
+    except OSError as exc:
+        why = f"could not be removed ({exc.strerror})"
+    warnings.warn(f"lenssim: left {folder}: it {why}", stacklevel=2)
+
+
+def _staging_dirs(parent: Path, name: str) -> Iterator[tuple[Path, str]]:
+    """Hidden staging/backup folders for ``name`` whose owner process is gone, with their kind."""
+    with os.scandir(parent) as entries:
+        found = list(entries)
+    for entry in found:
+        for kind in ("tmp", "old"):
+            prefix = f".{name}.{kind}-"
+            if entry.name.startswith(prefix):
+                owner = _parse_owner(entry.name[len(prefix) :])
+                if owner and not _owner_alive(*owner) and entry.is_dir(follow_symlinks=False):
+                    yield Path(entry.path), kind
+
+
+def _recover_and_clean(final: Path) -> None:
+    """Before a swap (lock held): undo a half-done two-rename swap, then remove stale folders.
+
+    A run killed between the two renames of the fallback scheme leaves no ``final`` and the old
+    outputs in ``.NAME.old-*``: they are renamed back. Stale ``.NAME.tmp-*``/``.NAME.old-*``
+    folders are removed only when their marker shows that they hold lenssim's files alone.
+    """
+    stale = list(_staging_dirs(final.parent, final.name))
+    if not os.path.lexists(final):
+        for path, kind in stale:
+            marker = _read_marker(path)
+            if kind == "old" and marker and marker["state"] == "complete" and _why_not_lenssims(path) is None:
+                os.rename(path, final)
+                stale.remove((path, kind))
+                break
+    for path, _kind in stale:
+        if _why_not_lenssims(path, allow_staging=True) is None:
+            _remove_lenssims(path)
+
+
+def probe_output_dir(final_dir: str | Path) -> Path:
+    """Check before rendering that ``final_dir`` may be replaced and can be written; clean stale runs.
+
+    Creates and removes a staging folder beside it (and any missing parents), so that a read-only
+    folder, a path under a regular file or under ``/proc`` is refused up front.
+
+    Returns
+    -------
+    pathlib.Path
+        The resolved output folder (a symbolic link followed).
+
+    Raises
+    ------
+    OutputDirError
+        With a one-line reason.
+    """
+    final = resolve_output_dir(final_dir)
+    problem = check_replaceable(final_dir)
+    if problem:
+        raise OutputDirError(problem)
+    parent = final.parent
+    created = _missing_ancestors(parent)
+    probe = parent / f".{final.name}.tmp-{_owner_token()}-probe{uuid.uuid4().hex[:6]}"
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        with _locked(parent, final.name):
+            _recover_and_clean(final)
+            problem = check_replaceable(final_dir)
+            if problem:
+                raise OutputDirError(problem)
+            probe.mkdir()
+            _write_marker(probe, {}, "staging")
+    except OSError as exc:
+        raise OutputDirError(f"{final_dir} cannot be written ({exc.strerror or exc})") from None
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(probe / MARKER_NAME)
+        with contextlib.suppress(OSError):
+            probe.rmdir()
+        _remove_created_dirs(created)
+    return final
+
+
+def _finish_marker(staging: Path) -> None:
+    files = {}
+    for name, st in _listing(staging).items():
+        if name == MARKER_NAME:
+            continue
+        if not stat.S_ISREG(st.st_mode):
+            raise OutputDirError(f"{staging / name} is not a file; an output folder holds files only")
+        files[name] = st.st_size
+    _write_marker(staging, dict(sorted(files.items())), "complete")
+
+
+@contextlib.contextmanager
+def atomic_output_dir(
+    final_dir: str | Path, on_installed: Callable[[Path], None] | None = None
+) -> Iterator[Path]:
     """Fill a fresh directory that replaces ``final_dir`` only if the block completes.
 
     Parameters
     ----------
     final_dir
-        The output folder to create or replace. It may not exist yet, nor may its parents.
+        The output folder to create or replace. It may not exist yet, nor may its parents. A
+        symbolic link is followed: its target is replaced, in the target's parent.
+    on_installed
+        Called with the folder right after the new outputs took its name (before the old ones are
+        deleted), so that a caller interrupted later knows that they were installed.
 
     Yields
     ------
     pathlib.Path
-        A new, empty, hidden directory ``.{name}.tmp-XXXX`` next to ``final_dir`` (same parent,
-        hence same filesystem, so the final rename is cheap and cannot cross devices). Write the
-        outputs there with ordinary file operations.
+        A new, empty, hidden directory ``.{name}.tmp-PID.START-XXXX`` next to ``final_dir`` (same
+        parent, hence same filesystem). Write the outputs there as plain files.
 
     Raises
     ------
     NotADirectoryError
         If ``final_dir`` exists and is not a directory (nothing is touched).
+    OutputDirError
+        If ``final_dir`` holds anything but a complete previous output (see
+        :func:`check_replaceable`), checked before the block and again under the lock before the
+        swap; the staging folder is removed and ``final_dir`` left as it was.
 
     Notes
     -----
-    On normal exit of the block:
+    On normal exit of the block, the staging folder gets a ``.lenssim`` marker listing its files
+    and their sizes; then, holding an exclusive lock (``flock``) that serialises runs into the
+    same folder and with SIGINT/SIGTERM deferred:
 
-    1. an existing ``final_dir`` is renamed to a hidden backup ``.{name}.old-XXXX``;
-    2. the temporary directory is renamed to ``final_dir``;
-    3. the backup is deleted.
-
-    The old contents therefore vanish entirely, files that the new output lacks included. If step
-    2 fails, the backup is renamed back. Between steps 1 and 2 the name ``final_dir`` briefly does
-    not exist; a reader never sees a mixture of old and new files.
+    1. stale staging folders of killed runs are removed (only those their marker identifies, and
+       whose owner process is gone);
+    2. ``final_dir`` is checked again;
+    3. on Linux, ``renameat2(RENAME_EXCHANGE)`` swaps the staging folder and ``final_dir`` in one
+       atomic step, so the name always points at a complete set; elsewhere ``final_dir`` is renamed
+       to ``.{name}.old-*`` and the staging folder renamed to it (a short window without it; the
+       next run renames a stranded backup back);
+    4. the old outputs are deleted file by file (only the files their marker lists).
 
     On an exception inside the block (``KeyboardInterrupt`` and ``SystemExit`` included) the
-    temporary directory is deleted, ``final_dir`` is left exactly as it was, the parent directories
+    staging directory is deleted, ``final_dir`` is left exactly as it was, the parent directories
     that this call created are removed again, and the exception propagates.
-
-    Files inside the block are not fsync'ed one by one: the directory swap is the atomic step,
-    which protects against interrupted and failed runs, not against power loss.
 
     Examples
     --------
@@ -221,45 +639,55 @@ def atomic_output_dir(final_dir: str | Path) -> Iterator[Path]:
     ...     with atomic_output_dir(out) as staging:
     ...         _ = (staging / "meta.json").write_text("{}")
     ...     sorted(p.name for p in out.iterdir())
-    ['meta.json']
+    ['.lenssim', 'meta.json']
     """
-    final = Path(final_dir).absolute()
+    final = resolve_output_dir(final_dir)
     if final.exists() and not final.is_dir():
         raise NotADirectoryError(f"{final} exists and is not a directory")
+    problem = check_replaceable(final_dir)
+    if problem:
+        raise OutputDirError(problem)
 
     parent = final.parent
     created = _missing_ancestors(parent)
     staging: Path | None = None
     try:
         parent.mkdir(parents=True, exist_ok=True)
-        staging = Path(tempfile.mkdtemp(prefix=f".{final.name}.tmp-", dir=parent))
-        # mkdtemp makes the folder 0o700; the published folder should look like one made by mkdir.
-        staging.chmod(0o777 & ~_current_umask())
+        staging = parent / f".{final.name}.tmp-{_owner_token()}-{uuid.uuid4().hex[:8]}"
+        staging.mkdir(0o777)  # the umask applies, as for any folder made by mkdir
+        _write_marker(staging, {}, "staging")
         yield staging
+        _finish_marker(staging)
+        with _locked(parent, final.name), _signals_deferred():
+            _recover_and_clean(final)
+            problem = check_replaceable(final_dir)
+            if problem:
+                raise OutputDirError(problem)
+            _test_pause("swap")
+            old: Path | None = None
+            if os.path.lexists(final):
+                if _renameat2(staging, final, _RENAME_EXCHANGE):
+                    old = staging  # the staging name now holds the previous outputs
+                else:
+                    old = parent / f".{final.name}.old-{_owner_token()}-{uuid.uuid4().hex[:8]}"
+                    os.rename(final, old)
+                    _test_pause("between-renames")
+                    try:
+                        os.rename(staging, final)
+                    except BaseException:
+                        os.rename(old, final)
+                        raise
+            elif not _renameat2(staging, final, _RENAME_NOREPLACE):
+                os.rename(staging, final)
+            staging = None  # installed: nothing of ours left to undo
+            if on_installed is not None:
+                on_installed(final)
+            _fsync_dir(parent)
+            _test_pause("swapped")
+            if old is not None:
+                _remove_lenssims(old)
     except BaseException:
         if staging is not None:
             shutil.rmtree(staging, ignore_errors=True)
-        _remove_created_dirs(created)
-        raise
-
-    # The block completed: swap the staging directory in.
-    backup: Path | None = None
-    try:
-        if final.exists() or final.is_symlink():
-            backup = parent / f".{final.name}.old-{uuid.uuid4().hex[:12]}"
-            os.rename(final, backup)
-        os.rename(staging, final)
-    except BaseException:
-        if backup is not None and not final.exists():
-            os.rename(backup, final)
-            backup = None
-        shutil.rmtree(staging, ignore_errors=True)
-        if backup is None:
             _remove_created_dirs(created)
         raise
-    _fsync_dir(parent)
-    if backup is not None:
-        if backup.is_dir() and not backup.is_symlink():
-            shutil.rmtree(backup, ignore_errors=True)
-        else:
-            backup.unlink(missing_ok=True)

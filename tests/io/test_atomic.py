@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from lenssim.io.atomic import atomic_output_dir, atomic_write_bytes, atomic_write_text
+from lenssim.io import atomic
+from lenssim.io.atomic import MARKER_NAME, atomic_output_dir, atomic_write_bytes, atomic_write_text
 
 
 class _Boom(Exception):
@@ -24,11 +25,17 @@ def _snapshot(root: Path) -> dict[str, bytes | None]:
 
 
 def _make_old_output(final: Path) -> dict[str, bytes | None]:
-    (final / "sub").mkdir(parents=True)
-    (final / "image.exr").write_bytes(b"old exr \x00\x01")
-    (final / "stale.png").write_bytes(b"old png")
-    (final / "sub" / "meta.json").write_text('{"old": true}\n')
+    """A previous output (written by lenssim, so carrying its marker) and its snapshot."""
+    with atomic_output_dir(final) as staging:
+        (staging / "image.exr").write_bytes(b"old exr \x00\x01")
+        (staging / "raw.png").write_bytes(b"old png")
+        (staging / "meta.json").write_text('{"old": true}\n')
     return _snapshot(final)
+
+
+def _files(root: Path) -> dict[str, bytes | None]:
+    """The snapshot without lenssim's markers."""
+    return {k: v for k, v in _snapshot(root).items() if Path(k).name != MARKER_NAME}
 
 
 def test_success_replaces_old_contents_entirely(tmp_path):
@@ -39,8 +46,8 @@ def test_success_replaces_old_contents_entirely(tmp_path):
         (staging / "image.exr").write_bytes(b"new exr")
         (staging / "meta.json").write_text("{}\n")
 
-    # stale.png and sub/ were not part of the new output: they must be gone.
-    assert _snapshot(final) == {"image.exr": b"new exr", "meta.json": b"{}\n"}
+    # raw.png was not part of the new output: it must be gone.
+    assert _files(final) == {"image.exr": b"new exr", "meta.json": b"{}\n"}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
 
 
@@ -48,8 +55,8 @@ def test_staging_dir_is_a_hidden_sibling_of_the_final_dir(tmp_path):
     final = tmp_path / "out"
     with atomic_output_dir(final) as staging:
         assert staging.parent == final.absolute().parent
-        assert staging.name.startswith(".out.tmp-")
-        assert staging.is_dir() and not any(staging.iterdir())
+        assert staging.name.startswith(f".out.tmp-{os.getpid()}.")
+        assert staging.is_dir() and [p.name for p in staging.iterdir()] == [MARKER_NAME]
         assert not final.exists()
     assert final.is_dir()
 
@@ -102,7 +109,7 @@ def test_success_creates_missing_parents(tmp_path):
     final = tmp_path / "renders" / "scene" / "out"
     with atomic_output_dir(final) as staging:
         (staging / "a.txt").write_text("a")
-    assert _snapshot(tmp_path / "renders") == {
+    assert _files(tmp_path / "renders") == {
         "scene": None,
         "scene/out": None,
         "scene/out/a.txt": b"a",
@@ -184,6 +191,8 @@ def test_atomic_file_write_error_in_new_folder_leaves_nothing(tmp_path, monkeypa
 
 
 def test_failed_swap_restores_old_contents(tmp_path, monkeypatch):
+    """Where renameat2 is missing (two renames), a refused second rename puts the old folder back."""
+    monkeypatch.setattr(atomic, "_USE_RENAMEAT2", False)
     final = tmp_path / "out"
     before = _make_old_output(final)
     real_rename = os.rename
@@ -201,4 +210,34 @@ def test_failed_swap_restores_old_contents(tmp_path, monkeypatch):
 
     assert len(calls) == 3  # final -> backup, staging -> final (refused), backup -> final
     assert _snapshot(final) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_swap_is_one_exchange_on_linux(tmp_path, monkeypatch):
+    """With renameat2 the folder is never renamed away: no os.rename at all replaces it."""
+    if not atomic._USE_RENAMEAT2:
+        pytest.skip("renameat2 is Linux-only")
+    final = tmp_path / "out"
+    _make_old_output(final)
+    calls = []
+    monkeypatch.setattr(os, "rename", lambda *a: calls.append(a))
+    with atomic_output_dir(final) as staging:
+        (staging / "image.exr").write_bytes(b"new")
+    assert calls == []
+    assert _files(final) == {"image.exr": b"new"}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+@pytest.mark.parametrize("exchange", [True, False], ids=["renameat2", "two-renames"])
+def test_both_swap_schemes_install_the_new_set_and_remove_the_old(tmp_path, monkeypatch, exchange):
+    if exchange and not atomic._USE_RENAMEAT2:
+        pytest.skip("renameat2 is Linux-only")
+    monkeypatch.setattr(atomic, "_USE_RENAMEAT2", exchange)
+    final = tmp_path / "out"
+    _make_old_output(final)
+    installed = []
+    with atomic_output_dir(final, on_installed=installed.append) as staging:
+        (staging / "meta.json").write_text("new")
+    assert installed == [final.absolute()]
+    assert _files(final) == {"meta.json": b"new"}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]

@@ -1,0 +1,387 @@
+"""The output folder of a render: what goes in it, and the one record its metadata comes from.
+
+A render writes ``image.exr``, ``image.png`` and ``meta.json`` (plus ``raw.exr``, ``raw.png`` and
+``demosaiced.exr`` with a sensor pipeline) into one folder, atomically and only where nothing but a
+previous lenssim output would be replaced (:mod:`lenssim.io.atomic`, ``docs/outputs.md``).
+
+``meta.json`` *is* :func:`output_record`; every EXR header attribute is read from that record
+through :data:`EXR_HEADER_FROM_RECORD`, so the two cannot disagree. Their key and attribute names
+are a contract with readers of old renders (``tests/io``, ``tests/test_outputs.py`` pin them).
+
+No mitsuba or drjit here: a render result is read through its attributes only.
+"""
+
+from __future__ import annotations
+
+import errno
+import platform
+import shutil
+from collections.abc import Callable
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from lenssim.io.atomic import (
+    OUTPUT_FILES,
+    OutputDirError,
+    atomic_output_dir,
+    check_replaceable,
+    probe_output_dir,
+)
+from lenssim.io.exr import write_exr
+from lenssim.io.meta import write_meta_json
+from lenssim.io.png import EXPOSURE_RULE, preview_scale, write_png, write_png_pixels
+from lenssim.optics import analytic
+
+if TYPE_CHECKING:
+    from lenssim.camera.geometry import CameraGeometry
+    from lenssim.scene.loader import LoadedScene
+
+__all__ = [
+    "EXR_HEADER_FROM_RECORD",
+    "OUTPUT_FILES",
+    "OutputError",
+    "camera_record",
+    "check_output_dir",
+    "exr_header",
+    "output_record",
+    "probe_output_dir",
+    "versions",
+    "vignetting_record",
+    "write_outputs",
+]
+
+
+class OutputError(OutputDirError):
+    """Outputs that could not be written (a full disk, a refused folder); the message is one line."""
+
+
+def versions() -> dict[str, str]:
+    """Versions of lenssim and of everything that shapes its numbers."""
+    out = {"python": platform.python_version()}
+    for pkg in ("lenssim", "mitsuba", "drjit", "numpy", "colour-science", "OpenEXR", "pydantic"):
+        try:
+            out[pkg] = version(pkg)
+        except PackageNotFoundError:
+            out[pkg] = "unknown"
+    return out
+
+
+def camera_record(geom: CameraGeometry) -> dict:
+    """The camera numbers recorded in ``meta.json`` and ``lenssim info``."""
+    fov_x, fov_y = geom.fov_deg
+    return {
+        "model": geom.model,
+        "K": geom.K.tolist(),
+        "R": geom.R.tolist(),
+        "t": geom.t.tolist(),
+        "camera_center_m": geom.center_m.tolist(),
+        "resolution": list(geom.resolution),
+        "pixel_pitch_mm": geom.pixel_pitch_mm[0],
+        "pixel_pitch_xy_mm": list(geom.pixel_pitch_mm),
+        "sensor_size_mm": list(geom.sensor_size_mm),
+        "focal_length_mm": geom.focal_length_mm,
+        "image_distance_mm": geom.image_distance_mm,
+        "fov_deg": {"x": fov_x, "y": fov_y},
+        "f_number": geom.f_number,
+        "focus_distance_m": geom.focus_distance_m,
+        "aperture_diameter_mm": geom.aperture_diameter_mm,
+        "radiometry": geom.radiometry,
+        "aperture": {
+            "blades": geom.blades,
+            "rotation_deg": geom.blade_rotation_deg,
+            "mask": geom.aperture_mask,
+            "area_mm2": geom.aperture_area_mm2,
+            "nominal_area_mm2": geom.nominal_area_mm2,
+            "light_fraction": geom.light_fraction,
+            "light_loss_stops": float(-np.log2(geom.light_fraction)) if geom.light_fraction > 0 else None,
+        },
+        "vignetting": vignetting_record(geom),
+    }
+
+
+def vignetting_record(geom: CameraGeometry) -> list[dict]:
+    """Per front stop: where it starts to vignette and where the image goes black (field angles)."""
+    conjugate_mm = geom.focus_distance_m * 1000.0 if geom.model == "thin_lens" else -geom.image_distance_mm
+    out = []
+    for diameter_mm, distance_mm in geom.stops:
+        onset, black = analytic.vignetting_field_angles_deg(
+            geom.aperture_radius_mm, diameter_mm / 2, distance_mm, conjugate_mm
+        )
+        out.append(
+            {
+                "stop_diameter_mm": diameter_mm,
+                "stop_distance_mm": distance_mm,
+                "onset_field_angle_deg": onset,
+                "black_field_angle_deg": black,
+            }
+        )
+    return out
+
+
+def units_label(geom: CameraGeometry, spectral_film: bool = False) -> str:
+    """What the numbers of ``image.exr`` are, in words with units."""
+    if spectral_film:
+        return (
+            "spectral film: per channel the integral of E(lambda) * eta_c(lambda) * lambda_nm over lambda "
+            "(E in W m^-2 nm^-1, eta_c the quantum efficiency); x 1e-9/(h c) gives photoelectrons m^-2 s^-1"
+        )
+    if geom.radiometry == "radiance":
+        return "radiance W m^-2 sr^-1 (ray weight 1)"
+    if geom.model == "pinhole" and geom.aperture_diameter_mm == 0:
+        return "relative irradiance L cos^4(theta) (ideal pinhole)"
+    return "sensor irradiance W m^-2"
+
+
+def check_output_dir(out_dir: str | Path) -> str | None:
+    """Why ``out_dir`` must not be replaced by a render's outputs, or None if it may be.
+
+    It may be if it does not exist, is empty, or is a complete previous output (its ``.lenssim``
+    marker lists exactly its files, with their sizes); see :func:`lenssim.io.atomic.check_replaceable`.
+    """
+    return check_replaceable(out_dir)
+
+
+def output_record(result: Any, loaded: LoadedScene) -> dict:
+    """The one record of a render: written as ``meta.json``, and the source of every EXR attribute.
+
+    Parameters
+    ----------
+    result
+        A :class:`lenssim.rendering.renderer.RenderResult`.
+    loaded
+        The :class:`lenssim.scene.loader.LoadedScene` it was rendered from.
+    """
+    geom = result.geometry
+    cam = camera_record(geom)
+    sensor = getattr(result, "sensor", None)
+    if sensor is None:
+        scale = preview_scale(result.image)
+        rule = EXPOSURE_RULE.format(percentile=99.0)
+    else:
+        scale = sensor.info["srgb_exposure_scale"]
+        rule = "processed sRGB: XYZ → linear sRGB × 1/99th-percentile luminance"
+    record = {
+        "aperture": cam["aperture"],
+        "vignetting": cam["vignetting"],
+        **{
+            k: cam[k]
+            for k in (
+                "K",
+                "resolution",
+                "pixel_pitch_mm",
+                "image_distance_mm",
+                "fov_deg",
+                "aperture_diameter_mm",
+                "focal_length_mm",
+                "f_number",
+                "focus_distance_m",
+            )
+        },
+        "spp": result.spp,
+        "seed": result.seed,
+        "variant": result.variant,
+        "versions": versions(),
+        "render_seconds": result.render_seconds,
+        "passes": result.passes,
+        "units": units_label(geom, getattr(result, "spectral_film", False)),
+        "camera": cam,
+        "png_exposure": {
+            "rule": "linear image × scale, scale = 1 / 99th-percentile luminance, clipped to "
+            "[0, 1], sRGB-encoded (colour.cctf_encoding), 8 bit",
+            "png_rule": rule,
+            "scale": scale,
+        },
+        **(
+            {"sensor": sensor.info, "pipeline_seconds": result.pipeline_seconds} if sensor is not None else {}
+        ),
+        "scene_name": loaded.name,
+        "source": loaded.source,
+        "overrides": loaded.overrides,
+        "scene": loaded.resolved(),
+    }
+    return record
+
+
+def _zero_if_none(x) -> float:
+    return float(x) if x else 0.0
+
+
+#: EXR header attribute ← (its path in :func:`output_record`, the conversion to the header type).
+#: A missing value (``None``: no f-number for a pinhole) is written as 0.0, as before.
+EXR_HEADER_FROM_RECORD: dict[str, tuple[tuple[str, ...], Callable[[Any], Any]]] = {
+    "lenssim:K": (("K",), lambda v: np.asarray(v, dtype=np.float64)),
+    "lenssim:pixel_pitch_mm": (("pixel_pitch_mm",), float),
+    "lenssim:focal_length_mm": (("focal_length_mm",), float),
+    "lenssim:image_distance_mm": (("image_distance_mm",), float),
+    "lenssim:f_number": (("f_number",), _zero_if_none),
+    "lenssim:focus_distance_m": (("focus_distance_m",), _zero_if_none),
+    "lenssim:aperture_diameter_mm": (("aperture_diameter_mm",), float),
+    "lenssim:model": (("camera", "model"), str),
+    "lenssim:radiometry": (("camera", "radiometry"), str),
+    "lenssim:units": (("units",), str),
+    "lenssim:spp": (("spp",), int),
+    "lenssim:seed": (("seed",), int),
+    "lenssim:variant": (("variant",), str),
+    "lenssim:scene_name": (("scene_name",), str),
+    "lenssim:versions": (("versions",), dict),
+}
+
+
+def _at(record: dict, path: tuple[str, ...]) -> Any:
+    value: Any = record
+    for key in path:
+        value = value[key]
+    return value
+
+
+def exr_header(record: dict) -> dict[str, Any]:
+    """The EXR header attributes of ``image.exr``, each read from the record."""
+    return {attr: convert(_at(record, path)) for attr, (path, convert) in EXR_HEADER_FROM_RECORD.items()}
+
+
+def _needed_bytes(result: Any) -> int:
+    """An upper estimate of the folder's size: uncompressed float32 EXRs, 8-bit PNGs, 1 MB of JSON."""
+    h, w = result.image.shape[:2]
+    total = result.image.size * 4 + h * w * 3 + 2**20
+    sensor = getattr(result, "sensor", None)
+    if sensor is not None:
+        total += sensor.raw_dn.size * 4 + sensor.camera_rgb.size * 4 + h * w * 3
+    return int(total)
+
+
+def _mb(n: int) -> str:
+    return f"{n / 1e6:.1f} MB"
+
+
+class _Writer:
+    """Writes one file at a time into the staging folder; a failure names the file in one line."""
+
+    def __init__(self, staging: Path, shown: Path, needed: int):
+        self.staging, self.shown, self.needed = staging, shown, needed
+
+    def __call__(self, name: str, write: Callable[[Path], Any]) -> Any:
+        try:
+            return write(self.staging / name)
+        except OSError as exc:
+            raise OutputError(self._message(name, exc)) from None
+
+    def _message(self, name: str, exc: OSError) -> str:
+        target = self.shown / name
+        if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+            try:
+                free = f", {_mb(shutil.disk_usage(self.staging).free)} free"
+            except OSError:
+                free = ""
+            return (
+                f"{target}: could not be written: no space left on the device (the outputs need "
+                f"about {_mb(self.needed)}{free}); the folder is unchanged"
+            )
+        return f"{target}: could not be written ({exc.strerror or exc}); the folder is unchanged"
+
+
+def _check_args(result: Any, loaded: Any, out_dir: Any) -> None:
+    if result is None or not all(hasattr(result, a) for a in ("image", "geometry", "spp", "seed")):
+        raise TypeError(
+            f"write_outputs: result must be a RenderResult (from lenssim.render), not {type(result).__name__}"
+        )
+    if loaded is None or not all(hasattr(loaded, a) for a in ("name", "source", "resolved")):
+        raise TypeError(
+            "write_outputs: loaded must be the LoadedScene the result was rendered from "
+            f"(lenssim.load_scene), not {type(loaded).__name__}"
+        )
+    if out_dir is not None and not isinstance(out_dir, str | Path):
+        raise TypeError(
+            f"write_outputs: out_dir must be a path (str or Path) or None, not {type(out_dir).__name__}"
+        )
+
+
+def write_outputs(
+    result: Any,
+    loaded: LoadedScene,
+    out_dir: str | Path | None = None,
+    *,
+    on_installed: Callable[[Path], None] | None = None,
+) -> Path:
+    """Write ``image.exr``, ``image.png`` and ``meta.json`` atomically into ``out_dir``.
+
+    Parameters
+    ----------
+    result
+        A :class:`lenssim.rendering.renderer.RenderResult` (from :func:`lenssim.render`).
+    loaded
+        The :class:`lenssim.scene.loader.LoadedScene` it was rendered from.
+    out_dir
+        The output folder; ``renders/<name>/`` by default. A symbolic link is followed.
+    on_installed
+        Called with the folder as soon as the new outputs took its name.
+
+    Returns
+    -------
+    pathlib.Path
+        The folder, as given.
+
+    Raises
+    ------
+    TypeError
+        For arguments of the wrong kind.
+    OutputError
+        When the folder must not be replaced (it holds files lenssim did not write) or a file
+        could not be written (the message names it and, for a full disk, the space needed). The
+        previous contents survive any failure.
+    """
+    _check_args(result, loaded, out_dir)
+    out = Path(out_dir) if out_dir is not None else Path("renders") / loaded.name
+    record = output_record(result, loaded)
+    header = exr_header(record)
+    sensor = getattr(result, "sensor", None)
+    try:
+        with atomic_output_dir(out, on_installed=on_installed) as tmp:
+            write = _Writer(tmp, out, _needed_bytes(result))
+            write("image.exr", lambda p: write_exr(p, result.image, header))
+            if sensor is None:
+                write("image.png", lambda p: write_png(p, result.image))
+            else:
+                _write_sensor_outputs(write, sensor, record, header)
+            write("meta.json", lambda p: write_meta_json(p, record))
+    except OutputError:
+        raise
+    except OutputDirError as exc:
+        raise OutputError(str(exc)) from None
+    except NotADirectoryError as exc:
+        raise OutputError(f"{out} is a file; expected a folder ({exc.strerror or exc})") from None
+    except OSError as exc:
+        raise OutputError(f"{out}: the outputs could not be installed ({exc.strerror or exc})") from None
+    return out
+
+
+def _write_sensor_outputs(write: _Writer, sensor, record: dict, header: dict) -> None:
+    """raw.exr (Y, DN), raw.png (the mosaic in its filter colours), demosaiced.exr (camera RGB,
+    black level subtracted, DN) and image.png (the processed sRGB image)."""
+    from lenssim.pipeline.cfa import cfa_colour_image
+
+    info = record["sensor"]
+    black = float(info["noise"]["black_level_dn"])
+    raw_header = {
+        **header,
+        "lenssim:cfa": info["cfa"],
+        "lenssim:units": "digital numbers (DN), black level included",
+        "lenssim:black_level_dn": black,
+    }
+    write("raw.exr", lambda p: write_exr(p, sensor.raw_dn, raw_header))
+    if sensor.raw_dn.ndim == 2:
+        shown = cfa_colour_image(sensor.raw_dn - black, info["cfa"])
+    else:
+        shown = sensor.raw_dn - black
+    write("raw.png", lambda p: write_png(p, np.maximum(shown, 0.0)))
+    demosaiced_header = {
+        **header,
+        "lenssim:units": "camera RGB, DN above black level",
+        "lenssim:demosaic": info["demosaic"],
+    }
+    write("demosaiced.exr", lambda p: write_exr(p, sensor.camera_rgb, demosaiced_header))
+    png = record["png_exposure"]
+    text = {"lenssim:exposure_scale": repr(png["scale"]), "lenssim:exposure_rule": png["png_rule"]}
+    write("image.png", lambda p: write_png_pixels(p, sensor.srgb8, text))

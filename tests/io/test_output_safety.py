@@ -1,0 +1,203 @@
+"""Output folders: only a previous lenssim output (its marker matching its contents) is replaced,
+stale staging folders of killed runs are cleaned, and impossible folders are refused up front."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from lenssim.io import atomic
+from lenssim.io.atomic import (
+    MARKER_NAME,
+    OutputDirError,
+    atomic_output_dir,
+    check_replaceable,
+    probe_output_dir,
+)
+
+
+def _write_output(final: Path, files: dict[str, bytes]) -> None:
+    with atomic_output_dir(final) as staging:
+        for name, data in files.items():
+            (staging / name).write_bytes(data)
+
+
+def _tree(root: Path) -> dict[str, bytes | None]:
+    return {
+        str(p.relative_to(root)): (p.read_bytes() if p.is_file() else None) for p in sorted(root.rglob("*"))
+    }
+
+
+def _dead_pid() -> int:
+    """The PID of a process that has exited (a child reaped just now)."""
+    proc = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True
+    )
+    return int(proc.stdout)
+
+
+def test_folder_named_like_outputs_without_marker_is_refused_untouched(tmp_path):
+    """The reported data loss: image.exr/precious.txt merely carries lenssim's file names."""
+    out = tmp_path / "v"
+    (out / "image.exr").mkdir(parents=True)
+    (out / "image.exr" / "precious.txt").write_text("x")
+    before = _tree(tmp_path)
+    assert "no .lenssim marker" in check_replaceable(out)
+    with pytest.raises(OutputDirError, match="lenssim did not write"), atomic_output_dir(out):
+        pytest.fail("the block must not run")
+    with pytest.raises(OutputDirError):
+        probe_output_dir(out)
+    assert _tree(tmp_path) == before
+
+
+@pytest.mark.parametrize(
+    "tamper, reason",
+    [
+        (lambda d: (d / "notes.txt").write_text("mine"), "did not write (notes.txt)"),
+        (lambda d: (d / "sub").mkdir(), "not files lenssim wrote (sub)"),
+        (lambda d: (d / "image.exr").write_bytes(b"edited, longer"), "changed since"),
+        (lambda d: (d / "meta.json").unlink(), "lacks files"),
+        (lambda d: (d / MARKER_NAME).write_text("{not json"), "no .lenssim marker"),
+    ],
+    ids=["extra-file", "sub-directory", "size-changed", "file-missing", "garbled-marker"],
+)
+def test_output_whose_marker_does_not_match_is_refused_untouched(tmp_path, tamper, reason):
+    out = tmp_path / "out"
+    _write_output(out, {"image.exr": b"exr", "meta.json": b"{}"})
+    assert check_replaceable(out) is None
+    tamper(out)
+    before = _tree(tmp_path)
+    assert reason in check_replaceable(out)
+    with pytest.raises(OutputDirError), atomic_output_dir(out):
+        pytest.fail("the block must not run")
+    assert _tree(tmp_path) == before
+
+
+def test_empty_folder_and_previous_output_are_replaced(tmp_path):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    _write_output(empty, {"image.exr": b"1"})
+    _write_output(empty, {"image.png": b"2"})
+    assert sorted(p.name for p in empty.iterdir()) == [MARKER_NAME, "image.png"]
+    marker = json.loads((empty / MARKER_NAME).read_text())
+    assert marker["files"] == {"image.png": 1} and marker["owner"]["pid"] == os.getpid()
+
+
+def test_symlinked_output_is_followed_and_stays_a_link(tmp_path):
+    target = tmp_path / "renders" / "real"
+    _write_output(target, {"image.exr": b"old"})
+    link = tmp_path / "latest"
+    link.symlink_to(target)
+    _write_output(link, {"image.exr": b"new"})
+    assert link.is_symlink() and link.resolve() == target.resolve()
+    assert (target / "image.exr").read_bytes() == b"new"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["latest", "renders"]
+    assert sorted(p.name for p in target.parent.iterdir()) == ["real"]
+
+
+def test_symlink_loop_is_refused(tmp_path):
+    (tmp_path / "a").symlink_to(tmp_path / "b")
+    (tmp_path / "b").symlink_to(tmp_path / "a")
+    with pytest.raises(OutputDirError, match="does not resolve"):
+        probe_output_dir(tmp_path / "a")
+
+
+def _stale(
+    parent: Path, name: str, kind: str, pid: int, start: str, files: dict[str, bytes], state: str
+) -> Path:
+    folder = parent / f".{name}.{kind}-{pid}.{start}-deadbeef"
+    folder.mkdir()
+    for fname, data in files.items():
+        (folder / fname).write_bytes(data)
+    listed = {f: len(d) for f, d in files.items()} if state == "complete" else {}
+    (folder / MARKER_NAME).write_text(
+        json.dumps({"lenssim_output": 1, "state": state, "files": listed, "owner": {"pid": pid}})
+    )
+    return folder
+
+
+def test_next_run_removes_staging_folders_of_dead_runs(tmp_path):
+    out = tmp_path / "out"
+    _write_output(out, {"image.exr": b"old"})
+    dead = _dead_pid()
+    half = _stale(
+        tmp_path, "out", "tmp", dead, "1", {"image.exr": b"half", ".meta.json.tmp-x1": b""}, "staging"
+    )
+    old = _stale(tmp_path, "out", "old", dead, "1", {"image.exr": b"older"}, "complete")
+    probe_output_dir(out)
+    assert not half.exists() and not old.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_staging_folder_of_a_live_run_is_kept(tmp_path):
+    """The parent of this process is alive; its staging folder (by name) must survive."""
+    ppid = os.getppid()
+    live = _stale(
+        tmp_path, "out", "tmp", ppid, atomic._start_ticks(ppid) or "0", {"image.exr": b"x"}, "staging"
+    )
+    probe_output_dir(tmp_path / "out")
+    _write_output(tmp_path / "out", {"image.exr": b"new"})
+    assert live.is_dir() and (live / "image.exr").read_bytes() == b"x"
+
+
+def test_reused_pid_does_not_make_a_stale_folder_live(tmp_path):
+    """Same PID, different start time: another process now, so the folder is stale."""
+    ppid = os.getppid()
+    stale = _stale(tmp_path, "out", "tmp", ppid, "1", {"image.exr": b"x"}, "staging")
+    probe_output_dir(tmp_path / "out")
+    assert not stale.exists()
+
+
+def test_stale_folder_holding_a_users_file_is_never_removed(tmp_path):
+    stale = _stale(tmp_path, "out", "tmp", _dead_pid(), "1", {"notes.txt": b"mine"}, "staging")
+    (tmp_path / ".out.tmp-12.34-nomarker").mkdir()
+    (tmp_path / ".out.tmp-12.34-nomarker" / "image.exr").write_bytes(b"?")
+    probe_output_dir(tmp_path / "out")
+    _write_output(tmp_path / "out", {"image.exr": b"new"})
+    assert (stale / "notes.txt").read_bytes() == b"mine"
+    assert (tmp_path / ".out.tmp-12.34-nomarker" / "image.exr").exists()
+
+
+def test_backup_stranded_between_two_renames_is_restored(tmp_path):
+    """The fallback scheme killed between its renames leaves no folder: the next run puts it back."""
+    backup = _stale(tmp_path, "out", "old", _dead_pid(), "1", {"image.exr": b"previous"}, "complete")
+    probe_output_dir(tmp_path / "out")
+    assert not backup.exists()
+    assert (tmp_path / "out" / "image.exr").read_bytes() == b"previous"
+
+
+def test_folder_changed_during_the_block_is_refused_at_the_swap(tmp_path):
+    out = tmp_path / "out"
+    _write_output(out, {"image.exr": b"old"})
+    with pytest.raises(OutputDirError, match="notes.txt"), atomic_output_dir(out) as staging:
+        (staging / "image.exr").write_bytes(b"new")
+        (out / "notes.txt").write_text("written while rendering")
+    assert (out / "image.exr").read_bytes() == b"old" and (out / "notes.txt").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+@pytest.mark.parametrize(
+    "where, reason",
+    [
+        (lambda tmp: tmp / "afile" / "out", "is a file, not a folder"),
+        (lambda tmp: tmp / "afile", "is a file; expected a folder"),
+        (lambda tmp: Path("/proc/lenssim-nonexistent/out"), "cannot be written"),
+        (lambda tmp: Path("/proc/self/out"), "cannot be written"),
+    ],
+    ids=["under-a-file", "a-file", "under-proc", "in-proc"],
+)
+def test_impossible_output_folder_is_refused_before_rendering(tmp_path, where, reason):
+    (tmp_path / "afile").write_text("x")
+    with pytest.raises(OutputDirError, match=reason):
+        probe_output_dir(where(tmp_path))
+    assert (tmp_path / "afile").read_text() == "x"
+
+
+def test_probe_leaves_nothing_behind(tmp_path):
+    probe_output_dir(tmp_path / "renders" / "a" / "out")
+    assert list(tmp_path.iterdir()) == []
