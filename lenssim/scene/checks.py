@@ -321,13 +321,18 @@ def check_derived_camera(scene: Scene, loc: _Locator, base_dir: Path) -> None:
                 (base + ("stop_diameter_mm",), "the stop radius² (m²)", (diameter_mm / 2000.0) ** 2, True)
             )
             values.append((base + ("stop_distance_mm",), "the stop distance (m)", distance_mm / 1000.0, True))
+    source = {
+        ("camera", "focal_length_mm"): " (from focal_length_mm and the pixel pitch sensor.width_mm / W)",
+        ("camera", "f_number"): " (from focal_length_mm / f_number)",
+    }
     for key, what, value, positive in values:
         value = float(value)
         ok = math.isfinite(value) and abs(value) <= FLOAT32_MAX and not (positive and value < FLOAT32_TINY)
         if not ok:
             raise loc.error(
                 key,
-                f"gives {what} = {value:.6g}, which is not a {'positive ' if positive else ''}finite "
+                f"gives {what} = {value:.6g}{source.get(key, '')}, which is not a "
+                f"{'positive ' if positive else ''}finite "
                 f"32-bit float (magnitude {FLOAT32_TINY:.3g} to {FLOAT32_MAX:.3g}); expected a value "
                 "of physically sensible size",
             )

@@ -96,9 +96,11 @@ class _Locator:
         self.file, self.lines, self.overridden = file, lines, overridden
 
     def error(self, path: Path_, message: str) -> SceneError:
+        # A value that a --set gave is the --set's, even where the file had one.
         for n in range(len(path), -1, -1):
             if path[:n] in self.overridden:
                 return SceneError(self.file, f"--set {self.overridden[path[:n]]}", format_key(path), message)
+        for n in range(len(path), -1, -1):
             if path[:n] in self.lines:
                 return SceneError(self.file, self.lines[path[:n]], format_key(path), message)
         return SceneError(self.file, 1, format_key(path), message)

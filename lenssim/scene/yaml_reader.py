@@ -100,6 +100,12 @@ def read_yaml(text: str) -> tuple[Any, dict[Path_, int]]:
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         problem = exc.problem or exc.context or "unreadable"
+        if "nesting depth" in problem:  # libyaml's own bound, met before ours in flow collections
+            raise YamlProblem(
+                mark.line + 1 if mark else 1,
+                None,
+                f"nested deeper than libyaml's limit; expected at most {MAX_DEPTH} levels",
+            ) from None
         raise YamlProblem(
             mark.line + 1 if mark else 1, None, f"YAML syntax error: {problem}; expected valid YAML"
         ) from None
@@ -125,8 +131,9 @@ def _scalar(loader, event) -> Any:
     try:
         return constructor(loader, node)
     except ValueError as exc:  # e.g. an integer of more digits than Python converts
+        reason = str(exc).split(";")[0]
         raise YamlProblem(
-            line, None, f"cannot read {event.value[:40]!r} ({exc}); expected a number of sensible size"
+            line, None, f"cannot read {event.value[:20]!r}… ({reason}); expected a value of sensible size"
         ) from None
 
 
@@ -213,7 +220,11 @@ def _build(loader) -> tuple[Any, dict[Path_, int]]:
                 stack[-1].key_tag = None
             place(target.value, target.nodes, line)
         elif isinstance(event, yaml.ScalarEvent):
-            value = _scalar(loader, event)
+            try:
+                value = _scalar(loader, event)
+            except YamlProblem as exc:
+                exc.path = path if is_value else (stack[-1].path if stack else ())
+                raise
             if is_value:
                 lines.setdefault(path, child_line)
             else:
@@ -238,7 +249,7 @@ def _build(loader) -> tuple[Any, dict[Path_, int]]:
                 )
             if len(stack) >= MAX_DEPTH:
                 raise YamlProblem(
-                    line, path, f"nested deeper than {MAX_DEPTH} levels; expected a scene of sensible depth"
+                    line, path[:2], f"nested deeper than {MAX_DEPTH} levels; expected at most {MAX_DEPTH}"
                 )
             lines.setdefault(path, child_line)
             frame = _Open({} if is_map else [], path, line, event.anchor, is_map)
