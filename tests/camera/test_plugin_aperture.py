@@ -12,6 +12,7 @@ import pytest
 
 from lenssim.optics import analytic
 from lenssim.optics.aperture import Aperture
+from lenssim.units import MM2_PER_M2, MM_PER_M
 
 RADIUS_M = 0.0125
 BLADES, ROTATION_DEG = 5, 10.0
@@ -56,7 +57,7 @@ def _lens_points_mm(sensor, mi, scalar: bool, n: int = 64) -> np.ndarray:
     else:
         ray, _ = sensor.sample_ray(0.0, 0.5, centre, mi.Point2f(mi.Float(u), mi.Float(w)))
         o = np.array(ray.o)
-    return 1000.0 * o[:2].astype(np.float64)
+    return MM_PER_M * o[:2].astype(np.float64)
 
 
 @pytest.fixture(params=["llvm", "scalar_rgb"])
@@ -79,13 +80,13 @@ def test_plugin_polygon_is_the_aperture_of_its_properties(plugin_variant):
     from lenssim.camera.plugin import PLUGIN_NAME, polygon_fan_m
 
     sensor = mi.load_dict(_props(PLUGIN_NAME))
-    expected = Aperture(2000.0 * RADIUS_M, BLADES, ROTATION_DEG)
+    expected = Aperture(2 * MM_PER_M * RADIUS_M, BLADES, ROTATION_DEG)
     assert sensor.aperture == expected
     # The fan's vertices and the area are the Aperture's, not recomputed.
     xs, ys = polygon_fan_m(expected)
     assert (sensor._fan_x, sensor._fan_y) == (xs, ys)
-    np.testing.assert_allclose(np.c_[xs[:-1], ys[:-1]] * 1000.0, expected.vertices_mm, rtol=1e-15)
-    assert sensor._aperture_area_m2 == pytest.approx(expected.area_mm2 * 1e-6, rel=1e-15)
+    np.testing.assert_allclose(np.c_[xs[:-1], ys[:-1]] * MM_PER_M, expected.vertices_mm, rtol=1e-15)
+    assert sensor._aperture_area_m2 == pytest.approx(expected.area_mm2 / MM2_PER_M2, rel=1e-15)
     assert all(type(v) is float for v in xs + ys)  # no numpy scalars in the ray path
 
     # The lens points it generates lie in the analytic polygon and reach its vertices.
@@ -105,6 +106,6 @@ def test_plugin_circle_has_no_fan_and_the_circle_area(plugin_variant):
     from lenssim.camera.plugin import PLUGIN_NAME
 
     sensor = mi.load_dict(_props(PLUGIN_NAME, blades=0))
-    assert sensor.aperture == Aperture(2000.0 * RADIUS_M, 0, ROTATION_DEG)
+    assert sensor.aperture == Aperture(2 * MM_PER_M * RADIUS_M, 0, ROTATION_DEG)
     assert sensor._fan_x == [] and sensor._fan_y == []
     assert sensor._aperture_area_m2 == pytest.approx(np.pi * RADIUS_M**2, rel=1e-15)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from lenssim.optics import analytic as an
+from lenssim.units import MM_PER_M
 
 # The worked check of PHYSICS.md is quoted to the digits given there, so compare to half a unit
 # of the last printed digit.
@@ -32,12 +33,12 @@ def test_image_distance_matches_worked_check():
 def test_image_distance_solves_gaussian_lens_equation():
     s_m = np.array([0.1, 0.5, 2.0, 100.0])
     v = an.image_distance_mm(F_MM, s_m)
-    np.testing.assert_allclose(1.0 / (s_m * 1000.0) + 1.0 / v, 1.0 / F_MM, rtol=1e-14)
+    np.testing.assert_allclose(1.0 / (s_m * MM_PER_M) + 1.0 / v, 1.0 / F_MM, rtol=1e-14)
 
 
 def test_image_distance_is_focal_length_at_infinity_and_infinite_at_focal_plane():
     assert an.image_distance_mm(F_MM, np.inf) == F_MM
-    assert an.image_distance_mm(F_MM, F_MM / 1000.0) == np.inf
+    assert an.image_distance_mm(F_MM, F_MM / MM_PER_M) == np.inf
 
 
 def test_image_distance_is_virtual_inside_focal_length():
@@ -75,7 +76,7 @@ def test_coc_two_forms_agree():
     # A |S2 - S1| / S2 * f / (S1 - f) is the other form in PHYSICS.md.
     s1, s2 = 2000.0, np.array([500.0, 1500.0, 4000.0, 1e6])
     expected = 25.0 * np.abs(s2 - s1) / s2 * F_MM / (s1 - F_MM)
-    got = an.circle_of_confusion_mm(F_MM, N, s1 / 1000.0, s2 / 1000.0)
+    got = an.circle_of_confusion_mm(F_MM, N, s1 / MM_PER_M, s2 / MM_PER_M)
     np.testing.assert_allclose(got, expected, rtol=1e-13)
 
 
@@ -88,7 +89,7 @@ def test_coc_equals_mitsuba_thinlens_blur_with_matched_parameters():
     # PHYSICS.md: thinlens blur in px is R |z - d_f| W / (z d_f tan(fov_x/2)); equal to c / pitch
     # when R = f/(2N), d_f = S1 and fov_x comes from v1.
     width_px, sensor_mm = 640, 36.0
-    z, d_f, radius = 4.0, S1_M, F_MM / (2 * N) / 1000.0
+    z, d_f, radius = 4.0, S1_M, F_MM / (2 * N) / MM_PER_M
     half_fov = math.radians(an.fov_deg(sensor_mm, an.image_distance_mm(F_MM, S1_M))) / 2
     mitsuba_px = radius * abs(z - d_f) * width_px / (z * d_f * math.tan(half_fov))
     lens_px = an.circle_of_confusion_mm(F_MM, N, S1_M, z) / (sensor_mm / width_px)
@@ -118,7 +119,7 @@ def test_depth_of_field_is_unbounded_from_the_hyperfocal_distance_on():
     assert np.all(np.isinf(far))
     # Focused at H the near limit is H/2; focused at infinity it is H - f.
     assert near[0] == pytest.approx(h / 2, rel=1e-14)
-    assert near[2] == pytest.approx(h - F_MM / 1000.0, rel=1e-14)
+    assert near[2] == pytest.approx(h - F_MM / MM_PER_M, rel=1e-14)
 
 
 # ---------------------------------------------------------------------------------------------

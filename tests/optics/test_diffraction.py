@@ -12,10 +12,11 @@ from scipy import ndimage, special
 
 from lenssim.optics import analytic as an
 from lenssim.optics import diffraction as dif
+from lenssim.units import MM_PER_NM
 
 V_MM = 50.0  # aperture-to-sensor distance
 LAM_NM = 540.0  # green
-LAM_MM = LAM_NM * 1e-6
+LAM_MM = LAM_NM * MM_PER_NM
 J11 = special.jn_zeros(1, 1)[0]  # first zero of J1, 3.8317
 
 # Float64 FFT convolution of kernels summing to 1 keeps sums and constants to ~1e-15 relative

@@ -22,6 +22,7 @@ import pytest
 from scipy.ndimage import binary_erosion, gaussian_filter
 
 from lenssim.optics import analytic
+from lenssim.optics.aperture import Aperture
 
 FOCAL_MM, F_NUMBER, FOCUS_M = 50.0, 2.0, 2.0
 PITCH_MM = 0.01
@@ -158,7 +159,7 @@ def polygon_esf(blades, rotation_deg, normal_angle_deg, scale_px):
     r = 0.5 * F_NUMBER**-1 * FOCAL_MM * scale_px  # polygon circumradius in px
     g = np.linspace(-r, r, 2001)
     x, y = np.meshgrid(g, g)
-    inside = analytic.polygon_contains(x, y, r, blades, rotation_deg)
+    inside = Aperture(2 * r, blades, rotation_deg).contains(x, y)
     t = np.radians(normal_angle_deg)
     proj = x * np.cos(t) + y * np.sin(t)
     s = np.linspace(-r - 1, r + 1, 4001)
@@ -271,6 +272,8 @@ def test_aperture_mask_is_sampled_in_proportion_to_its_transmission(render_scene
 
     masked, circle = light({"mask": str(path)}), light({"blades": 0})
     ratio = masked.image.mean() / circle.image.mean()
-    print(f"half mask light ratio {ratio:.5f} vs {2 / np.pi:.5f}; geometry {masked.geometry.light_fraction:.5f}")
+    print(
+        f"half mask light ratio {ratio:.5f} vs {2 / np.pi:.5f}; geometry {masked.geometry.light_fraction:.5f}"
+    )
     assert masked.geometry.light_fraction == pytest.approx(2 / np.pi)
     assert ratio == pytest.approx(2 / np.pi, rel=0.01)

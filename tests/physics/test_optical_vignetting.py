@@ -25,6 +25,7 @@ import numpy as np
 import pytest
 
 from lenssim.optics import analytic
+from lenssim.units import MM_PER_M
 from lenssim.validation.measure import block_means, block_stderr
 
 FOCAL_MM, FOCUS_M = 50.0, 3.0
@@ -58,7 +59,7 @@ def predicted(geom) -> np.ndarray:
         geom.image_distance_mm,
         np.stack([xn, yn], -1),
         stops=list(geom.stops),
-        conjugate_distance_mm=geom.focus_distance_m * 1000.0,
+        conjugate_distance_mm=geom.focus_distance_m * MM_PER_M,
         n_radial=100,
         n_angular=200,  # quadrature error ≤ 6e-4 here (against 400 × 800 points)
     )
@@ -152,13 +153,13 @@ def cats_eye_scene(point_xyz, spp=2048) -> dict:
 
 def analytic_cats_eye(geom, point_xyz):
     """(area px², radial width px) of the bokeh of a point at camera-frame ``point_xyz``."""
-    x, y, z = (c * 1000.0 for c in point_xyz)  # mm
+    x, y, z = (c * MM_PER_M for c in point_xyz)  # mm
     a = geom.aperture_radius_mm
     d_s = STOP["stop_distance_mm"]
     radius = 0.5 * STOP["stop_diameter_mm"] * z / (z - d_s)
     offset = math.hypot(x, y) * d_s / (z - d_s)
     v1 = geom.image_distance_mm
-    v_z = float(analytic.image_distance_mm(FOCAL_MM, z / 1000.0))
+    v_z = float(analytic.image_distance_mm(FOCAL_MM, z / MM_PER_M))
     k = abs(1 - v1 / v_z) / geom.pixel_pitch_mm[0]
     area = float(analytic.circle_overlap_area(a, radius, offset)) * k * k
     width = (min(a, offset + radius) - max(-a, offset - radius)) * k
