@@ -1,0 +1,150 @@
+"""The command line under signals and concurrency: SIGINT/SIGTERM stop a render at once and leave
+the previous outputs; a SIGKILL at the swap never leaves the folder missing; concurrent runs into
+one folder each install a complete set or exit 2. Each test runs ``lenssim`` as a subprocess."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from lenssim.io import read_exr
+from lenssim.io.atomic import atomic_output_dir, check_replaceable
+
+#: A stop is "prompt" within this long after the signal (the issue asks for about a second; the
+#: margin covers a loaded 2-core CI machine).
+PROMPT_S = 2.0
+
+TINY = """\
+name: tiny
+render: {{spp: 2, seed: {seed}}}
+camera: {{model: pinhole, focal_length_mm: 20.0, sensor: {{resolution: [32, 24]}}}}
+objects: [{{type: sphere, center: [0, 0, 3], radius: 0.5}}]
+lights: [{{type: constant, radiance: 1.0}}]
+"""
+
+#: Several seconds of rendering, in long Mitsuba calls (64x48 px x 100k spp, 2-3 passes).
+LONG = TINY.replace("spp: 2", "spp: 100000").replace("[32, 24]", "[64, 48]")
+
+
+def _cli(*args: str, **env: str) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "lenssim", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, **env},
+    )
+
+
+def _wait_for(proc: subprocess.Popen, line: str, timeout_s: float = 60.0) -> None:
+    """Read stderr until ``line`` appears (the test hook's announcement)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        got = proc.stderr.readline()
+        if line in got:
+            return
+        if not got and proc.poll() is not None:
+            break
+    proc.kill()
+    pytest.fail(f"never saw {line!r}; exit {proc.wait()}: {proc.stderr.read()}")
+
+
+def _old_output(out: Path) -> dict[str, bytes]:
+    with atomic_output_dir(out) as staging:
+        (staging / "image.exr").write_bytes(b"previous render")
+        (staging / "meta.json").write_text('{"previous": true}')
+    return {p.name: p.read_bytes() for p in out.iterdir()}
+
+
+def _hidden(parent: Path) -> list[str]:
+    return sorted(p.name for p in parent.iterdir() if p.name.startswith("."))
+
+
+@pytest.mark.parametrize(
+    "signum, code, word", [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")]
+)
+def test_signal_during_render_stops_at_once_and_leaves_the_folder(tmp_path, variant, signum, code, word):
+    scene = tmp_path / "long.yaml"
+    scene.write_text(LONG.format(seed=1))
+    out = tmp_path / "out"
+    before = _old_output(out)
+    proc = _cli(
+        "render",
+        str(scene),
+        "-o",
+        str(out),
+        "--variant",
+        variant,
+        LENSSIM_TEST_PAUSE_AT="render",
+        LENSSIM_TEST_PAUSE_S="0",
+    )
+    _wait_for(proc, "paused at render")
+    time.sleep(1.5)
+    assert proc.poll() is None, "the render finished before the signal: make LONG longer"
+    sent = time.monotonic()
+    proc.send_signal(signum)
+    proc.wait(timeout=30)
+    latency_s = time.monotonic() - sent
+    err = proc.stderr.read().strip().splitlines()
+    assert proc.returncode == code, err
+    print(f"{signal.Signals(signum).name}: exit {code} {latency_s:.3f} s after the signal")
+    assert latency_s < PROMPT_S, f"stopped {latency_s:.2f} s after the signal"
+    assert err == [f"lenssim: {word}; {out} unchanged"]
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert _hidden(tmp_path) == []
+
+
+@pytest.mark.parametrize("phase", ["swap", "swapped"])
+def test_sigkill_at_the_swap_leaves_a_complete_folder_and_the_next_run_cleans_up(tmp_path, variant, phase):
+    """Killed just before or just after the exchange: the name holds the old or the new set, whole."""
+    scene = tmp_path / "tiny.yaml"
+    scene.write_text(TINY.format(seed=3))
+    out = tmp_path / "out"
+    before = _old_output(out)
+    proc = _cli("render", str(scene), "-o", str(out), "--variant", variant, "-q", LENSSIM_TEST_PAUSE_AT=phase)
+    _wait_for(proc, f"paused at {phase}")
+    proc.kill()
+    proc.wait()
+    assert check_replaceable(out) is None  # a complete set: its marker matches its files
+    files = {p.name: p.read_bytes() for p in out.iterdir()}
+    if phase == "swap":
+        assert files == before
+    else:
+        assert sorted(files) == [".lenssim", "image.exr", "image.png", "meta.json"]
+        assert read_exr(out / "image.exr")[1]["lenssim:seed"] == 3
+    assert len(_hidden(tmp_path)) == 1  # the killed run's staging folder (new or old set)
+
+    again = subprocess.run(
+        [sys.executable, "-m", "lenssim", "render", str(scene), "-o", str(out), "--variant", variant, "-q"],
+        capture_output=True,
+        text=True,
+    )
+    assert again.returncode == 0, again.stderr
+    assert _hidden(tmp_path) == []
+    assert check_replaceable(out) is None
+
+
+def test_concurrent_renders_into_one_folder_each_install_a_whole_set_or_exit_2(tmp_path, variant):
+    runs = 8
+    procs = []
+    for seed in range(runs):
+        scene = tmp_path / f"s{seed}.yaml"
+        scene.write_text(TINY.format(seed=seed))
+        procs.append(_cli("render", str(scene), "-o", str(tmp_path / "out"), "--variant", variant, "-q"))
+    results = [(p.wait(timeout=120), p.stderr.read()) for p in procs]
+    for code, err in results:
+        assert code in (0, 2) and "Traceback" not in err, err
+        assert code == 0 or len(err.strip().splitlines()) == 1, err
+    assert any(code == 0 for code, _ in results)
+    out = tmp_path / "out"
+    assert check_replaceable(out) is None
+    meta = json.loads((out / "meta.json").read_text())
+    assert read_exr(out / "image.exr")[1]["lenssim:seed"] == meta["seed"]  # one run's files
+    assert _hidden(tmp_path) == []
