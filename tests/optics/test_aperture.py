@@ -9,6 +9,8 @@ diffraction.aperture_polygon_vertices, geometry.aperture_area_mm2) are checked t
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -244,3 +246,14 @@ def test_vignetted_irradiance_weighs_a_mask_by_its_transmission():
     assert e_half[0] == pytest.approx(0.5 * e_clear[0], rel=0.01)
     # The clear square's on-axis irradiance ≈ L · (2a)² / v² (small aperture: cos⁴θ ≈ 1).
     assert e_clear[0] == pytest.approx(4.0 / 50.0**2, rel=0.01)
+
+
+def test_aperture_and_units_import_without_mitsuba_drjit_or_scipy():
+    """The one aperture definition is pure numpy, so every layer can use it (CONVENTIONS.md)."""
+    code = (
+        "import sys; import lenssim.optics.aperture, lenssim.units; "
+        "bad = [m for m in ('mitsuba', 'drjit', 'scipy', 'PIL') if m in sys.modules]; "
+        "print(bad); sys.exit(bool(bad))"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
