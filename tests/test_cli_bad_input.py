@@ -395,3 +395,413 @@ def test_set_with_invalid_yaml_is_one_line(tmp_path, capsys):
     code, err, scene, out = _run(tmp_path, GOOD, capsys, ["--set", "camera.f_number=[1"])
     assert code == 2 and len(err.strip().splitlines()) == 1
     assert "not valid YAML" in err
+
+
+# --- issue 7 §3: every input checked before rendering ------------------------------------------
+
+LIGHT = "lights:\n  - {type: constant, radiance: 1.0}\n"
+STOP = "  focus_distance_m: 2.0\n  vignetting: {stop_diameter_mm: 10, stop_distance_mm: 20}\n"
+PINHOLE = GOOD.replace("model: thin_lens", "model: pinhole").replace(
+    "  focal_length_mm: 50.0\n  f_number: 2.0\n  focus_distance_m: 2.0\n",
+    "  intrinsics: {fx: 40.0, fy: 40.0, cx: 15.5, cy: 11.5}\n",
+)
+ALIAS_BOMB = 'a: &a ["x","x","x","x","x","x","x","x","x"]\n' + "".join(
+    f"{chr(98 + i)}: &{chr(98 + i)} [" + ", ".join([f"*{chr(97 + i)}"] * 9) + "]\n" for i in range(9)
+)
+
+NUMBER_CASES = [
+    # NaN and inf through colours, which the schema takes as Any
+    ("emission-nan", GOOD.replace("emission: 1.0", "emission: .nan"), 10, "objects[0].emission", ["finite"]),
+    ("emission-inf", GOOD.replace("emission: 1.0", "emission: .inf"), 10, "objects[0].emission", ["finite"]),
+    (
+        "reflectance-nan",
+        GOOD.replace("emission: 1.0", "reflectance: .nan"),
+        10,
+        "objects[0].reflectance",
+        ["finite"],
+    ),
+    ("radiance-nan", GOOD + LIGHT.replace("1.0", ".nan"), 12, "lights[0].radiance", ["finite"]),
+    (
+        "checkerboard-nan",
+        GOOD.replace("emission: 1.0", "reflectance: {checkerboard: {squares: [2, 2], colors: [.nan, 1]}}"),
+        10,
+        "objects[0].reflectance.checkerboard.colors",
+        ["finite"],
+    ),
+    (
+        "spectrum-nan",
+        GOOD.replace("emission: 1.0", "emission: {spectrum: [[400, .nan], [700, 1]]}"),
+        10,
+        "objects[0].emission.spectrum[0][1]",
+        ["finite"],
+    ),
+    # finite in YAML, too large for Mitsuba's float32 or the geometry
+    (
+        "emission-1e300",
+        GOOD.replace("emission: 1.0", "emission: 1.0e+300"),
+        10,
+        "objects[0].emission",
+        ["1e+18"],
+    ),
+    (
+        "emission-rgb-1e300",
+        GOOD.replace("emission: 1.0", "emission: [1, 1, 1e300]"),
+        10,
+        "objects[0].emission",
+        ["1e+18"],
+    ),
+    (
+        "focal-1e300",
+        GOOD.replace("focal_length_mm: 50.0", "focal_length_mm: 1.0e+300"),
+        6,
+        "camera.focal_length_mm",
+        ["at most 1e+18"],
+    ),
+    (
+        "focal-1e-300",
+        GOOD.replace("focal_length_mm: 50.0", "focal_length_mm: 1.0e-300"),
+        6,
+        "camera.focal_length_mm",
+        ["32-bit float"],
+    ),
+    (
+        "f-number-1e-300",
+        GOOD.replace("f_number: 2.0", "f_number: 1.0e-300"),
+        7,
+        "camera.f_number",
+        ["aperture radius", "32-bit float"],
+    ),
+    (
+        "pinhole-fx-1e-300",
+        PINHOLE.replace("fx: 40.0", "fx: 1.0e-300"),
+        6,
+        "camera.intrinsics.fx",
+        ["32-bit float"],
+    ),
+    (
+        "stop-1e308",
+        GOOD.replace("  focus_distance_m: 2.0\n", STOP.replace("20}", "1e308}")),
+        9,
+        "camera.vignetting[0].stop_distance_mm",
+        ["at most 1e+18"],
+    ),
+    (
+        "sensor-width-1e17",
+        GOOD.replace("width_mm: 36.0", "width_mm: 1e17"),
+        6,
+        "camera.focal_length_mm",
+        ["irradiance weight"],
+    ),
+    # integers beyond what the renderer holds
+    (
+        "max-depth-2**40",
+        GOOD.replace("{spp: 4}", "{spp: 4, max_depth: 1099511627776}"),
+        2,
+        "render.max_depth",
+        ["less than or equal to 1024"],
+    ),
+    (
+        "spp-2**100",
+        GOOD.replace("{spp: 4}", f"{{spp: {2**100}}}"),
+        2,
+        "render.spp",
+        ["less than or equal to 16777216"],
+    ),
+    (
+        "5000-digit-integer",
+        GOOD.replace("{spp: 4}", "{spp: " + "1" * 5000 + "}"),
+        2,
+        "render.spp",
+        ["4300 digits", "sensible size"],
+    ),
+    (
+        "resolution-100000",
+        GOOD.replace("[32, 24]", "[100000, 100000]"),
+        5,
+        "camera.sensor.resolution[0]",
+        ["less than or equal to 16384"],
+    ),
+    (
+        "pixels-2**28",
+        GOOD.replace("[32, 24]", "[16384, 16384]"),
+        5,
+        "camera.sensor.resolution",
+        ["at most 67,108,864"],
+    ),
+    (
+        "blades-2**40",
+        GOOD.replace("  f_number: 2.0", "  f_number: 2.0\n  aperture: {blades: 1099511627776}"),
+        8,
+        "camera.aperture.blades",
+        ["less than or equal to 1024"],
+    ),
+    # combinations that only the render revealed
+    (
+        "adc-4-bits-default-black",
+        SENSOR.replace("[32, 24]}", "[32, 24], adc_bits: 4}"),
+        5,
+        "camera.sensor.adc_bits",
+        ["black level 64 DN", "ADC maximum 15"],
+    ),
+    (
+        "black-level-at-max",
+        SENSOR.replace("[32, 24]}", "[32, 24], adc_bits: 8, black_level_dn: 255}"),
+        5,
+        "camera.sensor.black_level_dn",
+        ["below the ADC maximum"],
+    ),
+    (
+        "exposure-1e12",
+        GOOD.replace("  f_number: 2.0", "  f_number: 2.0\n  exposure_s: 1.0e+12"),
+        8,
+        "camera.exposure_s",
+        ["less than or equal to 3600"],
+    ),
+    (
+        "mono-variant-explicit",
+        GOOD.replace("{spp: 4}", "{spp: 4, variant: scalar_mono}"),
+        2,
+        "render.variant",
+        ["_mono"],
+    ),
+]
+
+YAML_CASES = [
+    ("recursive-alias", GOOD + "extra: &a [1, *a]\n", 11, "extra[1]", ["recursive alias", "expected"]),
+    ("recursive-alias-mapping", GOOD + "extra: &a {b: *a}\n", 11, "extra.b", ["recursive alias"]),
+    ("nesting-3000", GOOD + "x: " + "[" * 3000 + "]" * 3000 + "\n", 11, "(yaml)", ["nested deeper", "100"]),
+    ("nesting-150", GOOD + "x: " + "[" * 150 + "]" * 150 + "\n", 11, "x[0]", ["nested deeper than 100"]),
+    ("alias-bomb", GOOD + ALIAS_BOMB, 17, "g[0]", ["aliases expand to more than 1,000,000", "*f"]),
+    (
+        "duplicate-key",
+        GOOD.replace("{spp: 4}", "{spp: 4,\n  spp: 8}"),
+        3,
+        "render.spp",
+        ["duplicate key", "line 2", "line 3"],
+    ),
+    ("duplicate-section", GOOD + "render: {spp: 2}\n", 11, "render", ["duplicate key", "line 2", "line 11"]),
+    ("second-document", GOOD + "---\nname: x\n", 11, "(yaml)", ["second YAML document"]),
+    ("python-tag", GOOD + "x: !!python/object/apply:os.system [ls]\n", 11, "x", ["unsupported YAML tag"]),
+    ("undefined-alias", GOOD + "x: *nowhere\n", 11, "x", ["undefined alias"]),
+    (
+        "explicit-bad-name",
+        GOOD.replace("name: bad", "name: my scene"),
+        1,
+        "name",
+        ["'my scene'", "folder name"],
+    ),
+]
+
+
+@pytest.mark.parametrize("case", NUMBER_CASES + YAML_CASES, ids=[c[0] for c in NUMBER_CASES + YAML_CASES])
+def test_issue7_bad_input(tmp_path, capsys, case):
+    test_bad_input_gives_one_located_message_and_exit_2(tmp_path, capsys, case)
+
+
+def _tiff_with_nan(path):
+    import numpy as np
+    from PIL import Image
+
+    a = np.ones((16, 16), np.float32)
+    a[3, 3] = np.nan
+    Image.fromarray(a, mode="F").save(path)
+
+
+PLY_SHORT = (
+    b"ply\nformat binary_little_endian 1.0\nelement vertex 100\nproperty float x\nproperty float y\n"
+    b"property float z\nelement face 10\nproperty list uchar int vertex_indices\nend_header\n"
+)
+MESH = "  - {type: mesh, file: FILE}\n"
+TEXTURE = (
+    "  - {type: rectangle, center: [0, 0, 4], size: [1, 1], normal: [0, 0, -1], reflectance: {image: FILE}}\n"
+)
+MASK = GOOD.replace("  f_number: 2.0", "  f_number: 2.0\n  aperture: {mask: FILE}")
+CSV = SENSOR.replace("[32, 24]}", "[32, 24], sensitivities: FILE}")
+# (id, scene text, file name, file content (bytes or a function of the path), line, key, words)
+FILE_CASES = [
+    (
+        "obj-garbage",
+        GOOD + MESH,
+        "m.obj",
+        bytes(range(256)) * 8,
+        11,
+        "objects[1].file",
+        ["'m.obj'", "0 faces", "OBJ"],
+    ),
+    ("obj-empty", GOOD + MESH, "m.obj", b"", 11, "objects[1].file", ["0 vertices", "OBJ"]),
+    (
+        "obj-nan-vertex",
+        GOOD + MESH,
+        "m.obj",
+        b"v 0 0 0\nv 1 0 nan\nv 0 1 0\nf 1 2 3\n",
+        11,
+        "objects[1].file",
+        ["line 2", "finite"],
+    ),
+    (
+        "obj-face-beyond",
+        GOOD + MESH,
+        "m.obj",
+        b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n",
+        11,
+        "objects[1].file",
+        ["vertex 9 of 3"],
+    ),
+    ("ply-garbage", GOOD + MESH, "m.ply", bytes(range(256)) * 8, 11, "objects[1].file", ["'ply'", "PLY"]),
+    ("ply-empty", GOOD + MESH, "m.ply", b"", 11, "objects[1].file", ["PLY"]),
+    ("ply-truncated", GOOD + MESH, "m.ply", PLY_SHORT, 11, "objects[1].file", ["100 vertices", "PLY"]),
+    (
+        "texture-is-text",
+        GOOD + TEXTURE,
+        "t.png",
+        b"just some text\n",
+        11,
+        "objects[1].reflectance.image",
+        ["'t.png'", "PNG"],
+    ),
+    (
+        "texture-exr-is-text",
+        GOOD + TEXTURE,
+        "t.exr",
+        b"just some text\n",
+        11,
+        "objects[1].reflectance.image",
+        ["not a EXR"],
+    ),
+    (
+        "texture-unknown-suffix",
+        GOOD + TEXTURE,
+        "t.txt",
+        b"x",
+        11,
+        "objects[1].reflectance.image",
+        ["suffix '.txt'"],
+    ),
+    ("mask-is-text", MASK, "m.png", b"just some text\n", 8, "camera.aperture.mask", ["'m.png'", "grey PNG"]),
+    ("mask-float-tiff-nan", MASK, "m.tif", _tiff_with_nan, 8, "camera.aperture.mask", ["1 NaN"]),
+    (
+        "sensitivities-100-200-nm",
+        CSV,
+        "s.csv",
+        ("wavelength_nm,r,g,b\n" + "".join(f"{w},1,1,1\n" for w in range(100, 201, 10))).encode(),
+        5,
+        "camera.sensor.sensitivities",
+        ["100–200 nm", "visible"],
+    ),
+    (
+        "sensitivities-blue-blind",
+        CSV,
+        "s.csv",
+        ("wavelength_nm,r,g,b\n" + "".join(f"{w},1,1,0\n" for w in range(400, 701, 10))).encode(),
+        5,
+        "camera.sensor.sensitivities",
+        ["channel b is zero"],
+    ),
+]
+
+
+@pytest.mark.parametrize("case", FILE_CASES, ids=[c[0] for c in FILE_CASES])
+def test_referenced_files_are_opened_and_validated(tmp_path, capsys, case):
+    name, text, fname, content, line, key, words = case
+    if callable(content):
+        content(tmp_path / fname)
+    else:
+        (tmp_path / fname).write_bytes(content)
+    test_bad_input_gives_one_located_message_and_exit_2(
+        tmp_path, capsys, (name, text.replace("FILE", fname), line, key, words)
+    )
+
+
+# (id, --set, key, words): the message is located at the --set, not at a scene line
+SET_CASES = [
+    ("empty-component", "camera..f_number=2", "camera..f_number", ["non-empty key path"]),
+    ("empty-key", "=3", "(--set)", ["non-empty key path"]),
+    ("trailing-dot", "camera.=3", "camera.", ["non-empty key path"]),
+    ("unknown-nested", "camera.foo.bar=1", "camera.foo", ["unknown key"]),
+    ("nan-value", "camera.f_number=.nan", "camera.f_number", ["finite"]),
+    ("inf-value", "objects[0].emission=.inf", "objects[0].emission", ["finite"]),
+    ("over-file-value", "camera.sensor.resolution=[100000, 24]", "camera.sensor.resolution[0]", ["16384"]),
+    ("huge-integer", "render.spp=" + "9" * 5000, "render.spp", ["not valid YAML", "4300 digits"]),
+]
+
+
+@pytest.mark.parametrize("case", SET_CASES, ids=[c[0] for c in SET_CASES])
+def test_bad_set_is_located_at_the_set(tmp_path, capsys, case):
+    _, spec, key, words = case
+    code, err, scene, out = _run(tmp_path, GOOD, capsys, ["--set", spec])
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1, err
+    prefix = f"{scene}:--set {spec}: {key}: "
+    assert lines[0].startswith(prefix), lines[0][:300]
+    for w in words:
+        assert w in lines[0], (w, lines[0][:300])
+    assert not out.exists()
+
+
+def test_file_over_the_size_limit_is_refused_at_once(tmp_path, capsys):
+    import time
+
+    from lenssim.scene.yaml_reader import MAX_FILE_BYTES
+
+    scene = tmp_path / "big.yaml"
+    with open(scene, "w") as fh:
+        fh.write(GOOD)
+        fh.write(("# " + "x" * 98 + "\n") * 500_000)  # 50 MB of comments
+    start = time.perf_counter()
+    code = main(["info", str(scene)])
+    elapsed = time.perf_counter() - start
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert err == f"{scene}:1: (file): the file is 48.2 MiB; expected a scene file of at most 16 MiB"
+    assert MAX_FILE_BYTES == 16 * 2**20
+    assert elapsed < 0.5  # it is refused on its size, before reading
+
+
+@pytest.mark.parametrize("case", [YAML_CASES[4], NUMBER_CASES[16]], ids=["alias-bomb", "5000-digits"])
+def test_hostile_yaml_process_exits_2_quickly_without_traceback(tmp_path, case):
+    test_cli_process_exits_2_without_traceback(tmp_path, case)
+
+
+@pytest.mark.parametrize("stem", ["my scene", "szène", "a+b (2)"])
+def test_file_name_with_spaces_or_accents_gives_a_safe_folder_name(tmp_path, capsys, stem):
+    scene = tmp_path / f"{stem}.yaml"
+    scene.write_text(GOOD.replace("name: bad\n", ""))
+    assert main(["info", str(scene)]) == 0
+    from lenssim.scene.loader import load_scene
+
+    name = load_scene(scene).name
+    assert name == {"my scene": "my_scene", "szène": "szene", "a+b (2)": "a_b__2_"}[stem]
+
+
+def test_yaml_12_numbers_are_floats(tmp_path):
+    from lenssim.scene.loader import load_scene
+
+    text = (
+        GOOD.replace("f_number: 2.0", "f_number: 2e0")
+        .replace("focal_length_mm: 50.0", "focal_length_mm: 5E1")
+        .replace("emission: 1.0", "emission: [.5, +1e0, -.5e-2]")
+        .replace("width_mm: 36.0", "width_mm: +3.6e1")
+    )
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(text)
+    with pytest.raises(Exception, match=r"objects\[0\]\.emission: .*-0\.005"):  # a float, so negative
+        load_scene(scene)
+    scene.write_text(text.replace("-.5e-2", "5e-1"))
+    loaded = load_scene(scene, ["camera.focus_distance_m=2E0"])
+    cam = loaded.scene.camera
+    assert (cam.f_number, cam.focal_length_mm, cam.sensor.width_mm, cam.focus_distance_m) == (
+        2.0,
+        50.0,
+        36.0,
+        2.0,
+    )
+    assert loaded.scene.objects[0].emission == [0.5, 1.0, 0.5]
+
+
+def test_exposure_auto_is_accepted(tmp_path):
+    from lenssim.scene.loader import load_scene
+
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(SENSOR.replace("  f_number: 2.0", "  f_number: 2.0\n  exposure_s: auto"))
+    assert load_scene(scene).scene.camera.exposure_s == "auto"
+    assert load_scene(scene, ["camera.exposure_s=0.02"]).scene.camera.exposure_s == 0.02

@@ -60,3 +60,64 @@ def test_all_example_scenes_load():
     assert len(scenes) >= 4
     for p in scenes:
         load_scene(p)
+
+
+def test_checks_do_not_change_the_model(tmp_path):
+    """Defaults come from the schema; the checks only read (issue 7 §5)."""
+    from lenssim.scene import checks
+    from lenssim.scene.loader import _Locator
+    from lenssim.scene.schema import Scene
+
+    scene = Scene.model_validate({"camera": {"model": "pinhole", "focal_length_mm": 20.0}})
+    before = scene.model_dump()
+    checks.check_scene(scene, _Locator("x", {}, {}), tmp_path)
+    assert scene.model_dump() == before
+    assert scene.camera.pose.model_fields_set == set()  # the defaults were not written in
+
+
+def test_pose_extrinsics_refuse_an_explicit_look_at_form():
+    data = {
+        "camera": {
+            "model": "pinhole",
+            "focal_length_mm": 20.0,
+            "pose": {"R": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "t": [0, 0, 0], "up": [0, -1, 0]},
+        }
+    }
+    with pytest.raises(SceneError, match="camera.pose.up: cannot be combined with R, t"):
+        scene_from_data(data)
+    del data["camera"]["pose"]["up"]
+    scene_from_data(data)
+
+
+def test_type_lists_come_from_the_schema_unions():
+    from lenssim.scene.schema import LIGHT_TYPES, OBJECT_TYPES
+
+    assert OBJECT_TYPES == ("sphere", "rectangle", "disk", "cube", "mesh")
+    assert LIGHT_TYPES == ("constant", "point", "directional", "spot")
+    with pytest.raises(SceneError, match="missing `type`; expected one of .*directional"):
+        scene_from_data({**BASE, "lights": [{"radiance": 1.0}]})
+
+
+def test_sensitivity_csv_is_resolved_against_the_scene_file(tmp_path, monkeypatch):
+    (tmp_path / "sens.csv").write_text(
+        "wavelength_nm,r,g,b\n" + "".join(f"{w},1,1,1\n" for w in range(400, 701, 10))
+    )
+    p = tmp_path / "s.yaml"
+    p.write_text(
+        "render: {variant: spectral}\n"
+        "camera: {model: pinhole, focal_length_mm: 20, sensor: {sensitivities: sens.csv}}\n"
+    )
+    monkeypatch.chdir("/")
+    assert load_scene(p).scene.camera.sensor.sensitivities == str((tmp_path / "sens.csv").resolve())
+
+
+def test_exposure_auto_passes_every_check():
+    data = {"camera": {**BASE["camera"], "exposure_s": "auto"}, "pipeline": {}}
+    assert scene_from_data(data).scene.camera.exposure_s == "auto"
+
+
+def test_check_variant():
+    from lenssim.scene.checks import check_variant
+
+    assert check_variant("llvm_ad_rgb") is None and check_variant("spectral") is None
+    assert "_mono" in check_variant("llvm_ad_mono")

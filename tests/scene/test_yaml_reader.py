@@ -1,0 +1,114 @@
+"""The scene YAML reader: one pass, PyYAML's safe types plus YAML 1.2 floats, line numbers, bounds."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+import yaml
+
+from lenssim.scene.yaml_reader import MAX_ALIAS_NODES, MAX_DEPTH, YamlProblem, read_yaml
+
+SCENE = """\
+name: x   # line 1
+render:
+  spp: 4
+objects:
+  - {type: sphere, center: [0, 0, 3]}
+  - type: disk
+    normal: [0, 0, 1]
+"""
+
+
+def test_data_is_what_pyyaml_safe_load_gives():
+    data, _ = read_yaml(SCENE)
+    assert data == yaml.safe_load(SCENE)
+
+
+def test_lines_of_keys_and_list_items():
+    _, lines = read_yaml(SCENE)
+    assert lines[("name",)] == 1
+    assert lines[("render", "spp")] == 3
+    assert lines[("objects", 0)] == 5
+    assert lines[("objects", 0, "center")] == 5
+    assert lines[("objects", 1, "normal")] == 7
+
+
+@pytest.mark.parametrize(
+    "text, value",
+    [("1e-3", 0.001), (".5", 0.5), ("1E5", 1e5), ("+1e3", 1000.0), ("-.5e-2", -0.005), ("2.5", 2.5)],
+)
+def test_yaml_12_floats(text, value):
+    data, _ = read_yaml(f"a: {text}\n")
+    assert data["a"] == value and isinstance(data["a"], float)
+
+
+@pytest.mark.parametrize(
+    "text, value", [("10", 10), ("0x10", 16), ("09", "09"), ("'1e3'", "1e3"), ("e3", "e3")]
+)
+def test_integers_and_strings_stay_as_pyyaml_reads_them(text, value):
+    assert read_yaml(f"a: {text}\n")[0]["a"] == value
+
+
+def test_merge_keys_work_as_in_pyyaml():
+    text = "base: &b {x: 1, y: 2}\nc:\n  <<: *b\n  y: 3\n"
+    assert read_yaml(text)[0] == yaml.safe_load(text) == {"base": {"x": 1, "y": 2}, "c": {"x": 1, "y": 3}}
+
+
+def test_an_alias_shares_its_anchor_value():
+    data, _ = read_yaml("a: &s [1, 2]\nb: *s\n")
+    assert data["a"] is data["b"]
+
+
+def _problem(text: str) -> YamlProblem:
+    with pytest.raises(YamlProblem) as info:
+        read_yaml(text)
+    return info.value
+
+
+def test_duplicate_key_names_both_lines():
+    p = _problem("render:\n  spp: 4\n  seed: 1\n  spp: 8\n")
+    assert (p.line, p.path) == (4, ("render", "spp"))
+    assert "line 2" in p.message and "line 4" in p.message
+
+
+def test_recursive_alias_is_refused():
+    p = _problem("a:\n  - &x [1, *x]\n")
+    assert p.line == 2 and "recursive alias" in p.message
+
+
+def test_alias_bomb_is_refused_quickly():
+    bomb = 'a: &a ["x","x","x","x","x","x","x","x","x"]\n' + "".join(
+        f"{chr(98 + i)}: &{chr(98 + i)} [" + ", ".join([f"*{chr(97 + i)}"] * 9) + "]\n" for i in range(9)
+    )
+    start = time.perf_counter()
+    p = _problem(bomb)
+    assert time.perf_counter() - start < 0.5
+    assert f"{MAX_ALIAS_NODES:,}" in p.message
+
+
+def test_nesting_is_bounded_without_recursion():
+    depth = MAX_DEPTH + 1
+    p = _problem("a: " + "[" * depth + "]" * depth + "\n")
+    assert "nested deeper" in p.message
+    read_yaml("a: " + "[" * (MAX_DEPTH - 1) + "]" * (MAX_DEPTH - 1) + "\n")
+
+
+def test_python_tags_are_refused():
+    assert "unsupported YAML tag" in _problem("a: !!python/name:os.system x\n").message
+
+
+def test_a_normal_scene_reads_faster_than_pyyaml_twice():
+    from pathlib import Path
+
+    text = (Path(__file__).parents[2] / "scenes" / "colorchecker.yaml").read_text()
+    start = time.perf_counter()
+    for _ in range(20):
+        read_yaml(text)
+    ours = time.perf_counter() - start
+    start = time.perf_counter()
+    for _ in range(20):
+        yaml.compose(text, Loader=yaml.SafeLoader)
+        yaml.safe_load(text)
+    before = time.perf_counter() - start
+    assert ours < before
