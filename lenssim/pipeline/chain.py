@@ -67,6 +67,8 @@ class SensorResult:
     """H×W×3 CIE XYZ after white balance and colour correction (arbitrary exposure scale)."""
     srgb8: np.ndarray
     """H×W×3 uint8 display image."""
+    srgb_linear: np.ndarray | None = None
+    """H×W×3 linear sRGB (D65 white, after the chromatic adaptation), before the preview scale."""
     info: dict = field(default_factory=dict)
     """Pattern, noise parameters, gains, matrix, exposure scale: recorded in meta.json."""
 
@@ -303,7 +305,15 @@ def process(
         "flat_field": pipeline.flat_field,
         "srgb_exposure_scale": float(scale),
     }
-    return SensorResult(electrons=np.empty(0), raw_dn=raw_dn, camera_rgb=rgb, xyz=xyz, srgb8=srgb8, info=info)
+    return SensorResult(
+        electrons=np.empty(0),
+        raw_dn=raw_dn,
+        camera_rgb=rgb,
+        xyz=xyz,
+        srgb8=srgb8,
+        srgb_linear=srgb_linear,
+        info=info,
+    )
 
 
 def run(image: np.ndarray, loaded, geom, spectral_film: bool, seed: int | None = None) -> SensorResult:

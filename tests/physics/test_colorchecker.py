@@ -6,7 +6,9 @@ lit along the optical axis by a D65 directional light of irradiance E(λ) = π·
 normalised to 0.5 W·m⁻²·sr⁻¹·nm⁻¹ at 560 nm (about a sunlit chart). The film's channels are the
 Nikon 5100 (NPL) quantum-efficiency curves × λ; then the whole chain: electrons, RGGB mosaic,
 EMVA 1288 noise (seeded), black level, Menon 2007, white balance from the D65 white, the
-Cheung 2004 ColorChecker matrix to XYZ. Each patch's centre (60 × 60 px of its 70 × 70) is averaged.
+white-point preserving ColorChecker matrix to XYZ (Finlayson 1997, the default; the design notes
+below were measured with the unconstrained Cheung 2004 fit used before). Each patch's centre
+(60 × 60 px of its 70 × 70) is averaged.
 
 Expected: a Lambertian patch under a light at normal incidence has radiance ρ_i(λ)·E(λ)/π =
 ρ_i(λ)·L₀(λ) exactly (as it would under a constant environment L₀), so the reference is each
@@ -29,7 +31,7 @@ below 0.5 %). The white patch collects ≈ 38 400 e⁻ in green at 1/2000 s, 38 
 full well of a 10 µm pixel (printed; asserted below half).
 
 Why this design: the tightest limit is the neutral patches', where the fit alone already reaches
-0.76 of the 1.0 allowed, and a 0.1 % error in one channel moves a neutral's ΔE2000 by up to 0.17.
+0.76 of the 1.0 allowed (Cheung 2004; 0.63 with Finlayson 1997), and a 0.1 % error in one channel moves a neutral's ΔE2000 by up to 0.17.
 Two noises must therefore stay near 0.03 % per channel and patch: the sensor's shot noise (hence
 large pixels, large windows: 900 red sites at ≈ 22 000 e⁻) and the Monte Carlo noise of the
 spectral render, whose wavelength sampling is the main part. The directional light removes the
@@ -42,30 +44,44 @@ it. Over seeds 1–10 with ``multijitter`` the neutral maximum ranged 0.73–0.8
 0.72–0.80 without.
 
 Tolerances: the issue's (#4 §3 "Colour"), mean ΔE2000 ≤ 2.0, max ≤ 5.0, every neutral ≤ 1.0, for
-the chain with noise and (same render) without. Baseline, the fit with no rendering: mean 0.99,
-max 2.77, neutral max 0.76. Measured (seed 7, 42 spp; 2 cores, render 1.1–2.2 s): noise on
-mean 0.98, max 2.74 (cyan), neutral max 0.77; noise off 0.99, 2.74, 0.79. The render and the
-sensor move no patch more than 0.11 from the fit's own colours.
+the chain with noise and (same render) without. Baseline, the fit with no rendering
+(Finlayson 1997): mean 0.88, max 3.32 (cyan), neutral max 0.63 (Cheung 2004: 0.99, 2.77, 0.76).
+Measured (seed 7, 42 spp; 2 cores, render 0.8–2.2 s): noise on mean 0.88, max 3.29, neutral max
+0.58; noise off 0.88, 3.30, 0.63. The render and the sensor move no patch more than 0.11 from the
+fit's own colours.
+
+Any illuminant (issue #7 §4): the same chart lit by A, D50, FL2 and D65, white-balanced for its
+illuminant; the chain adapts the output from the illuminant's white to sRGB's D65 (Bradford). The
+white patch is neutral in CIELAB against D65 (|a*|, |b*| ≤ 1), and the chart under A is within
+mean ΔE2000 2.5 of its XYZ under A adapted to D65 by colour-science's own Bradford transform.
+Measured (seed 7): white patch a*, b* = A (0.11, 0.18), D50 (0.00, 0.29), FL2 (−0.22, 0.53),
+D65 (−0.09, 0.37); without the adaptation A (23.9, 60.0), D50 (2.3, 17.2), FL2 (6.7, 28.9).
+Chart under A: mean 0.97, max 3.22, neutral max 0.43; without adaptation mean 19.4.
 """
 
 from __future__ import annotations
 
 import copy
 
+import colour
 import numpy as np
+import pytest
 
 from lenssim.optics import analytic
 from lenssim.pipeline import chain
 from lenssim.pipeline.colour_correction import (
     NEUTRAL_PATCHES,
+    SRGB_WHITE_XY,
     colorchecker_reference,
     delta_e2000_from_xyz,
     fit_colorchecker_matrix,
     illuminant_sd,
     quantum_efficiency_curves,
+    whitepoint_xy,
 )
 from lenssim.pipeline.electrons import electrons_from_spectral_irradiance
 from lenssim.pipeline.flatfield import relative_illumination
+from lenssim.pipeline.spectra import WHITE_PATCH, white_xyz
 from lenssim.scene.loader import scene_from_data
 
 #: The issue's limits (#4 §3 "Colour"), CIE ΔE2000.
@@ -78,7 +94,7 @@ MAX_WELL_FRACTION = 0.5
 VARIANT = "llvm_ad_spectral"
 CAMERA = "Nikon 5100 (NPL)"
 ILLUMINANT = "D65"
-WHITE = 18  # white 9.5, the brightest patch
+WHITE = WHITE_PATCH  # white 9.5, the brightest patch
 L0_AT_560NM = 0.5  # W·m⁻²·sr⁻¹·nm⁻¹: the perfect white's radiance under the light
 W, H = 480, 320
 PIXEL_PITCH_UM = 10.0
@@ -103,7 +119,7 @@ def patch_centres_m() -> np.ndarray:
     return np.array([[(c - 2.5) * CELL_M, (r - 1.5) * CELL_M, z] for r in range(4) for c in range(6)])
 
 
-def chart_scene(noise: bool = True) -> dict:
+def chart_scene(noise: bool = True, illuminant: str = ILLUMINANT) -> dict:
     z = chart_distance_m()
     board = {
         "type": "rectangle",
@@ -151,12 +167,12 @@ def chart_scene(noise: bool = True) -> dict:
             {
                 "type": "directional",
                 "direction": [0.0, 0.0, 1.0],
-                "irradiance": {"illuminant": ILLUMINANT, "scale": np.pi * L0_AT_560NM},
+                "irradiance": {"illuminant": illuminant, "scale": np.pi * L0_AT_560NM},
             }
         ],
         "pipeline": {
             "demosaic": "menon2007",
-            "white_balance": {"method": "illuminant", "illuminant": ILLUMINANT},
+            "white_balance": {"method": "illuminant", "illuminant": illuminant},
             "color_correction": "colorchecker",
         },
     }
@@ -178,11 +194,11 @@ def patch_means(img: np.ndarray, centres_uv: np.ndarray) -> np.ndarray:
     return np.array(out)
 
 
-def white_green_electrons(geom, camera) -> float:
+def white_green_electrons(geom, camera, illuminant: str = ILLUMINANT) -> float:
     """Green photoelectrons of a perfect white on axis: t·p²/(hc)·∫ π·sin²α·L₀·η_G·λ dλ."""
     wl = np.arange(380.0, 780.0 + 0.25, 0.5)  # the Nikon curves' range, finer than their 5 nm
-    d65 = illuminant_sd(ILLUMINANT)
-    radiance = np.interp(wl, d65.wavelengths, d65.values) / d65[560.0] * L0_AT_560NM
+    sd = illuminant_sd(illuminant)
+    radiance = np.interp(wl, sd.wavelengths, sd.values) / sd[560.0] * L0_AT_560NM
     irradiance = analytic.on_axis_irradiance(radiance, geom.aperture_radius_mm, geom.image_distance_mm)
     eta = quantum_efficiency_curves(CAMERA, wl, camera.sensor.quantum_efficiency)
     return float(
@@ -199,13 +215,19 @@ def summary(de: np.ndarray) -> str:
     )
 
 
-def test_rendered_colorchecker_meets_the_delta_e2000_limits(render_scene):
+_RENDERS: dict[str, tuple] = {}
+
+
+def rendered_chart(render_scene, illuminant: str = ILLUMINANT):
+    """(scene data, render, geometry) of the chart under ``illuminant``, rendered once per module."""
+    if illuminant in _RENDERS:
+        return _RENDERS[illuminant]
     from lenssim.rendering.renderer import set_variant
     from lenssim.scene import to_mitsuba
 
-    data = chart_scene(noise=True)
+    data = chart_scene(noise=True, illuminant=illuminant)
     loaded = scene_from_data(data)
-    geom, camera = loaded.geometry(), loaded.scene.camera
+    geom = loaded.geometry()
     # The lenssim camera with its spectral film, as the renderer builds it, but stratified samples.
     set_variant(VARIANT)
     film_curves = chain.film_channel_curves(CAMERA, QUANTUM_EFFICIENCY)
@@ -213,6 +235,13 @@ def test_rendered_colorchecker_meets_the_delta_e2000_limits(render_scene):
     sensor["sampler"] = {"type": SAMPLER, "sample_count": SPP, "seed": SEED}
     res = render_scene(data, variant_override=VARIANT, sensor=sensor)
     assert res.spectral_film, "the film must be the camera's spectral sensitivities"
+    _RENDERS[illuminant] = (data, res, geom)
+    return _RENDERS[illuminant]
+
+
+def test_rendered_colorchecker_meets_the_delta_e2000_limits(render_scene):
+    data, res, geom = rendered_chart(render_scene, ILLUMINANT)
+    camera = scene_from_data(data).scene.camera
     uv = project_px(geom, patch_centres_m())
 
     # The windows lie inside the patches, clear of their edges and of the demosaicing fringes.
@@ -269,3 +298,93 @@ def test_rendered_colorchecker_meets_the_delta_e2000_limits(render_scene):
         assert de.mean() <= MEAN_LIMIT, (label, de.mean())
         assert de.max() <= MAX_LIMIT, (label, de.max())
         assert np.all(de[NEUTRAL_PATCHES] <= NEUTRAL_LIMIT), (label, de[NEUTRAL_PATCHES])
+
+
+# --- any illuminant: the output is adapted to sRGB's D65 white ----------------------------------
+
+#: The issue's limits (#7 §4): the white patch neutral, |a*| and |b*| ≤ 1 in CIELAB against D65
+#: (about one just-noticeable difference), and the chart under A within mean ΔE2000 2.5 of its
+#: colours adapted to D65.
+NEUTRAL_AB_LIMIT = 1.0
+MEAN_LIMIT_ADAPTED = 2.5
+#: The render and the sensor move the white patch's a*, b* from the fit's own prediction by less
+#: than this: 3σ of the seed-to-seed spread of the noisiest illuminant, FL2 (its peaked spectrum
+#: makes the wavelength sampling noisier): over seeds 1–3 and 7–11 its b* had mean 0.28 (the
+#: prediction 0.26: no bias) and σ = 0.13, its a* σ = 0.06; A, D50 and D65 σ ≤ 0.05 (5 seeds).
+RENDER_AB_TOL = 0.4
+
+
+def _lab_d65(xyz: np.ndarray) -> np.ndarray:
+    """CIELAB against sRGB's D65 white (the output's white), perfect white Y = 1."""
+    return colour.XYZ_to_Lab(xyz, np.asarray(SRGB_WHITE_XY))
+
+
+def _output_xyz(srgb_linear: np.ndarray) -> np.ndarray:
+    """The output's XYZ (D65 white) from linear sRGB: IEC 61966-2-1's matrix."""
+    return srgb_linear @ np.asarray(colour.RGB_COLOURSPACES["sRGB"].matrix_RGB_to_XYZ).T
+
+
+def _adapted_to_d65(xyz: np.ndarray, illuminant: str) -> np.ndarray:
+    """The oracle: colour-science's own Bradford von Kries adaptation to sRGB's white."""
+    return colour.chromatic_adaptation(
+        xyz,
+        white_xyz(illuminant),
+        colour.xy_to_XYZ(np.asarray(SRGB_WHITE_XY)),
+        method="Von Kries",
+        transform="Bradford",
+    )
+
+
+def _chart_output(render_scene, illuminant):
+    """The chain's output on the rendered chart: per-patch linear sRGB, old-path XYZ, scale."""
+    data, res, geom = rendered_chart(render_scene, illuminant)
+    loaded = scene_from_data(data)
+    camera = loaded.scene.camera
+    out = chain.run(res.image, loaded, geom, spectral_film=True)
+    uv = project_px(geom, patch_centres_m())
+    electrons = patch_means(out.electrons, uv)
+    assert electrons.max() < MAX_WELL_FRACTION * camera.sensor.full_well_e, (illuminant, electrons.max())
+    assert out.info["saturation"]["full_well_px"] == 0 and out.info["saturation"]["adc_max_px"] == 0
+    # The exposure scale, derived (see the module notes): the green DN of a perfect white.
+    white_dn = camera.sensor.gain * white_green_electrons(geom, camera, illuminant)
+    return out, patch_means(out.srgb_linear, uv) / white_dn, patch_means(out.xyz, uv) / white_dn
+
+
+@pytest.mark.parametrize("illuminant", ["A", "D50", "FL2", "D65"])
+def test_white_patch_is_neutral_in_the_output_under_each_illuminant(render_scene, illuminant):
+    """White-balanced for its illuminant and adapted (Bradford) to D65, the white patch reads
+    |a*|, |b*| ≤ 1. Expected without rendering: the fit's own white-patch colour through the same
+    adaptation (printed); the reference patch itself is not perfectly flat (printed too)."""
+    out, srgb, xyz_unadapted = _chart_output(render_scene, illuminant)
+    record = out.info["chromatic_adaptation"]
+    assert record["transform"] == "Bradford" and record["to_white_xy"] == list(SRGB_WHITE_XY)
+    np.testing.assert_allclose(
+        record["from_white_xy"], whitepoint_xy(illuminant), atol=1e-6 if illuminant != "D65" else 1e-4
+    )
+    measured = _lab_d65(_output_xyz(srgb[WHITE]))
+    fit = fit_colorchecker_matrix(CAMERA, illuminant)
+    predicted = _lab_d65(_adapted_to_d65(fit.xyz_fitted[WHITE], illuminant))
+    reference = _lab_d65(_adapted_to_d65(colorchecker_reference(illuminant).xyz[WHITE], illuminant))
+    print(
+        f"\n{illuminant}: white patch L*a*b* {np.round(measured, 3).tolist()}; fit alone "
+        f"{np.round(predicted, 3).tolist()}; reference adapted {np.round(reference, 3).tolist()}"
+    )
+    before = _lab_d65(xyz_unadapted[WHITE])  # the old path: XYZ under the illuminant shown as D65
+    print(f"{illuminant}: without adaptation a*, b* = {np.round(before[1:], 2).tolist()}")
+    assert abs(measured[1]) <= NEUTRAL_AB_LIMIT and abs(measured[2]) <= NEUTRAL_AB_LIMIT
+    np.testing.assert_allclose(measured[1:], predicted[1:], atol=RENDER_AB_TOL)
+    if illuminant != "D65":  # the check can fail: without the adaptation it does
+        assert np.abs(before[1:]).max() > NEUTRAL_AB_LIMIT
+
+
+def test_chart_under_a_matches_its_colours_adapted_to_d65(render_scene):
+    """Illuminant A: mean ΔE2000 of the 24 patches against their XYZ under A adapted to D65 by
+    colour-science's Bradford transform (CIELAB against D65). Before the one colour path (XYZ
+    → sRGB with no adaptation), the same render gave the old output's XYZ: printed beside it."""
+    out, srgb, xyz_unadapted = _chart_output(render_scene, "A")
+    reference = _lab_d65(_adapted_to_d65(colorchecker_reference("A").xyz, "A"))
+    de = colour.delta_E(_lab_d65(_output_xyz(srgb)), reference, method="CIE 2000")
+    de_before = colour.delta_E(_lab_d65(xyz_unadapted), reference, method="CIE 2000")
+    print(f"\nA, adapted to D65: ΔE2000 {summary(de)}; before (no adaptation): {summary(de_before)}")
+    assert de.mean() <= MEAN_LIMIT_ADAPTED
+    assert de_before.mean() > MEAN_LIMIT_ADAPTED  # the check can fail: the old path did
