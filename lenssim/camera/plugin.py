@@ -235,7 +235,8 @@ def _lenssim_camera_class():
                 f"LenssimCamera[model={self._model}, radiometry={self._radiometry}, "
                 f"fx={self._fx}, fy={self._fy}, cx={self._cx}, cy={self._cy}, "
                 f"skew={self._skew}, v={self._image_distance_m} m, "
-                f"a={self._aperture_radius_m} m, focus={self._focus_distance_m} m]"
+                f"a={self._aperture_radius_m} m, focus={self._focus_distance_m} m, "
+                f"aperture={self.aperture!r}]"
             )
 
     return LenssimCamera
