@@ -148,3 +148,39 @@ def test_concurrent_renders_into_one_folder_each_install_a_whole_set_or_exit_2(t
     meta = json.loads((out / "meta.json").read_text())
     assert read_exr(out / "image.exr")[1]["lenssim:seed"] == meta["seed"]  # one run's files
     assert _hidden(tmp_path) == []
+
+
+def test_interrupt_arriving_at_the_swap_says_the_new_outputs_were_installed(tmp_path, variant):
+    """SIGINT is held back from the exchange to the old set's removal, then reported truthfully."""
+    scene = tmp_path / "tiny.yaml"
+    scene.write_text(TINY.format(seed=5))
+    out = tmp_path / "out"
+    _old_output(out)
+    proc = _cli(
+        "render", str(scene), "-o", str(out), "--variant", variant, "-q",
+        LENSSIM_TEST_PAUSE_AT="swapped", LENSSIM_TEST_PAUSE_S="0.5",
+    )  # fmt: skip
+    _wait_for(proc, "paused at swapped")
+    proc.send_signal(signal.SIGINT)
+    proc.wait(timeout=30)
+    assert proc.returncode == 130
+    assert proc.stderr.read().strip() == f"lenssim: interrupted; the new outputs were installed in {out}"
+    assert read_exr(out / "image.exr")[1]["lenssim:seed"] == 5
+    assert check_replaceable(out) is None and _hidden(tmp_path) == []
+
+
+def test_unexpected_error_is_one_line_without_traceback(monkeypatch, capsys):
+    from lenssim import cli
+
+    def broken(argv=None):
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(cli, "main", broken)
+    monkeypatch.delenv("LENSSIM_DEBUG", raising=False)
+    with pytest.raises(SystemExit) as exit_info:
+        cli.run()
+    assert exit_info.value.code == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(
+        "lenssim: internal error: RuntimeError: boom at test_cli_signals.py:"
+    )

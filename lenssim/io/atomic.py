@@ -421,17 +421,28 @@ def _locked(parent: Path, name: str) -> Iterator[None]:
 def _signals_deferred() -> Iterator[None]:
     """Hold SIGINT and SIGTERM back while the folder is swapped and the old one removed.
 
-    A signal that arrives meanwhile is delivered right after, so the interrupted run can say
-    truthfully whether the new outputs were installed.
+    A signal that arrives meanwhile is acted on right after (its previous handler is called), so an
+    interrupted run can say truthfully whether the new outputs were installed. Python-level
+    handlers are swapped rather than the signal mask, because the kernel may deliver the signal to
+    any thread (Mitsuba's worker threads included) while Python runs handlers in the main thread.
     """
-    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
+    if threading.current_thread() is not threading.main_thread():
         yield
         return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    pending: list[int] = []
+    held = (signal.SIGINT, signal.SIGTERM)
+    previous = {s: signal.signal(s, lambda signum, frame: pending.append(signum)) for s in held}
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        if pending:
+            handler = previous[pending[0]]
+            if callable(handler):
+                handler(pending[0], None)
+            elif handler == signal.SIG_DFL:
+                os.kill(os.getpid(), pending[0])
 
 
 def _test_pause(phase: str) -> None:
@@ -615,7 +626,7 @@ def atomic_output_dir(
     -----
     On normal exit of the block, the staging folder gets a ``.lenssim`` marker listing its files
     and their sizes; then, holding an exclusive lock (``flock``) that serialises runs into the
-    same folder and with SIGINT/SIGTERM deferred:
+    same folder and with SIGINT/SIGTERM deferred until it is done:
 
     1. stale staging folders of killed runs are removed (only those their marker identifies, and
        whose owner process is gone);
