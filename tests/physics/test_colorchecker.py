@@ -31,7 +31,8 @@ below 0.5 %). The white patch collects ≈ 38 400 e⁻ in green at 1/2000 s, 38 
 full well of a 10 µm pixel (printed; asserted below half).
 
 Why this design: the tightest limit is the neutral patches', where the fit alone already reaches
-0.76 of the 1.0 allowed (Cheung 2004; 0.63 with Finlayson 1997), and a 0.1 % error in one channel moves a neutral's ΔE2000 by up to 0.17.
+0.76 of the 1.0 allowed (Cheung 2004; 0.63 with Finlayson 1997), and a 0.1 % error in one
+channel moves a neutral's ΔE2000 by up to 0.17.
 Two noises must therefore stay near 0.03 % per channel and patch: the sensor's shot noise (hence
 large pixels, large windows: 900 red sites at ≈ 22 000 e⁻) and the Monte Carlo noise of the
 spectral render, whose wavelength sampling is the main part. The directional light removes the

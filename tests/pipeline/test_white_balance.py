@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lenssim.pipeline.white_balance import apply_gains, gains_from_illuminant, gains_gray_world
+from lenssim.pipeline.white_balance import NoLightError, apply_gains, gains_from_illuminant, gains_gray_world
 
 
 def test_illuminant_gains_make_the_white_neutral_with_green_unchanged():
@@ -48,3 +48,13 @@ def test_a_white_with_a_dead_channel_has_no_gains():
         gains_from_illuminant([0.5, 1.0, 0.0])
     with pytest.raises(ValueError, match="three channels"):
         gains_gray_world(np.ones((4, 4)))
+
+
+def test_gray_world_on_a_black_image_names_the_dark_channels_instead_of_dividing_by_zero():
+    with pytest.raises(NoLightError, match=r"the image is black \(mean R, G, B ≤ 0\)"):
+        gains_gray_world(np.zeros((4, 4, 3)))
+    img = np.zeros((4, 4, 3))
+    img[..., 1] = 0.5
+    with pytest.raises(NoLightError, match=r"mean R, B ≤ 0"):
+        gains_gray_world(img)
+    assert issubclass(NoLightError, ValueError)

@@ -1,0 +1,208 @@
+"""The sensor chain on synthetic irradiance images (no rendering): auto exposure, the saturation
+report, extreme exposures, grey world on a black scene, the colour path's record.
+
+Irradiance images in the RGB stand-in: channel c is E_c W/m², monochromatic at λ_c, so the
+expected electrons are μ_e = E_c·t·A·λ_c/(h·c)·η exactly (``chain.electrons_from_render``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+
+import numpy as np
+import pytest
+
+from lenssim.pipeline import chain
+from lenssim.pipeline.noise import SensorNoise, expose, poisson_cap_e
+from lenssim.scene.loader import SceneError, scene_from_data
+
+N = 32  # pixels per side: 1024 sites, enough for a percentile and a fraction of 0.1 %
+
+
+def scene(white_balance="none", noise=True, exposure_s=0.01, **sensor) -> dict:
+    return {
+        "render": {"spp": 1, "seed": 5},
+        "camera": {
+            "model": "thin_lens",
+            "sensor": {
+                "width_mm": N * 0.006,
+                "resolution": [N, N],
+                "cfa": "RGGB",
+                "noise": noise,
+                "quantum_efficiency": 0.6,
+                **sensor,
+            },
+            "focal_length_mm": 50.0,
+            "f_number": 4.0,
+            "focus_distance_m": 5.0,
+            "exposure_s": exposure_s,
+        },
+        "lights": [{"type": "constant", "radiance": 1.0}],
+        "pipeline": {"demosaic": "bilinear", "white_balance": white_balance, "color_correction": "none"},
+    }
+
+
+def loaded_with_auto_exposure(data: dict):
+    """A loaded scene whose camera has ``exposure_s: auto`` (set on the model: the schema's
+    ``Literal["auto"]`` belongs to lenssim/scene/schema.py)."""
+    loaded = scene_from_data(data)
+    cam = loaded.scene.camera.model_copy(update={"exposure_s": "auto"})
+    loaded.scene = loaded.scene.model_copy(update={"camera": cam})
+    return loaded
+
+
+def flat(irradiance_w_m2: float) -> np.ndarray:
+    return np.full((N, N, 3), float(irradiance_w_m2))
+
+
+def run(image, loaded):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        out = chain.run(image, loaded, loaded.geometry(), spectral_film=False)
+    return out, [str(w.message) for w in caught]
+
+
+def test_auto_exposure_puts_the_99th_percentile_at_half_the_saturation_capacity():
+    """Rule (chain.auto_exposure_s): t = 0.5·N_sat / (P99(ṅ_e) + ṅ_d). On a flat field every site
+    of a channel expects the same charge, so the percentile is the brightest channel's (red, at
+    610 nm), and the noise-free expected charge there must be 0.5·N_sat to rounding (1e-9); the
+    other channels lie below it in the ratio of their wavelengths."""
+    loaded = loaded_with_auto_exposure(scene(noise=False, dark_current_e_per_s=0.0))
+    out, messages = run(flat(0.05), loaded)
+    params = chain.sensor_noise(loaded.scene.camera.sensor)
+    exposure = out.info["exposure"]
+    assert exposure["auto"] is True and "99th percentile" in exposure["rule"]
+    red = out.electrons[..., 0].mean()
+    print(
+        f"\nauto exposure {exposure['exposure_s']:.6g} s: red {red:.1f} e⁻ per site, target "
+        f"{0.5 * params.saturation_e:.1f} e⁻ (saturation {params.saturation_e:g} e⁻)"
+    )
+    assert red == pytest.approx(0.5 * params.saturation_e, rel=1e-9)
+    assert out.info["saturation"]["full_well_px"] == 0 and not messages
+    assert out.info["exposure_s"] == exposure["exposure_s"]
+
+
+def test_doubling_the_radiance_halves_the_auto_exposure():
+    """Electrons are linear in irradiance × time, so t(2E) = t(E)/2 (dark current included, the
+    ratio is exact when it is zero; with the default 1 e⁻/s it moves by < 1e-6 here)."""
+    loaded = loaded_with_auto_exposure(scene(noise=True))
+    t1 = run(flat(0.05), loaded)[0].info["exposure"]["exposure_s"]
+    t2 = run(flat(0.10), loaded)[0].info["exposure"]["exposure_s"]
+    print(f"\nauto exposure {t1:.6g} s at E, {t2:.6g} s at 2E: ratio {t1 / t2:.7f}")
+    assert t1 / t2 == pytest.approx(2.0, rel=1e-6)
+
+
+def test_auto_exposure_of_a_black_scene_is_a_scene_error():
+    loaded = loaded_with_auto_exposure(scene())
+    with pytest.raises(SceneError, match="auto exposure needs light") as error:
+        run(flat(0.0), loaded)
+    assert error.value.key == "camera.exposure_s"
+
+
+def test_saturation_is_counted_and_warned_in_one_line():
+    """A flat field at twice the full well: every site clips at the full well (the ADC's 12 bits
+    at 0.25 DN/e⁻ hold 16 380 e⁻ > 10 000 e⁻, so none at the ADC maximum); one line warns."""
+    data = scene(noise=True, full_well_e=10000.0, gain_dn_per_e=0.25, adc_bits=12)
+    loaded = scene_from_data(data)
+    t_fill = 10000.0 / run(flat(0.05), loaded)[0].electrons.min() * 0.01
+    data["camera"]["exposure_s"] = 2 * t_fill
+    out, messages = run(flat(0.05), scene_from_data(data))
+    saturation = out.info["saturation"]
+    print(f"\nsaturation {saturation}; warning: {messages}")
+    assert set(saturation) == {"full_well_px", "adc_max_px", "full_well_fraction", "adc_max_fraction"}
+    assert saturation["full_well_px"] == N * N and saturation["full_well_fraction"] == 1.0
+    assert saturation["adc_max_px"] == 0
+    assert len(messages) == 1 and "\n" not in messages[0]
+    assert messages[0].startswith("lenssim: 100.0 % of pixels clipped at full well")
+
+
+def test_clipping_below_a_tenth_of_a_percent_is_reported_without_a_warning():
+    """One hot pixel of 1024 (0.098 %) is counted but not warned about (the limit is 0.1 %)."""
+    image = flat(1e-4)
+    image[0, 0, :] = 1e6  # site (0, 0) is red in RGGB
+    out, messages = run(image, scene_from_data(scene(noise=True)))
+    assert out.info["saturation"]["full_well_px"] == 1
+    assert out.info["saturation"]["adc_max_px"] == 1  # 30 000 e⁻ × 0.25 DN/e⁻ passes 4095 DN
+    assert not messages
+
+
+def test_any_finite_exposure_saturates_instead_of_crashing():
+    """exposure_s 1e12 on a bright scene asks numpy for Poisson(μ ≈ 1e20), which it refuses
+    (it raises above about 1e19). The mean is capped at N_fw + 12√N_fw + 144 (noise.poisson_cap_e:
+    P(a capped pixel reads below the well) ≤ e^−72), so every site reads the clipped maximum."""
+    with pytest.raises(ValueError):
+        np.random.default_rng(0).poisson(1e20)
+    # The schema may bound exposure_s; the chain must hold for any finite value (the API's too).
+    loaded = scene_from_data(scene(noise=True))
+    cam = loaded.scene.camera.model_copy(update={"exposure_s": 1e12})
+    loaded.scene = loaded.scene.model_copy(update={"camera": cam})
+    out, messages = run(flat(100.0), loaded)
+    params = chain.sensor_noise(cam.sensor)
+    assert out.electrons.min() > 1e19
+    assert out.info["saturation"]["full_well_fraction"] == 1.0
+    # The default sensor's ADC (12 bits, 0.25 DN/e⁻: 16 124 e⁻ above black) clips before its
+    # 30 000 e⁻ well: every site reads the largest code.
+    assert np.all(out.raw_dn == params.max_dn)
+    assert out.info["saturation"]["adc_max_fraction"] == 1.0
+    assert len(messages) == 1
+
+
+def test_the_poisson_cap_leaves_a_pixel_below_saturation_untouched():
+    """Below the cap the draws are numpy's own: the same generator gives the same frame."""
+    params = SensorNoise(full_well_e=1000.0, dark_current_e_per_s=0.0, read_noise_e=0.0)
+    mu = np.array([10.0, 500.0, 999.0])
+    assert poisson_cap_e(params.full_well_e) > mu.max()
+    a = expose(mu, 0.0, params, np.random.default_rng(3))
+    expected = np.clip(
+        np.round(
+            params.gain_dn_per_e * np.minimum(np.random.default_rng(3).poisson(mu), 1000)
+            + params.black_level_dn
+        ),
+        0,
+        params.max_dn,
+    )
+    np.testing.assert_array_equal(a, expected)
+
+
+def test_gray_world_on_a_black_scene_is_a_scene_error_at_the_method():
+    loaded = scene_from_data(scene(white_balance="gray_world", noise=True))
+    with pytest.raises(SceneError, match="the image is black; gray_world needs light") as error:
+        run(flat(0.0), loaded)
+    assert error.value.key == "pipeline.white_balance.method"
+    # Noise-free, the black image reaches the gains themselves: the same error, not a division.
+    loaded = scene_from_data(scene(white_balance="gray_world", noise=False, dark_current_e_per_s=0.0))
+    image = flat(0.0)
+    image[..., 1] = 1e-3  # green lit, red and blue black
+    with pytest.raises(SceneError, match="gray_world needs light"):
+        run(image, loaded)
+
+
+def test_the_colour_path_is_recorded_with_its_source_white():
+    """RGB variants: the white balance equalises the white in linear sRGB, so no adaptation."""
+    out, _ = run(flat(0.01), scene_from_data(scene(white_balance="illuminant", noise=False)))
+    record = out.info["chromatic_adaptation"]
+    assert record["transform"] == "Bradford"
+    assert record["from_white_xy"] == record["to_white_xy"] == [0.3127, 0.329]
+
+
+def test_rgb_variant_white_balance_for_a_makes_a_white_under_a_neutral():
+    """In RGB variants the renderer turns illuminant A into linear sRGB (its white's XYZ through
+    the sRGB matrix, no adaptation): a white lit by A, balanced for A, reads R = G = B (noise
+    off; to 1e-4: colour-science's two sRGB matrices are IEC 61966-2-1's, rounded to four
+    decimals, and are each other's inverse only to 4e-5)."""
+    import colour
+
+    from lenssim.pipeline.spectra import white_xyz
+
+    a_rgb = np.asarray(colour.RGB_COLOURSPACES["sRGB"].matrix_XYZ_to_RGB) @ white_xyz("A")
+    data = scene(white_balance={"method": "illuminant", "illuminant": "A"}, noise=False)
+    data["camera"]["sensor"].update(dark_current_e_per_s=0.0, cfa="none")
+    out, _ = run(np.broadcast_to(0.01 * a_rgb, (N, N, 3)).copy(), scene_from_data(data))
+    srgb = out.srgb_linear.reshape(-1, 3).mean(0)
+    print(f"\nwhite under A, balanced for A: linear sRGB {srgb / srgb[1]}")
+    np.testing.assert_allclose(srgb / srgb[1], 1.0, atol=1e-4)
+
+
+def test_sensor_result_keeps_the_linear_srgb():
+    assert "srgb_linear" in {f.name for f in dataclasses.fields(chain.SensorResult)}
