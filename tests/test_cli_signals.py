@@ -169,6 +169,26 @@ def test_interrupt_arriving_at_the_swap_says_the_new_outputs_were_installed(tmp_
     assert check_replaceable(out) is None and _hidden(tmp_path) == []
 
 
+def test_sigterm_while_writing_removes_the_staging_folder(tmp_path, variant):
+    """A run terminated with its outputs half-way to the folder leaves no hidden folder behind."""
+    scene = tmp_path / "tiny.yaml"
+    scene.write_text(TINY.format(seed=6))
+    out = tmp_path / "out"
+    before = _old_output(out)
+    proc = _cli(
+        "render", str(scene), "-o", str(out), "--variant", variant, "-q",
+        LENSSIM_TEST_PAUSE_AT="written", LENSSIM_TEST_PAUSE_S="0.5",
+    )  # fmt: skip
+    _wait_for(proc, "paused at written")
+    assert len(_hidden(tmp_path)) == 1  # the staging folder, full
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=30)
+    assert proc.returncode == 143
+    assert proc.stderr.read().strip() == f"lenssim: terminated; {out} unchanged"
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert _hidden(tmp_path) == []
+
+
 def test_unexpected_error_is_one_line_without_traceback(monkeypatch, capsys):
     from lenssim import cli
 

@@ -668,6 +668,7 @@ def atomic_output_dir(
         staging.mkdir(0o777)  # the umask applies, as for any folder made by mkdir
         _write_marker(staging, {}, "staging")
         yield staging
+        _test_pause("written")
         _finish_marker(staging)
         with _locked(parent, final.name), _signals_deferred():
             _recover_and_clean(final)
