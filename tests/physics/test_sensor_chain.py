@@ -13,7 +13,9 @@ import pytest
 
 from lenssim.optics import analytic
 from lenssim.pipeline import chain
+from lenssim.pipeline.cfa import mosaic as cfa_mosaic
 from lenssim.pipeline.noise import snr_emva1288
+from lenssim.scene.loader import scene_from_data
 from lenssim.validation.photon_transfer import photon_transfer
 
 H_J_S, C_M_S = 6.62607015e-34, 299792458.0  # CODATA 2018, exact
@@ -110,7 +112,6 @@ def test_photon_transfer_of_rendered_flat_fields(render_scene):
         res = render_scene(flat_scene(1.0, cfa="none", n=n, exposure_s=1.0, spp=4))
     camera = res.sensor  # expected electrons for a 1 s exposure
     rate_e_per_s = camera.electrons[..., 1]  # green channel everywhere (cfa none, take green)
-    from lenssim.scene.loader import scene_from_data
 
     cam = scene_from_data(flat_scene(1.0, cfa="none", n=n, noise=True)).scene.camera
     params = chain.sensor_noise(cam.sensor)
@@ -153,3 +154,27 @@ def test_same_seed_same_raw_other_seed_other_noise(render_scene):
     c = render_scene(flat_scene(1.0, noise=True, exposure_s=0.001), "render.seed=4")
     assert np.array_equal(a.sensor.raw_dn, b.sensor.raw_dn)
     assert not np.array_equal(a.sensor.raw_dn, c.sensor.raw_dn)
+
+
+def test_auto_exposure_of_a_rendered_flat_field_meets_its_rule(render_scene):
+    """``exposure_s: auto`` (chain.auto_exposure_s): the 99th percentile of the expected charge
+    per site, signal + dark, is half the saturation capacity. On this flat field (f/4, ρ ≤ 0.07 mm
+    off axis: E flat to 1e-5, and the render's mean has < 0.01 % Monte Carlo error) the red
+    sites are the brightest, so their charge is the target to the percentile's interpolation
+    between near-equal values (1e-3 allows the 16 spp noise between pixels). Doubling the
+    radiance halves the exposure, to the dark current's share (< 1e-6)."""
+    a = render_scene(flat_scene(1.0, exposure_s="auto", noise=True))
+    b = render_scene(flat_scene(2.0, exposure_s="auto", noise=True))
+    info_a, info_b = a.sensor.info, b.sensor.info
+    params = chain.sensor_noise(scene_from_data(flat_scene(1.0)).scene.camera.sensor)
+    t_a, t_b = info_a["exposure"]["exposure_s"], info_b["exposure"]["exposure_s"]
+    charge = np.percentile(cfa_mosaic(a.sensor.electrons, "RGGB"), 99) + params.dark_current_e_per_s * t_a
+    target = 0.5 * params.saturation_e
+    print(
+        f"\nauto exposure {t_a:.6g} s (radiance 1), {t_b:.6g} s (radiance 2): ratio {t_a / t_b:.6f}; "
+        f"99th-percentile charge {charge:.1f} e⁻, target {target:.1f} e⁻"
+    )
+    assert info_a["exposure"]["auto"] is True
+    assert charge == pytest.approx(target, rel=1e-3)
+    assert t_a / t_b == pytest.approx(2.0, rel=1e-3)
+    assert info_a["saturation"]["full_well_px"] == 0 and info_a["saturation"]["adc_max_px"] == 0
