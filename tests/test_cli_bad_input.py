@@ -469,7 +469,7 @@ NUMBER_CASES = [
         GOOD.replace("f_number: 2.0", "f_number: 1.0e-300"),
         7,
         "camera.f_number",
-        ["aperture radius", "32-bit float"],
+        ["aperture diameter", "32-bit floats"],
     ),
     (
         "pinhole-fx-1e-300",
@@ -492,6 +492,56 @@ NUMBER_CASES = [
         "camera.focal_length_mm",
         ["irradiance weight"],
     ),
+    (
+        "f-number-5e-324",
+        GOOD.replace("f_number: 2.0", "f_number: 5e-324"),
+        7,
+        "camera.f_number",
+        ["aperture diameter"],
+    ),
+    (
+        "pixel-pitch-zero",
+        GOOD.replace("width_mm: 36.0", "width_mm: 5e-324"),
+        5,
+        "camera.sensor.width_mm",
+        ["pixel pitch"],
+    ),
+    (
+        "focus-next-to-focal-length",
+        GOOD.replace("focus_distance_m: 2.0", "focus_distance_m: 0.05000000000001"),
+        6,
+        "camera.focal_length_mm",
+        ["irradiance weight"],
+    ),
+    (
+        "sphere-radius-1e-300",
+        GOOD.replace("radius: 0.2", "radius: 1e-300"),
+        10,
+        "objects[0].radius",
+        ["cannot invert"],
+    ),
+    (
+        "mesh-scale-1e-20",
+        GOOD + "  - {type: mesh, file: m.obj, transform: {scale: 1e-20}}\n",
+        11,
+        "objects[1].transform.scale",
+        ["cannot invert"],
+    ),
+    (
+        "direction-1e-30",
+        GOOD + "lights:\n  - {type: directional, direction: [1e-30, 0, 0], irradiance: 1}\n",
+        12,
+        "lights[0].direction",
+        ["non-zero"],
+    ),
+    (
+        "negative-wavelength",
+        GOOD.replace("emission: 1.0", "emission: {spectrum: [[-5, 1], [0, 1]]}"),
+        10,
+        "objects[0].emission",
+        ["positive wavelengths"],
+    ),
+    ("long-name", GOOD.replace("name: bad", "name: " + "a" * 201), 1, "name", ["at most 200"]),
     # integers beyond what the renderer holds
     (
         "max-depth-2**40",
@@ -731,7 +781,8 @@ def test_bad_set_is_located_at_the_set(tmp_path, capsys, case):
     code, err, scene, out = _run(tmp_path, GOOD, capsys, ["--set", spec])
     lines = err.strip().splitlines()
     assert code == 2 and len(lines) == 1, err
-    prefix = f"{scene}:--set {spec}: {key}: "
+    where = spec if len(spec) <= 80 else spec[:79] + "…"  # a long --set is cut short
+    prefix = f"{scene}:--set {where}: {key}: "
     assert lines[0].startswith(prefix), lines[0][:300]
     for w in words:
         assert w in lines[0], (w, lines[0][:300])

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from lenssim.scene.schema import COLORCHECKER, Scene, Spectral
+from lenssim.scene.schema import COLORCHECKER, Scene, Spectral, shown
 
 if TYPE_CHECKING:
     from lenssim.scene.loader import _Locator
@@ -43,7 +43,7 @@ def check_variant(variant: str) -> str | None:
     if VARIANT_RE.match(variant):
         return None
     return (
-        f"got {variant!r}; expected auto, rgb, spectral or a Mitsuba RGB or spectral variant such as "
+        f"got {shown(variant)}; expected auto, rgb, spectral or a Mitsuba RGB or spectral variant such as "
         "llvm_ad_rgb (lenssim does not render *_mono variants)"
     )
 
@@ -165,7 +165,7 @@ def _check_sensitivities(scene: Scene, loc: _Locator, base_dir: Path) -> None:
         if sensor.sensitivities not in known:
             raise loc.error(
                 key,
-                f"unknown camera {sensor.sensitivities!r}; expected a CSV file (wavelength_nm, r, g, b) "
+                f"unknown camera {shown(sensor.sensitivities)}; expected a CSV file (wavelength_nm, r, g, b) "
                 f"or one of: {', '.join(known)}",
             )
         return
@@ -218,6 +218,12 @@ def check_aperture(scene: Scene, loc: _Locator, base_dir: Path) -> None:
         raise loc.error(key, f"mask file {ap.mask!r} not found (looked in {base_dir})")
     from lenssim.camera.geometry import load_aperture_mask
 
+    try:
+        _open_image(path, load=False)
+    except _TooLarge as exc:
+        raise loc.error(key, f"mask file {ap.mask!r} {exc}") from None
+    except Exception:
+        pass  # the mask reader below says what is wrong
     try:
         with np.errstate(invalid="ignore"):
             mask = load_aperture_mask(path)
@@ -293,8 +299,28 @@ def check_derived_camera(scene: Scene, loc: _Locator, base_dir: Path) -> None:
         focal_key, aperture_key = ("camera", "intrinsics", "fx"), ("camera", "aperture_diameter_mm")
     else:
         focal_key, aperture_key = ("camera", "focal_length_mm"), ("camera", "aperture_diameter_mm")
+    w = cam.sensor.resolution[0]
+    if not cam.sensor.width_mm / w >= FLOAT32_TINY:
+        raise loc.error(
+            ("camera", "sensor", "width_mm"),
+            f"gives a pixel pitch of {cam.sensor.width_mm / w:.3g} mm, which rounds to zero in 32-bit "
+            "floats; expected a sensor of physically sensible size",
+        )
+    if cam.model == "thin_lens" and not cam.focal_length_mm / cam.f_number <= FLOAT32_MAX:
+        raise loc.error(
+            aperture_key,
+            f"gives an aperture diameter f/N of {cam.focal_length_mm / cam.f_number:.3g} mm, beyond 32-bit "
+            "floats; expected an f-number of physically sensible size",
+        )
+    try:
+        with np.errstate(all="ignore"):
+            geom = geometry_from_scene(cam, lambda p: _resolve(base_dir, p))
+    except (ValueError, ArithmeticError) as exc:  # the geometry's own checks, or an overflow
+        raise loc.error(
+            focal_key,
+            f"the camera geometry cannot be computed ({_short(exc)}); expected values of sensible size",
+        ) from None
     with np.errstate(all="ignore"):
-        geom = geometry_from_scene(cam, lambda p: _resolve(base_dir, p))
         K = geom.K
         v_m = geom.image_distance_mm / 1000.0
         a_m = geom.aperture_radius_mm / 1000.0
@@ -372,6 +398,7 @@ def _check_irradiance_weight(geom, v_m: float, a_m: float, key: Key, loc: _Locat
 def check_objects(scene: Scene, loc: _Locator, base_dir: Path) -> None:
     for i, obj in enumerate(scene.objects):
         base = ("objects", i)
+        _check_shape_scale(obj, base, loc)
         if getattr(obj, "normal", None) is not None:
             _nonzero(obj.normal, base + ("normal",), loc)
         rot = getattr(obj, "rotate", None)
@@ -515,15 +542,39 @@ def _check_texture_file(name: str, key: Key, loc: _Locator, base_dir: Path) -> N
         return
     if suffix not in PILLOW_TEXTURES:
         raise loc.error(key, f"texture file {name!r} has suffix {suffix!r}; {expected}")
-    from PIL import Image
-
     try:
-        with Image.open(path) as im:
-            im.verify()
-        with Image.open(path) as im:
-            im.load()
+        _open_image(path, load=True)
+    except _TooLarge as exc:
+        raise loc.error(key, f"texture file {name!r} {exc}") from None
     except Exception as exc:  # Pillow raises many kinds for a file that is not an image
         raise loc.error(key, f"cannot read texture file {name!r} ({_short(exc)}); {expected}") from None
+
+
+#: Most pixels in a texture or mask image read while loading.
+MAX_IMAGE_PIXELS = 2**26
+
+
+class _TooLarge(ValueError):
+    pass
+
+
+def _open_image(path: Path, load: bool) -> None:
+    """Open an image with Pillow (header and, with ``load``, all its data), refusing one of more
+    than :data:`MAX_IMAGE_PIXELS` pixels before decoding it."""
+    import warnings
+
+    from PIL import Image
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", Image.DecompressionBombWarning)
+        with Image.open(path) as im:
+            w, h = im.size
+            if w * h > MAX_IMAGE_PIXELS:
+                raise _TooLarge(f"has {w}×{h} pixels; expected at most {MAX_IMAGE_PIXELS:,} (2**26)")
+            im.verify()
+        if load:
+            with Image.open(path) as im:
+                im.load()
 
 
 # --- lights -----------------------------------------------------------------------------------
@@ -534,8 +585,17 @@ def check_lights(scene: Scene, loc: _Locator) -> None:
         base = ("lights", i)
         if light.type == "directional":
             _nonzero(light.direction, base + ("direction",), loc)
-        if light.type == "spot" and np.allclose(light.position, light.look_at):
-            raise loc.error(base + ("look_at",), "equals position; expected the point the spot is aimed at")
+        if light.type == "spot":
+            if np.allclose(light.position, light.look_at):
+                raise loc.error(
+                    base + ("look_at",), "equals position; expected the point the spot is aimed at"
+                )
+            _nonzero(
+                np.subtract(light.look_at, light.position),
+                base + ("look_at",),
+                loc,
+                "a point away from position",
+            )
 
 
 # --- spectra and the pipeline -----------------------------------------------------------------
@@ -564,20 +624,20 @@ def check_spectra(scene: Scene, loc: _Locator) -> None:
         if spec.illuminant is not None and spec.illuminant not in colour.SDS_ILLUMINANTS:
             raise loc.error(
                 path + ("illuminant",),
-                f"unknown illuminant {spec.illuminant!r}; "
+                f"unknown illuminant {shown(spec.illuminant)}; "
                 f"expected one of colour-science's: {', '.join(illuminants)}",
             )
         cc = spec.colorchecker
         if cc is not None and not (isinstance(cc, int) and 0 <= cc < len(patches)) and cc not in patches:
             raise loc.error(
                 path + ("colorchecker",),
-                f"unknown ColorChecker patch {str(cc)[:40]!r}; expected an index 0–{len(patches) - 1} or "
+                f"unknown ColorChecker patch {shown(cc)}; expected an index 0–{len(patches) - 1} or "
                 "one of: " + ", ".join(patches),
             )
     if needs_illuminant and wb.illuminant not in colour.SDS_ILLUMINANTS:
         raise loc.error(
             ("pipeline", "white_balance", "illuminant"),
-            f"unknown illuminant {wb.illuminant!r}; "
+            f"unknown illuminant {shown(wb.illuminant)}; "
             f"expected one of colour-science's: {', '.join(illuminants)}",
         )
 
@@ -586,8 +646,36 @@ def check_spectra(scene: Scene, loc: _Locator) -> None:
 
 
 def _nonzero(v, path: Key, loc: _Locator, what: str = "a non-zero vector") -> None:
-    if float(np.linalg.norm(v)) == 0.0:
-        raise loc.error(path, f"got {v}; expected {what}")
+    """Mitsuba normalises vectors in float32: their squared length must be a positive float32."""
+    with np.errstate(all="ignore"):
+        v32 = np.asarray(v, dtype=np.float32)
+        n2 = float(np.dot(v32, v32))
+    if not (FLOAT32_TINY <= n2 <= FLOAT32_MAX):
+        raise loc.error(
+            path, f"got {v}; expected {what} (of length 1e-19 to 1e19, as Mitsuba's 32-bit floats hold)"
+        )
+
+
+def _check_shape_scale(obj, base: Key, loc: _Locator) -> None:
+    """A shape's to_world matrix scales by its radius, half-sizes or mesh scale: Mitsuba inverts it
+    in float32, so the product of the three factors must be a normal float32."""
+    if obj.type in ("sphere", "disk"):
+        factors, key_path = [obj.radius, obj.radius, obj.radius if obj.type == "sphere" else 1.0], ("radius",)
+    elif obj.type == "rectangle":
+        factors, key_path = [obj.size[0] / 2, obj.size[1] / 2, 1.0], ("size",)
+    elif obj.type == "cube":
+        factors, key_path = [s / 2 for s in obj.size], ("size",)
+    else:
+        s = obj.transform.scale
+        factors, key_path = ([s] * 3 if isinstance(s, float | int) else list(s)), ("transform", "scale")
+    key_path = base + key_path
+    det = float(np.prod(np.asarray(factors, dtype=np.float64)))
+    if not (FLOAT32_TINY <= det <= FLOAT32_MAX) or min(factors) < FLOAT32_TINY:
+        raise loc.error(
+            key_path,
+            f"gives a to_world scale of {', '.join(f'{f:.3g}' for f in factors)} (product {det:.3g}), which "
+            "32-bit floats cannot invert; expected a shape of physically sensible size",
+        )
 
 
 def _resolve(base_dir: Path, relative: str) -> Path:

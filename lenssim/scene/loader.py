@@ -17,7 +17,7 @@ from typing import Any
 from pydantic import BaseModel, ValidationError
 
 from lenssim.scene.checks import ORTHONORMAL_TOL, check_scene  # noqa: F401 (ORTHONORMAL_TOL re-exported)
-from lenssim.scene.schema import LIGHT_TYPES, OBJECT_TYPES, Scene
+from lenssim.scene.schema import LIGHT_TYPES, MAX_NAME_LENGTH, OBJECT_TYPES, Scene, shown
 from lenssim.scene.yaml_reader import MAX_FILE_BYTES, YamlProblem, read_yaml
 
 Path_ = tuple[str | int, ...]
@@ -81,6 +81,11 @@ class LoadedScene:
 # --- key paths and where they are ---------------------------------------------------------
 
 
+def _at_set(spec: str) -> str:
+    """The location of a ``--set`` in a message (a long one cut short)."""
+    return f"--set {spec if len(spec) <= 80 else spec[:79] + '…'}"
+
+
 def format_key(path: Path_) -> str:
     """``("objects", 0, "radius")`` → ``objects[0].radius``."""
     out = ""
@@ -99,7 +104,7 @@ class _Locator:
         # A value that a --set gave is the --set's, even where the file had one.
         for n in range(len(path), -1, -1):
             if path[:n] in self.overridden:
-                return SceneError(self.file, f"--set {self.overridden[path[:n]]}", format_key(path), message)
+                return SceneError(self.file, _at_set(self.overridden[path[:n]]), format_key(path), message)
         for n in range(len(path), -1, -1):
             if path[:n] in self.lines:
                 return SceneError(self.file, self.lines[path[:n]], format_key(path), message)
@@ -148,13 +153,13 @@ def _split_key(key: str) -> Path_:
 def apply_override(data: dict, spec: str, file: str) -> Path_:
     """Apply one ``key.path=value`` (value parsed as YAML) to ``data`` in place; return the path."""
     if "=" not in spec:
-        raise SceneError(file, f"--set {spec}", spec or "(--set)", "expected key.path=value")
+        raise SceneError(file, _at_set(spec), spec or "(--set)", "expected key.path=value")
     key, _, raw = spec.partition("=")
     path = _split_key(key.strip())
     if not path:
         raise SceneError(
             file,
-            f"--set {spec}",
+            _at_set(spec),
             key.strip() or "(--set)",
             "expected a non-empty key path of names and [index] parts joined by dots, e.g. camera.f_number",
         )
@@ -162,7 +167,7 @@ def apply_override(data: dict, spec: str, file: str) -> Path_:
         value, _ = read_yaml(raw) if raw.strip() else (None, {})
     except YamlProblem as exc:
         raise SceneError(
-            file, f"--set {spec}", format_key(path), f"value is not valid YAML ({exc.message})"
+            file, _at_set(spec), format_key(path), f"value is not valid YAML ({exc.message})"
         ) from None
     node: Any = data
     for i, part in enumerate(path[:-1]):
@@ -175,7 +180,7 @@ def apply_override(data: dict, spec: str, file: str) -> Path_:
             node = node[part]
         else:
             raise SceneError(
-                file, f"--set {spec}", format_key(path[: i + 1]), "no such list item or mapping to set into"
+                file, _at_set(spec), format_key(path[: i + 1]), "no such list item or mapping to set into"
             )
     last = path[-1]
     if isinstance(node, dict):
@@ -183,7 +188,7 @@ def apply_override(data: dict, spec: str, file: str) -> Path_:
     elif isinstance(node, list) and isinstance(last, int) and last < len(node):
         node[last] = value
     else:
-        raise SceneError(file, f"--set {spec}", format_key(path), "no such list item or mapping to set into")
+        raise SceneError(file, _at_set(spec), format_key(path), "no such list item or mapping to set into")
     return path
 
 
@@ -260,11 +265,11 @@ def _describe(err: dict, valid_keys: list[str]) -> str:
         tags = err.get("ctx", {}).get("expected_tags") or ", ".join(kinds)
         return f"missing `type`; expected one of {tags}"
     if kind == "literal_error":
-        return f"got {value!r}; {msg[0].lower() + msg[1:]}"
+        return f"got {shown(value)}; {msg[0].lower() + msg[1:]}"
     if kind == "value_error":
         return msg.removeprefix("Value error, ")
     text = msg[0].lower() + msg[1:]
-    return f"got {value!r}; expected: {text}" if not isinstance(value, dict | list) else text
+    return f"got {shown(value)}; expected: {text}" if not isinstance(value, dict | list) else text
 
 
 def _validate(data: dict, loc: _Locator, base_dir: Path) -> Scene:
@@ -327,8 +332,8 @@ def safe_name(stem: str) -> str:
     'my_scene__2_'
     """
     folded = unicodedata.normalize("NFKD", stem).encode("ascii", "ignore").decode("ascii")
-    name = re.sub(r"[^A-Za-z0-9._-]", "_", folded).strip(".") or "scene"
-    return name
+    name = re.sub(r"[^A-Za-z0-9._-]", "_", folded).strip(".")[:MAX_NAME_LENGTH]
+    return name or "scene"
 
 
 def _created_prefixes(data: dict, path: Path_) -> list[Path_]:
@@ -379,10 +384,15 @@ def scene_from_data(
     check_scene(scene, loc, base)
     if scene.name is not None:
         resolved_name = scene.name
-        if not _NAME_RE.fullmatch(resolved_name) or resolved_name in (".", ".."):
+        if (
+            not _NAME_RE.fullmatch(resolved_name)
+            or resolved_name in (".", "..")
+            or len(resolved_name) > MAX_NAME_LENGTH
+        ):
             raise loc.error(
                 ("name",),
-                f"got {resolved_name!r}; expected a folder name of letters, digits, '.', '_' or '-'",
+                f"got {shown(resolved_name)}; expected a folder name of letters, digits, '.', '_' or '-', "
+                f"at most {MAX_NAME_LENGTH} characters",
             )
     else:
         resolved_name = safe_name(name) if name else "scene"

@@ -35,6 +35,17 @@ MAX_SQUARES = 2**16
 COLORCHECKER = "ColorChecker N Ohta"
 
 
+#: Longest output folder name (leaves room under the 255-byte file-name limit for the hidden
+#: temporary folders written beside it).
+MAX_NAME_LENGTH = 200
+
+
+def shown(value: Any, limit: int = 60) -> str:
+    """``repr(value)``, cut to ``limit`` characters for a one-line message."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
 def _bounded(v: float) -> float:
     if abs(v) > MAX_MAGNITUDE:
         raise ValueError(f"got {v:g}; expected a number of magnitude at most {MAX_MAGNITUDE:g}")
@@ -74,8 +85,10 @@ def _spectral(value: dict, what: str) -> Spectral:
         raise ValueError(f"expected {what} spectrum with exactly one of spectrum, illuminant, colorchecker")
     if spec.spectrum is not None:
         wl = [p[0] for p in spec.spectrum]
-        if len(wl) < 2 or any(b <= a for a, b in zip(wl, wl[1:], strict=False)):
-            raise ValueError("expected [[wavelength_nm, value], ...] with at least 2 increasing wavelengths")
+        if len(wl) < 2 or any(b <= a for a, b in zip(wl, wl[1:], strict=False)) or wl[0] <= 0:
+            raise ValueError(
+                "expected [[wavelength_nm, value], ...] with at least 2 increasing, positive wavelengths"
+            )
         if any(p[1] < 0 for p in spec.spectrum):
             raise ValueError("expected non-negative spectrum values")
     return spec
@@ -88,15 +101,15 @@ def _color(value: Any, *, what: str, upper: float | None = None) -> list[float] 
     if isinstance(value, dict) and set(value) & {"spectrum", "illuminant", "colorchecker"}:
         return _spectral(value, what)
     if isinstance(value, bool) or not isinstance(value, int | float | list):
-        raise ValueError(f"expected {what}: a number or a list [r, g, b], got {value!r}")
+        raise ValueError(f"expected {what}: a number or a list [r, g, b], got {shown(value)}")
     rgb = [value] * 3 if isinstance(value, int | float) else value
     if len(rgb) != 3 or any(isinstance(c, bool) or not isinstance(c, int | float) for c in rgb):
-        raise ValueError(f"expected {what}: a number or a list of 3 numbers [r, g, b], got {value!r}")
+        raise ValueError(f"expected {what}: a number or a list of 3 numbers [r, g, b], got {shown(value)}")
     if not all(math.isfinite(c) and abs(c) <= MAX_MAGNITUDE for c in rgb):
-        raise ValueError(f"got {value!r}; expected {what} of finite numbers at most {MAX_MAGNITUDE:g}")
+        raise ValueError(f"got {shown(value)}; expected {what} of finite numbers at most {MAX_MAGNITUDE:g}")
     if any(c < 0 for c in rgb) or (upper is not None and any(c > upper for c in rgb)):
         bound = f"in [0, {upper:g}]" if upper is not None else "≥ 0"
-        raise ValueError(f"expected {what} {bound}, got {value!r}")
+        raise ValueError(f"expected {what} {bound}, got {shown(value)}")
     return [float(c) for c in rgb]
 
 
