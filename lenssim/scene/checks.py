@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from lenssim.scene.schema import COLORCHECKER, Scene, Spectral, shown
+from lenssim.scene.schema import COLORCHECKER, MAX_MAGNITUDE, Scene, Spectral, shown
 
 if TYPE_CHECKING:
     from lenssim.scene.loader import _Locator
@@ -448,7 +448,7 @@ def _obj_problem(path: Path) -> None:
                     raise _MeshProblem(
                         f"line {lineno}: vertex {line.strip()[:40]!r} is not 3 numbers"
                     ) from None
-                if len(xyz) != 3 or not all(math.isfinite(c) for c in xyz):
+                if len(xyz) != 3 or not all(math.isfinite(c) and abs(c) <= MAX_MAGNITUDE for c in xyz):
                     raise _MeshProblem(f"line {lineno}: vertex {line.strip()[:40]!r} is not 3 finite numbers")
                 n_vertices += 1
             elif line.startswith("f "):

@@ -18,7 +18,7 @@ from pydantic import BaseModel, ValidationError
 
 from lenssim.scene.checks import ORTHONORMAL_TOL, check_scene  # noqa: F401 (ORTHONORMAL_TOL re-exported)
 from lenssim.scene.schema import LIGHT_TYPES, MAX_NAME_LENGTH, OBJECT_TYPES, Scene, shown
-from lenssim.scene.yaml_reader import MAX_FILE_BYTES, YamlProblem, read_yaml
+from lenssim.scene.yaml_reader import MAX_DEPTH, MAX_FILE_BYTES, YamlProblem, read_yaml
 
 Path_ = tuple[str | int, ...]
 
@@ -336,6 +336,21 @@ def safe_name(stem: str) -> str:
     return name or "scene"
 
 
+def _unshared(node: Any, source: str, depth: int = 0) -> Any:
+    """A copy in which no two places share a mapping or list (YAML aliases share them), so that a
+    ``--set`` changes only the place it names; refuses nesting deeper than the YAML reader's bound
+    (which a mapping that contains itself also meets)."""
+    if isinstance(node, dict | list) and depth > MAX_DEPTH:
+        raise SceneError(
+            source, 1, "(scene)", f"nested deeper than {MAX_DEPTH} levels; expected at most {MAX_DEPTH}"
+        )
+    if isinstance(node, dict):
+        return {k: _unshared(v, source, depth + 1) for k, v in node.items()}
+    if isinstance(node, list):
+        return [_unshared(v, source, depth + 1) for v in node]
+    return node
+
+
 def _created_prefixes(data: dict, path: Path_) -> list[Path_]:
     """The prefixes of ``path`` (itself included) that do not exist in ``data`` yet."""
     node: Any = data
@@ -367,9 +382,7 @@ def scene_from_data(
         raise SceneError(
             source, 1, "(scene)", f"expected a mapping of scene keys, got a {type(data).__name__}"
         )
-    import copy
-
-    data = copy.deepcopy(data)
+    data = _unshared(data, source)
     overridden: dict[Path_, str] = {}
     for spec in overrides:
         key, _, _ = spec.partition("=")

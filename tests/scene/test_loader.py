@@ -121,3 +121,20 @@ def test_check_variant():
 
     assert check_variant("llvm_ad_rgb") is None and check_variant("spectral") is None
     assert "_mono" in check_variant("llvm_ad_mono")
+
+
+def test_set_changes_only_the_aliased_place_it_names(tmp_path):
+    p = tmp_path / "s.yaml"
+    p.write_text(
+        "camera: {model: pinhole, focal_length_mm: 20}\n"
+        "objects:\n  - &ball {type: sphere, center: [0, 0, 3], radius: 0.5}\n  - *ball\n"
+    )
+    objects = load_scene(p, ["objects[1].radius=2"]).scene.objects
+    assert (objects[0].radius, objects[1].radius) == (0.5, 2.0)
+
+
+def test_a_mapping_that_contains_itself_is_refused():
+    data = {"camera": {"model": "pinhole", "focal_length_mm": 20.0}}
+    data["camera"]["self"] = data
+    with pytest.raises(SceneError, match="nested deeper than 100 levels"):
+        scene_from_data(data)
