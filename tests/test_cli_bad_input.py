@@ -771,7 +771,7 @@ SET_CASES = [
     ("nan-value", "camera.f_number=.nan", "camera.f_number", ["finite"]),
     ("inf-value", "objects[0].emission=.inf", "objects[0].emission", ["finite"]),
     ("over-file-value", "camera.sensor.resolution=[100000, 24]", "camera.sensor.resolution[0]", ["16384"]),
-    ("huge-integer", "render.spp=" + "9" * 5000, "render.spp", ["not valid YAML", "4300 digits"]),
+    ("huge-integer", "render.spp=" + "9" * 5000, "render.spp", ["4300 digits", "sensible size"]),
 ]
 
 

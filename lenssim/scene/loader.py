@@ -16,7 +16,7 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
-from lenssim.scene.checks import ORTHONORMAL_TOL, check_scene  # noqa: F401 (ORTHONORMAL_TOL re-exported)
+from lenssim.scene.checks import check_scene
 from lenssim.scene.schema import LIGHT_TYPES, MAX_NAME_LENGTH, OBJECT_TYPES, Scene, shown
 from lenssim.scene.yaml_reader import MAX_DEPTH, MAX_FILE_BYTES, YamlProblem, read_yaml
 
@@ -166,9 +166,10 @@ def apply_override(data: dict, spec: str, file: str) -> Path_:
     try:
         value, _ = read_yaml(raw) if raw.strip() else (None, {})
     except YamlProblem as exc:
-        raise SceneError(
-            file, _at_set(spec), format_key(path), f"value is not valid YAML ({exc.message})"
-        ) from None
+        syntax = exc.message.startswith("YAML syntax error: ")
+        problem = exc.message.removeprefix("YAML syntax error: ").removesuffix("; expected valid YAML")
+        message = f"value is not valid YAML ({problem})" if syntax else f"value: {exc.message}"
+        raise SceneError(file, _at_set(spec), format_key(path), message) from None
     node: Any = data
     for i, part in enumerate(path[:-1]):
         nxt = path[i + 1]

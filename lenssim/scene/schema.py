@@ -243,6 +243,19 @@ class Camera(_Model):
     colour channel; fresnel: a pinhole's exact near-field PSF (shadow + diffraction) for far
     objects, which replaces the geometric blur of the hole."""
 
+    @field_validator("exposure_s", mode="before")
+    @classmethod
+    def _seconds_or_auto(cls, v):
+        if (
+            isinstance(v, bool)
+            or not isinstance(v, int | float | str)
+            or (isinstance(v, str) and v != "auto")
+        ):
+            raise ValueError(
+                f"got {shown(v)}; expected a time in seconds, 0 < t ≤ {MAX_EXPOSURE_S:g}, or auto"
+            )
+        return v
+
     @field_validator("diffraction", mode="before")
     @classmethod
     def _diffraction_bool(cls, v):
