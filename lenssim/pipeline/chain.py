@@ -224,6 +224,8 @@ def adaptation_source(pipeline, spectral_film: bool) -> tuple[tuple[float, float
         return SRGB_WHITE_XY, "RGB variant: the white balance equalises the white in linear sRGB (D65)"
     if wb.gains is None and wb.method == "none":
         return SRGB_WHITE_XY, "white_balance none: nothing is known to be neutral, so no adaptation"
+    if pipeline.color_correction == "none":
+        return SRGB_WHITE_XY, "color_correction none: camera RGB is shown as linear sRGB (white D65)"
     if wb.illuminant == "D65":
         # The spectral D65 white is (0.31272, 0.32903); adapting it to sRGB's rounded white
         # would move colours by < 1e-4.

@@ -24,6 +24,7 @@ colour correction; :func:`lenssim.pipeline.chain.adaptation_source` picks it per
   the one fitted under ``white_balance.illuminant`` (default D65), so the same white point;
 - ``none``: nothing is balanced, so nothing is known to be neutral: D65, no adaptation (the raw
   cast is shown, which is what ``none`` is for);
+- ``color_correction: none``: camera RGB is shown as linear sRGB, whose white is D65: none;
 - a given ``color_correction.matrix``: assumed to map to XYZ relative to
   ``white_balance.illuminant`` (default D65: no adaptation);
 - RGB variants: the camera RGB is the renderer's linear sRGB and the white balance already

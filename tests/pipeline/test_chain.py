@@ -206,3 +206,31 @@ def test_rgb_variant_white_balance_for_a_makes_a_white_under_a_neutral():
 
 def test_sensor_result_keeps_the_linear_srgb():
     assert "srgb_linear" in {f.name for f in dataclasses.fields(chain.SensorResult)}
+
+
+@pytest.mark.parametrize(
+    ("white_balance", "color_correction", "spectral", "source"),
+    [
+        ({"method": "illuminant", "illuminant": "A"}, "colorchecker", True, "A"),
+        ({"method": "gray_world", "illuminant": "FL2"}, "colorchecker", True, "FL2"),
+        ({"gains": [2.0, 1.0, 1.5], "illuminant": "D50"}, "colorchecker", True, "D50"),
+        ({"method": "none", "illuminant": "A"}, "colorchecker", True, None),
+        ({"method": "illuminant", "illuminant": "A"}, "none", True, None),
+        ({"method": "illuminant", "illuminant": "A"}, "colorchecker", False, None),
+        ({"method": "illuminant", "illuminant": "D65"}, "colorchecker", True, None),
+    ],
+)
+def test_the_source_white_of_the_adaptation_follows_the_stated_rules(
+    white_balance, color_correction, spectral, source
+):
+    """colour_correction's module notes: the white a balanced neutral maps to (None: D65, no
+    adaptation)."""
+    from lenssim.pipeline.colour_correction import SRGB_WHITE_XY
+    from lenssim.pipeline.spectra import whitepoint_xy
+
+    data = scene(white_balance=white_balance)
+    data["pipeline"]["color_correction"] = color_correction
+    xy, why = chain.adaptation_source(scene_from_data(data).scene.pipeline, spectral)
+    expected = SRGB_WHITE_XY if source is None else tuple(whitepoint_xy(source))
+    np.testing.assert_allclose(xy, expected, atol=1e-12)
+    assert why
