@@ -542,6 +542,13 @@ NUMBER_CASES = [
         ["positive wavelengths"],
     ),
     ("long-name", GOOD.replace("name: bad", "name: " + "a" * 201), 1, "name", ["at most 200"]),
+    (
+        "pinhole-aperture-1e18",
+        PINHOLE.replace("  intrinsics:", "  aperture_diameter_mm: 1e18\n  intrinsics:"),
+        6,
+        "camera.aperture_diameter_mm",
+        ["irradiance weight", "aperture radius 5e+14 m"],
+    ),
     # integers beyond what the renderer holds
     (
         "max-depth-2**40",

@@ -59,6 +59,7 @@ def check_scene(scene: Scene, loc: _Locator, base_dir: Path) -> None:
     check_objects(scene, loc, base_dir)
     check_lights(scene, loc)
     check_spectra(scene, loc)
+    check_pipeline(scene, loc)
 
 
 # --- render -----------------------------------------------------------------------------------
@@ -347,8 +348,9 @@ def check_derived_camera(scene: Scene, loc: _Locator, base_dir: Path) -> None:
                 (base + ("stop_diameter_mm",), "the stop radius² (m²)", (diameter_mm / 2000.0) ** 2, True)
             )
             values.append((base + ("stop_distance_mm",), "the stop distance (m)", distance_mm / 1000.0, True))
+    lens = "focal_length_mm, focus_distance_m" if cam.model == "thin_lens" else "focal_length_mm"
     source = {
-        ("camera", "focal_length_mm"): " (from focal_length_mm and the pixel pitch sensor.width_mm / W)",
+        ("camera", "focal_length_mm"): f" (from {lens} and the pixel pitch sensor.width_mm / W)",
         ("camera", "f_number"): " (from focal_length_mm / f_number)",
     }
     for key, what, value, positive in values:
@@ -363,11 +365,12 @@ def check_derived_camera(scene: Scene, loc: _Locator, base_dir: Path) -> None:
                 "of physically sensible size",
             )
     if cam.radiometry == "irradiance":
-        _check_irradiance_weight(geom, v_m, a_m, focal_key, loc)
+        _check_irradiance_weight(geom, v_m, a_m, (focal_key, aperture_key), loc)
 
 
-def _check_irradiance_weight(geom, v_m: float, a_m: float, key: Key, loc: _Locator) -> None:
-    """The plugin's per-ray weight area·v²/|p|⁴ at the image centre and corners, in float32."""
+def _check_irradiance_weight(geom, v_m: float, a_m: float, keys: tuple[Key, Key], loc: _Locator) -> None:
+    """The plugin's per-ray weight area·v²/|p|⁴ for the image centre and corners, through the
+    aperture's centre and its rim, computed as the plugin does in float32."""
     w, h = geom.resolution
     K = geom.K
     f32 = np.float32
@@ -377,12 +380,16 @@ def _check_irradiance_weight(geom, v_m: float, a_m: float, key: Key, loc: _Locat
         yn = (v - f32(K[1, 2])) * (f32(1.0) / f32(K[1, 1]))
         xn = (u - f32(K[0, 2]) - f32(K[0, 1]) * yn) * (f32(1.0) / f32(K[0, 0]))
         vd = f32(v_m)
-        wx, wy = xn * vd, yn * vd
+        rim = np.array([0.0, a_m], dtype=f32)[:, None]  # aperture point offset along x
+        wx, wy = rim + xn * vd, yn * vd
         r2 = wx * wx + (wy * wy + vd * vd)
         area = float(geom.aperture_area_mm2) * 1e-6
         k = area * v_m * v_m if a_m > 0.0 else v_m**4
         weight = f32(k) / (r2 * r2)
-    if not np.all(np.isfinite(weight)) or not np.all(weight > 0):
+    good = np.isfinite(weight) & (weight > 0)
+    if not np.all(good):
+        # Bad through the aperture's centre: the lens's image distance; only at its rim: the aperture.
+        key = keys[0] if not np.all(good[0]) else keys[1]
         raise loc.error(
             key,
             f"gives an irradiance weight area·v²/|p|⁴ of {float(np.min(weight)):.3g} to "
@@ -602,7 +609,8 @@ def check_lights(scene: Scene, loc: _Locator) -> None:
 
 
 def check_spectra(scene: Scene, loc: _Locator) -> None:
-    """Named illuminants and ColorChecker patches must exist in colour-science's datasets."""
+    """Named illuminants and ColorChecker patches of objects and lights must exist in
+    colour-science's datasets."""
     found = []
     for i, obj in enumerate(scene.objects):
         for key in ("emission", "reflectance"):
@@ -612,21 +620,14 @@ def check_spectra(scene: Scene, loc: _Locator) -> None:
         for key in ("radiance", "intensity", "irradiance"):
             if isinstance(getattr(light, key, None), Spectral):
                 found.append((("lights", i, key), getattr(light, key)))
-    wb = scene.pipeline.white_balance if scene.pipeline is not None else None
-    needs_illuminant = wb is not None and wb.method == "illuminant" and wb.gains is None
-    if not found and not needs_illuminant:
+    if not found:
         return
     import colour
 
-    illuminants = sorted(colour.SDS_ILLUMINANTS)
     patches = list(colour.SDS_COLOURCHECKERS[COLORCHECKER])
     for path, spec in found:
-        if spec.illuminant is not None and spec.illuminant not in colour.SDS_ILLUMINANTS:
-            raise loc.error(
-                path + ("illuminant",),
-                f"unknown illuminant {shown(spec.illuminant)}; "
-                f"expected one of colour-science's: {', '.join(illuminants)}",
-            )
+        if spec.illuminant is not None:
+            _check_illuminant(spec.illuminant, path + ("illuminant",), loc)
         cc = spec.colorchecker
         if cc is not None and not (isinstance(cc, int) and 0 <= cc < len(patches)) and cc not in patches:
             raise loc.error(
@@ -634,11 +635,23 @@ def check_spectra(scene: Scene, loc: _Locator) -> None:
                 f"unknown ColorChecker patch {shown(cc)}; expected an index 0–{len(patches) - 1} or "
                 "one of: " + ", ".join(patches),
             )
-    if needs_illuminant and wb.illuminant not in colour.SDS_ILLUMINANTS:
+
+
+def check_pipeline(scene: Scene, loc: _Locator) -> None:
+    """The white-balance illuminant must be one colour-science knows."""
+    wb = scene.pipeline.white_balance if scene.pipeline is not None else None
+    if wb is not None and wb.method == "illuminant" and wb.gains is None:
+        _check_illuminant(wb.illuminant, ("pipeline", "white_balance", "illuminant"), loc)
+
+
+def _check_illuminant(name: str, path: Key, loc: _Locator) -> None:
+    import colour
+
+    if name not in colour.SDS_ILLUMINANTS:
         raise loc.error(
-            ("pipeline", "white_balance", "illuminant"),
-            f"unknown illuminant {shown(wb.illuminant)}; "
-            f"expected one of colour-science's: {', '.join(illuminants)}",
+            path,
+            f"unknown illuminant {shown(name)}; "
+            f"expected one of colour-science's: {', '.join(sorted(colour.SDS_ILLUMINANTS))}",
         )
 
 
