@@ -178,3 +178,35 @@ def test_auto_exposure_of_a_rendered_flat_field_meets_its_rule(render_scene):
     assert charge == pytest.approx(target, rel=1e-3)
     assert t_a / t_b == pytest.approx(2.0, rel=1e-3)
     assert info_a["saturation"]["full_well_px"] == 0 and info_a["saturation"]["adc_max_px"] == 0
+
+
+#: RGB variants: Mitsuba turns a tabulated spectrum into linear sRGB with its own integration,
+#: the white balance predicts it with colour-science's (ASTM E308 5 nm weights, then the sRGB
+#: matrix). Not noise (noise off, a constant environment renders exactly): the two integrations
+#: differ, measured 0.07 % for A and D50, 0.4 % for the peaked FL2; without the illuminant's own
+#: white response the white under A read (2.23, 1, 0.28).
+RGB_ILLUMINANT_TOL = 0.01
+
+
+@pytest.mark.parametrize("illuminant", ["A", "D50", "FL2"])
+def test_rgb_variant_white_under_an_illuminant_balanced_for_it_is_white(render_scene, illuminant):
+    data = flat_scene(
+        {"illuminant": illuminant, "scale": 1.0},
+        cfa="none",
+        exposure_s=0.002,
+        spp=4,
+        dark_current_e_per_s=0.0,
+    )
+    data["pipeline"] = {
+        "demosaic": "bilinear",
+        "white_balance": {"method": "illuminant", "illuminant": illuminant},
+    }
+    res = render_scene(data)
+    srgb = res.sensor.srgb_linear.reshape(-1, 3).mean(0)
+    rendered = res.image.reshape(-1, 3).mean(0)
+    print(
+        f"\n{illuminant}: rendered RGB {np.round(rendered / rendered[1], 4)}, "
+        f"output {np.round(srgb / srgb[1], 4)}"
+    )
+    np.testing.assert_allclose(srgb / srgb[1], 1.0, atol=RGB_ILLUMINANT_TOL)
+    assert np.abs(rendered / rendered[1] - 1).max() > 10 * RGB_ILLUMINANT_TOL  # the light is coloured
