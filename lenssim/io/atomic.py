@@ -655,7 +655,10 @@ def atomic_output_dir(
     final = resolve_output_dir(final_dir)
     if final.exists() and not final.is_dir():
         raise NotADirectoryError(f"{final} exists and is not a directory")
-    problem = check_replaceable(final_dir)
+    # Under the lock: a concurrent run's swap must not be seen half-way (a listing of the old set
+    # with the marker of the new one).
+    with _locked(final.parent, final.name) if final.parent.is_dir() else contextlib.nullcontext():
+        problem = check_replaceable(final_dir)
     if problem:
         raise OutputDirError(problem)
 
