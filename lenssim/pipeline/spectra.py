@@ -38,6 +38,7 @@ __all__ = [
     "CSV_COLUMNS",
     "NEUTRAL_PATCHES",
     "OBSERVER",
+    "WHITE_PATCH",
     "ColorCheckerReference",
     "camera_rgb",
     "camera_sensitivities",
