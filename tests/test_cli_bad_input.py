@@ -549,6 +549,14 @@ NUMBER_CASES = [
         "camera.aperture_diameter_mm",
         ["irradiance weight", "aperture radius 5e+14 m"],
     ),
+    (
+        "spot-beam-wider-than-cutoff",
+        GOOD + "lights:\n  - {type: spot, position: [0, 0, 0], look_at: [0, 0, 1], intensity: 1,\n"
+        "     beam_width_deg: 30}\n",
+        13,
+        "lights[0].beam_width_deg",
+        ["wider than cutoff_angle_deg 20"],
+    ),
     # integers beyond what the renderer holds
     (
         "max-depth-2**40",

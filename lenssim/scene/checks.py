@@ -593,6 +593,13 @@ def check_lights(scene: Scene, loc: _Locator) -> None:
         if light.type == "directional":
             _nonzero(light.direction, base + ("direction",), loc)
         if light.type == "spot":
+            if light.beam_width_deg is not None and light.beam_width_deg > light.cutoff_angle_deg:
+                raise loc.error(
+                    base + ("beam_width_deg",),
+                    f"got {light.beam_width_deg:g}°, wider than cutoff_angle_deg "
+                    f"{light.cutoff_angle_deg:g}°; "
+                    "expected the full-intensity cone inside the cutoff",
+                )
             if np.allclose(light.position, light.look_at):
                 raise loc.error(
                     base + ("look_at",), "equals position; expected the point the spot is aimed at"
