@@ -557,6 +557,13 @@ NUMBER_CASES = [
         "lights[0].beam_width_deg",
         ["wider than cutoff_angle_deg 20"],
     ),
+    (
+        "f-number-0.01",
+        GOOD.replace("f_number: 2.0", "f_number: 0.01"),
+        7,
+        "camera.f_number",
+        ["irradiance weight", "1000"],
+    ),
     # integers beyond what the renderer holds
     (
         "max-depth-2**40",

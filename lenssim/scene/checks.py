@@ -31,6 +31,9 @@ MIN_VISIBLE_OVERLAP_NM = 200.0
 #: Largest and smallest magnitude of a float32 (normal numbers).
 FLOAT32_MAX = float(np.finfo(np.float32).max)
 FLOAT32_TINY = float(np.finfo(np.float32).tiny)
+#: Largest per-ray irradiance weight area·v²/|p|⁴ (≈ π/(4N²) on axis: 1000 is f/0.03, beyond any
+#: lens). With every radiance ≤ 1e18 and spp ≤ 2**24 a film's float32 sums then stay finite.
+MAX_IRRADIANCE_WEIGHT = 1e3
 #: Image formats Mitsuba's bitmap texture reads, by suffix; the first group is opened with Pillow.
 PILLOW_TEXTURES = (".png", ".jpg", ".jpeg", ".bmp", ".tga", ".ppm")
 MAGIC_TEXTURES = {".exr": (b"\x76\x2f\x31\x01",), ".hdr": (b"#?RADIANCE", b"#?RGBE"), ".pfm": (b"PF", b"Pf")}
@@ -386,16 +389,18 @@ def _check_irradiance_weight(geom, v_m: float, a_m: float, keys: tuple[Key, Key]
         area = float(geom.aperture_area_mm2) * 1e-6
         k = area * v_m * v_m if a_m > 0.0 else v_m**4
         weight = f32(k) / (r2 * r2)
-    good = np.isfinite(weight) & (weight > 0)
+    good = np.isfinite(weight) & (weight > 0) & (weight <= MAX_IRRADIANCE_WEIGHT)
     if not np.all(good):
-        # Bad through the aperture's centre: the lens's image distance; only at its rim: the aperture.
-        key = keys[0] if not np.all(good[0]) else keys[1]
+        # Not finite and positive through the aperture's centre: the lens's image distance is at
+        # fault; too large, or bad only through the rim: the aperture.
+        centre = weight[0]
+        key = keys[0] if not np.all(np.isfinite(centre) & (centre > 0)) else keys[1]
         raise loc.error(
             key,
             f"gives an irradiance weight area·v²/|p|⁴ of {float(np.min(weight)):.3g} to "
             f"{float(np.max(weight)):.3g} across the image (image distance {v_m:.3g} m, aperture radius "
-            f"{a_m:.3g} m), not finite and positive in 32-bit floats; expected a lens of physically "
-            "sensible size",
+            f"{a_m:.3g} m); expected a finite weight in (0, {MAX_IRRADIANCE_WEIGHT:g}] in 32-bit floats, "
+            "from a lens of physically sensible size",
         )
 
 
