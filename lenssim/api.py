@@ -49,6 +49,7 @@ __all__ = [
     "write_outputs",
 ]
 
+
 def _overrides(overrides, func: str) -> list[str]:
     """``overrides`` as a list of ``key.path=value`` strings; one string is one override."""
     if overrides is None:
