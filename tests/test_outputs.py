@@ -132,6 +132,21 @@ def test_folder_with_output_names_but_no_marker_is_refused(scene_file, tmp_path,
     assert (out / "meta.json").read_text() == "{}"
 
 
+@pytest.mark.parametrize("where", ["afile/out", "/proc/lenssim-nonexistent/out"])
+def test_impossible_output_folder_is_refused_before_rendering(
+    scene_file, tmp_path, capsys, monkeypatch, where
+):
+    from lenssim import api
+
+    monkeypatch.setattr(api, "render", lambda *a, **k: pytest.fail("rendered although -o is impossible"))
+    (tmp_path / "afile").write_text("x")
+    out = where if where.startswith("/") else str(tmp_path / where)
+    assert main(["render", str(scene_file), "-o", out]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"{scene_file}:1: -o: {out} cannot be ")
+    assert (tmp_path / "afile").read_text() == "x"
+
+
 def test_meta_json_and_exr_header_come_from_one_record(scene_file, tmp_path):
     """Every EXR attribute equals its field of meta.json, through the one mapping."""
     out = tmp_path / "out"

@@ -201,3 +201,20 @@ def test_impossible_output_folder_is_refused_before_rendering(tmp_path, where, r
 def test_probe_leaves_nothing_behind(tmp_path):
     probe_output_dir(tmp_path / "renders" / "a" / "out")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_read_only_parent_is_refused_before_rendering(tmp_path, monkeypatch):
+    """Root ignores permission bits, so a read-only filesystem is simulated at mkdir."""
+    import errno
+
+    real_mkdir = Path.mkdir
+
+    def read_only(self, *a, **k):
+        if self.name.startswith(".out.tmp-"):
+            raise OSError(errno.EROFS, "Read-only file system", str(self))
+        return real_mkdir(self, *a, **k)
+
+    monkeypatch.setattr(Path, "mkdir", read_only)
+    with pytest.raises(OutputDirError, match=r"out cannot be written \(Read-only file system\)"):
+        probe_output_dir(tmp_path / "out")
+    assert list(tmp_path.iterdir()) == []
