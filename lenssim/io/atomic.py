@@ -57,8 +57,11 @@ OUTPUT_FILES = frozenset({"image.exr", "image.png", "meta.json", "raw.exr", "raw
 _MARKER_FORMAT = 1
 
 
-class OutputDirError(Exception):
-    """An output folder that must not be replaced or cannot be written; the message is one line."""
+class OutputDirError(ValueError):
+    """An output folder that must not be replaced or cannot be written; the message is one line.
+
+    A ValueError, as a refused folder was before the marker existed, so older callers still catch it.
+    """
 
 
 def _current_umask() -> int:
