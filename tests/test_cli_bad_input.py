@@ -643,7 +643,7 @@ YAML_CASES = [
     ("recursive-alias-mapping", GOOD + "extra: &a {b: *a}\n", 11, "extra.b", ["recursive alias"]),
     ("nesting-3000", GOOD + "x: " + "[" * 3000 + "]" * 3000 + "\n", 11, "(yaml)", ["nested deeper", "100"]),
     ("nesting-150", GOOD + "x: " + "[" * 150 + "]" * 150 + "\n", 11, "x[0]", ["nested deeper than 100"]),
-    ("alias-bomb", GOOD + ALIAS_BOMB, 17, "g[0]", ["aliases expand to more than 1,000,000", "*f"]),
+    ("alias-bomb", GOOD + ALIAS_BOMB, 17, "g[0]", ["aliases expand the scene to more than 1,000,000", "*f"]),
     (
         "duplicate-key",
         GOOD.replace("{spp: 4}", "{spp: 4,\n  spp: 8}"),

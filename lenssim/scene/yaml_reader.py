@@ -7,7 +7,8 @@ a traceback:
 
 * a file larger than :data:`MAX_FILE_BYTES`;
 * nesting deeper than :data:`MAX_DEPTH`;
-* aliases that expand to more than :data:`MAX_ALIAS_NODES` nodes (an "alias bomb"), or that refer
+* more than :data:`MAX_NODES` values, aliases expanded (an "alias bomb" of a few KB meets it at
+  the alias that crosses it, a huge list at its item), or aliases that refer
   to a collection they sit inside (a recursive alias);
 * a key given twice in one mapping (both lines are named);
 * integers too long for Python's int parser, tags other than YAML's own.
@@ -28,8 +29,9 @@ import yaml
 MAX_FILE_BYTES = 16 * 2**20
 #: Deepest nesting of mappings and lists.
 MAX_DEPTH = 100
-#: Most nodes that aliases may expand to in one file (each use counts its anchor's whole subtree).
-MAX_ALIAS_NODES = 10**6
+#: Most values (scalars, mappings, lists) in one file, each alias counting its anchor's whole
+#: subtree again. A scene with 100 objects of 400-point spectra holds about 120 000.
+MAX_NODES = 10**6
 
 Path_ = tuple[str | int, ...]
 
@@ -44,6 +46,7 @@ _FLOAT_12 = re.compile(
 _MAP = "tag:yaml.org,2002:map"
 _SEQ = "tag:yaml.org,2002:seq"
 _MERGE = "tag:yaml.org,2002:merge"
+_STR = "tag:yaml.org,2002:str"
 
 
 class _Loader(_BaseLoader):
@@ -121,6 +124,8 @@ def _scalar(loader, event) -> Any:
     tag = event.tag
     if tag is None or tag == "!":
         tag = loader.resolve(yaml.ScalarNode, event.value, event.implicit)
+    if tag == _STR:
+        return event.value
     if tag == _MERGE:
         return "<<"
     node = yaml.ScalarNode(tag, event.value, event.start_mark, event.end_mark, event.style)
@@ -145,7 +150,7 @@ def _build(loader) -> tuple[Any, dict[Path_, int]]:
     lines: dict[Path_, int] = {(): loader.peek_event().start_mark.line + 1}
     anchors: dict[str, _Anchored] = {}
     stack: list[_Open] = []
-    alias_nodes = 0
+    total = 0  # values so far, aliases expanded
     result: Any = None
     done = False
 
@@ -206,12 +211,12 @@ def _build(loader) -> tuple[Any, dict[Path_, int]]:
                     f"recursive alias *{event.anchor} (it refers to a collection it is inside); "
                     "expected an alias to a finished value",
                 )
-            alias_nodes += target.nodes
-            if alias_nodes > MAX_ALIAS_NODES:
+            total += target.nodes
+            if total > MAX_NODES:
                 raise YamlProblem(
                     line,
                     path if is_value else None,
-                    f"aliases expand to more than {MAX_ALIAS_NODES:,} nodes (at *{event.anchor}); "
+                    f"aliases expand the scene to more than {MAX_NODES:,} values (at *{event.anchor}); "
                     "expected a scene of sensible size",
                 )
             if is_value:
@@ -219,6 +224,14 @@ def _build(loader) -> tuple[Any, dict[Path_, int]]:
             elif stack:
                 stack[-1].key_tag = None
             place(target.value, target.nodes, line)
+        elif isinstance(event, yaml.ScalarEvent | yaml.MappingStartEvent | yaml.SequenceStartEvent) and (
+            (total := total + 1) > MAX_NODES
+        ):
+            raise YamlProblem(
+                line,
+                path[:3],
+                f"more than {MAX_NODES:,} values in the scene; expected a scene of sensible size",
+            )
         elif isinstance(event, yaml.ScalarEvent):
             try:
                 value = _scalar(loader, event)

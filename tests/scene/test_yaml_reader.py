@@ -7,7 +7,7 @@ import time
 import pytest
 import yaml
 
-from lenssim.scene.yaml_reader import MAX_ALIAS_NODES, MAX_DEPTH, YamlProblem, read_yaml
+from lenssim.scene.yaml_reader import MAX_DEPTH, MAX_NODES, YamlProblem, read_yaml
 
 SCENE = """\
 name: x   # line 1
@@ -84,7 +84,14 @@ def test_alias_bomb_is_refused_quickly():
     start = time.perf_counter()
     p = _problem(bomb)
     assert time.perf_counter() - start < 0.5
-    assert f"{MAX_ALIAS_NODES:,}" in p.message
+    assert f"{MAX_NODES:,}" in p.message and "aliases" in p.message
+
+
+def test_a_huge_list_is_refused_at_the_bound():
+    start = time.perf_counter()
+    p = _problem("x: [" + "1," * MAX_NODES + "1]\n")
+    assert time.perf_counter() - start < 20  # ~5 µs a value on a shared machine
+    assert p.path[0] == "x" and p.line == 1 and "more than 1,000,000 values" in p.message
 
 
 def test_nesting_is_bounded_without_recursion():
