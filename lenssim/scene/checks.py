@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from lenssim.scene.schema import COLORCHECKER, MAX_MAGNITUDE, Scene, Spectral, shown
+from lenssim.scene.schema import COLORCHECKER, MAX_MAGNITUDE, Scene, Spectral, resolve_path, shown
 
 if TYPE_CHECKING:
     from lenssim.scene.loader import _Locator
@@ -173,7 +173,7 @@ def _check_sensitivities(scene: Scene, loc: _Locator, base_dir: Path) -> None:
                 f"or one of: {', '.join(known)}",
             )
         return
-    path = _resolve(base_dir, sensor.sensitivities)
+    path = resolve_path(base_dir, sensor.sensitivities)
     if not path.is_file():
         raise loc.error(key, f"sensitivity file {sensor.sensitivities!r} not found (looked in {base_dir})")
     from lenssim.pipeline.colour_correction import load_sensitivities_csv
@@ -217,7 +217,7 @@ def check_aperture(scene: Scene, loc: _Locator, base_dir: Path) -> None:
     key = ("camera", "aperture", "mask")
     if ap.blades:
         raise loc.error(key, "give either blades or a mask, not both")
-    path = _resolve(base_dir, ap.mask)
+    path = resolve_path(base_dir, ap.mask)
     if not path.is_file():
         raise loc.error(key, f"mask file {ap.mask!r} not found (looked in {base_dir})")
     from lenssim.camera.geometry import load_aperture_mask
@@ -318,7 +318,7 @@ def check_derived_camera(scene: Scene, loc: _Locator, base_dir: Path) -> None:
         )
     try:
         with np.errstate(all="ignore"):
-            geom = geometry_from_scene(cam, lambda p: _resolve(base_dir, p))
+            geom = geometry_from_scene(cam, lambda p: resolve_path(base_dir, p))
     except (ValueError, ArithmeticError) as exc:  # the geometry's own checks, or an overflow
         raise loc.error(
             focal_key,
@@ -429,7 +429,7 @@ def _check_mesh_file(name: str, key: Key, loc: _Locator, base_dir: Path) -> None
     suffix = Path(name).suffix.lower()
     if suffix not in (".obj", ".ply"):
         raise loc.error(key, f"got {name!r}; expected a .obj or .ply file")
-    path = _resolve(base_dir, name)
+    path = resolve_path(base_dir, name)
     if not path.is_file():
         raise loc.error(key, f"mesh file {name!r} not found (looked in {base_dir})")
     try:
@@ -541,7 +541,7 @@ def _ply_problem(path: Path) -> None:
 
 
 def _check_texture_file(name: str, key: Key, loc: _Locator, base_dir: Path) -> None:
-    path = _resolve(base_dir, name)
+    path = resolve_path(base_dir, name)
     if not path.is_file():
         raise loc.error(key, f"texture file {name!r} not found (looked in {base_dir})")
     suffix = path.suffix.lower()
@@ -701,11 +701,6 @@ def _check_shape_scale(obj, base: Key, loc: _Locator) -> None:
             f"gives a to_world scale of {', '.join(f'{f:.3g}' for f in factors)} (product {det:.3g}), which "
             "32-bit floats cannot invert; expected a shape of physically sensible size",
         )
-
-
-def _resolve(base_dir: Path, relative: str) -> Path:
-    p = Path(relative)
-    return p if p.is_absolute() else base_dir / p
 
 
 def _short(exc: BaseException) -> str:

@@ -17,7 +17,7 @@ from typing import Any
 from pydantic import BaseModel, ValidationError
 
 from lenssim.scene.checks import check_scene
-from lenssim.scene.schema import LIGHT_TYPES, MAX_NAME_LENGTH, OBJECT_TYPES, Scene, shown
+from lenssim.scene.schema import LIGHT_TYPES, MAX_NAME_LENGTH, OBJECT_TYPES, Scene, resolve_path, shown
 from lenssim.scene.yaml_reader import MAX_DEPTH, MAX_FILE_BYTES, YamlProblem, read_yaml
 
 Path_ = tuple[str | int, ...]
@@ -65,7 +65,7 @@ class LoadedScene:
         return self.locator.error(path, message)
 
     def resolve_path(self, relative: str) -> Path:
-        return _resolve(self.base_dir, relative)
+        return resolve_path(self.base_dir, relative)
 
     def geometry(self):
         """The scene camera's :class:`~lenssim.camera.geometry.CameraGeometry`."""
@@ -315,11 +315,6 @@ def _valid_keys_at(path: Path_, data: dict) -> list[str]:
 
 
 # --- public -----------------------------------------------------------------------------------
-
-
-def _resolve(base_dir: Path, relative: str) -> Path:
-    p = Path(relative)
-    return p if p.is_absolute() else base_dir / p
 
 
 _NAME_RE = re.compile(r"[A-Za-z0-9._-]+")

@@ -10,7 +10,9 @@ R, look_at ≠ position, files that are what they claim, derived camera values) 
 from __future__ import annotations
 
 import math
+import os
 import typing
+from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationInfo, field_validator
@@ -44,6 +46,12 @@ def shown(value: Any, limit: int = 60) -> str:
     """``repr(value)``, cut to ``limit`` characters for a one-line message."""
     text = repr(value)
     return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+def resolve_path(base_dir: str | os.PathLike, relative: str) -> Path:
+    """A file named in the scene: absolute as given, else relative to the scene file's folder."""
+    p = Path(relative)
+    return p if p.is_absolute() else Path(base_dir) / p
 
 
 def _bounded(v: float) -> float:
@@ -171,10 +179,7 @@ class Sensor(_Model):
         base = (info.context or {}).get("base_dir")
         if v is None or base is None or not v.lower().endswith(".csv"):
             return v
-        from pathlib import Path
-
-        p = Path(v)
-        return str((p if p.is_absolute() else Path(base) / p).resolve())
+        return str(resolve_path(base, v).resolve())
 
     @property
     def gain(self) -> float:
