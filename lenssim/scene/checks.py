@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from lenssim.scene.schema import COLORCHECKER, MAX_MAGNITUDE, Scene, Spectral, resolve_path, shown
+from lenssim.scene.schema import MAX_MAGNITUDE, Scene, Spectral, resolve_path, shown
 
 if TYPE_CHECKING:
     from lenssim.scene.loader import _Locator
@@ -635,6 +635,8 @@ def check_spectra(scene: Scene, loc: _Locator) -> None:
     if not found:
         return
     import colour
+
+    from lenssim.pipeline.spectra import COLORCHECKER
 
     patches = list(colour.SDS_COLOURCHECKERS[COLORCHECKER])
     for path, spec in found:

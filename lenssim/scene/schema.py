@@ -33,8 +33,6 @@ MAX_EXPOSURE_S = 3600.0
 #: Most aperture blades (beyond, a polygon is a circle to any render) and checkerboard squares.
 MAX_BLADES = 1024
 MAX_SQUARES = 2**16
-#: colour-science's ColorChecker whose patches ``colorchecker`` names (its spectral reflectances).
-COLORCHECKER = "ColorChecker N Ohta"
 
 
 #: Longest output folder name (leaves room under the 255-byte file-name limit for the hidden
@@ -77,7 +75,8 @@ class Spectral(_Model):
 
     Exactly one of ``spectrum`` (``[[wavelength_nm, value], ...]``), ``illuminant`` (a
     colour-science illuminant name, e.g. D65, normalised to 1 at 560 nm) or ``colorchecker``
-    (a patch name or 0-based index of colour-science's :data:`COLORCHECKER`), times ``scale``.
+    (a patch name or 0-based index of the colour-science ColorChecker named by
+    :data:`lenssim.pipeline.spectra.COLORCHECKER`), times ``scale``.
     """
 
     spectrum: list[Vec2] | None = None

@@ -7,7 +7,6 @@ import numpy as np
 from lenssim.camera.geometry import CameraGeometry
 from lenssim.camera.plugin import PLUGIN_NAME
 from lenssim.scene.loader import LoadedScene
-from lenssim.scene.schema import COLORCHECKER
 
 
 def _mi():
@@ -28,6 +27,8 @@ def spectral_values(spec) -> list[tuple[float, float]]:
         return [
             (float(w), float(v) / norm * spec.scale) for w, v in zip(sd.wavelengths, sd.values, strict=True)
         ]
+    from lenssim.pipeline.spectra import COLORCHECKER
+
     checker = colour.SDS_COLOURCHECKERS[COLORCHECKER]
     names = list(checker)
     name = names[spec.colorchecker] if isinstance(spec.colorchecker, int) else spec.colorchecker
