@@ -33,7 +33,7 @@ from lenssim.io.outputs import (
 )
 from lenssim.optics import analytic
 from lenssim.scene import loader as _loader
-from lenssim.scene.loader import LoadedScene
+from lenssim.scene.loader import LoadedScene, SceneError
 
 __all__ = [
     "OUTPUT_FILES",
@@ -146,6 +146,12 @@ def render(scene, overrides=(), variant: str | None = None, sensor: dict | None 
             f"or None, not {type(sensor).__name__} {sensor!r:.60}"
         )
     loaded = _loaded(scene, overrides, "render")
+    if variant is not None:
+        from lenssim.scene.checks import check_variant
+
+        problem = check_variant(variant)
+        if problem:
+            raise SceneError(loaded.source, 1, "variant", problem)
     from lenssim.rendering.renderer import render as _render
 
     return _render(loaded, variant=variant, sensor=dict(sensor) if sensor is not None else None)

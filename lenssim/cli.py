@@ -188,6 +188,14 @@ def _main(args) -> int:
 
     from lenssim import api
 
+    if getattr(args, "variant", None) is not None:
+        from lenssim.scene.checks import check_variant
+
+        problem = check_variant(args.variant)
+        if problem:
+            print(f"{args.scene}:1: --variant: {problem}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+
     if args.command == "info":
         info = api.scene_info(loaded)
         if args.json:

@@ -172,3 +172,15 @@ def test_import_lenssim_loads_neither_the_api_nor_mitsuba():
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert proc.stdout.strip() == "[]"
+
+
+def test_render_refuses_a_mono_variant_before_rendering():
+    scene = {
+        "camera": {
+            "model": "pinhole",
+            "focal_length_mm": 20.0,
+            "sensor": {"width_mm": 8.0, "resolution": [8, 6]},
+        }
+    }
+    with pytest.raises(lenssim.SceneError, match=r"variant: .*mono"):
+        lenssim.render(scene, variant="llvm_ad_mono")

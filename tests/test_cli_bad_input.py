@@ -878,3 +878,20 @@ def test_exposure_auto_is_accepted(tmp_path):
     scene.write_text(SENSOR.replace("  f_number: 2.0", "  f_number: 2.0\n  exposure_s: auto"))
     assert load_scene(scene).scene.camera.exposure_s == "auto"
     assert load_scene(scene, ["camera.exposure_s=0.02"]).scene.camera.exposure_s == 0.02
+
+
+def test_mono_variant_on_the_command_line_is_refused_before_rendering(tmp_path):
+    scene = tmp_path / "s.yaml"
+    scene.write_text(
+        "camera: {model: pinhole, focal_length_mm: 20, sensor: {width_mm: 8, resolution: [8, 6]}}\n"
+    )
+    out = tmp_path / "out"
+    proc = subprocess.run(
+        [sys.executable, "-m", "lenssim", "render", str(scene), "-o", str(out), "--variant", "llvm_ad_mono"],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.strip().count("\n") == 0
+    assert ":1: --variant:" in proc.stderr and "mono" in proc.stderr
+    assert not out.exists()
