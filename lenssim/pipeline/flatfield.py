@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lenssim.optics import analytic
+from lenssim.units import MM_PER_M
 
 
 @dataclass
@@ -65,7 +66,7 @@ def relative_illumination(
     if a == 0:
         coarse = 1.0 / (1.0 + xn**2 + yn**2) ** 2
     else:
-        conj = geom.focus_distance_m * 1000.0 if geom.model == "thin_lens" else -v
+        conj = geom.focus_distance_m * MM_PER_M if geom.model == "thin_lens" else -v
         e = analytic.vignetted_irradiance(
             1.0,
             a,
@@ -73,8 +74,7 @@ def relative_illumination(
             np.stack([xn, yn], -1),
             stops=list(geom.stops),
             conjugate_distance_mm=conj,
-            blades=geom.blades,
-            rotation_deg=geom.blade_rotation_deg,
+            aperture=geom.aperture,  # circle, polygon or mask: the camera's own shape
             n_radial=n_radial,
             n_angular=n_angular,
         )

@@ -95,11 +95,10 @@ def apply_camera_diffraction(image: np.ndarray, geom: CameraGeometry, mode: str 
     at :data:`lenssim.optics.diffraction.RGB_WAVELENGTHS_NM` for R, G, B (spectral variants also
     write RGB films, so the same wavelengths apply).
     """
-    from lenssim.camera.geometry import load_aperture_mask
     from lenssim.optics.diffraction import (
         RGB_WAVELENGTHS_NM,
-        apply_diffraction,
         convolve_image,
+        diffract_image,
         psf_fresnel_pinhole,
     )
 
@@ -115,15 +114,8 @@ def apply_camera_diffraction(image: np.ndarray, geom: CameraGeometry, mode: str 
         psfs = [p if p.shape[0] // 2 <= cap else _crop(p, cap) for p in psfs]
         return convolve_image(image.astype(np.float64), psfs).astype(np.float32)
 
-    mask = load_aperture_mask(geom.aperture_mask) if geom.aperture_mask else None
-    out = apply_diffraction(
-        image.astype(np.float64),
-        pixel_pitch_mm=geom.pixel_pitch_mm[0],
-        image_distance_mm=geom.image_distance_mm,
-        aperture_diameter_mm=geom.aperture_diameter_mm,
-        blades=geom.blades,
-        rotation_deg=geom.blade_rotation_deg,
-        mask=mask,
+    out = diffract_image(
+        image.astype(np.float64), geom.aperture, geom.pixel_pitch_mm[0], geom.image_distance_mm
     )
     return out.astype(np.float32)
 

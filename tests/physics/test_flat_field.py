@@ -11,6 +11,7 @@ formula where no stop clips). A map without the stop fails the same check.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from lenssim.optics import analytic
 from lenssim.pipeline import flatfield
@@ -94,3 +95,36 @@ def test_relative_illumination_without_stops_is_the_exact_disc_formula():
         1, g.aperture_radius_mm, g.image_distance_mm, rho
     ) / analytic.on_axis_irradiance(1, g.aperture_radius_mm, g.image_distance_mm)
     assert np.abs(rel / exact - 1).max() < 1e-3
+
+
+def test_relative_illumination_follows_a_mask_aperture(tmp_path):
+    """A mask spans the square of side D around the nominal circle (docs/physics.md "Aperture
+    shapes"); one open on its +x half passes, on axis, E = L ∫∫ v²/(x² + y² + v²)² dx dy over
+    x ∈ [0, a], y ∈ [−a, a] (the irradiance weight cos⁴θ/v² integrated over the open half), so
+    the relative illumination there is that over πL·sin²α. Checked against scipy's adaptive
+    dblquad, an integrator independent of the map's polar quadrature; tolerance 0.2 %, the map's
+    quadrature error at its default resolution for a boundary through the lens centre. A map that
+    ignored the mask (the full disc) gives 1, one that took the area ratio 2/π: both fail."""
+    from PIL import Image
+    from scipy.integrate import dblquad
+
+    from lenssim.scene.loader import scene_from_data
+
+    mask = np.zeros((64, 64), np.uint8)
+    mask[:, 32:] = 255
+    Image.fromarray(mask).save(tmp_path / "half.png")
+    data = scene()
+    data["camera"].pop("vignetting")
+    data["camera"]["sensor"]["resolution"] = [9, 7]
+    data["camera"]["aperture"] = {"mask": "half.png"}
+    geom = scene_from_data(data, base_dir=tmp_path).geometry()
+    a, v = geom.aperture_radius_mm, geom.image_distance_mm
+    half_square, _ = dblquad(lambda y, x: v * v / (x * x + y * y + v * v) ** 2, 0.0, a, -a, a)
+    expected = half_square / analytic.on_axis_irradiance(1.0, a, v)
+    centre = flatfield.relative_illumination(geom)[3, 4]
+    print(
+        f"half mask, relative illumination on axis {centre:.5f} vs {expected:.5f} (dblquad); "
+        f"area ratio {geom.light_fraction:.5f}"
+    )
+    assert centre == pytest.approx(expected, rel=0.002)
+    assert abs(expected - geom.light_fraction) > 0.004  # the check tells the weight from the area
