@@ -12,6 +12,8 @@ import threading
 import warnings
 from pathlib import Path
 
+from lenssim.units import UM_PER_MM
+
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130  # 128 + SIGINT
 EXIT_TERMINATED = 143  # 128 + SIGTERM
@@ -55,7 +57,7 @@ def _print_info(info: dict) -> None:
     print(f"model               {info['model']} ({info['radiometry']})")
     print(
         f"resolution          {info['resolution'][0]} x {info['resolution'][1]} px, "
-        f"pitch {info['pixel_pitch_mm'] * 1000:.4g} um, sensor "
+        f"pitch {info['pixel_pitch_mm'] * UM_PER_MM:.4g} um, sensor "
         f"{info['sensor_size_mm'][0]:.4g} x {info['sensor_size_mm'][1]:.4g} mm"
     )
     print(
@@ -70,7 +72,7 @@ def _print_info(info: dict) -> None:
     print(f"aperture diameter   {info['aperture_diameter_mm']:.5g} mm")
     print(
         f"hyperfocal distance {_fmt(info['hyperfocal_distance_m'])} m "
-        f"(acceptable blur = 1 px = {info['coc_limit_mm'] * 1000:.4g} um)"
+        f"(acceptable blur = 1 px = {info['coc_limit_mm'] * UM_PER_MM:.4g} um)"
     )
     ap = info["aperture"]
     if ap["blades"] or ap["mask"]:

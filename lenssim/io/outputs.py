@@ -34,6 +34,7 @@ from lenssim.io.exr import write_exr
 from lenssim.io.meta import write_meta_json
 from lenssim.io.png import EXPOSURE_RULE, preview_scale, write_png, write_png_pixels
 from lenssim.optics import analytic
+from lenssim.units import MM_PER_M
 
 if TYPE_CHECKING:
     from lenssim.camera.geometry import CameraGeometry
@@ -104,7 +105,7 @@ def camera_record(geom: CameraGeometry) -> dict:
 
 def vignetting_record(geom: CameraGeometry) -> list[dict]:
     """Per front stop: where it starts to vignette and where the image goes black (field angles)."""
-    conjugate_mm = geom.focus_distance_m * 1000.0 if geom.model == "thin_lens" else -geom.image_distance_mm
+    conjugate_mm = geom.focus_distance_m * MM_PER_M if geom.model == "thin_lens" else -geom.image_distance_mm
     out = []
     for diameter_mm, distance_mm in geom.stops:
         onset, black = analytic.vignetting_field_angles_deg(

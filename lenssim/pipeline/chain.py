@@ -40,6 +40,7 @@ from lenssim.pipeline import demosaic as demosaic_mod
 from lenssim.pipeline import electrons as electrons_mod
 from lenssim.pipeline import noise as noise_mod
 from lenssim.pipeline import white_balance as wb_mod
+from lenssim.units import UM_PER_MM
 
 #: The seed stream of the sensor noise is separate from the renderer's sampler.
 NOISE_SEED_SALT = 0x5E_45_0A
@@ -100,7 +101,7 @@ def electrons_from_render(
 ) -> np.ndarray:
     """Expected photoelectrons (H×W×3) from a rendered sensor image, for ``exposure_s``
     (default ``camera.exposure_s``; it must be a number here, see :func:`auto_exposure_s`)."""
-    pitch_um = geom.pixel_pitch_mm[0] * 1000.0
+    pitch_um = geom.pixel_pitch_mm[0] * UM_PER_MM
     t = camera.exposure_s if exposure_s is None else exposure_s
     if spectral_film:
         area_m2 = float(electrons_mod.pixel_area_m2(pitch_um))

@@ -20,6 +20,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.constants import Planck, speed_of_light
 
+from lenssim.units import M_PER_NM, M_PER_UM
+
 __all__ = [
     "PLANCK_J_S",
     "SPEED_OF_LIGHT_M_S",
@@ -34,9 +36,6 @@ __all__ = [
 PLANCK_J_S: float = Planck
 #: Speed of light in vacuum c in m/s (exact).
 SPEED_OF_LIGHT_M_S: float = speed_of_light
-
-_M_PER_NM = 1e-9
-_M_PER_UM = 1e-6
 
 
 def photon_energy_j(wavelength_nm: ArrayLike) -> NDArray[np.float64]:
@@ -68,7 +67,7 @@ def photon_energy_j(wavelength_nm: ArrayLike) -> NDArray[np.float64]:
     wavelength_nm = np.asarray(wavelength_nm, dtype=np.float64)
     if np.any(wavelength_nm <= 0):
         raise ValueError("wavelength_nm must be positive")
-    return PLANCK_J_S * SPEED_OF_LIGHT_M_S / (wavelength_nm * _M_PER_NM)
+    return PLANCK_J_S * SPEED_OF_LIGHT_M_S / (wavelength_nm * M_PER_NM)
 
 
 def pixel_area_m2(pixel_pitch_um: ArrayLike) -> NDArray[np.float64]:
@@ -93,7 +92,7 @@ def pixel_area_m2(pixel_pitch_um: ArrayLike) -> NDArray[np.float64]:
     pixel_pitch_um = np.asarray(pixel_pitch_um, dtype=np.float64)
     if np.any(pixel_pitch_um <= 0):
         raise ValueError("pixel_pitch_um must be positive")
-    return (pixel_pitch_um * _M_PER_UM) ** 2
+    return (pixel_pitch_um * M_PER_UM) ** 2
 
 
 def photons_per_pixel(
@@ -273,7 +272,7 @@ def electrons_from_spectral_irradiance(
         raise ValueError("exposure_s must be non-negative")
 
     # Photons per second per m² per nm at each sample, times η: the integrand of μ_e / (t·A).
-    photon_rate = wavelengths_nm * _M_PER_NM / (PLANCK_J_S * SPEED_OF_LIGHT_M_S)
+    photon_rate = wavelengths_nm * M_PER_NM / (PLANCK_J_S * SPEED_OF_LIGHT_M_S)
     weights = np.zeros(n)
     # Trapezoid weights, so that one matrix product integrates every pixel and channel at once.
     steps = np.diff(wavelengths_nm)

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from lenssim.scene.schema import MAX_MAGNITUDE, Scene, Spectral, resolve_path, shown
+from lenssim.units import MM2_PER_M2, MM_PER_M
 
 if TYPE_CHECKING:
     from lenssim.scene.loader import _Locator
@@ -91,11 +92,11 @@ def check_camera(scene: Scene, loc: _Locator) -> None:
                     ("camera", key),
                     "applies to model pinhole only; remove it (thin_lens derives K from the lens)",
                 )
-        if cam.focus_distance_m * 1000.0 <= cam.focal_length_mm:
+        if cam.focus_distance_m * MM_PER_M <= cam.focal_length_mm:
             raise loc.error(
                 ("camera", "focus_distance_m"),
                 f"got {cam.focus_distance_m} m; expected a focus distance beyond the focal length "
-                f"({cam.focal_length_mm / 1000.0:g} m): nearer objects form no real image",
+                f"({cam.focal_length_mm / MM_PER_M:g} m): nearer objects form no real image",
             )
     else:
         for key in ("f_number", "focus_distance_m"):
@@ -326,8 +327,8 @@ def check_derived_camera(scene: Scene, loc: _Locator, base_dir: Path) -> None:
         ) from None
     with np.errstate(all="ignore"):
         K = geom.K
-        v_m = geom.image_distance_mm / 1000.0
-        a_m = geom.aperture_radius_mm / 1000.0
+        v_m = geom.image_distance_mm / MM_PER_M
+        a_m = geom.aperture_radius_mm / MM_PER_M
         values = [
             (focal_key, "fx (px)", K[0, 0], True),
             (
@@ -348,9 +349,16 @@ def check_derived_camera(scene: Scene, loc: _Locator, base_dir: Path) -> None:
         for i, (diameter_mm, distance_mm) in enumerate(geom.stops):
             base = ("camera", "vignetting", i)
             values.append(
-                (base + ("stop_diameter_mm",), "the stop radius² (m²)", (diameter_mm / 2000.0) ** 2, True)
+                (
+                    base + ("stop_diameter_mm",),
+                    "the stop radius² (m²)",
+                    (diameter_mm / 2.0 / MM_PER_M) ** 2,
+                    True,
+                )
             )
-            values.append((base + ("stop_distance_mm",), "the stop distance (m)", distance_mm / 1000.0, True))
+            values.append(
+                (base + ("stop_distance_mm",), "the stop distance (m)", distance_mm / MM_PER_M, True)
+            )
     lens = "focal_length_mm, focus_distance_m" if cam.model == "thin_lens" else "focal_length_mm"
     source = {
         ("camera", "focal_length_mm"): f" (from {lens} and the pixel pitch sensor.width_mm / W)",
@@ -386,7 +394,7 @@ def _check_irradiance_weight(geom, v_m: float, a_m: float, keys: tuple[Key, Key]
         rim = np.array([0.0, a_m], dtype=f32)[:, None]  # aperture point offset along x
         wx, wy = rim + xn * vd, yn * vd
         r2 = wx * wx + (wy * wy + vd * vd)
-        area = float(geom.aperture_area_mm2) * 1e-6
+        area = float(geom.aperture_area_mm2) / MM2_PER_M2
         k = area * v_m * v_m if a_m > 0.0 else v_m**4
         weight = f32(k) / (r2 * r2)
     good = np.isfinite(weight) & (weight > 0) & (weight <= MAX_IRRADIANCE_WEIGHT)

@@ -7,6 +7,7 @@ import numpy as np
 from lenssim.camera.geometry import CameraGeometry
 from lenssim.camera.plugin import PLUGIN_NAME
 from lenssim.scene.loader import LoadedScene
+from lenssim.units import MM2_PER_M2, MM_PER_M
 
 
 def _mi():
@@ -210,11 +211,11 @@ def sensor_dict(geom: CameraGeometry, loaded: LoadedScene, spp: int, film_curves
         "cx": float(K[0, 2]),
         "cy": float(K[1, 2]),
         "skew": float(K[0, 1]),
-        "image_distance_m": geom.image_distance_mm / 1000.0,
+        "image_distance_m": geom.image_distance_mm / MM_PER_M,
         # Fresnel mode: the PSF holds the hole's shadow, so rays go through its centre; the
         # irradiance still counts the hole's area.
-        "aperture_radius_m": 0.0 if fresnel else geom.aperture_radius_mm / 1000.0,
-        "irradiance_area_m2": geom.aperture_area_mm2 * 1e-6 if fresnel else 0.0,
+        "aperture_radius_m": 0.0 if fresnel else geom.aperture_radius_mm / MM_PER_M,
+        "irradiance_area_m2": geom.aperture_area_mm2 / MM2_PER_M2 if fresnel else 0.0,
         "focus_distance_m": float(geom.focus_distance_m or 0.0),
         "to_world": mi.ScalarTransform4f(camera_to_world(geom).tolist()),
         "blades": int(geom.blades),
@@ -225,8 +226,8 @@ def sensor_dict(geom: CameraGeometry, loaded: LoadedScene, spp: int, film_curves
             key: value
             for i, (diameter_mm, distance_mm) in enumerate(geom.stops)
             for key, value in (
-                (f"stop{i}_radius_m", diameter_mm / 2000.0),
-                (f"stop{i}_distance_m", distance_mm / 1000.0),
+                (f"stop{i}_radius_m", diameter_mm / 2.0 / MM_PER_M),
+                (f"stop{i}_distance_m", distance_mm / MM_PER_M),
             )
         },
         "film": film_dict(w, h, settings.filter)
