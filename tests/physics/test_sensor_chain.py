@@ -47,6 +47,12 @@ def flat_scene(
     }
 
 
+# These scenes saturate on purpose (bright primaries, a flat well above the full well at its
+# sites): the chain's clipping warning is expected, not a problem of the test.
+SATURATES = pytest.mark.filterwarnings(r"ignore:lenssim. .* clipped:UserWarning")
+
+
+@SATURATES
 @pytest.mark.parametrize("pattern", ["RGGB", "BGGR", "GRBG", "GBRG"])
 def test_pure_primaries_light_only_their_own_sites(render_scene, pattern):
     """Pattern names read the top-left 2×2 block row by row (RGGB: R at (0, 0), B at (1, 1))."""
@@ -61,6 +67,7 @@ def test_pure_primaries_light_only_their_own_sites(render_scene, pattern):
         assert np.all(signal[~own] == 0), (pattern, colour_name)
 
 
+@SATURATES
 def test_flat_field_gives_the_hand_computed_electrons(render_scene):
     """Hand computation (f = 50 mm, f/4, focus 5 m: a = 6.25 mm, v = 50.5051 mm;
     sin²α = a²/(a² + v²) = 0.0150831; E = πL·sin²α = 0.0473849 W/m² for L = 1;
