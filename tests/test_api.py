@@ -34,7 +34,7 @@ def test_render_accepts_a_mapping_and_overrides(variant):
 
 
 def test_scene_info_matches_worked_example():
-    """PHYSICS.md: f = 50 mm, N = 2, S1 = 2 m → v1 = 51.282 mm; a point at 4 m blurs 0.3205 mm."""
+    """docs/physics.md: f = 50 mm, N = 2, S1 = 2 m → v1 = 51.282 mm; a point at 4 m blurs 0.3205 mm."""
     scene = lenssim.scene_from_data(
         {
             "camera": {

@@ -1,4 +1,4 @@
-"""Only scene/to_mitsuba, camera/plugin and render/ may import mitsuba or drjit (CONVENTIONS.md):
+"""Only scene/to_mitsuba, camera/plugin and render/ may import mitsuba or drjit (docs/contributing.md):
 the analytic optics, the IO and the measurements stay importable without them."""
 
 from __future__ import annotations

@@ -21,7 +21,7 @@ Ray generation, per sample (camera frame, metres; film point p_f, aperture sampl
   through the lens centre hits, S₁·(xₙ, yₙ, 1) (the thin lens sends every ray from p_f there).
 * irradiance weight: E = ∫ L cos θ dω over the aperture; with dω = cos θ dA / (v/cos θ)², sampling
   dA uniformly gives the per-sample weight π a² cos⁴θ / v², θ the angle between the axis and
-  p_a − p_f (pbrt-v4 ``RealisticCamera::GenerateRay``; ``shared/PHYSICS.md``). An ideal pinhole
+  p_a − p_f (pbrt-v4 ``RealisticCamera::GenerateRay``; ``docs/physics.md``). An ideal pinhole
   (a = 0) reports the relative irradiance cos⁴θ. Radiance mode: weight 1.
 
 All plugin parameters are Python floats: a numpy scalar multiplied with a drjit array would pull

@@ -978,7 +978,7 @@ def vignetted_irradiance(
     Notes
     -----
     E = L ∫_{accepted} T(p) v² / |p − p_f|⁴ dA(p), the integral of the irradiance weight
-    cos⁴θ/v² (``shared/PHYSICS.md``) over the lens points p whose ray passes every stop, weighted
+    cos⁴θ/v² (``docs/physics.md``) over the lens points p whose ray passes every stop, weighted
     by the aperture's transmission T (1 inside a circle or polygon, 0 outside; a mask's value): the ray
     from p toward the conjugate point S·(xₙ, yₙ, 1) crosses the plane z = d at
     p·(1 − d/S) + (xₙ, yₙ)·d, which must lie within the stop's radius. Film point

@@ -1,6 +1,6 @@
 """The sensor pipeline after the optics: pure numpy on arrays, no mitsuba or drjit.
 
-The modules follow the data (CONVENTIONS.md):
+The modules follow the data (docs/contributing.md):
 
 - :mod:`~lenssim.pipeline.electrons` — irradiance × exposure × pixel area × λ/(hc) × QE → electrons
 - :mod:`~lenssim.pipeline.cfa` — Bayer patterns, masks, mosaicking, the filter-colour view

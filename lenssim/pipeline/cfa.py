@@ -1,6 +1,6 @@
 """Bayer colour filter arrays: pattern names, masks, mosaicking and a filter-colour view.
 
-The pattern name reads the top-left 2×2 block row by row (CONVENTIONS.md, PHYSICS.md "Sensor and
+The pattern name reads the top-left 2×2 block row by row (docs/contributing.md, docs/physics.md "Sensor and
 colour"): ``RGGB`` has red at (row 0, col 0), green at (0, 1) and (1, 0), blue at (1, 1). The masks
 come from colour-demosaicing's :func:`colour_demosaicing.masks_CFA_Bayer`, which follows the same
 convention; this module pins the names, validates them once, and adds the "none" case (a sensor

@@ -13,7 +13,7 @@ menon2007  Menon, Andriani & Calvagno (2007): directional filtering with a poste
 ========== ====================================================================================
 
 On natural images the ranking is Menon 2007 > Malvar 2004 > bilinear, by about 1–2 dB and 3–4 dB
-of CPSNR (PHYSICS.md, "Sensor and colour"); :func:`cpsnr` is the measure.
+of CPSNR (docs/physics.md, "Sensor and colour"); :func:`cpsnr` is the measure.
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ efficiency) exposed for t seconds to an irradiance E collects
     μ_p = E · t · A · λ / (h · c)        photons, A = p²,
     μ_e = η · μ_p                        electrons,
 
-the EMVA 1288 linear model's photon count and quantum efficiency η (PHYSICS.md, "Sensor and
+the EMVA 1288 linear model's photon count and quantum efficiency η (docs/physics.md, "Sensor and
 colour"). For a spectral irradiance E_λ (W m⁻² nm⁻¹) both are integrated over wavelength.
 
 Units follow the names: irradiance in W m⁻², spectral irradiance in W m⁻² nm⁻¹, exposure in

@@ -8,7 +8,7 @@ A pixel that expects μ_e photoelectrons in an exposure of t seconds reads out, 
 with n_p ~ Poisson(μ_e) (shot noise), n_d ~ Poisson(dark_current · t) (dark-current electrons),
 n_r ~ Normal(0, σ_r) (read noise, in electrons referred to the input) and K the system gain in DN
 per electron. Its mean and variance below saturation are the EMVA 1288 linear model
-(PHYSICS.md, "Sensor and colour"):
+(docs/physics.md, "Sensor and colour"):
 
     μ_y = K (μ_e + μ_d) + black_level,    σ_y² = K² (σ_d² + μ_e) + σ_q²,
 

@@ -2,7 +2,7 @@
 
 Pure numpy/scipy (no mitsuba, no drjit), so that renders saved to disk can be measured anywhere.
 
-Pixel convention (PHYSICS.md, "Conventions"): pixel ``(u, v)`` is (column, row) and the centre of
+Pixel convention (docs/physics.md, "Conventions"): pixel ``(u, v)`` is (column, row) and the centre of
 the top-left pixel is ``(0, 0)``; images are numpy arrays indexed ``img[row, col]`` (H×W or
 H×W×C). A pixel is treated as the integral of the irradiance over a 1 × 1 px square centred on
 its coordinates (a box reconstruction filter), which is why the edge model below carries a 1-px box
@@ -31,7 +31,7 @@ __all__ = [
 ]
 
 #: 10–90 % width of the uniform-disc edge-spread function, in units of the disc diameter c
-#: (PHYSICS.md, "Measuring renders"; derived in ``analytic.edge_width_10_90``).
+#: (docs/physics.md, "Measuring renders"; derived in ``analytic.edge_width_10_90``).
 ESF_10_90_WIDTH_PER_DIAMETER = analytic.DISC_ESF_10_90_WIDTH
 
 
@@ -407,7 +407,7 @@ def disc_second_moment_blur_px(
     -----
     A uniform disc of diameter c has per-axis variance c²/16; variances add under convolution,
     so the blurred source disc integrated over a pixel gives σ² = c²/16 + s²/16 + 1/12 px²
-    (PHYSICS.md, "Measuring renders"). The background (median of the window border) is subtracted
+    (docs/physics.md, "Measuring renders"). The background (median of the window border) is subtracted
     but negative values are kept: the variance is linear in the weights, so zero-mean noise
     averages out, whereas clipping it would add positive weight at the largest radii.
     The moments are taken about the window's own centroid.

@@ -4,7 +4,7 @@ A camera is characterised from pairs of frames (A, B) of a uniform field at a se
 and pairs of dark frames at the same exposure times. Each pair gives a mean and a *temporal*
 variance: ½·var(A − B) removes the fixed pattern, which is common to both frames. Against the
 dark-subtracted mean, the dark-subtracted variance is a straight line of slope K, the system gain
-in DN per electron (PHYSICS.md, "Sensor and colour"):
+in DN per electron (docs/physics.md, "Sensor and colour"):
 
     σ_y² − σ_y.dark² = K (μ_y − μ_y.dark).
 

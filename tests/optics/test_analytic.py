@@ -1,4 +1,4 @@
-"""Closed-form optics in lenssim.optics.analytic, checked against PHYSICS.md and brute force."""
+"""Closed-form optics in lenssim.optics.analytic, checked against docs/physics.md and brute force."""
 
 import math
 
@@ -8,7 +8,7 @@ import pytest
 from lenssim.optics import analytic as an
 from lenssim.units import MM_PER_M
 
-# The worked check of PHYSICS.md is quoted to the digits given there, so compare to half a unit
+# The worked check of docs/physics.md is quoted to the digits given there, so compare to half a unit
 # of the last printed digit.
 F_MM, N, S1_M, S2_M, CMAX_MM = 50.0, 2.0, 2.0, 4.0, 0.03
 
@@ -73,7 +73,7 @@ def test_coc_is_zero_at_focus_distance():
 
 
 def test_coc_two_forms_agree():
-    # A |S2 - S1| / S2 * f / (S1 - f) is the other form in PHYSICS.md.
+    # A |S2 - S1| / S2 * f / (S1 - f) is the other form in docs/physics.md.
     s1, s2 = 2000.0, np.array([500.0, 1500.0, 4000.0, 1e6])
     expected = 25.0 * np.abs(s2 - s1) / s2 * F_MM / (s1 - F_MM)
     got = an.circle_of_confusion_mm(F_MM, N, s1 / MM_PER_M, s2 / MM_PER_M)
@@ -86,7 +86,7 @@ def test_coc_for_object_at_infinity_is_aperture_times_v1_over_s1():
 
 
 def test_coc_equals_mitsuba_thinlens_blur_with_matched_parameters():
-    # PHYSICS.md: thinlens blur in px is R |z - d_f| W / (z d_f tan(fov_x/2)); equal to c / pitch
+    # docs/physics.md: thinlens blur in px is R |z - d_f| W / (z d_f tan(fov_x/2)); equal to c / pitch
     # when R = f/(2N), d_f = S1 and fov_x comes from v1.
     width_px, sensor_mm = 640, 36.0
     z, d_f, radius = 4.0, S1_M, F_MM / (2 * N) / MM_PER_M
@@ -217,7 +217,7 @@ def test_fit_cos_power_recovers_the_exponent_of_an_exact_power():
     assert an.fit_cos_power(theta, np.cos(theta) ** 3.7) == pytest.approx(3.7, rel=1e-13)
 
 
-# PHYSICS.md table: cos^n fit to the exact disc formula over 1-30 deg, f = 50 mm, two decimals.
+# docs/physics.md table: cos^n fit to the exact disc formula over 1-30 deg, f = 50 mm, two decimals.
 COS_POWER_TABLE = {1.4: 3.30, 2.0: 3.63, 4.0: 3.90, 8.0: 3.98}
 # The table's two decimals hold for a dense (continuous) sampling of the field angle; a 0.01 deg
 # grid is dense (whole-degree steps give 3.64 at f/2).

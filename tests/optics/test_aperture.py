@@ -249,7 +249,7 @@ def test_vignetted_irradiance_weighs_a_mask_by_its_transmission():
 
 
 def test_aperture_and_units_import_without_mitsuba_drjit_or_scipy():
-    """The one aperture definition is pure numpy, so every layer can use it (CONVENTIONS.md)."""
+    """The one aperture definition is pure numpy, so every layer can use it (docs/contributing.md)."""
     code = (
         "import sys; import lenssim.optics.aperture, lenssim.units; "
         "bad = [m for m in ('mitsuba', 'drjit', 'scipy', 'PIL') if m in sys.modules]; "

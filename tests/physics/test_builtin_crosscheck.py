@@ -2,10 +2,10 @@
 ``perspective`` and ``thinlens`` sensors render, given the same field of view, aperture radius
 and focus distance, under a non-trivial pose.
 
-Mitsuba's camera space has +x on the left of the image and +y up (``shared/PHYSICS.md``), so its
+Mitsuba's camera space has +x on the left of the image and +y up (``docs/physics.md``), so its
 ``to_world`` is lenssim's camera-to-world with the x and y axes flipped; its fov is taken from the
 image distance v (fov_x = 2·atan(W·pitch / 2v)), its aperture radius is f/2N and its focus
-distance S₁, which makes its blur equal to the thin-lens c/pitch exactly (PHYSICS.md).
+distance S₁, which makes its blur equal to the thin-lens c/pitch exactly (docs/physics.md).
 
 Noise-derived test: per 8×8 block, z = mean(lenssim − builtin) / σ, with σ estimated from two
 lenssim renders that differ only in seed (E[(L₀ − L₁)²] = 2σ²_pixel, the same variance as the

@@ -1,6 +1,6 @@
 """Depth of field: the blur of a defocused edge against the thin-lens circle of confusion.
 
-Formula (``shared/PHYSICS.md``; ``analytic.circle_of_confusion_mm``): a point at depth S₂ seen by
+Formula (``docs/physics.md``; ``analytic.circle_of_confusion_mm``): a point at depth S₂ seen by
 a thin lens of aperture A = f/N focused at S₁ (sensor at v₁ = f·S₁/(S₁ − f)) blurs into a uniform
 disc of diameter c = A·v₁·|1/S₁ − 1/S₂|, i.e. c / pitch pixels.
 

@@ -1,6 +1,6 @@
 """Exposure and natural vignetting: a uniform emitter filling the view, against exact radiometry.
 
-Formulas (``shared/PHYSICS.md``, ``lenssim.optics.analytic``):
+Formulas (``docs/physics.md``, ``lenssim.optics.analytic``):
 
 * on axis, E = πL·sin²α = πL·a²/(a² + v²)  (a = f/2N lens radius, v image distance);
 * anywhere on the film, the exact disc formula (configuration factor from a film element to a

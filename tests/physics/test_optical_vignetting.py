@@ -1,6 +1,6 @@
 """Optical (mechanical) vignetting: a front stop in front of the lens, against quadrature.
 
-Model (``shared/PHYSICS.md``, Asada, Amano & Baba 1996): a circular stop of radius r_s at d_s in
+Model (``docs/physics.md``, Asada, Amano & Baba 1996): a circular stop of radius r_s at d_s in
 front of a thin lens focused at S₁ passes the lens points whose ray crosses z = d_s within r_s.
 Prediction: E = L ∫_{aperture ∩ accepted} cos⁴θ/v² dA, integrated by deterministic quadrature
 (``analytic.vignetted_irradiance``), independent of the renderer's Monte Carlo estimator.

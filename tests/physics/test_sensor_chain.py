@@ -3,7 +3,7 @@
 Electrons (``lenssim.pipeline.chain``, RGB stand-in): a channel's irradiance E_c is taken as
 monochromatic at λ_c (610, 540, 465 nm) with the peak quantum efficiency η, so
 μ_e = E_c · t · A_pixel · λ_c/(h·c) · η. Noise: EMVA 1288 release 4.0 linear model
-(``shared/PHYSICS.md``), generator seeded by the scene seed.
+(``docs/physics.md``), generator seeded by the scene seed.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Bayer layout: the pattern name reads the top-left 2×2 block row by row (CONVENTIONS.md)."""
+"""Bayer layout: the pattern name reads the top-left 2×2 block row by row (docs/contributing.md)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Demosaicing quality: CPSNR of each method against the full-colour original.
 
-PHYSICS.md: on natural images Menon 2007 > Malvar 2004 > bilinear by about 1–2 dB and 3–4 dB
+docs/physics.md: on natural images Menon 2007 > Malvar 2004 > bilinear by about 1–2 dB and 3–4 dB
 (astronaut: 36.1 / 34.5 / 30.4 dB). Measured here on the fixture's dead-leaves texture (256×256,
 seed 1, 10 % chroma, 0.5 px blur), over the four patterns: bilinear 25.80–25.84, Malvar
 30.32–30.36, Menon 31.53–31.58 dB. Over seeds 0–5 and the four patterns the gaps range over

@@ -54,7 +54,7 @@ def _uniform(resolution, spp):
 
 @pytest.mark.parametrize("name", ["scalar_rgb", "llvm_ad_spectral"])
 def test_camera_gives_on_axis_irradiance_in_other_variants(render_scene, name):
-    """E = πL·sin²α on axis (PHYSICS.md) in scalar and spectral variants too.
+    """E = πL·sin²α on axis (docs/physics.md) in scalar and spectral variants too.
 
     In a spectral variant the film turns the flat unit spectrum into RGB that is not exactly
     (1, 1, 1) (an equal-energy white seen in sRGB), so L is taken from a radiance-mode render
