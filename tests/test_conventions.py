@@ -114,3 +114,26 @@ def test_image_texture_on_a_rectangle_is_upright(render_scene, tmp_path):
     }
     assert np.argmax(quad["tl"]) == 0 and np.argmax(quad["tr"]) == 1 and np.argmax(quad["bl"]) == 2
     assert quad["br"].min() > 0.5
+
+
+def test_code_and_docs_cite_only_files_inside_the_repository():
+    """Citations point inside the repository (docs/physics.md, docs/contributing.md...): every
+    ``docs/*.md`` named in the package, the tests or the docs exists, and nothing names the
+    project's shared folder or its upper-case documents outside the repository."""
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    files = [*root.glob("lenssim/**/*.py"), *root.glob("tests/**/*.py"), *root.glob("docs/*.md")]
+    files.append(root / "README.md")
+    outside = re.compile(r"shared/|PHYSICS\.md|CONVENTIONS\.md|\.\./")
+    this = Path(__file__).resolve()
+    problems = []
+    for f in files:
+        text = f.read_text(encoding="utf-8")
+        if f.resolve() != this and outside.search(text):
+            problems.append(f"{f.relative_to(root)} cites outside the repository")
+        for name in re.findall(r"docs/[\w.-]+\.md", text):
+            if not (root / name).is_file():
+                problems.append(f"{f.relative_to(root)} cites missing {name}")
+    assert not problems, problems
