@@ -1159,3 +1159,201 @@ def edge_width_10_90(blur_diameter: ArrayLike) -> FloatArray:
     6.8705
     """
     return _out(DISC_ESF_10_90_WIDTH * _f(blur_diameter))
+
+
+# --------------------------------------------------------------------------------------------
+# Time during the exposure: motion blur, rolling shutter, reciprocity
+# --------------------------------------------------------------------------------------------
+
+__all__ += [
+    "pan_box_width_px",
+    "point_streak_px",
+    "reciprocity_ratio",
+    "rolling_shutter_row_start_s",
+    "rolling_shutter_u_px",
+]
+
+
+def pan_box_width_px(
+    fx: ArrayLike, theta0_rad: ArrayLike, omega_rad_s: ArrayLike, exposure_s: ArrayLike
+) -> FloatArray:
+    """Width of the box a panning camera smears a thin vertical line into (global shutter).
+
+    Parameters
+    ----------
+    fx : array_like
+        Focal length in pixels.
+    theta0_rad : array_like
+        The line's azimuth at the start of the exposure (positive toward image +u).
+    omega_rad_s : array_like
+        Yaw rate of the camera; positive turns the camera toward image +u, so the line moves
+        toward −u.
+    exposure_s : array_like
+        Exposure time T.
+
+    Returns
+    -------
+    numpy.ndarray or numpy.float64
+        Box width in pixels.
+
+    Notes
+    -----
+    The line sits at u(t) = cx + fx·tan(θ₀ − ωt) (a pinhole, the camera turning about its centre);
+    over [0, T] it sweeps fx·|tan θ₀ − tan(θ₀ − ωT)|. For a small field angle this is fx·ωT.
+    ``docs/physics.md``, "Time during the exposure".
+
+    References
+    ----------
+    Perspective projection under a rotation about the camera centre (Hartley & Zisserman,
+    *Multiple View Geometry*, 2nd ed., §8.4: the image of a rotating camera is a homography).
+
+    Examples
+    --------
+    >>> print(round(float(pan_box_width_px(100.0, 0.0, 0.2, 0.1)), 4))
+    2.0003
+    """
+    th0, wt = _f(theta0_rad), _f(omega_rad_s) * _f(exposure_s)
+    return _out(_f(fx) * np.abs(np.tan(th0) - np.tan(th0 - wt)))
+
+
+def rolling_shutter_row_start_s(
+    row: ArrayLike, readout_s: ArrayLike, height_px: ArrayLike, bottom_to_top: bool = False
+) -> FloatArray:
+    """Start of row v's exposure with a rolling shutter, t_v = v·readout/H.
+
+    Parameters
+    ----------
+    row : array_like
+        Row index v (0 at the top).
+    readout_s : array_like
+        Time the shutter takes to read the whole frame.
+    height_px : array_like
+        Image height H in rows.
+    bottom_to_top : bool
+        Read from the bottom row up (then t_v = (H − 1 − v)·readout/H).
+
+    Returns
+    -------
+    numpy.ndarray or numpy.float64
+        t_v in seconds; the row integrates over [t_v, t_v + exposure].
+
+    Examples
+    --------
+    >>> print(float(rolling_shutter_row_start_s(240, 1 / 30, 480)))
+    0.016666666666666666
+    """
+    v, h = _f(row), _f(height_px)
+    if bottom_to_top:
+        v = h - 1.0 - v
+    return _out(v * _f(readout_s) / h)
+
+
+def rolling_shutter_u_px(
+    time_s: ArrayLike, cx: ArrayLike, fx: ArrayLike, theta0_rad: ArrayLike, omega_rad_s: ArrayLike
+) -> FloatArray:
+    """Column of a vertical line seen by a camera panning at ω, at time t: u = cx + fx·tan(θ₀ − ωt).
+
+    With a rolling shutter and an exposure short against the readout, row v images the line at
+    t = t_v (``rolling_shutter_row_start_s``) plus half the exposure (the mean time of its
+    interval); its slope is about −fx·ω·readout/H pixels per row.
+
+    Parameters
+    ----------
+    time_s : array_like
+        Time within the frame.
+    cx, fx : array_like
+        Principal point column and focal length in pixels.
+    theta0_rad : array_like
+        The line's azimuth at t = 0 (positive toward +u).
+    omega_rad_s : array_like
+        Yaw rate (positive turns the camera toward +u).
+
+    Returns
+    -------
+    numpy.ndarray or numpy.float64
+        Column u in pixels (pixel centres at integers).
+
+    Notes
+    -----
+    ``docs/physics.md``, "Time during the exposure".
+
+    Examples
+    --------
+    >>> print(round(float(rolling_shutter_u_px(0.01, 31.5, 100.0, 0.0, 1.0)), 4))
+    30.5
+    """
+    return _out(_f(cx) + _f(fx) * np.tan(_f(theta0_rad) - _f(omega_rad_s) * _f(time_s)))
+
+
+def point_streak_px(
+    fx: ArrayLike, lateral_speed_m_s: ArrayLike, depth_m: ArrayLike, exposure_s: ArrayLike
+) -> FloatArray:
+    """Length of the streak a point at depth Z leaves when camera and point move apart laterally.
+
+    Parameters
+    ----------
+    fx : array_like
+        Focal length in pixels.
+    lateral_speed_m_s : array_like
+        Relative speed perpendicular to the optical axis (camera translation or object motion).
+    depth_m : array_like
+        Depth Z of the point along the axis (constant: no motion along the axis).
+    exposure_s : array_like
+        Exposure time T.
+
+    Returns
+    -------
+    numpy.ndarray or numpy.float64
+        Streak length fx·|v|·T/Z in pixels: parallax, halving as the depth doubles.
+
+    Examples
+    --------
+    >>> print(float(point_streak_px(500.0, 1.0, 2.0, 0.01)))
+    2.5
+    """
+    return _out(_f(fx) * np.abs(_f(lateral_speed_m_s)) * _f(exposure_s) / _f(depth_m))
+
+
+def reciprocity_ratio(
+    focal_length_mm: ArrayLike,
+    f_number_1: ArrayLike,
+    exposure_1_s: ArrayLike,
+    f_number_2: ArrayLike,
+    exposure_2_s: ArrayLike,
+    focus_distance_m: ArrayLike,
+) -> FloatArray:
+    """Ratio of the on-axis exposures H = E·T of two aperture–shutter pairs (1 over 2).
+
+    Parameters
+    ----------
+    focal_length_mm : array_like
+        Focal length f.
+    f_number_1, f_number_2 : array_like
+        The two f-numbers N (aperture diameter f/N).
+    exposure_1_s, exposure_2_s : array_like
+        The two exposure times.
+    focus_distance_m : array_like
+        Focus distance S₁ (sets the image distance v = f·S₁/(S₁ − f)).
+
+    Returns
+    -------
+    numpy.ndarray or numpy.float64
+        (sin²α₁·T₁)/(sin²α₂·T₂), sin²α = a²/(a² + v²), a = f/(2N): the exact on-axis irradiance
+        (`on_axis_irradiance`) times the exposure time.
+
+    Notes
+    -----
+    The textbook rule compares T/N²; the exact ratio differs by the a² in the denominator of
+    sin²α. For f/2.8 at 1/500 s against f/11 at 1/30 s (f = 50 mm, focused at 5 m): T/N² gives
+    0.926, the exact ratio 0.900 (the pair is "the same exposure" to within a third of a stop).
+    ``docs/physics.md``, "Time during the exposure".
+
+    Examples
+    --------
+    >>> print(round(float(reciprocity_ratio(50.0, 2.8, 1 / 500, 11.0, 1 / 30, 5.0)), 4))
+    0.8998
+    """
+    v = image_distance_mm(focal_length_mm, focus_distance_m)
+    e1 = on_axis_irradiance(1.0, _f(focal_length_mm) / (2.0 * _f(f_number_1)), v)
+    e2 = on_axis_irradiance(1.0, _f(focal_length_mm) / (2.0 * _f(f_number_2)), v)
+    return _out(e1 * _f(exposure_1_s) / (e2 * _f(exposure_2_s)))
