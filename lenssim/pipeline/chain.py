@@ -19,11 +19,15 @@ Exposure
     Pixels clipped at the full well and at the ADC maximum are counted
     (``info["saturation"]``); above :data:`SATURATION_WARN_FRACTION` a one-line warning says so.
 
-Processing
-    black level → optional flat field → demosaic → white balance → colour correction to XYZ →
-    linear sRGB through :func:`lenssim.pipeline.colour_correction.xyz_to_linear_srgb` (Bradford
-    adaptation from the white of :func:`adaptation_source` to D65) → preview exposure rule →
-    sRGB encoding.
+Processing (docs/pipeline.md; :data:`PIPELINE_ORDER`, recorded as ``info["pipeline_order"]``)
+    black level → optional flat field → white-balance gains on the mosaic sites, clipped at the
+    saturation level × the smallest gain (:func:`lenssim.pipeline.white_balance.highlight_clip_level`,
+    dcraw's ``scale_colors``) → demosaic → colour correction to XYZ → linear sRGB through
+    :func:`lenssim.pipeline.colour_correction.xyz_to_linear_srgb` (Bradford adaptation from the
+    white of :func:`adaptation_source` to D65) → preview exposure rule → sRGB encoding.
+    Balancing before demosaicing is what dcraw, LibRaw and camera ISPs do: Malvar 2004's gradient
+    correction and Menon 2007's colour differences assume the channels are on a comparable scale,
+    which a raw mosaic is not (a white gives electrons ∝ λ_c in the RGB stand-in).
 """
 
 from __future__ import annotations
@@ -48,6 +52,17 @@ NOISE_SEED_SALT = 0x5E_45_0A
 #: A warning is given when more than this fraction of the pixels clip (0.1 %).
 SATURATION_WARN_FRACTION = 1e-3
 
+#: The processing steps in the order :func:`process` runs them (``flat_field`` only when asked).
+PIPELINE_ORDER: tuple[str, ...] = (
+    "black_level",
+    "flat_field",
+    "white_balance",
+    "demosaic",
+    "color_correction",
+    "chromatic_adaptation",
+    "output_encoding",
+)
+
 #: Auto exposure (:func:`auto_exposure_s`): this percentile of the expected electrons per site…
 AUTO_EXPOSURE_PERCENTILE = 99.0
 #: …is placed at this fraction of the saturation capacity (one stop of headroom).
@@ -63,7 +78,8 @@ class SensorResult:
     raw_dn: np.ndarray
     """H×W raw digital numbers (H×W×3 without a CFA), black level included."""
     camera_rgb: np.ndarray
-    """H×W×3 demosaiced camera RGB, black level subtracted, DN."""
+    """H×W×3 demosaiced camera RGB, black level subtracted, DN, white-balanced: the gains
+    (green = 1) were applied to the mosaic before demosaicing (``info["demosaiced_white_balanced"]``)."""
     xyz: np.ndarray
     """H×W×3 CIE XYZ after white balance and colour correction (arbitrary exposure scale)."""
     srgb8: np.ndarray
@@ -255,10 +271,23 @@ def _colour_matrix(pipeline, camera, spectral_film: bool) -> tuple[np.ndarray, s
     return np.asarray(fit.matrix, dtype=float), f"ColorChecker fit ({fit.method}) under {illuminant}"
 
 
+def _white_balance_gains(linear: np.ndarray, camera, pipeline, spectral_film: bool) -> np.ndarray:
+    wb = pipeline.white_balance
+    if wb.gains is not None:
+        return np.asarray(wb.gains, dtype=float)
+    if wb.method == "illuminant":
+        return wb_mod.gains_from_illuminant(_white_response(camera, spectral_film, wb.illuminant))
+    if wb.method == "gray_world":
+        # The demosaiced image does not exist yet: the means over each channel's own sites.
+        return wb_mod.gains_gray_world_mosaic(linear, camera.sensor.cfa)
+    return np.ones(3)
+
+
 def process(
     raw_dn: np.ndarray, camera, pipeline, geom, spectral_film: bool, exposure_s: float | None = None
 ) -> SensorResult:
-    """Black level, flat field, demosaic, white balance, colour correction, sRGB.
+    """Black level, flat field, white balance on the mosaic, demosaic, colour correction, sRGB
+    (:data:`PIPELINE_ORDER`).
 
     Raises :class:`lenssim.pipeline.white_balance.NoLightError` for gray_world on a black image
     (:func:`run` turns it into a scene error)."""
@@ -266,28 +295,34 @@ def process(
     from lenssim.pipeline.colour_correction import chromatic_adaptation_record, xyz_to_linear_srgb
 
     sensor = camera.sensor
+    steps = ["black_level"]
     linear = np.asarray(raw_dn, dtype=float) - sensor.black_level_dn
+    # Where a site saturates, in DN above black: the full well or the ADC's largest code.
+    saturation_dn = sensor.gain * sensor_noise(sensor).saturation_e
+    saturation = np.full(linear.shape[:2], saturation_dn)
     if pipeline.flat_field == "analytic":
         from lenssim.pipeline.flatfield import correct, relative_illumination
 
-        linear = correct(linear, relative_illumination(geom)).image
-    rgb = demosaic_mod.demosaic(linear, sensor.cfa, pipeline.demosaic)
-    wb = pipeline.white_balance
-    if wb.gains is not None:
-        gains = np.asarray(wb.gains, dtype=float)
-    elif wb.method == "illuminant":
-        gains = wb_mod.gains_from_illuminant(_white_response(camera, spectral_film, wb.illuminant))
-    elif wb.method == "gray_world":
-        gains = wb_mod.gains_gray_world(rgb)
-    else:
-        gains = np.ones(3)
-    balanced = wb_mod.apply_gains(rgb, gains)
+        flat = relative_illumination(geom)
+        linear = correct(linear, flat).image
+        saturation = correct(saturation, flat).image  # the clip level moves with the signal
+        steps.append("flat_field")
+    gains = _white_balance_gains(linear, camera, pipeline, spectral_film)
+    clip_level = wb_mod.highlight_clip_level(saturation, gains)
+    balanced, n_clipped = wb_mod.apply_gains_mosaic(linear, sensor.cfa, gains, clip_level)
+    steps.append("white_balance")
+    rgb = demosaic_mod.demosaic(balanced, sensor.cfa, pipeline.demosaic)
+    steps.append("demosaic")
     matrix, matrix_source = _colour_matrix(pipeline, camera, spectral_film)
-    xyz = balanced @ matrix.T
+    xyz = rgb @ matrix.T
+    steps.append("color_correction")
     source_white_xy, source_reason = adaptation_source(pipeline, spectral_film)
     srgb_linear = xyz_to_linear_srgb(xyz, source_white_xy)
+    steps.append("chromatic_adaptation")
     scale = preview_scale(srgb_linear)
     srgb8 = np.round(255.0 * srgb_encode(np.clip(srgb_linear * scale, 0.0, 1.0))).astype(np.uint8)
+    steps.append("output_encoding")
+    wb = pipeline.white_balance
     info = {
         "cfa": sensor.cfa,
         "exposure_s": camera.exposure_s if exposure_s is None else exposure_s,
@@ -297,11 +332,21 @@ def process(
         else f"RGB stand-in: channels monochromatic at {list(RGB_WAVELENGTHS_NM)} nm, "
         f"QE {sensor.quantum_efficiency}",
         "noise": {**sensor_noise(sensor).as_dict(), "enabled": sensor.noise},
+        "pipeline_order": steps,
         "demosaic": pipeline.demosaic,
+        "demosaiced_white_balanced": True,
         "white_balance": {
             "method": wb.method if wb.gains is None else "gains",
             "illuminant": wb.illuminant,
             "gains": gains.tolist(),
+            "applied_to": "the mosaic sites, before demosaicing",
+            "highlight_clip": {
+                "level_dn": float(saturation_dn * gains.min()),
+                "sites_clipped": n_clipped,
+                "rule": "dcraw scale_colors: after the gains every site is clipped at the saturation "
+                "level × the smallest gain, so blown highlights stay neutral"
+                + ("; the level is divided by the flat field too" if "flat_field" in steps else ""),
+            },
         },
         "color_correction": {"source": matrix_source, "matrix_camera_to_xyz": matrix.tolist()},
         "chromatic_adaptation": {**chromatic_adaptation_record(source_white_xy), "why": source_reason},

@@ -3,7 +3,9 @@
 Gains are always normalised so that green is 1: green is the channel with the most sites in a
 Bayer mosaic and usually the highest signal, so leaving it untouched keeps the noise of the
 luminance-like channel and the headroom of the others as they were. Gains apply to linear camera
-RGB (after black-level subtraction), on the last axis.
+signal after black-level subtraction: on the last axis of an RGB image (:func:`apply_gains`), or
+site by site on a Bayer mosaic before demosaicing (:func:`apply_gains_mosaic`, the order of
+:mod:`lenssim.pipeline.chain` and of dcraw's ``scale_colors``; docs/pipeline.md).
 """
 
 from __future__ import annotations
@@ -11,11 +13,17 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from lenssim.pipeline.cfa import NO_CFA, cfa_masks, pattern_channels, validate_pattern
+
 __all__ = [
     "NoLightError",
     "apply_gains",
+    "apply_gains_mosaic",
     "gains_from_illuminant",
     "gains_gray_world",
+    "gains_gray_world_mosaic",
+    "highlight_clip_level",
+    "mosaic_channel_means",
 ]
 
 
@@ -144,3 +152,187 @@ def apply_gains(rgb: ArrayLike, gains: ArrayLike) -> NDArray[np.float64]:
     if rgb.ndim < 1 or rgb.shape[-1] != 3:
         raise ValueError(f"rgb must have three channels on its last axis, got shape {rgb.shape}")
     return rgb * gains
+
+
+def mosaic_channel_means(raw2d: ArrayLike, pattern: str) -> NDArray[np.float64]:
+    """Mean of the red, green and blue sites of a Bayer mosaic, each over its own sites.
+
+    Parameters
+    ----------
+    raw2d : array_like, shape (H, W)
+        The mosaic, black level subtracted; non-finite sites are ignored. For ``pattern="none"``
+        an H×W×3 image, whose per-channel means are returned.
+    pattern : str
+        One of :data:`lenssim.pipeline.cfa.PATTERNS`, or ``"none"``.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        (mean R sites, mean G sites, mean B sites); NaN for a channel with no finite site.
+
+    Examples
+    --------
+    >>> mosaic_channel_means(np.array([[1.0, 2.0], [4.0, 3.0]]), "RGGB")
+    array([1., 3., 3.])
+    """
+    pattern = validate_pattern(pattern)
+    raw = np.asarray(raw2d, dtype=np.float64)
+    if pattern == NO_CFA:
+        if raw.ndim != 3 or raw.shape[-1] != 3:
+            raise ValueError(f'with pattern "none" the image must be H×W×3, got shape {raw.shape}')
+        pixels = raw.reshape(-1, 3)
+        pixels = pixels[np.all(np.isfinite(pixels), axis=1)]
+        return pixels.mean(axis=0) if pixels.size else np.full(3, np.nan)
+    if raw.ndim != 2:
+        raise ValueError(f"raw2d must be a 2-D mosaic, got shape {raw.shape}")
+    masks = cfa_masks(raw.shape, pattern) & np.isfinite(raw)[..., None]
+    means = np.full(3, np.nan)
+    for c in range(3):
+        if masks[..., c].any():
+            means[c] = raw[masks[..., c]].mean()
+    return means
+
+
+def gains_gray_world_mosaic(raw2d: ArrayLike, pattern: str) -> NDArray[np.float64]:
+    """Grey-world gains (Buchsbaum 1980) estimated on the mosaic, before demosaicing.
+
+    Parameters
+    ----------
+    raw2d : array_like, shape (H, W)
+        The mosaic, black level subtracted (H×W×3 for ``pattern="none"``).
+    pattern : str
+        One of :data:`lenssim.pipeline.cfa.PATTERNS`, or ``"none"``.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        (mean G / mean R, 1, mean G / mean B), the means over each channel's own CFA sites
+        (:func:`mosaic_channel_means`).
+
+    Raises
+    ------
+    NoLightError
+        When a channel's mean is zero, negative or undefined (no finite site).
+
+    Notes
+    -----
+    :func:`gains_gray_world` takes the channel means of a full-colour image; in the chain the
+    gains are applied before demosaicing, so the demosaiced image does not exist yet. Each
+    channel's mean over its own sites is an unbiased estimate of that channel's mean over the
+    image (the sites sample the image on a regular lattice); on an image that is smooth on the
+    scale of 2 pixels the two estimates agree, and bilinear interpolation of the sites gives the
+    same mean up to the border pixels.
+
+    Examples
+    --------
+    >>> raw = np.tile([[0.2, 0.4], [0.4, 0.1]], (2, 2))  # RGGB: R 0.2, G 0.4, B 0.1
+    >>> gains_gray_world_mosaic(raw, "RGGB")
+    array([2., 1., 4.])
+    """
+    means = mosaic_channel_means(raw2d, pattern)
+    bad = ~(means > 0)  # NaN (no finite site) counts as no light
+    if np.any(bad):
+        dark = ", ".join("RGB"[c] for c in np.flatnonzero(bad))
+        raise NoLightError(f"the image is black (mean {dark} ≤ 0); gray_world needs light in every channel")
+    return _gains_from_neutral(means, "the mean of the mosaic's channels")
+
+
+def highlight_clip_level(saturation_dn: ArrayLike, gains: ArrayLike) -> NDArray[np.float64]:
+    """The level every site is clipped at after the white-balance gains: saturation × min(gains).
+
+    Parameters
+    ----------
+    saturation_dn : array_like
+        The signal (DN above black, after any flat field) at which a site saturates: a scalar, or
+        an H×W map when a flat field has scaled it pixel by pixel.
+    gains : array_like, shape (3,)
+        The white-balance gains.
+
+    Returns
+    -------
+    ndarray
+        ``saturation_dn * min(gains)``.
+
+    Notes
+    -----
+    A saturated site's true value is unknown, only that it is at least the saturation level S.
+    Multiplied by its gain it would read S·g_c, a different value in each channel, so a blown
+    highlight would demosaic to a colour (pink, with green's gain the smallest but one). dcraw's
+    ``scale_colors`` (highlight mode 0, "clip", its default) normalises the multipliers so the
+    smallest is 1 and clips every scaled value at the white level; in lenssim's units (green = 1)
+    that is S·min(g). A saturated site of any channel then reads the same value, and a blown
+    highlight is neutral white. The price: a site of a channel with a larger gain that was below
+    saturation but above S·min(g)/g_c is clipped too (dcraw's "-H 1", unclipped, keeps them and
+    lets highlights go pink; lenssim follows the default).
+
+    Examples
+    --------
+    >>> highlight_clip_level(4000.0, [0.9, 1.0, 1.2])
+    array(3600.)
+    """
+    gains = np.asarray(gains, dtype=np.float64)
+    return np.asarray(np.asarray(saturation_dn, dtype=np.float64) * float(gains.min()))
+
+
+def apply_gains_mosaic(
+    raw2d: ArrayLike, pattern: str, gains: ArrayLike, clip_level: ArrayLike | None = None
+) -> tuple[NDArray[np.float64], int]:
+    """Multiply each site of a Bayer mosaic by the gain of its filter's channel, then clip.
+
+    Parameters
+    ----------
+    raw2d : array_like, shape (H, W)
+        The mosaic, black level subtracted (H×W×3 for ``pattern="none"``).
+    pattern : str
+        One of :data:`lenssim.pipeline.cfa.PATTERNS`, or ``"none"``.
+    gains : array_like, shape (3,)
+        Positive gains for R, G, B.
+    clip_level : array_like, optional
+        Upper limit after the gains (scalar or H×W, :func:`highlight_clip_level`); none by
+        default. Values below zero (read noise under the black level) are kept: clipping them
+        would bias dark regions.
+
+    Returns
+    -------
+    (ndarray of float64, int)
+        The balanced mosaic, and the number of sites the clip lowered.
+
+    Notes
+    -----
+    .. math:: y_{ij} = \\min(g_{c(i,j)}\\, x_{ij},\\ \\mathrm{clip}_{ij})
+
+    with c(i, j) the channel of site (i, j) (:func:`lenssim.pipeline.cfa.pattern_channels`).
+    Without the clip, and for any demosaicer that interpolates each channel from its own sites
+    only (bilinear), this commutes with demosaicing; demosaicers that use the other channels
+    (Malvar 2004's gradient correction, Menon 2007's colour differences) assume the channels are
+    on a comparable scale, which the gains provide.
+
+    Examples
+    --------
+    >>> out, n = apply_gains_mosaic(np.ones((2, 2)), "RGGB", [2.0, 1.0, 1.5])
+    >>> out.tolist(), n
+    ([[2.0, 1.0], [1.0, 1.5]], 0)
+    """
+    pattern = validate_pattern(pattern)
+    raw = np.asarray(raw2d, dtype=np.float64)
+    gains = np.asarray(gains, dtype=np.float64)
+    if gains.shape != (3,):
+        raise ValueError(f"gains must have three components (R, G, B), got shape {gains.shape}")
+    if not np.all(np.isfinite(gains)) or np.any(gains <= 0):
+        raise ValueError(f"gains must be finite and positive, got {gains}")
+    if pattern == NO_CFA:
+        balanced = apply_gains(raw, gains)
+        level = None if clip_level is None else np.asarray(clip_level, dtype=np.float64)
+        if level is not None and level.ndim == 2:
+            level = level[..., None]
+    else:
+        if raw.ndim != 2:
+            raise ValueError(f"raw2d must be a 2-D mosaic, got shape {raw.shape}")
+        h, w = raw.shape
+        block = gains[pattern_channels(pattern)]
+        balanced = raw * np.tile(block, ((h + 1) // 2, (w + 1) // 2))[:h, :w]
+        level = None if clip_level is None else np.asarray(clip_level, dtype=np.float64)
+    if level is None:
+        return balanced, 0
+    over = balanced > level
+    return np.where(over, level, balanced), int(np.count_nonzero(over))

@@ -8,35 +8,47 @@ card is the front face of a 1 mm box, which shows the image upright (scenes/baye
 says why not a rectangle). RGGB, noise off and no dark current, so the chain's raw frame is the
 expected signal exactly.
 
-Reference: the expected DN above black of every pixel in all three channels, K·μ_e, from
-``sensor.electrons``. Estimate: the chain's raw DN minus the black level, demosaiced by each method,
-which is what :func:`lenssim.pipeline.chain.process` does before white balance. Peak: both images
-are divided channel by channel by the DN of a perfect white diffuser on the axis (the analytic
-on-axis irradiance of radiance 1, through the chain's own electron conversion), so white is 1 and
-CPSNR's peak is 1, the scale of the photograph in linear light. The brightest rendered pixel is
-0.996 (the astronaut's white suit is 255; the box filter and the slight cos⁴ fall-off keep it
-under 1).
+Reference: the full-colour render through the same chain. The expected DN of every pixel in all
+three channels, K·μ_e from ``sensor.electrons``, plus the black level, goes through
+:func:`lenssim.pipeline.chain.process` with ``cfa: none``: black level, the same white-balance
+gains (D65; in the RGB stand-in g = (540/610, 1, 540/465), a white's electrons being ∝ λ_c), no
+demosaicing. Estimate: the chain's own raw frame through the same ``process`` with the Bayer
+pattern and each demosaicer; since issue 12 the gains are applied to the mosaic sites before
+demosaicing (docs/pipeline.md). Peak: both images are divided by the balanced DN of a perfect
+white diffuser on the axis (the analytic on-axis irradiance of radiance 1, through the chain's own
+electron conversion, times the gains: the same in all three channels), so white is 1 and CPSNR's
+peak is 1, the scale of the photograph in linear light. The brightest rendered pixel is 0.996 (the
+astronaut's white suit is 255; the box filter and the slight cos⁴ fall-off keep it under 1).
 
-Measured (llvm_ad_rgb, direct integrator, 64 spp): scores for RGGB and this test's seed 1, the
-render's gaps over seeds 0, 1, 5 and the four patterns:
+"Before" is the order the chain had until issue 12, demosaic then balance, scored against the
+same reference: dividing by the balanced white undoes the gains, so it is the demosaic of the
+unbalanced mosaic divided channel by channel by the unbalanced white, the figure the README
+quoted (33.98 / 37.11 / 37.74 dB).
+
+Measured (llvm_ad_rgb, direct integrator, 64 spp, RGGB, this test's seed 1):
 
 ============================================= ======== ======== ======== =========== =========
 image                                         bilinear Malvar   Menon    Menon−Malvar Malvar−bil.
 ============================================= ======== ======== ======== =========== =========
 photograph, sRGB-encoded / 255 (literature)   30.48    34.24    35.87    1.63        3.76
 photograph, linear light                      30.10    33.70    35.48    1.78        3.60
-render, chain order (this test)               33.98    37.11    37.74    0.60–0.66   3.09–3.16
-render, white-balanced before demosaicing †   33.98    38.01    38.79    0.78        4.03
+render, demosaic then balance (before #12)    33.98    37.11    37.74    0.60–0.66 † 3.09–3.16 †
+render, balance then demosaic (the chain)     33.98    38.01    38.79    0.78        4.03
 ============================================= ======== ======== ======== =========== =========
 
-† RGGB, seed 1 only. The issue quotes 36.1 / 34.5 / 30.4 dB (Menon / Malvar / bilinear) on the
-photograph and 39.1 / 38.4 / 33.9 dB on a render.
+† over seeds 0, 1, 5 and the four patterns. The issue quotes 36.1 / 34.5 / 30.4 dB (Menon /
+Malvar / bilinear) on the photograph and 39.1 / 38.4 / 33.9 dB on a render.
+Balancing first gains Malvar 0.90 dB and Menon 1.05 dB: the raw is not white-balanced (a white
+patch gives electrons ∝ λ_c, 610 : 540 : 465), and both methods take the other channels' detail
+(Malvar's gradient correction, Menon's colour differences) as if the channels were on one scale.
+Bilinear interpolates each channel from its own sites only, so diagonal gains commute with it: its
+score does not change (to rounding), which the test checks too.
 The render differs from the linear photograph by 36.6 dB: each pixel averages (box filter) a
 bilinear lookup of the texture, a little blur that makes every method better and narrows
-Menon's lead over Malvar. The RGB stand-in's raw is not white-balanced (a white patch gives
-electrons ∝ λ_c, 610 : 540 : 465), which costs the two inter-channel methods 0.9–1.05 dB against
-demosaicing a balanced mosaic. Monte Carlo noise is negligible with this light: 64 and 256 spp
+Menon's lead over Malvar. Monte Carlo noise is negligible with this light: 64 and 256 spp
 differ by less than 0.06 dB.
+
+Reproduce: ``.venv/bin/python -m pytest -q -s tests/physics/test_demosaic_render.py``.
 """
 
 from __future__ import annotations
@@ -48,6 +60,7 @@ from lenssim.optics import analytic
 from lenssim.pipeline import chain
 from lenssim.pipeline.cfa import mosaic
 from lenssim.pipeline.demosaic import DEMOSAICING_METHODS, cpsnr, demosaic
+from lenssim.pipeline.white_balance import apply_gains, apply_gains_mosaic
 from lenssim.scene.loader import scene_from_data
 
 PATTERN = "RGGB"
@@ -56,12 +69,20 @@ DISTANCE_M, SENSOR_MM, N_PX = 2.0, 6.4, 512
 #: A white texel's radiance, W m⁻² sr⁻¹: the light's irradiance is π times it (Lambertian).
 WHITE_RADIANCE = 1.0
 
-#: Menon 2007 over Malvar 2004 on the render: measured 0.60–0.66 dB over seeds and patterns;
-#: the render's slight blur narrows it from 1.6–1.8 dB on the photograph itself.
+#: Menon 2007 over Malvar 2004 on the render, and Malvar over bilinear: the issue's (#12) margin
+#: of the ordering. Measured 0.78 dB (Menon − Malvar; 0.60–0.66 dB before #12, over seeds and
+#: patterns); the render's slight blur narrows it from 1.6–1.8 dB on the photograph itself.
 MENON_OVER_MALVAR_DB = 0.3
-#: Malvar 2004 over bilinear: the issue's "at least 3 dB". Measured 3.09–3.16 dB over seeds 0, 1, 5
-#: and the four patterns (3.13 dB for this test's seed and pattern): a thin margin, but the render
-#: is deterministic for its seed and converged (64 vs 256 spp: < 0.06 dB).
+#: Issue 12: balancing the mosaic before demosaicing must gain Malvar 2004 and Menon 2007 at least
+#: this much over the old order (demosaic, then balance), on the same render. Measured 0.90 and
+#: 1.05 dB; an order that did not balance first, or gains applied after interpolation, gains 0.
+BALANCE_FIRST_GAIN_MIN_DB = 0.8
+#: Bilinear interpolates each channel from its own sites, so per-channel gains commute with it
+#: exactly: the two orders differ by rounding only (~1e-13 relative, far below 1e-6 dB).
+BILINEAR_UNCHANGED_DB = 1e-6
+#: Malvar 2004 over bilinear: issue 4's "at least 3 dB". Measured 4.03 dB balancing first (3.09–3.16
+#: dB before #12 over seeds 0, 1, 5 and the four patterns); the render is deterministic for its
+#: seed and converged (64 vs 256 spp: < 0.06 dB).
 MALVAR_OVER_BILINEAR_DB = 3.0
 #: The normalised render against the linear photograph: measured 36.6 dB (the pixel-area blur).
 #: Moving the card by a quarter of a pixel gives 33.8 dB, by half a pixel 29.9 dB, making it 1 %
@@ -147,6 +168,17 @@ def cpsnr_table(
     return {m: cpsnr(reference / scale, demosaic(raw2d, PATTERN, m) / scale) for m in DEMOSAICING_METHODS}
 
 
+def with_cfa(camera, cfa: str):
+    """The camera with another ``sensor.cfa`` (``"none"``: the full-colour reference)."""
+    return camera.model_copy(update={"sensor": camera.sensor.model_copy(update={"cfa": cfa})})
+
+
+def through_the_chain(raw_dn: np.ndarray, camera, pipeline, geom, method: str = "menon2007"):
+    """:func:`chain.process` of a raw frame with the test scene's ``pipeline`` and ``method``."""
+    pipeline = pipeline.model_copy(update={"demosaic": method})
+    return chain.process(raw_dn, camera, pipeline, geom, spectral_film=False)
+
+
 def test_the_render_is_the_photograph_at_one_texel_per_pixel(rendered, astronaut):
     res, camera, white_dn = rendered
     reference = camera.sensor.gain * res.sensor.electrons / white_dn
@@ -159,31 +191,70 @@ def test_the_render_is_the_photograph_at_one_texel_per_pixel(rendered, astronaut
     assert BRIGHTEST_RANGE[0] < reference.max() < BRIGHTEST_RANGE[1]
 
 
-def test_menon_beats_malvar_which_beats_bilinear_by_3db_on_a_rendered_photograph(rendered, astronaut):
+def test_balancing_the_mosaic_first_gains_malvar_and_menon_0_8_db_and_keeps_the_order(rendered, astronaut):
     res, camera, white_dn = rendered
-    reference = camera.sensor.gain * res.sensor.electrons
-    raw = res.sensor.raw_dn - camera.sensor.black_level_dn
-    db = cpsnr_table(reference, raw, white_dn)
+    g = res.geometry
+    pipeline = scene_from_data(scene(astronaut[1])).scene.pipeline
+    black = camera.sensor.black_level_dn
+    full_colour_raw = camera.sensor.gain * res.sensor.electrons + black
+    reference_out = through_the_chain(full_colour_raw, with_cfa(camera, "none"), pipeline, g)
+    reference = reference_out.camera_rgb
+    gains = np.asarray(reference_out.info["white_balance"]["gains"])
+    balanced_white = white_dn * gains
+    print(f"\nwhite-balance gains {np.round(gains, 4).tolist()}; balanced white {balanced_white.round(2)} DN")
+    # D65 in the RGB stand-in: the gains make the white neutral, so one peak serves all channels.
+    np.testing.assert_allclose(balanced_white, balanced_white[1], rtol=1e-12)
+
+    after, before = {}, {}
+    for method in DEMOSAICING_METHODS:
+        out = through_the_chain(res.sensor.raw_dn, camera, pipeline, g, method)
+        order = out.info["pipeline_order"]
+        assert order.index("white_balance") < order.index("demosaic"), order
+        after[method] = cpsnr(reference / balanced_white, out.camera_rgb / balanced_white)
+        old_order = apply_gains(demosaic(res.sensor.raw_dn - black, PATTERN, method), gains)
+        before[method] = cpsnr(reference / balanced_white, old_order / balanced_white)
 
     photo = astronaut[0] / 255.0
     rows = {
         "photograph, sRGB-encoded": cpsnr_table(photo, mosaic(photo, PATTERN)),
         "photograph, linear light": cpsnr_table(srgb_decode(photo), mosaic(srgb_decode(photo), PATTERN)),
-        "render (chain order)": db,
+        "render, before #12": before,
+        "render, the chain": after,
     }
-    print(f"\n{'CPSNR, dB':26}" + "  ".join(f"{m:>10}" for m in DEMOSAICING_METHODS))
+    print(f"{'CPSNR, dB':26}" + "  ".join(f"{m:>10}" for m in DEMOSAICING_METHODS))
     for name, row in rows.items():
         print(f"{name:26}" + "  ".join(f"{row[m]:10.2f}" for m in DEMOSAICING_METHODS))
+    print(f"{'gain':26}" + "  ".join(f"{after[m] - before[m]:10.3f}" for m in DEMOSAICING_METHODS))
 
-    assert db["menon2007"] > db["malvar2004"] + MENON_OVER_MALVAR_DB, db
-    assert db["malvar2004"] > db["bilinear"] + MALVAR_OVER_BILINEAR_DB, db
+    for method in ("malvar2004", "menon2007"):
+        assert after[method] >= before[method] + BALANCE_FIRST_GAIN_MIN_DB, (method, before, after)
+    assert abs(after["bilinear"] - before["bilinear"]) < BILINEAR_UNCHANGED_DB, (before, after)
+    assert after["menon2007"] > after["malvar2004"] + MENON_OVER_MALVAR_DB, after
+    assert after["malvar2004"] > after["bilinear"] + MENON_OVER_MALVAR_DB, after
+    assert after["malvar2004"] > after["bilinear"] + MALVAR_OVER_BILINEAR_DB, after
 
 
-def test_the_chain_mosaics_and_demosaics_the_expected_signal(rendered):
+def test_the_chain_balances_the_mosaic_before_it_demosaics(rendered):
     # What the CPSNR test scores is what the chain computed: with noise and dark current off, the
-    # raw frame above black is K times the CFA-sampled electrons, and camera_rgb is its demosaic.
+    # raw frame above black is K times the CFA-sampled electrons, and camera_rgb is the demosaic
+    # of that mosaic with each site multiplied by its channel's gain (a manual reference
+    # pipeline), not the balanced demosaic of the unbalanced mosaic.
     res, camera, _ = rendered
     raw = res.sensor.raw_dn - camera.sensor.black_level_dn
     expected = camera.sensor.gain * mosaic(res.sensor.electrons, PATTERN)
     np.testing.assert_allclose(raw, expected, rtol=1e-12, atol=1e-9)
-    np.testing.assert_allclose(res.sensor.camera_rgb, demosaic(raw, PATTERN, "menon2007"), rtol=1e-12)
+    gains = np.asarray(res.sensor.info["white_balance"]["gains"])
+    balanced, n_clipped = apply_gains_mosaic(raw, PATTERN, gains)
+    assert n_clipped == 0 and res.sensor.info["white_balance"]["highlight_clip"]["sites_clipped"] == 0
+    np.testing.assert_allclose(res.sensor.camera_rgb, demosaic(balanced, PATTERN, "menon2007"), rtol=1e-12)
+    reversed_order = apply_gains(demosaic(raw, PATTERN, "menon2007"), gains)
+    assert not np.allclose(res.sensor.camera_rgb, reversed_order, rtol=1e-6)
+    assert res.sensor.info["demosaiced_white_balanced"] is True
+    assert res.sensor.info["pipeline_order"] == [
+        "black_level",
+        "white_balance",
+        "demosaic",
+        "color_correction",
+        "chromatic_adaptation",
+        "output_encoding",
+    ]
