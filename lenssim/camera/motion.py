@@ -1,0 +1,229 @@
+"""Time during the exposure: camera and object poses at time t, shutters, and time slices.
+
+Pure numpy (no mitsuba or drjit): the plugin and the renderer take their numbers from here.
+
+* **Motion** is constant during the frame: a velocity v (m/s) and an angular velocity ω (rad/s,
+  world frame, right-hand rule) about a centre c. A point X at t = 0 is at
+  ``c + Rot(ω t)(X − c) + v t`` at time t, ``Rot`` Rodrigues' rotation by |ω|t about ω/|ω|.
+  The camera turns about its own centre. A second pose reached at the end of the frame is turned
+  into the same form: the geodesic between two rotations R₀, R₁ is a rotation about one fixed
+  axis at a constant rate, ``ω = log(R₁ R₀ᵀ)/t_end`` (Shoemake 1985's slerp is the same curve),
+  and the position moves linearly.
+* **Shutters.** Global: every row integrates over [0, T]. Rolling: row v (0 at the top) over
+  [t_v, t_v + T], ``t_v = v·readout/H`` (bottom_to_top: ``(H − 1 − v)·readout/H``). The frame
+  spans [0, t_end], ``t_end = t_{last row} + T``.
+* **Time slices** (object motion). The frame [0, t_end] is cut into n equal slices; in slice k
+  the moving objects stand at their pose at the slice's middle, and the camera traces only the
+  part of each row's interval that falls inside the slice: a ray of row v samples its time
+  uniformly in ``[max(t_v, a_k), min(t_v + T, b_k)]`` and carries the weight
+  ``len(that interval)/T``, so the slices' images add up to the full time integral. A row
+  whose interval misses the slice gets weight 0 there (a rolling shutter's row is exposed in the
+  slices that overlap its own interval only). The default n keeps the step between two slices
+  below :data:`MAX_SLICE_STEP_PX`: ``n = ceil(path/0.5 px)``, path the longest image-plane path of
+  any moving object's bounding points over the frame, at most :data:`MAX_DEFAULT_TIME_SLICES`.
+
+``docs/physics.md``, "Time during the exposure".
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+#: Largest step (pixels) a moving object may jump between two consecutive slices by default.
+MAX_SLICE_STEP_PX = 0.5
+#: Most slices the default rule picks (a longer path warns in the scene check's terms instead of
+#: rendering for minutes; ``render.time_slices`` may ask for more, up to the schema's bound).
+MAX_DEFAULT_TIME_SLICES = 256
+
+
+def rotation_from_vector(rotvec: np.ndarray) -> np.ndarray:
+    """Rodrigues: the rotation by |r| radians about r/|r| (right-hand rule).
+
+    Examples
+    --------
+    >>> np.round(rotation_from_vector(np.array([0.0, 0.0, np.pi / 2])) @ [1.0, 0.0, 0.0], 12) + 0.0
+    array([0., 1., 0.])
+    """
+    r = np.asarray(rotvec, dtype=float)
+    th = float(np.linalg.norm(r))
+    if th == 0.0:
+        return np.eye(3)
+    k = r / th
+    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + math.sin(th) * kx + (1 - math.cos(th)) * (kx @ kx)
+
+
+def vector_from_rotation(rot: np.ndarray) -> np.ndarray:
+    """The rotation vector of R (inverse of :func:`rotation_from_vector`, angle in [0, π]).
+
+    Examples
+    --------
+    >>> r = np.array([0.1, -0.2, 0.3])
+    >>> bool(np.allclose(vector_from_rotation(rotation_from_vector(r)), r))
+    True
+    """
+    rot = np.asarray(rot, dtype=float)
+    cos_th = float(np.clip((np.trace(rot) - 1.0) / 2.0, -1.0, 1.0))
+    th = math.acos(cos_th)
+    axis = np.array([rot[2, 1] - rot[1, 2], rot[0, 2] - rot[2, 0], rot[1, 0] - rot[0, 1]])
+    s = float(np.linalg.norm(axis))
+    if th < 1e-12:
+        return axis / 2.0
+    if s < 1e-9:  # θ = π: the axis from R + I = 2 k kᵀ
+        m = (rot + np.eye(3)) / 2.0
+        k = m[:, int(np.argmax(np.diag(m)))]
+        return th * k / np.linalg.norm(k)
+    return th * axis / s
+
+
+@dataclass(frozen=True)
+class Motion:
+    """Constant velocity and angular velocity (world frame) about ``center_m``."""
+
+    velocity_m_s: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    angular_velocity_rad_s: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    center_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    @property
+    def is_static(self) -> bool:
+        return not (np.any(self.velocity_m_s) or np.any(self.angular_velocity_rad_s))
+
+    def rotation_at(self, t_s: float) -> np.ndarray:
+        """Rot(ω t), the rotation accumulated by time t."""
+        return rotation_from_vector(np.asarray(self.angular_velocity_rad_s) * t_s)
+
+    def world_from_start(self, t_s: float) -> np.ndarray:
+        """4×4 map of a point's position at t = 0 to its position at t."""
+        rot = self.rotation_at(t_s)
+        c = np.asarray(self.center_m, dtype=float)
+        m = np.eye(4)
+        m[:3, :3] = rot
+        m[:3, 3] = c - rot @ c + np.asarray(self.velocity_m_s) * t_s
+        return m
+
+    def apply(self, points_m: np.ndarray, t_s: float) -> np.ndarray:
+        """Points (…, 3) at t = 0 moved to time t."""
+        m = self.world_from_start(t_s)
+        return np.asarray(points_m, dtype=float) @ m[:3, :3].T + m[:3, 3]
+
+
+def camera_motion_from_poses(
+    world_from_camera_0: np.ndarray,
+    center_0_m: np.ndarray,
+    world_from_camera_1: np.ndarray,
+    center_1_m: np.ndarray,
+    t_end_s: float,
+) -> Motion:
+    """The constant motion that takes pose 0 (at t = 0) to pose 1 (at ``t_end_s``).
+
+    Rotation along the geodesic (about the fixed axis of R₁R₀ᵀ, at a constant rate), position
+    linearly; the centre of rotation is the camera centre.
+
+    Examples
+    --------
+    >>> r1 = rotation_from_vector(np.array([0.0, 0.2, 0.0]))
+    >>> m = camera_motion_from_poses(np.eye(3), np.zeros(3), r1, np.array([1.0, 0, 0]), 0.5)
+    >>> np.round(m.angular_velocity_rad_s, 12) + 0.0, m.velocity_m_s
+    (array([0. , 0.4, 0. ]), array([2., 0., 0.]))
+    """
+    rel = np.asarray(world_from_camera_1) @ np.asarray(world_from_camera_0).T
+    c0 = np.asarray(center_0_m, dtype=float)
+    return Motion(
+        velocity_m_s=(np.asarray(center_1_m, dtype=float) - c0) / t_end_s,
+        angular_velocity_rad_s=vector_from_rotation(rel) / t_end_s,
+        center_m=c0,
+    )
+
+
+def camera_pose_at(
+    motion: Motion, world_from_camera_0: np.ndarray, center_0_m: np.ndarray, t_s: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(world_from_camera rotation, camera centre) at time t; the camera turns about its centre.
+
+    Examples
+    --------
+    >>> m = Motion(velocity_m_s=np.array([1.0, 0, 0]), angular_velocity_rad_s=np.array([0, 0.1, 0]))
+    >>> rot, c = camera_pose_at(m, np.eye(3), np.zeros(3), 2.0)
+    >>> c, bool(np.allclose(rot, rotation_from_vector(np.array([0, 0.2, 0]))))
+    (array([2., 0., 0.]), True)
+    """
+    rot = motion.rotation_at(t_s) @ np.asarray(world_from_camera_0, dtype=float)
+    return rot, np.asarray(center_0_m, dtype=float) + np.asarray(motion.velocity_m_s) * t_s
+
+
+@dataclass(frozen=True)
+class Shutter:
+    """Global (readout 0) or rolling shutter over an image of ``height_px`` rows."""
+
+    exposure_s: float
+    height_px: int
+    readout_s: float = 0.0
+    bottom_to_top: bool = False
+
+    def row_start_s(self, row) -> np.ndarray:
+        """t_v of each row (0 for a global shutter)."""
+        v = np.asarray(row, dtype=float)
+        if self.bottom_to_top:
+            v = self.height_px - 1.0 - v
+        return v * (self.readout_s / self.height_px)
+
+    @property
+    def frame_end_s(self) -> float:
+        """End of the last row's exposure: (H − 1)/H · readout + T."""
+        return (self.height_px - 1) / self.height_px * self.readout_s + self.exposure_s
+
+
+def slice_bounds(frame_end_s: float, n: int) -> list[tuple[float, float]]:
+    """The n equal slices [a_k, b_k] of [0, t_end].
+
+    Examples
+    --------
+    >>> slice_bounds(1.0, 4)
+    [(0.0, 0.25), (0.25, 0.5), (0.5, 0.75), (0.75, 1.0)]
+    """
+    return [(frame_end_s * k / n, frame_end_s * (k + 1) / n) for k in range(n)]
+
+
+def slice_weight(row_start_s, exposure_s: float, a_s: float, b_s: float) -> np.ndarray:
+    """The weight a row's rays carry in slice [a, b]: the overlap of [t_v, t_v + T] with it, over T.
+
+    Summed over the slices of a frame it is 1 for every row.
+
+    Examples
+    --------
+    >>> [round(float(slice_weight(0.1, 0.2, a, b)), 12) for a, b in slice_bounds(0.4, 4)]
+    [0.0, 0.5, 0.5, 0.0]
+    """
+    t0 = np.asarray(row_start_s, dtype=float)
+    overlap = np.minimum(t0 + exposure_s, b_s) - np.maximum(t0, a_s)
+    return np.maximum(overlap, 0.0) / exposure_s
+
+
+def default_time_slices(path_px: float) -> int:
+    """``ceil(path/0.5 px)`` slices (at least 1, at most :data:`MAX_DEFAULT_TIME_SLICES`).
+
+    Examples
+    --------
+    >>> default_time_slices(0.0), default_time_slices(3.2), default_time_slices(1e6)
+    (1, 7, 256)
+    """
+    n = math.ceil(path_px / MAX_SLICE_STEP_PX - 1e-9) if path_px > 0 else 1
+    return int(min(max(n, 1), MAX_DEFAULT_TIME_SLICES))
+
+
+def image_path_px(
+    project, points_m: np.ndarray, motion: Motion, frame_end_s: float, probes: int = 65
+) -> float:
+    """Longest image-plane path (pixels) of any of ``points_m`` (k, 3) moving with ``motion``.
+
+    ``project`` maps world points (m, 3) to pixels (m, 2); the path is summed over ``probes``
+    times in [0, t_end], so a rotation's arc counts by its length, not its chord.
+    """
+    ts = np.linspace(0.0, frame_end_s, probes)
+    uv = np.stack([project(motion.apply(points_m, t)) for t in ts])  # (probes, k, 2)
+    steps = np.linalg.norm(np.diff(uv, axis=0), axis=-1)
+    steps = np.where(np.isfinite(steps), steps, 0.0)
+    return float(steps.sum(axis=0).max()) if steps.size else 0.0
