@@ -33,6 +33,10 @@ MAX_EXPOSURE_S = 3600.0
 #: Most aperture blades (beyond, a polygon is a circle to any render) and checkerboard squares.
 MAX_BLADES = 1024
 MAX_SQUARES = 2**16
+#: Most time slices (each slice is a full render of the scene: 4096 is hours at any useful spp).
+MAX_TIME_SLICES = 4096
+#: Largest angular velocity (deg/s): 10⁶ °/s turns ~2800 times a second, beyond any propeller.
+MAX_ANGULAR_VELOCITY_DEG_S = 1e6
 
 
 #: Longest output folder name (leaves room under the 255-byte file-name limit for the hidden
@@ -135,6 +139,10 @@ class RenderSettings(_Model):
     """Reconstruction filter; box (the default) makes a pixel the mean over its own area."""
     max_samples_per_pass: Annotated[int, Field(ge=1, lt=2**32)] = 2**28
     """Wavefront size limit: spp is split into passes of at most this many samples in all."""
+    time_slices: Annotated[int, Field(ge=1, le=MAX_TIME_SLICES)] | Literal["auto"] = "auto"
+    """Time slices for moving objects (each one a render at spp); auto: ceil(path / 0.5 px), the
+    longest image path of a moving object over the frame, at most 256 (1 without object motion).
+    See :mod:`lenssim.camera.motion`."""
 
 
 #: ISO 100 corresponds to this conversion gain (DN per electron); ``iso`` scales it linearly.
@@ -227,6 +235,47 @@ class Aperture(_Model):
     circumscribing the aperture circle, row 0 at camera −y; relative to the scene file."""
 
 
+AngularVelocity = Annotated[
+    list[Annotated[Finite, Field(ge=-MAX_ANGULAR_VELOCITY_DEG_S, le=MAX_ANGULAR_VELOCITY_DEG_S)]],
+    Field(min_length=3, max_length=3),
+]
+
+
+class PoseTo(_Model):
+    """The camera pose reached at the end of the frame (look-at form)."""
+
+    position: Vec3
+    look_at: Vec3
+    up: Vec3 = [0.0, -1.0, 0.0]
+
+
+class CameraMotion(_Model):
+    """Constant velocities (world frame, about the camera centre) or a second pose ``to``."""
+
+    angular_velocity_deg_s: AngularVelocity | None = None
+    """[wx, wy, wz], right-hand rule about the world axes through the camera centre."""
+    velocity_m_s: Vec3 | None = None
+    to: PoseTo | None = None
+    """Reached at the end of the frame (the last row's end); rotation along the geodesic,
+    position linearly."""
+
+
+class Shutter(_Model):
+    type: Literal["global", "rolling"] = "global"
+    readout_s: Annotated[PositiveFloat, Field(le=MAX_EXPOSURE_S)] | None = None
+    """Time to read the frame, row by row (rolling: required; global: recorded, no effect)."""
+    direction: Literal["top_to_bottom", "bottom_to_top"] = "top_to_bottom"
+
+
+class ObjectMotion(_Model):
+    """Constant during the frame: x(t) = c + Rot(ω t)(x₀ − c) + v t (world frame)."""
+
+    velocity_m_s: Vec3 = [0.0, 0.0, 0.0]
+    angular_velocity_deg_s: AngularVelocity = [0.0, 0.0, 0.0]
+    center: Vec3 | None = None
+    """Centre of rotation; default the object's centre (a mesh's transform.translate)."""
+
+
 class Camera(_Model):
     model: Literal["pinhole", "thin_lens"]
     exposure_s: Annotated[PositiveFloat, Field(le=MAX_EXPOSURE_S)] | Literal["auto"] = 0.01
@@ -246,6 +295,11 @@ class Camera(_Model):
     """fraunhofer (or true): convolve the irradiance image with the aperture's far-field PSF per
     colour channel; fresnel: a pinhole's exact near-field PSF (shadow + diffraction) for far
     objects, which replaces the geometric blur of the hole."""
+    motion: CameraMotion | None = None
+    """The camera's motion during the frame; the plugin moves each ray with its time."""
+    shutter: Shutter = Shutter()
+    """global: every row integrates over [0, exposure_s]; rolling: row v over
+    [t_v, t_v + exposure_s], t_v = v · readout_s / H (v counted from the first row read)."""
 
     @field_validator("exposure_s", mode="before")
     @classmethod
@@ -299,6 +353,8 @@ class _Object(_Model):
     """Diffuse albedo: float, RGB, {checkerboard: ...} or {image: file}. Default 0.5, or 0 for an
     object with an emission (a pure emitter)."""
     name: str | None = None
+    motion: ObjectMotion | None = None
+    """Constant motion during the frame (rendered in ``render.time_slices``)."""
 
     @field_validator("emission")
     @classmethod
