@@ -234,3 +234,84 @@ def test_the_source_white_of_the_adaptation_follows_the_stated_rules(
     expected = SRGB_WHITE_XY if source is None else tuple(whitepoint_xy(source))
     np.testing.assert_allclose(xy, expected, atol=1e-12)
     assert why
+
+
+def test_the_demosaicer_receives_the_white_balanced_mosaic(monkeypatch):
+    """Issue 12's order: the gains multiply the mosaic sites before interpolation. A spy in place
+    of the demosaicer sees (raw − black) × the gain of each site's channel, and camera_rgb is what
+    it returned."""
+    from lenssim.pipeline import demosaic as demosaic_mod
+    from lenssim.pipeline.cfa import pattern_channels
+
+    seen = []
+    real = demosaic_mod.demosaic
+
+    def spy(raw2d, pattern, method):
+        seen.append((np.array(raw2d), pattern, method))
+        return real(raw2d, pattern, method)
+
+    monkeypatch.setattr(demosaic_mod, "demosaic", spy)
+    data = scene(white_balance={"gains": [2.0, 1.0, 1.5]}, noise=False, dark_current_e_per_s=0.0)
+    data["pipeline"]["demosaic"] = "malvar2004"
+    # Up to ≈ 300 DN above black in red: × 2 stays far below the clip at S·min(g) = 4031 DN, so
+    # the comparison sees the gains alone.
+    image = np.random.default_rng(3).uniform(0.0005, 0.002, (N, N, 3))
+    out, _ = run(image, scene_from_data(data))
+    assert out.info["white_balance"]["highlight_clip"]["sites_clipped"] == 0
+    assert len(seen) == 1
+    mosaic_in, pattern, method = seen[0]
+    site_gain = np.array([2.0, 1.0, 1.5])[np.tile(pattern_channels("RGGB"), (N // 2, N // 2))]
+    linear = out.raw_dn - chain.sensor_noise(scene_from_data(data).scene.camera.sensor).black_level_dn
+    np.testing.assert_allclose(mosaic_in, linear * site_gain, rtol=1e-12)
+    assert (pattern, method) == ("RGGB", "malvar2004")
+    np.testing.assert_allclose(out.camera_rgb, real(mosaic_in, "RGGB", "malvar2004"), rtol=1e-12)
+    assert out.info["demosaiced_white_balanced"] is True
+    assert out.info["white_balance"]["gains"] == [2.0, 1.0, 1.5]
+
+
+@pytest.mark.parametrize("flat_field", ["none", "analytic"])
+def test_the_order_of_the_steps_is_recorded(flat_field):
+    data = scene(white_balance="illuminant", noise=False)
+    data["pipeline"]["flat_field"] = flat_field
+    out, _ = run(flat(0.01), scene_from_data(data))
+    expected = [s for s in chain.PIPELINE_ORDER if s != "flat_field" or flat_field == "analytic"]
+    assert out.info["pipeline_order"] == expected
+    order = out.info["pipeline_order"]
+    assert order[0] == "black_level" and order.index("white_balance") + 1 == order.index("demosaic")
+
+
+def test_blown_highlights_stay_neutral_after_the_gains():
+    """A flat field far above saturation, balanced for D65 in the RGB stand-in (gains 540/610, 1,
+    540/465): every site reads the ADC's largest code, S = 4095 − 64 DN above black; after the
+    gains and dcraw's clip at S·min(g) the demosaiced image is S·g_R in all three channels (a
+    neutral white), where the gains alone would give (S·g_R, S, S·g_B), a pink one."""
+    data = scene(white_balance="illuminant", noise=False, exposure_s=1.0)
+    loaded = scene_from_data(data)
+    out, _ = run(flat(100.0), loaded)
+    params = chain.sensor_noise(loaded.scene.camera.sensor)
+    s_dn = params.max_dn - params.black_level_dn
+    assert np.all(out.raw_dn == params.max_dn)
+    gains = np.asarray(out.info["white_balance"]["gains"])
+    np.testing.assert_allclose(gains, [540 / 610, 1.0, 540 / 465], rtol=1e-12)
+    clip = out.info["white_balance"]["highlight_clip"]
+    print(f"\nS = {s_dn} DN, gains {gains.round(4)}, clip {clip}")
+    assert clip["level_dn"] == pytest.approx(s_dn * gains[0], rel=1e-12)
+    assert clip["sites_clipped"] == 3 * N * N // 4  # green and blue sites; red has the smallest gain
+    # Inside the 2 px border that colour-demosaicing's reflected padding gets wrong
+    # (demosaic.CPSNR_BORDER_PX).
+    np.testing.assert_allclose(out.camera_rgb[2:-2, 2:-2], s_dn * gains[0], rtol=1e-12)
+
+
+def test_gray_world_gains_come_from_the_mosaic_site_means():
+    """gray_world in the chain: the demosaiced image does not exist before the gains, so they are
+    mean(G sites)/mean(c sites) of the mosaic above black (noise off: the expected signal)."""
+    data = scene(white_balance="gray_world", noise=False, dark_current_e_per_s=0.0)
+    loaded = scene_from_data(data)
+    image = np.random.default_rng(8).uniform(0.002, 0.02, (N, N, 3)) * [1.0, 0.6, 0.3]
+    out, _ = run(image, loaded)
+    from lenssim.pipeline.cfa import cfa_masks
+
+    linear = out.raw_dn - loaded.scene.camera.sensor.black_level_dn
+    masks = cfa_masks(linear.shape, "RGGB")
+    means = np.array([linear[masks[..., c]].mean() for c in range(3)])
+    np.testing.assert_allclose(out.info["white_balance"]["gains"], means[1] / means, rtol=1e-12)
