@@ -36,7 +36,8 @@ class CameraGeometry:
     Attributes
     ----------
     model : str
-        ``"pinhole"`` or ``"thin_lens"``.
+        ``"pinhole"``, ``"thin_lens"``, ``"fisheye"``, ``"orthographic"`` or
+        ``"weak_perspective"``.
     resolution : tuple of int
         (W, H) in pixels.
     K : ndarray, shape (3, 3)
@@ -64,6 +65,16 @@ class CameraGeometry:
         The file ``aperture.mask`` was read from (the plugin reads it again), or None.
     stops : tuple of (diameter_mm, distance_mm)
         Front stops (optical vignetting).
+    distortion : tuple of float
+        Brown–Conrady (k1, k2, p1, p2, k3, k4, k5, k6), OpenCV's order; () for none (pinhole and
+        thin lens only).
+    fisheye : tuple of 4 float or None
+        Fisheye only: (k1, k2, k3, k4) of θ_d = θ(1 + k1θ² + …).
+    reference_depth_m : float or None
+        Parallel models: Z₀ of u = cx + fx·X/Z₀ (weak perspective); orthographic keeps 1 m with
+        fx = fy = W/view_width_m in pixels per metre.
+    view_width_m : float or None
+        Orthographic only: the width of the viewed region.
     """
 
     model: str
@@ -80,6 +91,15 @@ class CameraGeometry:
     radiometry: str
     aperture_mask: str | None = None
     stops: tuple[tuple[float, float], ...] = ()
+    distortion: tuple[float, ...] = ()
+    fisheye: tuple[float, float, float, float] | None = None
+    reference_depth_m: float | None = None
+    view_width_m: float | None = None
+
+    @property
+    def parallel(self) -> bool:
+        """True for the parallel (affine) projections: orthographic and weak perspective."""
+        return self.model in ("orthographic", "weak_perspective")
 
     # The aperture's numbers, read from the one Aperture (kept for the callers of these names).
 
@@ -124,9 +144,18 @@ class CameraGeometry:
 
     @property
     def fov_deg(self) -> tuple[float, float]:
-        """Full field of view (x, y) in degrees, from the sensor extent and the image distance."""
+        """Full field of view (x, y) in degrees, from the sensor extent and the image distance.
+
+        Fisheye: twice the field angle of the image's edge midpoints (θ with θ_d = W/(2 fx)),
+        at most 360°; parallel projections: 0 (no angular field). Distortion is not included
+        (the fov of the undistorted pinhole)."""
         w, h = self.resolution
         fx, fy = self.K[0, 0], self.K[1, 1]
+        if self.parallel:
+            return (0.0, 0.0)
+        if self.model == "fisheye":
+            th = [analytic.fisheye_undistort_angle(n / (2 * f), self.fisheye) for n, f in ((w, fx), (h, fy))]
+            return (float(np.degrees(2 * th[0])), float(np.degrees(2 * th[1])))
         return (
             float(np.degrees(2 * np.arctan(w / (2 * fx)))),
             float(np.degrees(2 * np.arctan(h / (2 * fy)))),
@@ -145,8 +174,20 @@ class CameraGeometry:
         return p @ self.R.T + self.t
 
     def project(self, points_world: np.ndarray) -> np.ndarray:
-        """Pinhole projection ``u ~ K [R|t] X`` of world points (N×3) to pixels (N×2)."""
+        """The model's projection of world points (N×3) to pixels (N×2), what the render shows.
+
+        Pinhole and thin lens: ``u ~ K [R|t] X`` through the Brown–Conrady distortion if any
+        (`lenssim.optics.analytic.project_brown_conrady`, OpenCV's ``projectPoints``); fisheye:
+        `~lenssim.optics.analytic.project_fisheye`; orthographic and weak perspective:
+        `~lenssim.optics.analytic.project_weak_perspective`.
+        """
         pc = self.world_to_camera(points_world)
+        if self.model == "fisheye":
+            return analytic.project_fisheye(pc, self.K, self.fisheye)
+        if self.parallel:
+            return analytic.project_weak_perspective(pc, self.K, self.reference_depth_m)
+        if self.distortion:
+            return analytic.project_brown_conrady(pc, self.K, self.distortion)
         uvw = pc @ self.K.T
         return uvw[:, :2] / uvw[:, 2:3]
 
@@ -249,12 +290,34 @@ def geometry_from_scene(camera, resolve=lambda p: p) -> CameraGeometry:
             f_number=camera.f_number,
             focus_distance_m=camera.focus_distance_m,
             radiometry=camera.radiometry,
+            distortion=_distortion(camera),
             **_aperture_fields(camera, diameter, resolve),
         )
 
-    # Pinhole: either physical (focal_length_mm + sensor width) or intrinsics in pixels. In the
-    # intrinsics form the sensor width still fixes the physical scale: pitch_x = width / W,
-    # v = fx · pitch_x, pitch_y = v / fy.
+    if camera.model == "orthographic":
+        # u = cx + X·W/view_width_m: K in pixels per metre with Z₀ = 1 m; no lens, no image
+        # distance (0), the sensor's width only sets the pixel pitch.
+        s = w / camera.view_width_m
+        return CameraGeometry(
+            model="orthographic",
+            resolution=(w, h),
+            K=intrinsics_matrix(s, s, (w - 1) / 2, (h - 1) / 2),
+            R=R,
+            t=t,
+            image_distance_mm=0.0,
+            pixel_pitch_mm=(camera.sensor.width_mm / w,) * 2,
+            focal_length_mm=0.0,
+            f_number=None,
+            focus_distance_m=None,
+            radiometry=camera.radiometry,
+            reference_depth_m=1.0,
+            view_width_m=float(camera.view_width_m),
+            **_aperture_fields(camera, 0.0, resolve),
+        )
+
+    # Pinhole, fisheye and weak perspective: either physical (focal_length_mm + sensor width) or
+    # intrinsics in pixels. In the intrinsics form the sensor width still fixes the physical
+    # scale: pitch_x = width / W, v = fx · pitch_x, pitch_y = v / fy.
     pitch_x = camera.sensor.width_mm / w
     if camera.intrinsics is not None:
         k = camera.intrinsics
@@ -267,7 +330,7 @@ def geometry_from_scene(camera, resolve=lambda p: p) -> CameraGeometry:
         K = intrinsics_matrix(f_px, f_px, (w - 1) / 2, (h - 1) / 2)
         pitch_y = pitch_x
     return CameraGeometry(
-        model="pinhole",
+        model=camera.model,
         resolution=(w, h),
         K=K,
         R=R,
@@ -278,5 +341,23 @@ def geometry_from_scene(camera, resolve=lambda p: p) -> CameraGeometry:
         f_number=None,
         focus_distance_m=None,
         radiometry=camera.radiometry,
+        distortion=_distortion(camera),
+        fisheye=_fisheye(camera),
+        reference_depth_m=camera.reference_depth_m if camera.model == "weak_perspective" else None,
         **_aperture_fields(camera, camera.aperture_diameter_mm, resolve),
     )
+
+
+def _fisheye(camera) -> tuple[float, float, float, float] | None:
+    """Fisheye coefficients; without ``camera.fisheye`` the equidistant model (all 0)."""
+    if camera.model != "fisheye":
+        return None
+    return camera.fisheye.coefficients() if camera.fisheye is not None else (0.0, 0.0, 0.0, 0.0)
+
+
+def _distortion(camera) -> tuple[float, ...]:
+    """The 8 Brown–Conrady coefficients, or () when none is given or all are 0."""
+    d = camera.distortion
+    if d is None or not any(d.coefficients()):
+        return ()
+    return tuple(float(c) for c in d.coefficients())

@@ -24,6 +24,15 @@ Ray generation, per sample (camera frame, metres; film point p_f, aperture sampl
   p_a − p_f (pbrt-v4 ``RealisticCamera::GenerateRay``; ``docs/physics.md``). An ideal pinhole
   (a = 0) reports the relative irradiance cos⁴θ. Radiance mode: weight 1.
 
+Time during the exposure (``lenssim/camera/motion.py``; ``docs/physics.md``): with ``timed``
+set, Mitsuba's ``time`` argument is a uniform sample ξ ∈ [0, 1) (shutter_open 0, shutter_close 1).
+A ray of row v maps it into its row's interval [t_v, t_v + T] (t_v = v·readout/H for a rolling
+shutter, 0 for a global one) cut to the current time slice [a, b] (:meth:`set_time_slice`; the
+whole frame by default), t = lo + ξ·(hi − lo), and carries the weight (hi − lo)/T, so the slices'
+images add up to the full time integral. Camera motion then turns the ray's origin offset and
+direction by Rot(ω t) about the camera centre and moves the centre by v·t. The slice bounds are
+opaque drjit scalars: the next slice reuses the compiled kernel.
+
 All plugin parameters are Python floats: a numpy scalar multiplied with a drjit array would pull
 the whole wavefront into numpy. (The Aperture's numpy results are turned into Python floats at
 construction.)
@@ -31,10 +40,13 @@ construction.)
 
 from __future__ import annotations
 
+import math
+
 import drjit as dr
 import mitsuba as mi
 import numpy as np
 
+from lenssim.optics import analytic
 from lenssim.optics.aperture import Aperture, load_aperture_mask
 from lenssim.units import MM2_PER_M2, MM_PER_M
 
@@ -50,7 +62,13 @@ _FLOAT_PROPS = (
     "image_distance_m",
     "aperture_radius_m",
     "focus_distance_m",
+    "reference_depth_m",
 )
+#: The camera models (``docs/physics.md``: Lens distortion, Fisheye, Parallel projections).
+MODELS = ("pinhole", "thin_lens", "fisheye", "orthographic", "weak_perspective")
+#: Property names of the Brown–Conrady and fisheye coefficients (``distortion_k1`` …).
+DISTORTION_PROPS = tuple("distortion_" + k for k in analytic.DISTORTION_KEYS)
+FISHEYE_PROPS = ("fisheye_k1", "fisheye_k2", "fisheye_k3", "fisheye_k4")
 
 
 def polygon_fan_m(aperture: Aperture) -> tuple[list[float], list[float]]:
@@ -82,10 +100,14 @@ def _lenssim_camera_class():
                 setattr(self, "_" + name, float(props.get(name, 0.0)))
             self._model = str(props.get("model", "pinhole"))
             self._radiometry = str(props.get("radiometry", "irradiance"))
-            if self._model not in ("pinhole", "thin_lens"):
+            if self._model not in MODELS:
                 raise ValueError(f"lenssim_camera: unknown model {self._model!r}")
             if self._radiometry not in ("irradiance", "radiance"):
                 raise ValueError(f"lenssim_camera: unknown radiometry {self._radiometry!r}")
+            # Distortion and fisheye coefficients as Python floats; () when all are 0.
+            dist = tuple(float(props.get(name, 0.0)) for name in DISTORTION_PROPS)
+            self._distortion = dist if any(dist) else ()
+            self._fisheye = tuple(float(props.get(name, 0.0)) for name in FISHEYE_PROPS)
             # Camera-to-world as Python floats: rotation rows of Rᵀ and the centre C.
             # (Read once with numpy, then kept as Python floats for the hot path.)
             mat = np.asarray(self.m_to_world.matrix, dtype=float).reshape(4, 4).tolist()
@@ -136,6 +158,59 @@ def _lenssim_camera_class():
                 self._irr_k = area * v * v
             else:
                 self._irr_k = ideal_area * v * v if ideal_area > 0.0 else v**4
+            # Time during the exposure: the frame's shutter and the camera's constant motion.
+            self._timed = bool(props.get("timed", False))
+            self._exposure_s = float(props.get("exposure_s", 0.0))
+            self._readout_s = float(props.get("readout_s", 0.0))
+            self._bottom_to_top = bool(props.get("readout_bottom_to_top", False))
+            self._height = float(film.size()[1])
+            omega = [float(props.get(f"camera_omega_{a}_rad_s", 0.0)) for a in "xyz"]
+            self._cam_v = [float(props.get(f"camera_velocity_{a}_m_s", 0.0)) for a in "xyz"]
+            self._cam_rate = math.sqrt(sum(w * w for w in omega))
+            self._cam_axis = [w / self._cam_rate for w in omega] if self._cam_rate > 0.0 else [0.0] * 3
+            if self._timed and not self._exposure_s > 0.0:
+                raise ValueError("lenssim_camera: a timed camera needs exposure_s > 0")
+            self.set_time_slice(0.0, 1e30)
+
+        def set_time_slice(self, start_s: float, end_s: float) -> None:
+            """Trace only the times in [start_s, end_s] (opaque: no recompilation per slice)."""
+            if self._scalar:
+                self._slice = (float(start_s), float(end_s))
+            else:
+                self._slice = (dr.opaque(mi.Float, float(start_s)), dr.opaque(mi.Float, float(end_s)))
+
+        def _ray_time(self, xi, position_sample):
+            """The ray's time (s) in its row's interval cut to the slice, and its weight overlap/T."""
+            if self._readout_s > 0.0:
+                # The pixel row, 0 at the top; t_v = v·readout/H counted from the first row read.
+                h = self._height
+                row = dr.clip(dr.floor(position_sample.y * self._crop[1] + self._off[1]), 0.0, h - 1.0)
+                if self._bottom_to_top:
+                    row = (h - 1.0) - row
+                start = row * (self._readout_s / h)
+            else:
+                start = 0.0
+            a, b = self._slice
+            lo = dr.maximum(start, a)
+            span = dr.maximum(dr.minimum(start + self._exposure_s, b) - lo, 0.0)
+            return dr.fma(xi, span, lo), span * (1.0 / self._exposure_s)
+
+        def _move(self, o, d, t):
+            """Camera motion at time t: Rot(ω t) about the centre C (Rodrigues), then C + v·t."""
+            c, v = self._center, self._cam_v
+            if self._cam_rate > 0.0:
+                k = mi.Vector3f(*self._cam_axis)
+                sin_t, cos_t = dr.sincos(t * self._cam_rate)
+
+                def turn(x):
+                    return x * cos_t + dr.cross(k, x) * sin_t + k * (dr.dot(k, x) * (1.0 - cos_t))
+
+                rel = turn(mi.Vector3f(o.x - c[0], o.y - c[1], o.z - c[2]))
+                d = turn(d)
+                o = mi.Point3f(rel.x + c[0], rel.y + c[1], rel.z + c[2])
+            if any(v):
+                o = mi.Point3f(dr.fma(t, v[0], o.x), dr.fma(t, v[1], o.y), dr.fma(t, v[2], o.z))
+            return o, d
 
         def _camera_ray(self, position_sample, aperture_sample):
             # Film position in pixels (centre of the top-left pixel at (0, 0)).
@@ -143,6 +218,17 @@ def _lenssim_camera_class():
             v = position_sample.y * self._crop[1] + (self._off[1] - 0.5)
             yn = (v - self._cy) * (1.0 / self._fy)
             xn = (u - self._cx - self._skew * yn) * (1.0 / self._fx)
+            if self._model == "fisheye":
+                return self._fisheye_ray(xn, yn)
+            if self._model in ("orthographic", "weak_perspective"):
+                # Parallel rays along the axis from the film point scaled to the reference depth.
+                z0 = self._reference_depth_m
+                one = mi.Float(1.0)
+                return xn * z0, yn * z0, mi.Float(0.0), mi.Float(0.0), one, one
+            if self._distortion:
+                # The film holds the distorted image: (xn, yn) so far are distorted normalised
+                # coordinates; the ray leaves along the undistorted direction.
+                xn, yn = analytic.undistort_brown_conrady(xn, yn, self._distortion)
             a = self._aperture_radius_m
             vd = self._image_distance_m
             if a > 0.0:
@@ -167,6 +253,26 @@ def _lenssim_camera_class():
                 sx, sy = dr.fma(dx, t, px), dr.fma(dy, t, py)
                 weight = dr.select(dr.fma(sx, sx, sy * sy) <= r2_stop, weight, 0.0)
             return px, py, dx, dy, dz, weight
+
+        def _fisheye_ray(self, xd, yd):
+            """Ray through the centre along the field angle θ with θ_d(θ) = |(xd, yd)|."""
+            theta_d = dr.sqrt(dr.fma(xd, xd, yd * yd))
+            theta = analytic.fisheye_undistort_angle(theta_d, self._fisheye)
+            sin_t, cos_t = dr.sincos(theta)
+            s = dr.select(theta_d > 0.0, sin_t / theta_d, 1.0)
+            zero = mi.Float(0.0)
+            # Beyond 90° (a field of view over 180°) the model has no image: no light.
+            valid = (cos_t >= 0.0) & (theta >= 0.0)
+            if self._radiometry == "irradiance":
+                k1, k2, k3, k4 = self._fisheye
+                t2 = theta * theta
+                slope = 1.0 + t2 * (3.0 * k1 + t2 * (5.0 * k2 + t2 * (7.0 * k3 + t2 * 9.0 * k4)))
+                # E/E(0) = cos θ sin θ / (θ_d θ_d'(θ)) (analytic.fisheye_relative_irradiance).
+                weight = dr.select(theta_d > 0.0, cos_t * sin_t / (theta_d * slope), 1.0)
+            else:
+                weight = mi.Float(1.0)
+            weight = dr.select(valid, weight, 0.0)
+            return zero, zero, xd * s, yd * s, cos_t, weight
 
         def _aperture_point(self, sample):
             """A point uniform over the aperture's area (or ∝ the mask's transmission)."""
@@ -212,6 +318,10 @@ def _lenssim_camera_class():
                 r[1][0] * dx + r[1][1] * dy + r[1][2] * dz,
                 r[2][0] * dx + r[2][1] * dy + r[2][2] * dz,
             )
+            if self._timed:
+                time, time_weight = self._ray_time(time, sample2)
+                weight = weight * time_weight
+                o, d = self._move(o, d, time)
             if mi.is_spectral:
                 wavelengths, wav_weight = self.sample_wavelengths(
                     dr.zeros(mi.SurfaceInteraction3f), sample1, active

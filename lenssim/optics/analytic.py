@@ -31,6 +31,21 @@ __all__ = [
     "circle_overlap_area",
     "cos4_falloff",
     "cos4_irradiance",
+    "DISTORTION_KEYS",
+    "FISHEYE_NEWTON_ITERATIONS",
+    "UNDISTORT_ITERATIONS",
+    "UNDISTORT_TOLERANCE_PX",
+    "distort_brown_conrady",
+    "fisheye_distort_angle",
+    "fisheye_distort_slope",
+    "fisheye_relative_irradiance",
+    "fisheye_undistort_angle",
+    "project_brown_conrady",
+    "project_fisheye",
+    "project_orthographic",
+    "project_weak_perspective",
+    "radial_distortion_slope",
+    "undistort_brown_conrady",
     "depth_of_field_m",
     "disc_edge_spread",
     "disc_edge_spread_box",
@@ -1357,3 +1372,358 @@ def reciprocity_ratio(
     e1 = on_axis_irradiance(1.0, _f(focal_length_mm) / (2.0 * _f(f_number_1)), v)
     e2 = on_axis_irradiance(1.0, _f(focal_length_mm) / (2.0 * _f(f_number_2)), v)
     return _out(e1 * _f(exposure_1_s) / (e2 * _f(exposure_2_s)))
+
+
+# --------------------------------------------------------------------------------------------
+# Geometric camera models: lens distortion, fisheye, parallel projections
+# --------------------------------------------------------------------------------------------
+#
+# The distortion maps and their inverse iterations use arithmetic operators only, so that the
+# camera plugin (lenssim/camera/plugin.py) runs these same functions on drjit arrays (with the
+# coefficients as Python floats): one implementation for the renderer, `CameraGeometry.project`
+# and the tests.
+
+#: Fixed-point iterations of `undistort_brown_conrady` (as OpenCV's ``undistortPoints``). With the
+#: coefficient sets of the tests and scenes (|k1| ≤ 0.3 at field corners r ≈ 0.55) the residual
+#: after 20 iterations is below 1e-9 of the normalised radius (1e-6 px at f = 1000 px);
+#: lenssim/scene/checks.py refuses coefficients for which it stays above
+#: `UNDISTORT_TOLERANCE_PX` anywhere in the frame.
+UNDISTORT_ITERATIONS = 20
+#: Newton iterations of `fisheye_undistort_angle` (quadratic convergence from θ = θ_d).
+FISHEYE_NEWTON_ITERATIONS = 8
+#: Largest residual |distort(undistort(x_d)) − x_d|, in pixels, that the scene checks accept.
+UNDISTORT_TOLERANCE_PX = 1e-6
+
+#: OpenCV's order of the distortion coefficients.
+DISTORTION_KEYS = ("k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6")
+
+
+def _coeffs8(coeffs) -> tuple[float, ...]:
+    c = [float(x) for x in coeffs]
+    if len(c) > 8:
+        raise ValueError(
+            f"expected at most 8 distortion coefficients (k1, k2, p1, p2, k3, k4, k5, k6), got {len(c)}"
+        )
+    return tuple(c + [0.0] * (8 - len(c)))
+
+
+def distort_brown_conrady(xn, yn, coeffs):
+    """Brown–Conrady distortion of normalised image coordinates, OpenCV's model.
+
+    Parameters
+    ----------
+    xn, yn : array_like (numpy, Python float or drjit array)
+        Undistorted normalised coordinates X/Z, Y/Z of the camera frame.
+    coeffs : sequence of float
+        ``(k1, k2, p1, p2[, k3[, k4, k5, k6]])`` in OpenCV's order; missing ones are 0.
+
+    Returns
+    -------
+    (xd, yd)
+        Distorted normalised coordinates; pixels are ``K · (xd, yd, 1)``.
+
+    Notes
+    -----
+    With r² = xn² + yn²,
+
+    xd = xn·ρ(r) + 2 p1 xn yn + p2 (r² + 2 xn²),  yd = yn·ρ(r) + p1 (r² + 2 yn²) + 2 p2 xn yn,
+
+    ρ(r) = (1 + k1 r² + k2 r⁴ + k3 r⁶) / (1 + k4 r² + k5 r⁴ + k6 r⁶). k1 < 0 is barrel distortion
+    (points pulled toward the centre), k1 > 0 pincushion. Arithmetic only: it runs on drjit arrays.
+
+    References
+    ----------
+    D. C. Brown, "Decentering distortion of lenses", Photogrammetric Engineering 32 (1966);
+    the rational form as in OpenCV's ``projectPoints`` (documented in docs/physics.md, Lens
+    distortion).
+
+    Examples
+    --------
+    >>> xd, yd = distort_brown_conrady(0.5, 0.0, (-0.2, 0.0, 0.0, 0.0))
+    >>> print(round(xd, 6), yd)
+    0.475 0.0
+    """
+    k1, k2, p1, p2, k3, k4, k5, k6 = _coeffs8(coeffs)
+    r2 = xn * xn + yn * yn
+    num = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+    den = 1.0 + r2 * (k4 + r2 * (k5 + r2 * k6))
+    radial = num / den
+    xy2 = 2.0 * xn * yn
+    xd = xn * radial + p1 * xy2 + p2 * (r2 + 2.0 * xn * xn)
+    yd = yn * radial + p1 * (r2 + 2.0 * yn * yn) + p2 * xy2
+    return xd, yd
+
+
+def undistort_brown_conrady(xd, yd, coeffs, iterations: int = UNDISTORT_ITERATIONS):
+    """Invert `distort_brown_conrady` by OpenCV's fixed-point iteration.
+
+    Parameters
+    ----------
+    xd, yd : array_like (numpy, Python float or drjit array)
+        Distorted normalised coordinates, K⁻¹ (u, v, 1).
+    coeffs : sequence of float
+        As for `distort_brown_conrady`.
+    iterations : int
+        Number of iterations (a fixed count, so that it runs in one drjit kernel).
+
+    Returns
+    -------
+    (xn, yn)
+        Undistorted normalised coordinates: the ray direction (xn, yn, 1) in the camera frame.
+
+    Notes
+    -----
+    Starting from x = x_d, repeat x ← (x_d − Δt(x)) / ρ(r(x)), Δt the tangential terms, as
+    ``cv2.undistortPoints`` does. It converges where the map is a contraction about its
+    fixed point, i.e. inside the radius where r·ρ(r) stops increasing (the fold). Beyond the fold
+    a film point has no preimage; lenssim/scene/checks.py refuses coefficients that fold inside the
+    frame or do not converge to `UNDISTORT_TOLERANCE_PX` there.
+
+    Examples
+    --------
+    >>> c = (-0.2, 0.05, 0.001, -0.002, 0.0)
+    >>> xd, yd = distort_brown_conrady(0.4, -0.3, c)
+    >>> xn, yn = undistort_brown_conrady(xd, yd, c)
+    >>> print(round(xn, 9), round(yn, 9))
+    0.4 -0.3
+    """
+    k1, k2, p1, p2, k3, k4, k5, k6 = _coeffs8(coeffs)
+    x, y = xd, yd
+    for _ in range(int(iterations)):
+        r2 = x * x + y * y
+        inv_radial = (1.0 + r2 * (k4 + r2 * (k5 + r2 * k6))) / (1.0 + r2 * (k1 + r2 * (k2 + r2 * k3)))
+        xy2 = 2.0 * x * y
+        dx = p1 * xy2 + p2 * (r2 + 2.0 * x * x)
+        dy = p1 * (r2 + 2.0 * y * y) + p2 * xy2
+        x, y = (xd - dx) * inv_radial, (yd - dy) * inv_radial
+    return x, y
+
+
+def radial_distortion_slope(r: ArrayLike, coeffs) -> FloatArray:
+    """d(r·ρ(r))/dr of the radial part of `distort_brown_conrady` (the fold is where it is 0).
+
+    Notes
+    -----
+    With N = 1 + k1 r² + k2 r⁴ + k3 r⁶ and D = 1 + k4 r² + k5 r⁴ + k6 r⁶:
+    d(rN/D)/dr = (N + r N')/D − r N D'/D².
+
+    Examples
+    --------
+    >>> print(round(float(radial_distortion_slope(0.5, (-0.2, 0, 0, 0))), 6))  # 1 + 3 k1 r²
+    0.85
+    """
+    k1, k2, _, _, k3, k4, k5, k6 = _coeffs8(coeffs)
+    r = _f(r)
+    r2 = r * r
+    n = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+    d = 1 + r2 * (k4 + r2 * (k5 + r2 * k6))
+    dn = r * (2 * k1 + r2 * (4 * k2 + r2 * 6 * k3))
+    dd = r * (2 * k4 + r2 * (4 * k5 + r2 * 6 * k6))
+    return _out((n + r * dn) / d - r * n * dd / (d * d))
+
+
+def fisheye_distort_angle(theta, k):
+    """OpenCV's fisheye (equidistant) model: θ_d = θ (1 + k1 θ² + k2 θ⁴ + k3 θ⁶ + k4 θ⁸).
+
+    Parameters
+    ----------
+    theta : array_like (numpy, Python float or drjit array)
+        Angle between the ray and the optical axis, radians.
+    k : sequence of 4 float
+        (k1, k2, k3, k4).
+
+    Returns
+    -------
+    theta_d
+        The distorted angle; the image point lies at radius θ_d in normalised units, so
+        (u, v) = (fx·θ_d·cos φ + cx, fy·θ_d·sin φ + cy), φ the azimuth.
+
+    Notes
+    -----
+    k = 0 is the ideal equidistant fisheye, r = f·θ. Arithmetic only: it runs on drjit arrays.
+
+    References
+    ----------
+    J. Kannala and S. S. Brandt, "A generic camera model and calibration method for conventional,
+    wide-angle, and fish-eye lenses", IEEE TPAMI 28 (2006); OpenCV's ``cv::fisheye`` module uses
+    the same polynomial (docs/physics.md, Fisheye).
+
+    Examples
+    --------
+    >>> print(round(fisheye_distort_angle(1.0, (0.1, 0.0, 0.0, 0.0)), 6))
+    1.1
+    """
+    k1, k2, k3, k4 = (float(c) for c in k)
+    t2 = theta * theta
+    return theta * (1.0 + t2 * (k1 + t2 * (k2 + t2 * (k3 + t2 * k4))))
+
+
+def fisheye_distort_slope(theta: ArrayLike, k) -> FloatArray:
+    """dθ_d/dθ = 1 + 3 k1 θ² + 5 k2 θ⁴ + 7 k3 θ⁶ + 9 k4 θ⁸ (the model folds where it is 0).
+
+    Examples
+    --------
+    >>> print(round(float(fisheye_distort_slope(1.0, (0.1, 0.0, 0.0, 0.0))), 6))
+    1.3
+    """
+    k1, k2, k3, k4 = (float(c) for c in k)
+    t2 = _f(theta) ** 2
+    return _out(1.0 + t2 * (3 * k1 + t2 * (5 * k2 + t2 * (7 * k3 + t2 * 9 * k4))))
+
+
+def fisheye_undistort_angle(theta_d, k, iterations: int = FISHEYE_NEWTON_ITERATIONS):
+    """Invert `fisheye_distort_angle` by Newton's method from θ = θ_d (as OpenCV's fisheye
+    ``undistortPoints``).
+
+    Notes
+    -----
+    θ ← θ − (θ(1 + k1θ² + …) − θ_d) / (1 + 3k1θ² + 5k2θ⁴ + 7k3θ⁶ + 9k4θ⁸). Converges
+    quadratically where θ_d(θ) is increasing; lenssim/scene/checks.py refuses coefficients
+    that fold inside the frame. Arithmetic only: it runs on drjit arrays.
+
+    Examples
+    --------
+    >>> k = (0.05, -0.01, 0.002, 0.0)
+    >>> print(round(fisheye_undistort_angle(fisheye_distort_angle(1.2, k), k), 9))
+    1.2
+    """
+    k1, k2, k3, k4 = (float(c) for c in k)
+    theta = theta_d
+    for _ in range(int(iterations)):
+        t2 = theta * theta
+        f = theta * (1.0 + t2 * (k1 + t2 * (k2 + t2 * (k3 + t2 * k4)))) - theta_d
+        df = 1.0 + t2 * (3.0 * k1 + t2 * (5.0 * k2 + t2 * (7.0 * k3 + t2 * 9.0 * k4)))
+        theta = theta - f / df
+    return theta
+
+
+def fisheye_relative_irradiance(theta: ArrayLike, k=(0.0, 0.0, 0.0, 0.0)) -> FloatArray:
+    """Relative irradiance E/E(0) of a fisheye with a small entrance pupil, at field angle θ.
+
+    Notes
+    -----
+    A pupil of area A sees radiance L under cos θ, and the solid angle dω of a film element dA is
+    set by the mapping r = f·θ_d(θ): dA = r dr dφ, dω = sin θ dθ dφ, so
+
+    E/E(0) = cos θ · sin θ / (θ_d(θ) · θ_d'(θ)),
+
+    which is cos⁴θ for r = f tan θ (the pinhole law, `cos4_falloff`) and cos θ·sin θ/θ for the
+    equidistant fisheye (k = 0). Pupil aberration of real fisheye lenses (a pupil that grows
+    off axis) is not modelled.
+
+    References
+    ----------
+    Derived here from the measurement equation (docs/physics.md, Fisheye); compare the
+    cos⁴ derivation in Horn, *Robot Vision* (1986), ch. 10.
+
+    Examples
+    --------
+    >>> print(round(float(fisheye_relative_irradiance(np.pi / 3)), 6))  # cos·sin/θ
+    0.413497
+    """
+    theta = _f(theta)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        td = fisheye_distort_angle(theta, k)
+        out = np.where(theta > 0, np.cos(theta) * np.sin(theta) / (td * fisheye_distort_slope(theta, k)), 1.0)
+    return _out(out)
+
+
+def project_brown_conrady(points_cam: ArrayLike, K: ArrayLike, coeffs=()) -> NDArray[np.float64]:
+    """Perspective projection with Brown–Conrady distortion: u = K · distort(X/Z, Y/Z).
+
+    Parameters
+    ----------
+    points_cam : array_like, N×3
+        Points in the camera frame (metres), Z > 0.
+    K : array_like, 3×3
+        Intrinsics in pixels (skew K[0, 1] applied after the distortion, as OpenCV's
+        ``projectPoints`` applies none).
+    coeffs : sequence of float
+        (k1, k2, p1, p2, k3, k4, k5, k6), OpenCV's order; empty for none.
+
+    Returns
+    -------
+    ndarray, N×2
+        Pixel coordinates (u, v).
+
+    Examples
+    --------
+    >>> K = [[1000.0, 0, 320], [0, 1000.0, 240], [0, 0, 1]]
+    >>> project_brown_conrady([[0.5, 0.0, 1.0]], K, (-0.2,)).round(3).tolist()
+    [[795.0, 240.0]]
+    """
+    p = np.atleast_2d(_f(points_cam))
+    K = _f(K)
+    xn, yn = p[:, 0] / p[:, 2], p[:, 1] / p[:, 2]
+    xd, yd = distort_brown_conrady(xn, yn, coeffs) if len(coeffs) else (xn, yn)
+    return np.column_stack([K[0, 0] * xd + K[0, 1] * yd + K[0, 2], K[1, 1] * yd + K[1, 2]])
+
+
+def project_fisheye(points_cam: ArrayLike, K: ArrayLike, k=(0.0, 0.0, 0.0, 0.0)) -> NDArray[np.float64]:
+    """OpenCV's fisheye projection of camera-frame points (N×3) to pixels (N×2).
+
+    Notes
+    -----
+    θ = atan2(√(X² + Y²), Z) (valid up to 180°; equal to OpenCV's atan(r) for Z > 0),
+    θ_d = `fisheye_distort_angle`, (x', y') = θ_d·(X, Y)/√(X² + Y²),
+    u = fx (x' + α y') + cx, v = fy y' + cy with α = K[0, 1]/fx (``cv2.fisheye.projectPoints``).
+
+    Examples
+    --------
+    >>> K = [[300.0, 0, 320], [0, 300.0, 240], [0, 0, 1]]
+    >>> project_fisheye([[1.0, 0.0, 0.0]], K).round(4).tolist()  # 90°: r = f·π/2
+    [[791.2389, 240.0]]
+    """
+    p = np.atleast_2d(_f(points_cam))
+    K = _f(K)
+    rho = np.hypot(p[:, 0], p[:, 1])
+    theta = np.arctan2(rho, p[:, 2])
+    td = fisheye_distort_angle(theta, k)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        scale = np.where(rho > 0, td / np.where(rho > 0, rho, 1.0), 0.0)
+    xd, yd = p[:, 0] * scale, p[:, 1] * scale
+    return np.column_stack([K[0, 0] * xd + K[0, 1] * yd + K[0, 2], K[1, 1] * yd + K[1, 2]])
+
+
+def project_weak_perspective(
+    points_cam: ArrayLike, K: ArrayLike, reference_depth_m: float
+) -> NDArray[np.float64]:
+    """Weak perspective (scaled orthographic): u = cx + fx·X/Z₀ (+ s·Y/Z₀), v = cy + fy·Y/Z₀.
+
+    Every point is projected as if at the reference depth Z₀: perspective's 1/Z replaced by the
+    constant 1/Z₀, so image size no longer depends on depth and parallel lines stay parallel.
+    Orthographic projection is the case Z₀ = 1 m with fx = fy = W/view_width_m (pixels per metre).
+
+    References
+    ----------
+    R. Hartley and A. Zisserman, *Multiple View Geometry*, 2nd ed., section 6.3 (affine cameras);
+    docs/physics.md, Parallel projections.
+
+    Examples
+    --------
+    >>> K = [[800.0, 0, 319.5], [0, 800.0, 239.5], [0, 0, 1]]
+    >>> project_weak_perspective([[0.1, -0.05, 7.0]], K, 2.0).round(3).tolist()
+    [[359.5, 219.5]]
+    """
+    p = np.atleast_2d(_f(points_cam))
+    K = _f(K)
+    x, y = p[:, 0] / reference_depth_m, p[:, 1] / reference_depth_m
+    return np.column_stack([K[0, 0] * x + K[0, 1] * y + K[0, 2], K[1, 1] * y + K[1, 2]])
+
+
+def project_orthographic(
+    points_cam: ArrayLike, resolution: tuple[int, int], view_width_m: float
+) -> NDArray[np.float64]:
+    """Orthographic projection: u = cx + X·W/view_width_m, v = cy + Y·W/view_width_m.
+
+    cx = (W − 1)/2, cy = (H − 1)/2; square pixels; depth Z plays no part.
+
+    Examples
+    --------
+    >>> project_orthographic([[0.5, 0.25, 3.0]], (101, 51), 2.0).tolist()
+    [[75.25, 37.625]]
+    """
+    p = np.atleast_2d(_f(points_cam))
+    w, h = resolution
+    s = w / view_width_m
+    return np.column_stack([(w - 1) / 2 + p[:, 0] * s, (h - 1) / 2 + p[:, 1] * s])

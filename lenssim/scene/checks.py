@@ -56,10 +56,12 @@ def check_scene(scene: Scene, loc: _Locator, base_dir: Path) -> None:
     """Every check, section by section, in the order a reader meets the keys."""
     check_render(scene, loc)
     check_camera(scene, loc)
+    check_camera_model(scene, loc)
     check_sensor(scene, loc, base_dir)
     check_aperture(scene, loc, base_dir)
     check_pose(scene, loc)
     check_derived_camera(scene, loc, base_dir)
+    check_camera_projection(scene, loc, base_dir)
     check_objects(scene, loc, base_dir)
     check_lights(scene, loc)
     check_spectra(scene, loc)
@@ -98,7 +100,7 @@ def check_camera(scene: Scene, loc: _Locator) -> None:
                 f"got {cam.focus_distance_m} m; expected a focus distance beyond the focal length "
                 f"({cam.focal_length_mm / MM_PER_M:g} m): nearer objects form no real image",
             )
-    else:
+    elif cam.model != "orthographic":  # pinhole, fisheye, weak_perspective (check_camera_model)
         for key in ("f_number", "focus_distance_m"):
             if key in set_keys and getattr(cam, key) is not None:
                 raise loc.error(
@@ -129,6 +131,137 @@ def check_camera(scene: Scene, loc: _Locator) -> None:
                 "non-square pixels (fx != fy) cannot be used with the sensor pipeline or diffraction, "
                 "which assume square pixels; expected fy == fx",
             )
+
+
+#: Models whose rays all pass one ideal point (fisheye) or run parallel: no aperture, no stops.
+IDEAL_MODELS = ("fisheye", "orthographic", "weak_perspective")
+
+
+def check_camera_model(scene: Scene, loc: _Locator) -> None:
+    """The keys of the geometric models (distortion, fisheye, orthographic, weak perspective),
+    and that the distortion can be inverted over the whole frame."""
+    cam = scene.camera
+    set_keys = cam.model_fields_set
+    owner = {"fisheye": "fisheye", "view_width_m": "orthographic", "reference_depth_m": "weak_perspective"}
+    for key, model in owner.items():
+        if key in set_keys and getattr(cam, key) is not None and cam.model != model:
+            raise loc.error(
+                ("camera", key), f"applies to model {model} only; remove it or set model: {model}"
+            )
+        if cam.model == model and key != "fisheye" and getattr(cam, key) is None:
+            raise loc.error(("camera", key), f"required key is missing for model {model}")
+    if cam.distortion is not None and cam.model not in ("pinhole", "thin_lens"):
+        raise loc.error(
+            ("camera", "distortion"),
+            f"applies to models pinhole and thin_lens only, not {cam.model}"
+            + (
+                "; expected the fisheye's own coefficients under camera.fisheye"
+                if cam.model == "fisheye"
+                else ""
+            ),
+        )
+    if cam.model == "fisheye" and cam.intrinsics is None:
+        raise loc.error(
+            ("camera", "focal_length_mm" if cam.focal_length_mm is not None else "intrinsics"),
+            "model fisheye takes its projection from intrinsics; expected intrinsics: {fx, fy, cx, cy}",
+        )
+    if cam.model == "orthographic":
+        for key in ("focal_length_mm", "intrinsics", "f_number", "focus_distance_m"):
+            if key in set_keys and getattr(cam, key) is not None:
+                raise loc.error(
+                    ("camera", key), "does not apply to model orthographic; expected view_width_m only"
+                )
+    if cam.model in IDEAL_MODELS:
+        for key, given in (
+            ("aperture_diameter_mm", cam.aperture_diameter_mm != 0),
+            ("aperture", "aperture" in set_keys),
+            ("vignetting", bool(cam.vignetting)),
+            ("diffraction", cam.diffraction != "none"),
+        ):
+            if given:
+                raise loc.error(
+                    ("camera", key),
+                    f"model {cam.model} is an ideal projection (no aperture, stops or diffraction); "
+                    "expected it removed, or model pinhole / thin_lens",
+                )
+    if (cam.model in IDEAL_MODELS or cam.distortion is not None) and scene.pipeline is not None:
+        if scene.pipeline.flat_field != "none":
+            raise loc.error(
+                ("pipeline", "flat_field"),
+                "the analytic flat field models the undistorted pinhole and thin lens only; expected none",
+            )
+
+
+def check_camera_projection(scene: Scene, loc: _Locator, base_dir: Path) -> None:
+    """Lens distortion and the fisheye polynomial must be invertible over the whole frame (after
+    :func:`check_derived_camera`: K is known to be finite)."""
+    from lenssim.camera.geometry import geometry_from_scene
+
+    cam = scene.camera
+    if not (cam.model == "fisheye" and cam.fisheye is not None) and not (
+        cam.distortion is not None and any(cam.distortion.coefficients())
+    ):
+        return
+    K = geometry_from_scene(cam, lambda p: resolve_path(base_dir, p)).K
+    w, h = cam.sensor.resolution
+    us, vs = np.linspace(-0.5, w - 0.5, 48), np.linspace(-0.5, h - 0.5, 48)
+    u, v = (a.ravel() for a in np.meshgrid(us, vs))  # the frame to its outer pixel edges
+    yd = (v - K[1, 2]) / K[1, 1]
+    xd = (u - K[0, 2] - K[0, 1] * yd) / K[0, 0]
+    if cam.model == "fisheye":
+        _check_fisheye_monotonic(cam.fisheye.coefficients(), float(np.max(np.hypot(xd, yd))), loc)
+    else:
+        _check_distortion_invertible(cam.distortion.coefficients(), xd, yd, K, loc)
+
+
+def _check_distortion_invertible(coeffs, xd, yd, K, loc: _Locator) -> None:
+    """The inverse iteration must converge everywhere in the frame, on the unfolded branch."""
+    from lenssim.optics import analytic
+
+    try:
+        with np.errstate(all="ignore"):
+            xn, yn = analytic.undistort_brown_conrady(xd, yd, coeffs)
+            xr, yr = analytic.distort_brown_conrady(xn, yn, coeffs)
+            residual = float(np.max(np.hypot((xr - xd) * K[0, 0], (yr - yd) * K[1, 1])))
+            r_max = float(np.max(np.hypot(xn, yn)))
+            slope = analytic.radial_distortion_slope(np.linspace(0.0, r_max, 512), coeffs)
+            folded = not (math.isfinite(r_max) and np.all(slope > 0))
+    except (ValueError, ArithmeticError):
+        residual, folded = math.inf, True
+    if folded or not residual <= analytic.UNDISTORT_TOLERANCE_PX:
+        why = (
+            "the radial map r·ρ(r) folds over (stops increasing) inside the frame"
+            if folded
+            else f"the inverse iteration leaves {residual:.3g} px after {analytic.UNDISTORT_ITERATIONS} steps"
+        )
+        raise loc.error(
+            ("camera", "distortion"),
+            f"{why}, so some film points have no ray; expected coefficients whose distortion is "
+            f"monotonic and invertible to {analytic.UNDISTORT_TOLERANCE_PX:g} px over the frame "
+            "(smaller |k|, or a narrower field of view)",
+        )
+
+
+def _check_fisheye_monotonic(k, theta_d_max: float, loc: _Locator) -> None:
+    """θ_d(θ) must increase up to the frame's largest field angle (or 90°, the model's limit)."""
+    from lenssim.optics import analytic
+
+    with np.errstate(all="ignore"):
+        theta = np.linspace(0.0, math.pi / 2, 2048)
+        td = analytic.fisheye_distort_angle(theta, k)
+        slope = analytic.fisheye_distort_slope(theta, k)
+        # The angles the frame needs: up to the first θ where θ_d reaches the frame's corner.
+        beyond = np.nonzero(td >= theta_d_max)[0]
+        needed = theta[: beyond[0] + 1] if beyond.size else theta
+        ok = bool(np.all(np.isfinite(td)) and np.all(slope[: needed.size] > 0))
+        if ok and not beyond.size:
+            ok = bool(np.all(np.diff(td) > 0))  # the image circle θ_d(90°) lies inside the frame
+    if not ok:
+        raise loc.error(
+            ("camera", "fisheye"),
+            "θ_d(θ) = θ(1 + k1θ² + k2θ⁴ + k3θ⁶ + k4θ⁸) folds over (stops increasing) inside the frame; "
+            "expected coefficients with an increasing θ_d up to the frame's field angle (at most 90°)",
+        )
 
 
 # --- sensor -----------------------------------------------------------------------------------
@@ -339,7 +472,7 @@ def check_derived_camera(scene: Scene, loc: _Locator, base_dir: Path) -> None:
             ),
             (focal_key, "cx (px)", K[0, 2], False),
             (focal_key, "cy (px)", K[1, 2], False),
-            (focal_key, "the image distance (m)", v_m, True),
+            (focal_key, "the image distance (m)", v_m, cam.model != "orthographic"),
             (aperture_key, "the aperture radius (m)", a_m, False),
         ]
         if geom.focus_distance_m is not None:
@@ -375,7 +508,7 @@ def check_derived_camera(scene: Scene, loc: _Locator, base_dir: Path) -> None:
                 f"32-bit float (magnitude {FLOAT32_TINY:.3g} to {FLOAT32_MAX:.3g}); expected a value "
                 "of physically sensible size",
             )
-    if cam.radiometry == "irradiance":
+    if cam.radiometry == "irradiance" and cam.model in ("pinhole", "thin_lens"):
         _check_irradiance_weight(geom, v_m, a_m, (focal_key, aperture_key), loc)
 
 

@@ -203,6 +203,39 @@ class Intrinsics(_Model):
     skew: Finite = 0.0
 
 
+class Distortion(_Model):
+    """OpenCV's Brown–Conrady lens distortion on normalised coordinates (``cv2.projectPoints``).
+
+    Radial k1, k2, k3 (k1 < 0 barrel, k1 > 0 pincushion), tangential p1, p2, and the rational
+    denominator k4, k5, k6; all default to 0. See ``docs/physics.md`` (Lens distortion)."""
+
+    k1: Finite = 0.0
+    k2: Finite = 0.0
+    p1: Finite = 0.0
+    p2: Finite = 0.0
+    k3: Finite = 0.0
+    k4: Finite = 0.0
+    k5: Finite = 0.0
+    k6: Finite = 0.0
+
+    def coefficients(self) -> tuple[float, ...]:
+        """(k1, k2, p1, p2, k3, k4, k5, k6), OpenCV's order."""
+        return (self.k1, self.k2, self.p1, self.p2, self.k3, self.k4, self.k5, self.k6)
+
+
+class FisheyeCoefficients(_Model):
+    """OpenCV's fisheye model θ_d = θ (1 + k1 θ² + k2 θ⁴ + k3 θ⁶ + k4 θ⁸); all default to 0
+    (the ideal equidistant fisheye r = f·θ)."""
+
+    k1: Finite = 0.0
+    k2: Finite = 0.0
+    k3: Finite = 0.0
+    k4: Finite = 0.0
+
+    def coefficients(self) -> tuple[float, float, float, float]:
+        return (self.k1, self.k2, self.k3, self.k4)
+
+
 class Pose(_Model):
     """Either look-at form (position, look_at, up; the defaults) or extrinsics (R, t)."""
 
@@ -277,7 +310,7 @@ class ObjectMotion(_Model):
 
 
 class Camera(_Model):
-    model: Literal["pinhole", "thin_lens"]
+    model: Literal["pinhole", "thin_lens", "fisheye", "orthographic", "weak_perspective"]
     exposure_s: Annotated[PositiveFloat, Field(le=MAX_EXPOSURE_S)] | Literal["auto"] = 0.01
     """Exposure time (used by the sensor pipeline), or ``auto``: chosen by the pipeline."""
     sensor: Sensor = Sensor()
@@ -291,6 +324,9 @@ class Camera(_Model):
     aperture: Aperture = Aperture()
     vignetting: list[Stop] = []
     """One stop or a list; a ray leaving the lens toward the scene that misses any carries nothing."""
+    match_scene_sensor: bool = False
+    """Take model, pose, field of view and resolution (and a thinlens's aperture and focus) from
+    the first sensor of ``mitsuba_scene``; keys given here override them."""
     diffraction: Literal["none", "fraunhofer", "fresnel"] = "none"
     """fraunhofer (or true): convolve the irradiance image with the aperture's far-field PSF per
     colour channel; fresnel: a pinhole's exact near-field PSF (shadow + diffraction) for far
@@ -300,6 +336,14 @@ class Camera(_Model):
     shutter: Shutter = Shutter()
     """global: every row integrates over [0, exposure_s]; rolling: row v over
     [t_v, t_v + exposure_s], t_v = v · readout_s / H (v counted from the first row read)."""
+    distortion: Distortion | None = None
+    """Brown–Conrady distortion (pinhole and thin_lens): the camera renders the distorted image."""
+    fisheye: FisheyeCoefficients | None = None
+    """Model fisheye only: the angle polynomial's k1..k4 (default: all 0, equidistant)."""
+    view_width_m: PositiveFloat | None = None
+    """Model orthographic only: width of the viewed region in metres (square pixels)."""
+    reference_depth_m: PositiveFloat | None = None
+    """Model weak_perspective only: the depth Z₀ at which every point is projected."""
 
     @field_validator("exposure_s", mode="before")
     @classmethod
@@ -355,6 +399,17 @@ class _Object(_Model):
     name: str | None = None
     motion: ObjectMotion | None = None
     """Constant motion during the frame (rendered in ``render.time_slices``)."""
+    bsdf: dict[str, Any] | None = None
+    """A Mitsuba BSDF plugin instead of the diffuse ``reflectance``: ``{type: conductor,
+    material: Al}``; numbers, [r, g, b] lists, strings, booleans and nested ``{type: ...}``
+    plugins, checked against the plugin's parameters (:mod:`lenssim.scene.mitsuba_xml`)."""
+
+    @field_validator("bsdf")
+    @classmethod
+    def _bsdf_type(cls, v):
+        if v is not None and not isinstance(v.get("type"), str):
+            raise ValueError("expected a Mitsuba BSDF as a mapping with a `type`, e.g. {type: conductor}")
+        return v
 
     @field_validator("emission")
     @classmethod
@@ -521,9 +576,23 @@ class Pipeline(_Model):
         return v
 
 
+class MitsubaScene(_Model):
+    """An existing Mitsuba 3 XML scene to start from (``docs/scene-format.md``, Mitsuba scenes)."""
+
+    file: str
+    """The XML file, relative to the scene file."""
+    unit_m: PositiveFloat = 1.0
+    """Metres per scene unit of the XML (0.001: the XML is in millimetres)."""
+    parameters: dict[str, str | int | float] = {}
+    """Values for the XML's ``<default name=...>`` parameters (``$spp``, ``$res``, ...)."""
+
+
 class Scene(_Model):
     name: str | None = None
     """Output folder name; default: the scene file's stem."""
+    mitsuba_scene: MitsubaScene | None = None
+    """Base scene: its shapes, emitters, media and (unless ``render.integrator`` is given)
+    integrator are kept, ``objects`` and ``lights`` are added, its sensor is replaced."""
     render: RenderSettings = RenderSettings()
     camera: Camera
     objects: list[SceneObject] = []

@@ -6,6 +6,7 @@ import numpy as np
 
 from lenssim.camera.geometry import CameraGeometry
 from lenssim.camera.plugin import PLUGIN_NAME
+from lenssim.optics.analytic import DISTORTION_KEYS
 from lenssim.scene.loader import LoadedScene
 from lenssim.units import MM2_PER_M2, MM_PER_M
 
@@ -217,6 +218,9 @@ def sensor_dict(geom: CameraGeometry, loaded: LoadedScene, spp: int, film_curves
         "aperture_radius_m": 0.0 if fresnel else geom.aperture_radius_mm / MM_PER_M,
         "irradiance_area_m2": geom.aperture_area_mm2 / MM2_PER_M2 if fresnel else 0.0,
         "focus_distance_m": float(geom.focus_distance_m or 0.0),
+        "reference_depth_m": float(geom.reference_depth_m or 0.0),
+        **{f"distortion_{k}": float(c) for k, c in zip(DISTORTION_KEYS, geom.distortion, strict=False)},
+        **{f"fisheye_k{i + 1}": float(c) for i, c in enumerate(geom.fisheye or ())},
         "to_world": mi.ScalarTransform4f(camera_to_world(geom).tolist()),
         "blades": int(geom.blades),
         "blade_rotation_deg": float(geom.blade_rotation_deg),
