@@ -56,7 +56,9 @@ def demosaic(raw2d: ArrayLike, pattern: str, method: str = "menon2007") -> NDArr
     Parameters
     ----------
     raw2d : array_like, shape (H, W)
-        The mosaic, black level already subtracted (any linear unit: DN, electrons). For
+        The mosaic, black level already subtracted (any linear unit: DN, electrons); in the
+        chain also white-balanced, site by site, so that the channels are on one scale, which
+        Malvar 2004 and Menon 2007 assume (docs/pipeline.md). For
         ``pattern="none"`` an H×W×3 image, returned unchanged.
     pattern : str
         One of :data:`lenssim.pipeline.cfa.PATTERNS`, or ``"none"``.
