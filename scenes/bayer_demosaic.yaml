@@ -1,6 +1,7 @@
 # Bayer mosaic and demosaicing: a photograph on a card that fills the frame of a 50 mm f/8 lens at
 # one texel per pixel, through the whole sensor chain (RGGB mosaic, EMVA 1288 noise, 12-bit ADC,
-# white balance on the mosaic, Menon 2007, sRGB; the order in docs/pipeline.md). raw.png shows the mosaic in its filter colours (zoom in).
+# white balance on the mosaic, Menon 2007, sRGB; the order in docs/pipeline.md). raw.png shows
+# the mosaic in its filter colours (zoom in).
 # Compare `--set pipeline.demosaic=bilinear` (softer, colour fringes on the mission patch's
 # lettering) and `malvar2004`; tests/physics/test_demosaic_render.py scores the three (CPSNR).
 #
