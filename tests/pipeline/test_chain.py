@@ -315,3 +315,28 @@ def test_gray_world_gains_come_from_the_mosaic_site_means():
     masks = cfa_masks(linear.shape, "RGGB")
     means = np.array([linear[masks[..., c]].mean() for c in range(3)])
     np.testing.assert_allclose(out.info["white_balance"]["gains"], means[1] / means, rtol=1e-12)
+
+
+def test_with_a_flat_field_the_highlight_clip_is_divided_by_it_too(monkeypatch):
+    """A saturated frame divided by the flat field f reads S/f; the clip after the gains is
+    S·min(g)/f, so every site the demosaicer receives is S·min(g)/f exactly (neutral at each
+    pixel's own level), not the on-axis S·min(g), which would flatten the corrected highlight."""
+    from lenssim.pipeline import demosaic as demosaic_mod
+    from lenssim.pipeline.flatfield import relative_illumination
+
+    seen = []
+    real = demosaic_mod.demosaic
+    monkeypatch.setattr(demosaic_mod, "demosaic", lambda raw2d, *a: seen.append(raw2d) or real(raw2d, *a))
+    # A 24 mm wide sensor behind the 50 mm lens: ±13.5° of field, relative illumination 0.82 in
+    # the corners.
+    data = scene(white_balance="illuminant", noise=False, exposure_s=1.0, width_mm=24.0)
+    data["pipeline"]["flat_field"] = "analytic"
+    loaded = scene_from_data(data)
+    out, _ = run(flat(100.0), loaded)
+    params = chain.sensor_noise(loaded.scene.camera.sensor)
+    s_dn = params.max_dn - params.black_level_dn
+    gains = np.asarray(out.info["white_balance"]["gains"])
+    f = relative_illumination(loaded.geometry())
+    print(f"\nflat field {f.min():.4f}–{f.max():.4f}; clip {out.info['white_balance']['highlight_clip']}")
+    assert f.min() < 0.95  # the correction is not trivially 1
+    np.testing.assert_allclose(seen[0], s_dn * gains.min() / f, rtol=1e-12)
