@@ -227,3 +227,133 @@ def image_path_px(
     steps = np.linalg.norm(np.diff(uv, axis=0), axis=-1)
     steps = np.where(np.isfinite(steps), steps, 0.0)
     return float(steps.sum(axis=0).max()) if steps.size else 0.0
+
+
+@dataclass(frozen=True)
+class TimePlan:
+    """How a scene's frame is rendered in time: its shutter, the camera's and objects' motion."""
+
+    shutter: Shutter
+    readout_s: float
+    """As given (a global shutter records it; only a rolling one reads rows at different times)."""
+    camera: Motion
+    objects: dict[int, Motion]
+    """Index into ``scene.objects`` → its motion (moving objects only)."""
+    time_slices: int
+    path_px: float
+    """Longest image path of a moving object over the frame (sets the default slice count)."""
+    slices_rule: str
+
+    @property
+    def timed(self) -> bool:
+        """Whether any ray's time matters (camera or object motion)."""
+        return not self.camera.is_static or bool(self.objects)
+
+    def record(self) -> dict:
+        """The plan as plain data for ``meta.json``."""
+        return {
+            "exposure_interval_s": [0.0, self.shutter.exposure_s],
+            "frame_interval_s": [0.0, self.shutter.frame_end_s],
+            "shutter": {
+                "type": "rolling" if self.shutter.readout_s > 0 else "global",
+                "readout_s": self.readout_s,
+                "direction": "bottom_to_top" if self.shutter.bottom_to_top else "top_to_bottom",
+                "row_interval": "[t_v, t_v + exposure_s], t_v = v · readout_s / H"
+                if self.shutter.readout_s > 0
+                else "[0, exposure_s] for every row",
+            },
+            "camera_motion": None
+            if self.camera.is_static
+            else {
+                "velocity_m_s": [float(x) for x in self.camera.velocity_m_s],
+                "angular_velocity_deg_s": [float(np.degrees(x)) for x in self.camera.angular_velocity_rad_s],
+            },
+            "object_motion": {
+                str(i): {
+                    "velocity_m_s": [float(x) for x in m.velocity_m_s],
+                    "angular_velocity_deg_s": [float(np.degrees(x)) for x in m.angular_velocity_rad_s],
+                    "center": [float(x) for x in m.center_m],
+                }
+                for i, m in self.objects.items()
+            },
+            "time_slices": self.time_slices,
+            "time_slices_rule": self.slices_rule,
+            "max_object_path_px": self.path_px,
+        }
+
+
+def object_center(obj) -> list[float]:
+    """An object's own centre (a mesh's ``transform.translate``), the default centre of rotation."""
+    return list(obj.transform.translate) if obj.type == "mesh" else list(obj.center)
+
+
+def plan_time(scene, geom, bounding_points=None) -> TimePlan:
+    """The :class:`TimePlan` of a validated scene.
+
+    Parameters
+    ----------
+    scene : lenssim.scene.schema.Scene
+    geom : lenssim.camera.geometry.CameraGeometry
+        Its camera (``R``, ``center_m``, ``project``, ``resolution``).
+    bounding_points : dict, optional
+        Object index → (k, 3) world points bounding it at t = 0 (the renderer passes the corners
+        of Mitsuba's bounding boxes). Without them the path is measured on the object's centre.
+    """
+    cam = scene.camera
+    exposure = float(cam.exposure_s) if cam.exposure_s != "auto" else 0.0
+    sh = cam.shutter
+    rolling = sh.type == "rolling"
+    shutter = Shutter(
+        exposure_s=exposure,
+        height_px=int(geom.resolution[1]),
+        readout_s=float(sh.readout_s) if rolling else 0.0,
+        bottom_to_top=sh.direction == "bottom_to_top",
+    )
+    camera = Motion(center_m=np.asarray(geom.center_m, dtype=float))
+    if cam.motion is not None:
+        m = cam.motion
+        if m.to is not None:
+            from lenssim.camera.geometry import look_at_rotation
+
+            r1 = look_at_rotation(m.to.position, m.to.look_at, m.to.up)
+            camera = camera_motion_from_poses(
+                geom.R.T, geom.center_m, np.asarray(r1).T, m.to.position, shutter.frame_end_s
+            )
+        else:
+            camera = Motion(
+                velocity_m_s=np.asarray(m.velocity_m_s or [0.0] * 3, dtype=float),
+                angular_velocity_rad_s=np.radians(np.asarray(m.angular_velocity_deg_s or [0.0] * 3)),
+                center_m=np.asarray(geom.center_m, dtype=float),
+            )
+    objects = {}
+    for i, obj in enumerate(scene.objects):
+        if obj.motion is None:
+            continue
+        mo = Motion(
+            velocity_m_s=np.asarray(obj.motion.velocity_m_s, dtype=float),
+            angular_velocity_rad_s=np.radians(np.asarray(obj.motion.angular_velocity_deg_s, dtype=float)),
+            center_m=np.asarray(obj.motion.center or object_center(obj), dtype=float),
+        )
+        if not mo.is_static:
+            objects[i] = mo
+    path = 0.0
+    for i, mo in objects.items():
+        pts = (bounding_points or {}).get(i)
+        if pts is None:
+            pts = np.asarray([object_center(scene.objects[i])], dtype=float)
+        path = max(path, image_path_px(geom.project, np.asarray(pts, dtype=float), mo, shutter.frame_end_s))
+    given = scene.render.time_slices
+    if not objects:
+        n, rule = (
+            (1 if given == "auto" else int(given)),
+            "no moving objects: 1" if given == "auto" else "given",
+        )
+    elif given == "auto":
+        n = default_time_slices(path)
+        rule = (
+            f"auto: ceil(path / {MAX_SLICE_STEP_PX} px) with path = {path:.3g} px, "
+            f"at most {MAX_DEFAULT_TIME_SLICES}"
+        )
+    else:
+        n, rule = int(given), "given"
+    return TimePlan(shutter, float(sh.readout_s or 0.0), camera, objects, n, path, rule)

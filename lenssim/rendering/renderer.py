@@ -4,6 +4,17 @@ A drjit array holds fewer than 2³² entries and Mitsuba renders one wavefront o
 so the samples are split into passes of at most ``render.max_samples_per_pass`` samples each; the
 passes are averaged with weights equal to their spp (exact for a box filter, whose per-pass pixel
 value is the mean of that pass's samples). Memory therefore stays bounded whatever the spp.
+
+Time (``lenssim/camera/motion.py``). Camera motion needs nothing here: the plugin moves each ray
+with its own time. Moving objects are rendered in ``n`` time slices of the frame [0, t_end]: the
+scene is loaded once; before slice k the moving shapes are set to their pose at the slice's middle
+through ``mi.traverse`` (a sphere's, rectangle's or disk's ``to_world``; a mesh's or cube's vertex
+positions and normals) and the plugin is told the slice's bounds, so its rays take their times
+inside the slice with the weight overlap/T. Each slice renders every pass at the scene's spp and
+the slices' images are summed: their weights add up to one for every row, so the sum is the full
+time integral. A rolling shutter's row v contributes only in the slices that overlap
+[t_v, t_v + T]. The slice bounds are opaque drjit scalars and the shapes' parameters are data, so
+the slices reuse the compiled kernels (``benchmarks/bench_motion.py`` counts them).
 """
 
 from __future__ import annotations
@@ -20,7 +31,7 @@ configure_libllvm()  # before drjit is imported anywhere below
 import drjit as dr  # noqa: E402
 import mitsuba as mi  # noqa: E402
 
-from lenssim.camera import plugin  # noqa: E402
+from lenssim.camera import motion, plugin  # noqa: E402
 from lenssim.camera.geometry import CameraGeometry  # noqa: E402
 from lenssim.scene import to_mitsuba  # noqa: E402
 from lenssim.scene.loader import LoadedScene  # noqa: E402
@@ -43,6 +54,8 @@ class RenderResult:
     sensor: object | None = None
     """The sensor chain's :class:`lenssim.pipeline.chain.SensorResult` (scenes with a pipeline)."""
     pipeline_seconds: float = 0.0
+    time: motion.TimePlan | None = None
+    """The frame's shutter, motion and time slices (None for the cross-check sensors)."""
 
 
 def set_variant(name: str) -> None:
@@ -75,17 +88,84 @@ def pass_seed(seed: int, index: int) -> int:
     return (seed * 2654435761 + index * 40503 + 0x9E3779B9) % 2**32
 
 
-def render_dict(scene_dict: dict, passes: list[int], seed: int) -> np.ndarray:
-    """Render a Mitsuba scene dictionary pass by pass; returns the spp-weighted mean image."""
+def render_dict(scene_dict: dict, passes: list[int], seed: int, slices=None) -> np.ndarray:
+    """Render a Mitsuba scene dictionary pass by pass; returns the spp-weighted mean image.
+
+    ``slices`` (a :class:`TimeSlices`) renders the passes once per time slice and sums the slices.
+    """
     scene = mi.load_dict(scene_dict)
+    n_slices = 1 if slices is None else slices.count
     acc = None
-    for i, spp_i in enumerate(passes):
-        img = mi.render(scene, spp=int(spp_i), seed=pass_seed(seed, i))
-        arr = np.array(img, dtype=np.float64)
-        acc = arr * spp_i if acc is None else acc + arr * spp_i
-        del img
-        dr.flush_malloc_cache()
+    for k in range(n_slices):
+        if slices is not None:
+            slices.enter(scene, k)
+        for i, spp_i in enumerate(passes):
+            img = mi.render(scene, spp=int(spp_i), seed=pass_seed(seed, k * len(passes) + i))
+            arr = np.array(img, dtype=np.float64)
+            acc = arr * spp_i if acc is None else acc + arr * spp_i
+            del img
+            dr.flush_malloc_cache()
     return (acc / sum(passes)).astype(np.float32)
+
+
+class TimeSlices:
+    """Moves a loaded Mitsuba scene's moving shapes to each slice and tells the camera its bounds."""
+
+    def __init__(self, plan: motion.TimePlan, loaded: LoadedScene):
+        self.plan = plan
+        self.bounds = motion.slice_bounds(plan.shutter.frame_end_s, plan.time_slices)
+        self.count = len(self.bounds)
+        self._keys = {i: to_mitsuba.object_key(i, loaded.scene.objects[i]) for i in plan.objects}
+        self._params = None
+        self._start: dict = {}
+
+    def _prepare(self, scene) -> None:
+        params = mi.traverse(scene)
+        for i, key in self._keys.items():
+            if f"{key}.vertex_positions" in params:
+                pos = np.array(params[f"{key}.vertex_positions"], dtype=np.float64).reshape(-1, 3)
+                nrm_key = f"{key}.vertex_normals"
+                nrm = None
+                if nrm_key in params and dr.width(params[nrm_key]) > 0:
+                    nrm = np.array(params[nrm_key], dtype=np.float64).reshape(-1, 3)
+                self._start[i] = ("mesh", pos, nrm)
+            else:
+                m = np.array(params[f"{key}.to_world"].matrix, dtype=np.float64).reshape(4, 4)
+                self._start[i] = ("to_world", m, None)
+        self._params = params
+
+    def enter(self, scene, k: int) -> None:
+        """Put slice k in place: shapes at the slice's middle time, the camera's bounds."""
+        if self._params is None:
+            self._prepare(scene)
+        a, b = self.bounds[k]
+        t_mid = 0.5 * (a + b)
+        params = self._params
+        for i, key in self._keys.items():
+            m = self.plan.objects[i].world_from_start(t_mid)
+            kind, start, nrm = self._start[i]
+            if kind == "mesh":
+                params[f"{key}.vertex_positions"] = mi.Float((start @ m[:3, :3].T + m[:3, 3]).ravel())
+                if nrm is not None:
+                    params[f"{key}.vertex_normals"] = mi.Float((nrm @ m[:3, :3].T).ravel())
+            else:
+                params[f"{key}.to_world"] = mi.Transform4f((m @ start).tolist())
+        params.update()
+        scene.sensors()[0].set_time_slice(a, b)
+
+
+def bounding_points(scene_dict: dict, loaded: LoadedScene, indices) -> dict:
+    """Corners of the Mitsuba bounding boxes of ``scene.objects[i]`` at t = 0, for each index."""
+    if not indices:
+        return {}
+    world = {k: v for k, v in scene_dict.items() if k.startswith("object_")}
+    shapes = {s.id(): s for s in mi.load_dict({"type": "scene", **world}).shapes()}
+    out = {}
+    for i in indices:
+        box = shapes[to_mitsuba.object_key(i, loaded.scene.objects[i])].bbox()
+        lo, hi = np.array(box.min, dtype=float), np.array(box.max, dtype=float)
+        out[i] = np.array([[(lo, hi)[b >> j & 1][j] for j in range(3)] for b in range(8)])
+    return out
 
 
 def apply_camera_diffraction(image: np.ndarray, geom: CameraGeometry, mode: str = "fraunhofer") -> np.ndarray:
@@ -151,8 +231,15 @@ def render(loaded: LoadedScene, variant: str | None = None, sensor: dict | None 
 
         film_curves = film_channel_curves(cam.sensor.sensitivities, cam.sensor.quantum_efficiency)
     d = to_mitsuba.scene_dict(geom, loaded, passes[0], sensor=sensor, film_curves=film_curves)
+    plan = slices = None
+    if sensor is None:
+        plan = motion.plan_time(loaded.scene, geom)
+        if plan.objects:
+            plan = motion.plan_time(loaded.scene, geom, bounding_points(d, loaded, list(plan.objects)))
+        if plan.objects:
+            slices = TimeSlices(plan, loaded)
     t0 = time.perf_counter()
-    image = render_dict(d, passes, settings.seed)
+    image = render_dict(d, passes, settings.seed, slices)
     if cam.diffraction != "none" and sensor is None:
         image = apply_camera_diffraction(image, geom, cam.diffraction)
     seconds = time.perf_counter() - t0
@@ -174,4 +261,5 @@ def render(loaded: LoadedScene, variant: str | None = None, sensor: dict | None 
         spectral_film=film_curves is not None,
         sensor=sensor_result,
         pipeline_seconds=pipeline_seconds,
+        time=plan,
     )

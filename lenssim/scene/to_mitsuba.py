@@ -238,7 +238,36 @@ def sensor_dict(geom: CameraGeometry, loaded: LoadedScene, spp: int, film_curves
         if film_curves is None
         else spectral_film_dict(w, h, film_curves, settings.filter),
         "sampler": {"type": settings.sampler, "sample_count": int(spp), "seed": int(settings.seed)},
+        **time_props(geom, loaded),
     }
+
+
+def time_props(geom: CameraGeometry, loaded: LoadedScene) -> dict:
+    """The plugin's time properties (none for a scene where nothing moves).
+
+    Mitsuba draws a ray's time uniformly in [shutter_open, shutter_close] = [0, 1]; the plugin maps
+    it into the ray's row interval and the current slice (``lenssim/camera/motion.py``)."""
+    from lenssim.camera.motion import plan_time
+
+    plan = plan_time(loaded.scene, geom)
+    if not plan.timed:
+        return {}
+    cam = plan.camera
+    return {
+        "timed": True,
+        "shutter_open": 0.0,
+        "shutter_close": 1.0,
+        "exposure_s": float(plan.shutter.exposure_s),
+        "readout_s": float(plan.shutter.readout_s),
+        "readout_bottom_to_top": bool(plan.shutter.bottom_to_top),
+        **{f"camera_omega_{a}_rad_s": float(cam.angular_velocity_rad_s[i]) for i, a in enumerate("xyz")},
+        **{f"camera_velocity_{a}_m_s": float(cam.velocity_m_s[i]) for i, a in enumerate("xyz")},
+    }
+
+
+def object_key(index: int, obj) -> str:
+    """The key of ``scene.objects[index]`` in the Mitsuba scene (and in ``mi.traverse``)."""
+    return f"object_{index:03d}_{obj.type}"
 
 
 def film_dict(width: int, height: int, rfilter: str = "box") -> dict:
@@ -264,7 +293,7 @@ def world_dict(loaded: LoadedScene) -> dict:
     """Shapes and lights of the scene, keyed for ``mi.load_dict`` (no sensor, no integrator)."""
     out: dict = {}
     for i, obj in enumerate(loaded.scene.objects):
-        out[f"object_{i:03d}_{obj.type}"] = _shape(obj, loaded)
+        out[object_key(i, obj)] = _shape(obj, loaded)
     for i, light in enumerate(loaded.scene.lights):
         out[f"light_{i:03d}_{light.type}"] = _light(light)
     return out
