@@ -1,4 +1,4 @@
-"""``lenssim render scene.yaml`` and ``lenssim info scene.yaml``: argument parsing and printing only."""
+"""``lenssim render``, ``lenssim info`` and ``lenssim calibrate``: argument parsing and printing only."""
 
 from __future__ import annotations
 
@@ -41,6 +41,33 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     i = sub.add_parser("info", parents=[common], help="print derived camera quantities; no rendering")
     i.add_argument("--json", action="store_true", help="print as JSON")
+    c = sub.add_parser(
+        "calibrate",
+        parents=[common],
+        help="render seeded views of the scene's checkerboard and calibrate with OpenCV",
+    )
+    c.add_argument(
+        "-o", "--output", metavar="DIR", help="output folder (default: renders/<name>_calibration/)"
+    )
+    c.add_argument("--views", type=int, default=16, help="number of views (default 16)")
+    c.add_argument("--seed", type=int, default=0, help="seed of the pose generator (default 0)")
+    c.add_argument(
+        "--tilt-deg",
+        type=float,
+        nargs=2,
+        metavar=("MIN", "MAX"),
+        default=(15.0, 45.0),
+        help="range of the board's tilt from facing the camera, degrees (default 15 45)",
+    )
+    c.add_argument(
+        "--distance-m",
+        type=float,
+        nargs=2,
+        metavar=("MIN", "MAX"),
+        help="range of camera distances, metres (default: the board spans 45-80 %% of the width)",
+    )
+    c.add_argument("--variant", help="Mitsuba variant, overriding render.variant")
+    c.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     return p
 
 
@@ -162,6 +189,99 @@ def _saturation_line(result) -> str | None:
     )
 
 
+def _calibrate(args, loaded) -> int:
+    """``lenssim calibrate``: check the arguments, run :func:`lenssim.calibration.calibrate_scene`, print."""
+    from lenssim.io.atomic import OutputDirError, probe_output_dir
+    from lenssim.scene.loader import SceneError
+
+    where = f"{args.scene}:1"
+    lo, hi = args.tilt_deg
+    problem = None
+    if args.views < 3:
+        problem = f"--views: got {args.views}; expected at least 3 views (Zhang's method needs 3)"
+    elif not 0 <= lo <= hi < 80:
+        problem = f"--tilt-deg: got {lo:g} {hi:g}; expected 0 <= MIN <= MAX < 80 degrees"
+    elif args.distance_m is not None and not 0 < args.distance_m[0] <= args.distance_m[1]:
+        problem = f"--distance-m: got {args.distance_m[0]:g} {args.distance_m[1]:g}; expected 0 < MIN <= MAX"
+    if problem:
+        print(f"{where}: {problem}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        from lenssim import calibration
+
+        calibration._cv2()
+    except ImportError as exc:
+        print(f"lenssim: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        calibration.board_from_scene(loaded)
+    except SceneError as exc:
+        print(str(exc), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    out = Path(args.output if args.output is not None else f"renders/{loaded.name}_calibration")
+    try:
+        probe_output_dir(out)
+    except OutputDirError as exc:
+        print(f"{where}: -o: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+    def progress(i, n, view):
+        if not args.quiet:
+            found = "corners found" if view["used"] else "corners NOT found (view left out)"
+            print(
+                f"view {i + 1:2d}/{n}: tilt {view['tilt_deg']:5.1f} deg, "
+                f"distance {view['distance_m']:.3f} m, {found}",
+                flush=True,
+            )
+
+    from lenssim.rendering.variant import VariantError
+
+    try:
+        result = calibration.calibrate_scene(
+            loaded,
+            n_views=args.views,
+            tilt_deg=(lo, hi),
+            distance_m=tuple(args.distance_m) if args.distance_m is not None else None,
+            seed=args.seed,
+            variant=args.variant,
+            progress=progress,
+        )
+    except (SceneError, VariantError, ValueError) as exc:
+        print(str(exc) if isinstance(exc, SceneError) else f"{where}: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        calibration.write_calibration(result, out, calibration.board_from_scene(loaded).pattern_size)
+    except OutputDirError as exc:
+        print(f"{where}: -o: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if not args.quiet:
+        _print_calibration(result, out)
+    return 0
+
+
+def _print_calibration(result, out: Path) -> None:
+    e = result.errors
+    names = ("fx", "fy", "cx", "cy")
+    true = (result.K_true[0, 0], result.K_true[1, 1], result.K_true[0, 2], result.K_true[1, 2])
+    est = (result.K[0, 0], result.K[1, 1], result.K[0, 2], result.K[1, 2])
+    print("                    true        estimated   error")
+    for name, t, v in zip(names, true, est, strict=True):
+        err = f"{100 * e[name + '_rel']:+.3f} %" if name in ("fx", "fy") else f"{e[name + '_px']:+.3f} px"
+        print(f"{name:<19} {t:<11.4f} {v:<11.4f} {err}")
+    from lenssim.calibration import DIST_NAMES
+
+    for k, (t, v) in enumerate(zip(result.dist_true, result.dist, strict=True)):
+        if t == 0 and v == 0:
+            continue
+        rel = f" ({100 * e[DIST_NAMES[k] + '_rel']:+.2f} %)" if t != 0 else ""
+        print(f"{DIST_NAMES[k]:<19} {t:<11.5g} {v:<11.5g} {v - t:+.2e}{rel}")
+    used = [v for v in result.views if v["used"]]
+    per_view = ", ".join(f"{v['reprojection_rms_px']:.3f}" for v in used)
+    print(f"RMS reprojection    {result.rms_px:.4f} px over {len(used)} of {len(result.views)} views")
+    print(f"per-view RMS (px)   {per_view}")
+    print(f"{out / 'calibration.json'}, {out / 'corners.png'}")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 2 bad input, 130/143 interrupted).
 
@@ -207,6 +327,9 @@ def _main(args) -> int:
         else:
             _print_info(info)
         return 0
+
+    if args.command == "calibrate":
+        return _calibrate(args, loaded)
 
     from lenssim.io.atomic import OutputDirError, probe_output_dir
 
