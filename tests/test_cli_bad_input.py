@@ -165,6 +165,62 @@ R_BAD = GOOD.replace(
     "  focus_distance_m: 2.0\n  pose:\n    R: [[1, 0, 0], [0, 1, 0.1], [0, 0, 1]]\n    t: [0, 0, 0]\n",
 )
 CASES[12] = ("R-not-orthonormal", R_BAD, 10, "camera.pose.R", ["not a rotation", "orthonormal"])
+# Time during the exposure (issue 10): appended, so the indices above stay.
+CASES += [
+    (
+        "negative-readout",
+        GOOD.replace("  f_number: 2.0", "  f_number: 2.0\n  shutter: {type: rolling, readout_s: -0.03}"),
+        8,
+        "camera.shutter.readout_s",
+        ["-0.03", "greater than 0"],
+    ),
+    (
+        "rolling-without-readout",
+        GOOD.replace("  f_number: 2.0", "  f_number: 2.0\n  shutter: {type: rolling}"),
+        8,
+        "camera.shutter.readout_s",
+        ["missing"],
+    ),
+    (
+        "nan-velocity",
+        GOOD.replace("  f_number: 2.0", "  f_number: 2.0\n  motion: {velocity_m_s: [.nan, 0, 0]}"),
+        8,
+        "camera.motion.velocity_m_s[0]",
+        ["finite"],
+    ),
+    (
+        "time-slices-zero",
+        GOOD.replace("{spp: 4}", "{spp: 4, time_slices: 0}"),
+        2,
+        "render.time_slices",
+        ["greater than or equal to 1"],
+    ),
+    (
+        "time-slices-huge",
+        GOOD.replace("{spp: 4}", "{spp: 4, time_slices: 1000000}"),
+        2,
+        "render.time_slices",
+        ["4096"],
+    ),
+    (
+        "motion-on-unknown-object-type",
+        GOOD.replace("type: sphere,", "type: torus, motion: {velocity_m_s: [1, 0, 0]},"),
+        10,
+        "objects[0]",
+        ["unknown type 'torus'"],
+    ),
+    (
+        "motion-to-and-velocity",
+        GOOD.replace(
+            "  f_number: 2.0",
+            "  f_number: 2.0\n  motion: {velocity_m_s: [1, 0, 0],\n"
+            "    to: {position: [0, 0, 0], look_at: [0, 0, 1]}}",
+        ),
+        8,
+        "camera.motion.velocity_m_s",
+        ["cannot be combined with to"],
+    ),
+]
 
 MESSAGE = re.compile(r"^(?P<file>.+?):(?P<line>\d+|--set [^:]+): (?P<key>[^:]+): (?P<msg>.+)$")
 

@@ -66,6 +66,7 @@ def check_scene(scene: Scene, loc: _Locator, base_dir: Path) -> None:
     check_lights(scene, loc)
     check_spectra(scene, loc)
     check_pipeline(scene, loc)
+    check_time(scene, loc)
 
 
 # --- render -----------------------------------------------------------------------------------
@@ -755,6 +756,54 @@ def check_lights(scene: Scene, loc: _Locator) -> None:
                 base + ("look_at",),
                 loc,
                 "a point away from position",
+            )
+
+
+# --- time during the exposure -----------------------------------------------------------------
+
+
+def check_time(scene: Scene, loc: _Locator) -> None:
+    """Shutter, camera motion and object motion (``lenssim/camera/motion.py``)."""
+    cam = scene.camera
+    shutter = cam.shutter
+    if shutter.type == "rolling" and shutter.readout_s is None:
+        raise loc.error(
+            ("camera", "shutter", "readout_s"),
+            "required key is missing for a rolling shutter; expected the time to read the frame in s",
+        )
+    moving = [i for i, obj in enumerate(scene.objects) if obj.motion is not None]
+    timed = cam.motion is not None or moving or shutter.type == "rolling"
+    if timed and cam.exposure_s == "auto":
+        raise loc.error(
+            ("camera", "exposure_s"),
+            "auto cannot be combined with motion or a rolling shutter (the frame's time span needs "
+            "the exposure); expected a time in seconds",
+        )
+    m = cam.motion
+    if m is not None and m.to is not None:
+        for key in ("angular_velocity_deg_s", "velocity_m_s"):
+            if getattr(m, key) is not None:
+                raise loc.error(
+                    ("camera", "motion", key),
+                    "cannot be combined with to; give either velocities or a second pose",
+                )
+        if cam.pose.R is not None:
+            raise loc.error(
+                ("camera", "motion", "to"),
+                "a second pose needs the first in look-at form; expected camera.pose {position, look_at, up}",
+            )
+        view = np.subtract(m.to.look_at, m.to.position)
+        if float(np.linalg.norm(view)) == 0.0:
+            raise loc.error(
+                ("camera", "motion", "to", "look_at"), "equals position; expected a point to look at"
+            )
+        if np.linalg.norm(np.cross(view, m.to.up)) <= 1e-9 * np.linalg.norm(view) * max(
+            float(np.linalg.norm(m.to.up)), 1e-300
+        ):
+            raise loc.error(
+                ("camera", "motion", "to", "up"),
+                f"got {m.to.up}, parallel to the view direction (or zero); expected the world "
+                "direction that appears up in the image",
             )
 
 
