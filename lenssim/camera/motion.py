@@ -252,7 +252,9 @@ class TimePlan:
     def record(self) -> dict:
         """The plan as plain data for ``meta.json``."""
         return {
-            "exposure_interval_s": [0.0, self.shutter.exposure_s],
+            "exposure_interval_s": [0.0, self.shutter.exposure_s]
+            if self.shutter.exposure_s > 0
+            else "auto (chosen by the sensor pipeline; nothing moves)",
             "frame_interval_s": [0.0, self.shutter.frame_end_s],
             "shutter": {
                 "type": "rolling" if self.shutter.readout_s > 0 else "global",

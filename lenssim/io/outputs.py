@@ -198,12 +198,21 @@ def output_record(result: Any, loaded: LoadedScene) -> dict:
         **(
             {"sensor": sensor.info, "pipeline_seconds": result.pipeline_seconds} if sensor is not None else {}
         ),
+        "time": _time_record(result, loaded),
         "scene_name": loaded.name,
         "source": loaded.source,
         "overrides": loaded.overrides,
         "scene": loaded.resolved(),
     }
     return record
+
+
+def _time_record(result: Any, loaded: LoadedScene) -> dict:
+    """Exposure interval, shutter, motion and time slices (``lenssim/camera/motion.py``)."""
+    from lenssim.camera.motion import plan_time
+
+    plan = getattr(result, "time", None)
+    return (plan if plan is not None else plan_time(loaded.scene, result.geometry)).record()
 
 
 def _zero_if_none(x) -> float:
@@ -228,6 +237,9 @@ EXR_HEADER_FROM_RECORD: dict[str, tuple[tuple[str, ...], Callable[[Any], Any]]] 
     "lenssim:variant": (("variant",), str),
     "lenssim:scene_name": (("scene_name",), str),
     "lenssim:versions": (("versions",), dict),
+    "lenssim:shutter": (("time", "shutter", "type"), str),
+    "lenssim:time_slices": (("time", "time_slices"), int),
+    "lenssim:time": (("time",), dict),
 }
 
 
