@@ -108,6 +108,9 @@ def _lenssim_camera_class():
             dist = tuple(float(props.get(name, 0.0)) for name in DISTORTION_PROPS)
             self._distortion = dist if any(dist) else ()
             self._fisheye = tuple(float(props.get(name, 0.0)) for name in FISHEYE_PROPS)
+            # The fisheye's image circle: θ_d(90°) (θ_d increases up to there or beyond the
+            # frame, lenssim/scene/checks.py); film points outside it see nothing.
+            self._theta_d_max = float(analytic.fisheye_distort_angle(float(np.pi / 2), self._fisheye))
             # Camera-to-world as Python floats: rotation rows of Rᵀ and the centre C.
             # (Read once with numpy, then kept as Python floats for the hot path.)
             mat = np.asarray(self.m_to_world.matrix, dtype=float).reshape(4, 4).tolist()
@@ -257,12 +260,13 @@ def _lenssim_camera_class():
         def _fisheye_ray(self, xd, yd):
             """Ray through the centre along the field angle θ with θ_d(θ) = |(xd, yd)|."""
             theta_d = dr.sqrt(dr.fma(xd, xd, yd * yd))
-            theta = analytic.fisheye_undistort_angle(theta_d, self._fisheye)
+            # Beyond the image circle θ_d(90°) (a field of view over 180°) the model has no
+            # image: no light. Newton runs on the clamped θ_d so that it stays on its branch.
+            valid = theta_d <= self._theta_d_max
+            theta = analytic.fisheye_undistort_angle(dr.minimum(theta_d, self._theta_d_max), self._fisheye)
             sin_t, cos_t = dr.sincos(theta)
             s = dr.select(theta_d > 0.0, sin_t / theta_d, 1.0)
             zero = mi.Float(0.0)
-            # Beyond 90° (a field of view over 180°) the model has no image: no light.
-            valid = (cos_t >= 0.0) & (theta >= 0.0)
             if self._radiometry == "irradiance":
                 k1, k2, k3, k4 = self._fisheye
                 t2 = theta * theta
