@@ -14,6 +14,7 @@ ALLOWED = {
     "camera/plugin.py": "the Mitsuba sensor plugin",
     "rendering/renderer.py": "calls mi.render",
     "rendering/variant.py": "probes drjit backends (imports inside functions)",
+    "scene/mitsuba_xml.py": "reads XML scenes, checks BSDF plugins (imports inside functions)",
 }
 
 

@@ -202,6 +202,7 @@ def output_record(result: Any, loaded: LoadedScene) -> dict:
         "scene_name": loaded.name,
         "source": loaded.source,
         "overrides": loaded.overrides,
+        **({"derived": loaded.derived} if loaded.derived else {}),
         "scene": loaded.resolved(),
     }
     return record

@@ -55,6 +55,7 @@ def check_variant(variant: str) -> str | None:
 def check_scene(scene: Scene, loc: _Locator, base_dir: Path) -> None:
     """Every check, section by section, in the order a reader meets the keys."""
     check_render(scene, loc)
+    check_mitsuba_scene(scene, loc, base_dir)
     check_camera(scene, loc)
     check_camera_model(scene, loc)
     check_sensor(scene, loc, base_dir)
@@ -76,6 +77,34 @@ def check_render(scene: Scene, loc: _Locator) -> None:
     problem = check_variant(scene.render.variant)
     if problem:
         raise loc.error(("render", "variant"), problem)
+
+
+# --- mitsuba_scene ----------------------------------------------------------------------------
+
+
+def check_mitsuba_scene(scene: Scene, loc: _Locator, base_dir: Path) -> None:
+    """The base XML exists and Mitsuba loads it (its errors at the XML's own FILE:LINE);
+    ``camera.match_scene_sensor`` needs one."""
+    from lenssim.scene.mitsuba_xml import XmlProblem, check_base_scene
+
+    xml = scene.mitsuba_scene
+    if xml is None:
+        if scene.camera.match_scene_sensor:
+            raise loc.error(
+                ("camera", "match_scene_sensor"),
+                "there is no mitsuba_scene to match; expected mitsuba_scene: {file: scene.xml} beside it",
+            )
+        return
+    path = resolve_path(base_dir, xml.file)
+    if not path.is_file():
+        what = "is a directory" if path.is_dir() else "no such file"
+        raise loc.error(("mitsuba_scene", "file"), f"{what} ({path}); expected a Mitsuba 3 XML scene file")
+    try:
+        check_base_scene(path, xml.parameters)
+    except XmlProblem as exc:
+        from lenssim.scene.loader import SceneError
+
+        raise SceneError(exc.file, exc.line, "mitsuba_scene.file", exc.message) from None
 
 
 # --- camera -----------------------------------------------------------------------------------
@@ -565,6 +594,25 @@ def check_objects(scene: Scene, loc: _Locator, base_dir: Path) -> None:
         refl = obj.reflectance
         if refl is not None and hasattr(refl, "image"):
             _check_texture_file(refl.image, base + ("reflectance", "image"), loc, base_dir)
+        if obj.bsdf is not None:
+            _check_bsdf(obj.bsdf, obj.reflectance is not None, base, loc, base_dir)
+
+
+def _check_bsdf(bsdf: dict, has_reflectance: bool, base: Key, loc: _Locator, base_dir: Path) -> None:
+    """Parameter names against the plugin's (:data:`~lenssim.scene.mitsuba_xml.BSDF_PARAMETERS`),
+    then Mitsuba's own instantiation (values, material names, files)."""
+    from lenssim.scene.mitsuba_xml import bsdf_names_problem, mitsuba_bsdf_problem
+
+    if has_reflectance:
+        raise loc.error(
+            base + ("reflectance",), "give either reflectance (a diffuse surface) or bsdf, not both"
+        )
+    problem = bsdf_names_problem(bsdf, base + ("bsdf",))
+    if problem is not None:
+        raise loc.error(*problem)
+    message = mitsuba_bsdf_problem(bsdf, lambda p: resolve_path(base_dir, p))
+    if message is not None:
+        raise loc.error(base + ("bsdf",), message)
 
 
 def _check_mesh_file(name: str, key: Key, loc: _Locator, base_dir: Path) -> None:

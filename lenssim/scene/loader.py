@@ -53,6 +53,9 @@ class LoadedScene:
     name: str
     overrides: list[str] = field(default_factory=list)
     locator: _Locator | None = field(default=None, repr=False, compare=False)
+    derived: dict[str, str] = field(default_factory=dict)
+    """Keys the scene file did not give, filled from elsewhere: ``camera.model`` →
+    ``"cornell_box.xml:20"`` (``camera.match_scene_sensor``, the XML's sensor and its line)."""
 
     def error(self, path: Path_, message: str) -> SceneError:
         """A :class:`SceneError` for key ``path`` (a tuple such as ``("pipeline", "white_balance")``)
@@ -97,14 +100,26 @@ def format_key(path: Path_) -> str:
 class _Locator:
     """Turns a key path into ``file:line`` (the nearest enclosing key that has a line)."""
 
-    def __init__(self, file: str, lines: dict[Path_, int], overridden: dict[Path_, str]):
+    def __init__(
+        self,
+        file: str,
+        lines: dict[Path_, int],
+        overridden: dict[Path_, str],
+        derived: dict[Path_, tuple[str, int]] | None = None,
+    ):
         self.file, self.lines, self.overridden = file, lines, overridden
+        self.derived = derived or {}
 
     def error(self, path: Path_, message: str) -> SceneError:
         # A value that a --set gave is the --set's, even where the file had one.
         for n in range(len(path), -1, -1):
             if path[:n] in self.overridden:
                 return SceneError(self.file, _at_set(self.overridden[path[:n]]), format_key(path), message)
+        # A value read from another file (the XML's sensor) is located there.
+        for n in range(len(path), 0, -1):
+            if path[:n] in self.derived:
+                file, line = self.derived[path[:n]]
+                return SceneError(file, line, format_key(path), message)
         for n in range(len(path), -1, -1):
             if path[:n] in self.lines:
                 return SceneError(self.file, self.lines[path[:n]], format_key(path), message)
@@ -387,8 +402,9 @@ def scene_from_data(
         # A problem inside what a --set created (camera.foo.bar=1: camera.foo) is the --set's.
         for p in [path, *created]:
             overridden[p] = spec
-    loc = _Locator(source, lines or {}, overridden)
     base = Path(base_dir)
+    derived = _scene_sensor_keys(data, base, source)
+    loc = _Locator(source, lines or {}, overridden, derived)
     scene = _validate(data, loc, base)
     check_scene(scene, loc, base)
     if scene.name is not None:
@@ -412,7 +428,50 @@ def scene_from_data(
         name=resolved_name,
         overrides=list(overrides),
         locator=loc,
+        derived={format_key(k): f"{f}:{n}" for k, (f, n) in derived.items()},
     )
+
+
+def _scene_sensor_keys(data: dict, base_dir: Path, source: str) -> dict[Path_, tuple[str, int]]:
+    """``camera.match_scene_sensor``: set the camera keys read from ``mitsuba_scene``'s first
+    sensor into ``data`` (the loader's own copy) where the scene does not give them, before the
+    schema sees them; returns where each came from (the XML file and its sensor's line).
+
+    Malformed ``mitsuba_scene`` or ``camera`` values are left for the schema and the checks to
+    report at their own keys."""
+    cam, xml = data.get("camera"), data.get("mitsuba_scene")
+    if not (isinstance(cam, dict) and cam.get("match_scene_sensor") is True and isinstance(xml, dict)):
+        return {}
+    file, unit, params = xml.get("file"), xml.get("unit_m", 1.0), xml.get("parameters", {})
+    if (
+        not isinstance(file, str)
+        or isinstance(unit, bool)
+        or not isinstance(unit, int | float)
+        or not 0 < unit < float("inf")
+        or not isinstance(params, dict)
+        or not resolve_path(base_dir, file).is_file()
+    ):
+        return {}
+    from lenssim.scene.mitsuba_xml import XmlProblem, sensor_camera_keys
+    from lenssim.scene.schema import Sensor
+
+    try:
+        keys, where = sensor_camera_keys(
+            resolve_path(base_dir, file), float(unit), params, cam, Sensor.model_fields["width_mm"].default
+        )
+    except XmlProblem as exc:
+        raise SceneError(exc.file, exc.line, "camera.match_scene_sensor", exc.message) from None
+    placed = {}
+    for key, value in keys.items():
+        node = data
+        for part in key[:-1]:
+            node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                break  # a malformed section (sensor: 5): the schema reports it
+        else:
+            node[key[-1]] = value
+            placed[key] = where
+    return placed
 
 
 def load_scene(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> LoadedScene:

@@ -78,6 +78,10 @@ def _rotation_matrix(axis, angle_deg: float) -> np.ndarray:
 
 
 def _bsdf(obj, loaded: LoadedScene) -> dict:
+    if getattr(obj, "bsdf", None) is not None:  # a Mitsuba plugin, checked while loading
+        from lenssim.scene.mitsuba_xml import _resolved_filenames, bsdf_plugin_dict
+
+        return _resolved_filenames(bsdf_plugin_dict(obj.bsdf), loaded.resolve_path)
     refl = obj.reflectance
     if refl is None:
         refl = [0.0] * 3 if obj.emission is not None else [0.5] * 3
@@ -306,4 +310,9 @@ def scene_dict(
     d = {"type": "scene", "integrator": integrator_dict(loaded)}
     d["sensor"] = sensor if sensor is not None else sensor_dict(geom, loaded, spp, film_curves)
     d.update(world_dict(loaded))
+    if loaded.scene.mitsuba_scene is not None:
+        # The XML's shapes, emitters and integrator, with this camera and world in its units.
+        from lenssim.scene.mitsuba_xml import with_base_scene
+
+        d = with_base_scene(d, loaded)
     return d

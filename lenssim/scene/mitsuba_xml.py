@@ -1,0 +1,547 @@
+"""Existing Mitsuba 3 scenes and materials: a base XML scene, its sensor, and BSDF plugins.
+
+Three things a scene can take from Mitsuba (``docs/scene-format.md``, Mitsuba scenes and materials):
+
+- ``mitsuba_scene: {file, unit_m, parameters}``: an XML scene whose shapes, materials, emitters,
+  media and integrator are kept; lenssim's camera replaces its sensor and the YAML ``objects`` and
+  ``lights`` are added (:func:`with_base_scene`).
+- ``camera.match_scene_sensor``: the camera keys that reproduce the XML's first sensor
+  (:func:`sensor_camera_keys`).
+- ``objects[i].bsdf: {type: <plugin>, ...}``: a Mitsuba BSDF, its parameter names checked against
+  :data:`BSDF_PARAMETERS` and then by Mitsuba itself (:func:`bsdf_problem`).
+
+Units. The XML is rendered in its own units, exactly as Mitsuba renders the file: lenssim moves its
+camera and its YAML additions into scene units (every length ÷ ``unit_m``) instead of rescaling
+the XML. Radiometry is unchanged by this: the irradiance weight ``area·v²/|p|⁴`` is a ratio of
+lengths, radiance (W·m⁻²·sr⁻¹, area emitters, environment) and irradiance (directional lights) do
+not depend on the length unit of the geometry, and a YAML point or spot intensity I (W·sr⁻¹, giving
+I/r² at r metres) becomes I/unit_m² in scene units, so that it gives the same irradiance. XML point
+lights and media keep their meaning per scene unit, which is what Mitsuba's own render of the file
+shows.
+
+Mitsuba is imported only inside the functions that parse or instantiate (the loader stays
+importable without it, ``tests/test_import_boundaries.py``), in the scalar RGB variant for checks
+(the caller's variant is restored).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+#: Parameters of Mitsuba 3's BSDF plugins (the names each plugin reads from its properties, as the
+#: plugin documentation lists them; ``tests/scene/test_bsdf.py`` has Mitsuba accept each one).
+BSDF_PARAMETERS: dict[str, tuple[str, ...]] = {
+    "diffuse": ("reflectance",),
+    "conductor": ("material", "eta", "k", "specular_reflectance"),
+    "roughconductor": (
+        "material",
+        "eta",
+        "k",
+        "specular_reflectance",
+        "distribution",
+        "alpha",
+        "alpha_u",
+        "alpha_v",
+        "sample_visible",
+    ),
+    "dielectric": ("int_ior", "ext_ior", "specular_reflectance", "specular_transmittance"),
+    "thindielectric": ("int_ior", "ext_ior", "specular_reflectance", "specular_transmittance"),
+    "roughdielectric": (
+        "int_ior",
+        "ext_ior",
+        "specular_reflectance",
+        "specular_transmittance",
+        "distribution",
+        "alpha",
+        "alpha_u",
+        "alpha_v",
+        "sample_visible",
+    ),
+    "plastic": ("diffuse_reflectance", "specular_reflectance", "int_ior", "ext_ior", "nonlinear"),
+    "roughplastic": (
+        "diffuse_reflectance",
+        "specular_reflectance",
+        "int_ior",
+        "ext_ior",
+        "nonlinear",
+        "distribution",
+        "alpha",
+        "sample_visible",
+    ),
+    "principled": (
+        "base_color",
+        "roughness",
+        "anisotropic",
+        "metallic",
+        "spec_trans",
+        "eta",
+        "specular",
+        "spec_tint",
+        "sheen",
+        "sheen_tint",
+        "flatness",
+        "clearcoat",
+        "clearcoat_gloss",
+        "main_specular_sampling_rate",
+        "clearcoat_sampling_rate",
+        "diffuse_reflectance_sampling_rate",
+    ),
+    "principledthin": (
+        "base_color",
+        "roughness",
+        "anisotropic",
+        "spec_trans",
+        "eta",
+        "spec_tint",
+        "sheen",
+        "sheen_tint",
+        "flatness",
+        "diff_trans",
+        "diffuse_reflectance_sampling_rate",
+        "specular_reflectance_sampling_rate",
+        "specular_transmittance_sampling_rate",
+        "diffuse_transmittance_sampling_rate",
+    ),
+    "twosided": (),
+    "mask": ("opacity",),
+    "blendbsdf": ("weight",),
+    "bumpmap": ("scale", "use_shadowing_function", "flip_invalid_normals"),
+    "normalmap": ("normalmap", "use_shadowing_function", "flip_invalid_normals"),
+    "null": (),
+    "measured": ("filename",),
+}
+#: Plugins that wrap other BSDFs (or a texture): any mapping with a ``type`` nests under any name.
+NESTING_BSDFS = frozenset({"twosided", "mask", "blendbsdf", "bumpmap", "normalmap"})
+#: The variant checks instantiate in (cheapest; parameter names do not depend on the variant).
+CHECK_VARIANT = "scalar_rgb"
+#: A camera transform must be a rotation and translation to this tolerance (float32 XML input).
+ROTATION_TOL = 1e-4
+
+Key = tuple[str | int, ...]
+
+
+class XmlProblem(ValueError):
+    """A problem inside a Mitsuba XML file, at ``file:line`` where Mitsuba's parser says."""
+
+    def __init__(self, file: str, line: int, message: str):
+        self.file, self.line, self.message = file, line, message
+        super().__init__(f"{file}:{line}: {message}")
+
+
+# --- Mitsuba, imported where needed -------------------------------------------------------------
+
+
+@contextmanager
+def _mitsuba_for_checks():
+    """Mitsuba in :data:`CHECK_VARIANT`, the caller's variant restored afterwards."""
+    from lenssim.rendering.variant import configure_libllvm
+
+    configure_libllvm()  # before drjit is first imported, as the renderer does
+    import mitsuba as mi
+
+    previous = mi.variant()
+    if previous != CHECK_VARIANT:
+        mi.set_variant(CHECK_VARIANT)
+    try:
+        yield mi
+    finally:
+        if previous is not None and mi.variant() != previous:
+            mi.set_variant(previous)
+
+
+_LOCATION_RE = re.compile(r"(?:loading|file) \"?(?P<file>[^\"]+?)\"? \(line (?P<line>\d+), col \d+\)")
+_FAILED_RE = re.compile(r"XML file \"(?P<file>[^\"]+)\" failed: (?P<msg>.*) \(line (?P<line>\d+), col \d+\)")
+
+
+def _xml_problem(exc: Exception, default_file: str) -> XmlProblem:
+    """Mitsuba's parser message as an :class:`XmlProblem` at the file and line it names."""
+    text = str(exc)
+    text = re.sub(r"^\[[\w.]+:\d+\] ", "", text)  # Mitsuba's own source location
+    m = _FAILED_RE.search(text)
+    if m:
+        return XmlProblem(m["file"], int(m["line"]), f"not valid XML: {m['msg']}")
+    m = _LOCATION_RE.search(text)
+    if m:
+        rest = (text[: m.start()] + text[m.end() :]).strip(" :\n")
+        rest = re.sub(r"^(Error while|While)\s*:?\s*", "", rest).strip(" :")
+        return XmlProblem(m["file"], int(m["line"]), " ".join(rest.split()))
+    return XmlProblem(default_file, 1, " ".join(text.split()))
+
+
+def _load_kwargs(parameters: dict) -> dict[str, str]:
+    return {str(k): str(v).lower() if isinstance(v, bool) else str(v) for k, v in parameters.items()}
+
+
+# --- the base scene -------------------------------------------------------------------------------
+
+
+def check_base_scene(path: str | Path, parameters: dict) -> None:
+    """Load the XML with Mitsuba once (scalar variant): any error becomes an :class:`XmlProblem`.
+
+    Run while the scene is loaded, so that a broken XML file is refused before anything renders.
+    """
+    path = str(path)
+    with _mitsuba_for_checks() as mi:
+        try:
+            mi.load_file(path, **_load_kwargs(parameters))
+        except Exception as exc:  # Mitsuba raises RuntimeError for every parser problem
+            raise _xml_problem(exc, path) from None
+
+
+def _first_sensor(path: str, parameters: dict):
+    """(plugin name, properties as Python values, film (W, H), line) of the XML's first sensor."""
+    with _mitsuba_for_checks() as mi:
+        import mitsuba.parser as mp
+
+        config = mp.ParserConfig(CHECK_VARIANT)
+        try:
+            state = mp.parse_file(config, path, **_load_kwargs(parameters))
+            mp.transform_upgrade(config, state)
+            mp.transform_resolve(config, state)
+        except Exception as exc:
+            raise _xml_problem(exc, path) from None
+        sensors = [n for n in state.nodes if n.type == mi.ObjectType.Sensor]
+        if not sensors:
+            raise XmlProblem(path, 1, "has no <sensor> for camera.match_scene_sensor to match")
+        node = sensors[0]
+        where = mp.file_location(state, node)
+        m = re.search(r"\(line (\d+)", where)
+        line = int(m.group(1)) if m else 1
+        file = where.split(" (line")[0] if m else path
+        props = node.props
+        film = (768, 576)  # Mitsuba's hdrfilm defaults
+        values: dict[str, Any] = {}
+        for key in props.keys():
+            value = props[key]
+            if isinstance(value, mi.Properties.ResolvedReference):
+                child = state.nodes[value.index()]
+                if child.type == mi.ObjectType.Film:
+                    cp = child.props
+                    film = (
+                        int(cp["width"]) if cp.has_property("width") else 768,
+                        int(cp["height"]) if cp.has_property("height") else 576,
+                    )
+            elif key == "to_world":
+                values[key] = np.array(value.matrix, dtype=float)
+            elif isinstance(value, int | float | str | bool):
+                values[key] = value
+        values["fov_x_deg"] = float(mi.parse_fov(props, film[0] / film[1]))
+        return props.plugin_name(), values, film, file, line
+
+
+def sensor_camera_keys(
+    path: str | Path, unit_m: float, parameters: dict, camera_data: dict, default_width_mm: float
+) -> tuple[dict[Key, Any], tuple[str, int]]:
+    """Camera keys (scene key paths → values) that reproduce the XML's first sensor.
+
+    Parameters
+    ----------
+    path : str or Path
+        The XML file.
+    unit_m : float
+        Metres per scene unit.
+    parameters : dict
+        Values of the XML's ``<default>`` parameters.
+    camera_data : dict
+        The scene's ``camera`` mapping as written: a key given there is not derived.
+    default_width_mm : float
+        The sensor width used when ``camera.sensor.width_mm`` is not given (the schema default).
+
+    Returns
+    -------
+    keys : dict
+        ``("camera", "model")`` → ``"pinhole"`` and so on, only for keys the scene does not give.
+    where : (str, int)
+        The XML file and the line of its ``<sensor>``, for messages and ``meta.json``.
+
+    Notes
+    -----
+    Mitsuba's ``perspective`` maps the film's full width W to ``fov_x`` (``mi.parse_fov`` turns
+    ``fov_axis`` and ``focal_length`` into it), so a pinhole of sensor width w gets
+    ``f = w / (2·tan(fov_x/2))``. Its ``thinlens`` has an aperture radius R and a focus distance
+    d_f but no focal length; lenssim's thin lens reproduces its rays exactly with
+    ``S₁ = d_f``, ``v₁ = w / (2·tan(fov_x/2))``, ``f = v₁·S₁/(S₁ + v₁)`` (the Gaussian lens
+    equation) and ``N = f/(2R)`` (``docs/physics.md``, Thin lens). Mitsuba's camera space has +x on
+    the image's left and +y up; its ``to_world`` columns give the pose's forward (+z) and up (+y)
+    directions in world, and the position is its translation × ``unit_m``.
+
+    Examples
+    --------
+    >>> keys, where = sensor_camera_keys("scenes/xml/cornell_box.xml", 0.001, {"res": 32}, {}, 36.0)
+    ... # doctest: +SKIP
+    """
+    path = str(path)
+    plugin, values, (width, height), file, line = _first_sensor(path, parameters)
+    if plugin not in ("perspective", "thinlens"):
+        raise XmlProblem(
+            file, line, f"camera.match_scene_sensor reads a perspective or thinlens sensor; got {plugin!r}"
+        )
+    for key in ("principal_point_offset_x", "principal_point_offset_y"):
+        if float(values.get(key, 0.0)) != 0.0:
+            raise XmlProblem(
+                file,
+                line,
+                f"{key} is not matched by camera.match_scene_sensor; expected 0 (give camera.intrinsics)",
+            )
+    to_world = values.get("to_world", np.eye(4))
+    linear = to_world[:3, :3]
+    gram = linear.T @ linear
+    if not (np.allclose(gram, np.eye(3), atol=ROTATION_TOL) and np.linalg.det(linear) > 0):
+        raise XmlProblem(
+            file,
+            line,
+            "the sensor's to_world scales, shears or mirrors (det "
+            f"{np.linalg.det(linear):.4g}); camera.match_scene_sensor expects a rotation and a translation",
+        )
+    sensor_data = camera_data.get("sensor") if isinstance(camera_data.get("sensor"), dict) else {}
+    width_mm = sensor_data.get("width_mm", default_width_mm)
+    if not isinstance(width_mm, int | float) or isinstance(width_mm, bool) or not width_mm > 0:
+        width_mm = default_width_mm  # the schema reports a bad width_mm
+    out: dict[Key, Any] = {}
+
+    def put(key: Key, value: Any) -> None:
+        node: Any = camera_data
+        for part in key[1:-1]:
+            node = node.get(part) if isinstance(node, dict) else None
+        if not (isinstance(node, dict) and key[-1] in node):
+            out[key] = value
+
+    model = {"perspective": "pinhole", "thinlens": "thin_lens"}[plugin]
+    put(("camera", "model"), model)
+    final_model = camera_data.get("model", model)
+    if "pose" not in camera_data:
+        centre = to_world[:3, 3] * unit_m
+        forward, up = to_world[:3, 2], to_world[:3, 1]
+        out[("camera", "pose")] = {
+            "position": [float(c) for c in centre],
+            "look_at": [float(c) for c in centre + forward / np.linalg.norm(forward)],
+            "up": [float(c) for c in up / np.linalg.norm(up)],
+        }
+    put(("camera", "sensor", "resolution"), [int(width), int(height)])
+    v1_mm = width_mm / (2.0 * math.tan(math.radians(values["fov_x_deg"]) / 2.0))
+    if final_model == "pinhole" and "intrinsics" not in camera_data:
+        put(("camera", "focal_length_mm"), float(v1_mm))
+    elif final_model == "thin_lens":
+        from lenssim.units import MM_PER_M
+
+        focus = camera_data.get("focus_distance_m")
+        if plugin == "thinlens":
+            focus_m = float(values.get("focus_distance", 1.0)) * unit_m
+            radius_mm = float(values.get("aperture_radius", 1.0)) * unit_m * MM_PER_M
+            put(("camera", "focus_distance_m"), focus_m)
+            focus = focus if isinstance(focus, int | float) and not isinstance(focus, bool) else focus_m
+        if isinstance(focus, int | float) and not isinstance(focus, bool) and focus > 0:
+            s1_mm = float(focus) * MM_PER_M
+            f_mm = v1_mm * s1_mm / (s1_mm + v1_mm)
+            put(("camera", "focal_length_mm"), f_mm)
+            if plugin == "thinlens" and radius_mm > 0:
+                focal = camera_data.get("focal_length_mm", f_mm)
+                if isinstance(focal, int | float) and not isinstance(focal, bool):
+                    put(("camera", "f_number"), float(focal) / (2.0 * radius_mm))
+    return out, (file, line)
+
+
+def _scaled_translation(transform, s: float):
+    import mitsuba as mi
+
+    m = np.array(transform.matrix, dtype=float)
+    m[:3, 3] *= s
+    return mi.ScalarTransform4f(m.tolist())
+
+
+def _scaled_spectrum(spec: dict, factor: float) -> dict:
+    out = dict(spec)
+    if spec.get("type") == "spectrum" and isinstance(spec.get("value"), list):
+        out["value"] = [(w, v * factor) for w, v in spec["value"]]
+    elif isinstance(spec.get("value"), list):
+        out["value"] = [c * factor for c in spec["value"]]
+    else:
+        out["value"] = spec["value"] * factor
+    return out
+
+
+def sensor_in_scene_units(sensor: dict, s: float) -> dict:
+    """A sensor dict moved into scene units (``s`` = scene units per metre).
+
+    lenssim's camera names every length with ``_m`` and areas with ``_m2``: they scale by s and s²;
+    the pose's translation scales by s and its rotation stays. Pixel quantities (fx, cx, ...) and
+    ratios do not change, so the image, and its irradiance weight area·v²/|p|⁴, are the same.
+    A built-in sensor (cross-checks) scales its thinlens aperture and focus distance.
+    """
+    out = dict(sensor)
+    for key, value in sensor.items():
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            continue
+        if key.endswith("_m") or key in ("aperture_radius", "focus_distance", "near_clip", "far_clip"):
+            out[key] = float(value) * s
+        elif key.endswith("_m2"):
+            out[key] = float(value) * s * s
+    if "to_world" in sensor:
+        out["to_world"] = _scaled_translation(sensor["to_world"], s)
+    return out
+
+
+def world_in_scene_units(world: dict, s: float) -> dict:
+    """YAML objects and lights (:func:`lenssim.scene.to_mitsuba.world_dict`) in scene units."""
+    import mitsuba as mi
+
+    scale = mi.ScalarTransform4f().scale([s, s, s])
+    out = {}
+    for name, item in world.items():
+        d = dict(item)
+        kind = d.get("type")
+        if kind in ("point", "spot"):
+            d["intensity"] = _scaled_spectrum(d["intensity"], s * s)  # same I/r² at r metres
+            if "position" in d:
+                d["position"] = [c * s for c in d["position"]]
+            if "to_world" in d:
+                d["to_world"] = _scaled_translation(d["to_world"], s)
+        elif kind in ("constant", "directional"):
+            pass  # radiance and irradiance do not depend on the length unit
+        else:
+            if "to_world" in d:
+                d["to_world"] = scale @ d["to_world"]
+            if kind == "sphere":
+                d["center"] = [c * s for c in d["center"]]
+                d["radius"] = d["radius"] * s
+        out[name] = d
+    return out
+
+
+def with_base_scene(scene: dict, loaded) -> dict:
+    """The final scene dict: the XML's shapes, emitters and integrator, plus lenssim's sensor and
+    YAML world (``scene``, in metres), all in the XML's units. Uses the current variant."""
+    import mitsuba as mi
+
+    base = loaded.scene.mitsuba_scene
+    path = str(loaded.resolve_path(base.file))
+    try:
+        xml = mi.load_file(path, **_load_kwargs(base.parameters))
+    except Exception as exc:
+        problem = _xml_problem(exc, path)
+        from lenssim.scene.loader import SceneError
+
+        raise SceneError(problem.file, problem.line, "mitsuba_scene.file", problem.message) from None
+    s = 1.0 / base.unit_m
+    out: dict = {"type": "scene"}
+    explicit_integrator = "integrator" in loaded.scene.render.model_fields_set
+    out["integrator"] = scene["integrator"] if explicit_integrator else xml.integrator()
+    if "sensor" in scene:
+        out["sensor"] = sensor_in_scene_units(scene["sensor"], s)
+    for i, shape in enumerate(xml.shapes()):
+        out[f"xml_shape_{i:03d}"] = shape  # area emitters travel with their shapes
+    surface = mi.EmitterFlags.Surface
+    for i, emitter in enumerate(xml.emitters()):
+        if not mi.has_flag(emitter.flags(), surface):
+            out[f"xml_emitter_{i:03d}"] = emitter
+    world = {k: v for k, v in scene.items() if k not in ("type", "integrator", "sensor")}
+    out.update(world_in_scene_units(world, s))
+    return out
+
+
+# --- BSDFs --------------------------------------------------------------------------------------
+
+
+def bsdf_plugin_dict(spec: dict) -> dict:
+    """A YAML ``bsdf`` mapping as a Mitsuba plugin dict: numbers become floats, [r, g, b] an
+    ``rgb`` spectrum, mappings with a ``type`` nested plugins; strings and booleans stay.
+
+    >>> bsdf_plugin_dict({"type": "plastic", "diffuse_reflectance": [0.1, 0.2, 0.3], "nonlinear": True})
+    {'type': 'plastic', 'diffuse_reflectance': {'type': 'rgb', 'value': [0.1, 0.2, 0.3]}, 'nonlinear': True}
+    """
+    out: dict[str, Any] = {}
+    for key, value in spec.items():
+        if key == "type" or isinstance(value, bool | str):
+            out[key] = value
+        elif isinstance(value, int | float):
+            out[key] = float(value)
+        elif isinstance(value, list):
+            out[key] = {"type": "rgb", "value": [float(c) for c in value]}
+        elif isinstance(value, dict):
+            out[key] = bsdf_plugin_dict(value)
+        else:
+            out[key] = value
+    return out
+
+
+def _value_problem(value: Any) -> str | None:
+    if isinstance(value, bool | str | dict):
+        return None
+    if isinstance(value, int | float):
+        return None if math.isfinite(value) else f"got {value!r}; expected a finite number"
+    if isinstance(value, list):
+        if len(value) == 3 and all(
+            isinstance(c, int | float) and not isinstance(c, bool) and math.isfinite(c) for c in value
+        ):
+            return None
+        return f"got a list of {len(value)}; expected [r, g, b] (3 finite numbers)"
+    return f"got {type(value).__name__}; expected a number, [r, g, b], a string, a boolean or {{type: ...}}"
+
+
+def bsdf_names_problem(spec: dict, key: Key = ()) -> tuple[Key, str] | None:
+    """The first parameter of ``spec`` (and of the BSDFs nested in it) that its Mitsuba plugin
+    does not take, as (key path, message); None if every name is one of :data:`BSDF_PARAMETERS`.
+
+    >>> bsdf_names_problem({"type": "conductor", "materail": "Au"}, ("bsdf",))[0]
+    ('bsdf', 'materail')
+    """
+    kind = spec.get("type")
+    if not isinstance(kind, str) or kind not in BSDF_PARAMETERS:
+        return key + ("type",), (
+            f"got {kind!r}; expected a Mitsuba BSDF plugin, one of {', '.join(sorted(BSDF_PARAMETERS))}"
+        )
+    accepted = BSDF_PARAMETERS[kind]
+    for name, value in spec.items():
+        if name == "type":
+            continue
+        nested = isinstance(value, dict)
+        if name not in accepted and not (nested and kind in NESTING_BSDFS):
+            expected = ", ".join(accepted) if accepted else f"no parameters but nested BSDFs ({kind})"
+            return key + (name,), f"unknown parameter of Mitsuba's {kind!r} BSDF; expected one of {expected}"
+        if nested:
+            if not isinstance(value.get("type"), str):
+                return key + (name,), "expected a nested Mitsuba plugin as a mapping with a `type`"
+            if value["type"] in BSDF_PARAMETERS:
+                problem = bsdf_names_problem(value, key + (name,))
+                if problem:
+                    return problem
+            continue
+        problem = _value_problem(value)
+        if problem:
+            return key + (name,), problem
+    return None
+
+
+def mitsuba_bsdf_problem(spec: dict, resolve=None) -> str | None:
+    """What Mitsuba says when it instantiates the BSDF (scalar variant), or None if it accepts it.
+
+    ``resolve`` turns a relative ``filename`` (a bitmap's, a measured BSDF's) into a path."""
+    d = bsdf_plugin_dict(spec)
+    if resolve is not None:
+        d = _resolved_filenames(d, resolve)
+    with _mitsuba_for_checks() as mi:
+        try:
+            mi.load_dict(d)
+        except Exception as exc:
+            text = re.sub(r"\[[\w.]+:\d+\] ", "", str(exc))
+            text = re.sub(r'(While loading|At) dictionary node "root":\s*', "", text)
+            return "Mitsuba refuses it: " + " ".join(text.split())
+    return None
+
+
+def _resolved_filenames(d: dict, resolve) -> dict:
+    out = {}
+    for k, v in d.items():
+        if k == "filename" and isinstance(v, str):
+            out[k] = str(resolve(v))
+        elif isinstance(v, dict):
+            out[k] = _resolved_filenames(v, resolve)
+        else:
+            out[k] = v
+    return out
