@@ -222,6 +222,81 @@ CASES += [
     ),
 ]
 
+# Geometric camera models (docs/scene-format.md, camera models and distortion).
+_CAMERA = GOOD.split("camera:\n")[0] + "camera:\n"
+_OBJECTS = "objects:\n" + GOOD.split("objects:\n")[1]
+
+
+def _camera(*lines: str) -> str:
+    """GOOD with its camera section replaced by ``lines`` (line 4 is the first)."""
+    return _CAMERA + "".join(f"  {x}\n" for x in lines) + _OBJECTS
+
+
+_SENSOR = "sensor: {width_mm: 6.4, resolution: [32, 24]}"
+CASES += [
+    (
+        "distortion-on-orthographic",
+        _camera("model: orthographic", _SENSOR, "view_width_m: 1.0", "distortion: {k1: -0.1}"),
+        7,
+        "camera.distortion",
+        ["pinhole and thin_lens only"],
+    ),
+    (
+        "fisheye-without-intrinsics",
+        _camera("model: fisheye", _SENSOR, "focal_length_mm: 2.0"),
+        6,
+        "camera.focal_length_mm",
+        ["expected intrinsics"],
+    ),
+    (
+        "view-width-not-positive",
+        _camera("model: orthographic", _SENSOR, "view_width_m: 0"),
+        6,
+        "camera.view_width_m",
+        ["greater than 0"],
+    ),
+    (
+        "orthographic-without-view-width",
+        _camera("model: orthographic", _SENSOR),
+        3,
+        "camera.view_width_m",
+        ["required key is missing"],
+    ),
+    (
+        "reference-depth-on-pinhole",
+        _camera("model: pinhole", _SENSOR, "focal_length_mm: 4.0", "reference_depth_m: 2.0"),
+        7,
+        "camera.reference_depth_m",
+        ["weak_perspective only"],
+    ),
+    (
+        "distortion-nan",
+        _camera("model: pinhole", _SENSOR, "focal_length_mm: 4.0", "distortion: {k1: .nan}"),
+        7,
+        "camera.distortion.k1",
+        ["finite"],
+    ),
+    (
+        "distortion-folds-in-frame",
+        _camera("model: pinhole", _SENSOR, "focal_length_mm: 2.0", "distortion: {k1: -1.5}"),
+        7,
+        "camera.distortion",
+        ["folds over"],
+    ),
+    (
+        "fisheye-folds-in-frame",
+        _camera(
+            "model: fisheye",
+            _SENSOR,
+            "intrinsics: {fx: 10.0, fy: 10.0, cx: 15.5, cy: 11.5}",
+            "fisheye: {k1: -0.5}",
+        ),
+        7,
+        "camera.fisheye",
+        ["folds over"],
+    ),
+]
+
 MESSAGE = re.compile(r"^(?P<file>.+?):(?P<line>\d+|--set [^:]+): (?P<key>[^:]+): (?P<msg>.+)$")
 
 
