@@ -114,10 +114,10 @@ CASES = [
     ),
     (
         "unknown-model",
-        GOOD.replace("model: thin_lens", "model: fisheye"),
+        GOOD.replace("model: thin_lens", "model: stereographic"),
         4,
         "camera.model",
-        ["'fisheye'", "pinhole", "thin_lens"],
+        ["'stereographic'", "pinhole", "thin_lens", "fisheye", "orthographic", "weak_perspective"],
     ),
     (
         "unknown-object-type",
