@@ -224,8 +224,8 @@ def _first_sensor(path: str, parameters: dict):
                 if child.type == mi.ObjectType.Film:
                     cp = child.props
                     film = (
-                        int(cp["width"]) if cp.has_property("width") else 768,
-                        int(cp["height"]) if cp.has_property("height") else 576,
+                        int(cp["width"]) if "width" in cp else 768,
+                        int(cp["height"]) if "height" in cp else 576,
                     )
             elif key == "to_world":
                 values[key] = np.array(value.matrix, dtype=float)

@@ -1,0 +1,171 @@
+"""Reading an existing Mitsuba XML scene: the camera keys of ``camera.match_scene_sensor``, XML
+errors at the XML's own FILE:LINE, and the move of lenssim's metric camera and YAML world into
+the XML's units (``lenssim/scene/mitsuba_xml.py``; ``docs/scene-format.md``, Mitsuba scenes)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lenssim.scene.loader import SceneError, load_scene, scene_from_data
+
+XML = Path(__file__).resolve().parents[2] / "scenes" / "xml" / "cornell_box.xml"
+#: The line of the <sensor> element in scenes/xml/cornell_box.xml.
+SENSOR_LINE = next(i for i, s in enumerate(XML.read_text().splitlines(), 1) if "<sensor" in s)
+
+THINLENS_XML = """<scene version="3.0.0">
+    <sensor type="thinlens">
+        <float name="fov" value="30"/>
+        <float name="aperture_radius" value="12.5"/>
+        <float name="focus_distance" value="2000"/>
+        <transform name="to_world">
+            <lookat origin="100, 200, -3000" target="100, 200, 0" up="0, 1, 0"/>
+        </transform>
+        <film type="hdrfilm"><integer name="width" value="48"/><integer name="height" value="32"/></film>
+    </sensor>
+    <shape type="sphere"><float name="radius" value="100"/></shape>
+</scene>
+"""
+
+
+def cornell(**camera) -> dict:
+    return {
+        "mitsuba_scene": {"file": str(XML), "unit_m": 0.001, "parameters": {"res": 40}},
+        "camera": {"match_scene_sensor": True, **camera},
+    }
+
+
+def test_perspective_sensor_becomes_a_pinhole_of_the_same_fov_pose_and_resolution():
+    loaded = scene_from_data(cornell())
+    cam = loaded.scene.camera
+    geom = loaded.geometry()
+    # fov_x = 39.3° over the film's width W: fx = (W/2)/tan(fov_x/2) pixels.
+    fx_expected = 20.0 / math.tan(math.radians(39.3) / 2.0)
+    print(f"fx = {geom.K[0, 0]:.6f} px, expected {fx_expected:.6f}")
+    assert cam.model == "pinhole" and cam.sensor.resolution == [40, 40]
+    assert geom.K[0, 0] == pytest.approx(fx_expected, rel=1e-9)
+    # The camera at (277.5, 277.5, −800) mm looks along +z with +y up; Mitsuba's camera +x (world
+    # +x here) is the image's left, so OpenCV's x (right) is world −x and its y (down) world −y.
+    np.testing.assert_allclose(geom.center_m, [0.2775, 0.2775, -0.8], atol=1e-12)
+    np.testing.assert_allclose(geom.R, np.diag([-1.0, -1.0, 1.0]), atol=1e-12)
+    assert loaded.derived["camera.model"] == f"{XML}:{SENSOR_LINE}"
+    assert "camera.sensor.resolution" in loaded.derived
+
+
+def test_explicit_camera_keys_override_the_xml_sensor():
+    loaded = scene_from_data(cornell(sensor={"resolution": [32, 24]}, focal_length_mm=35.0))
+    cam = loaded.scene.camera
+    assert cam.sensor.resolution == [32, 24] and cam.focal_length_mm == 35.0
+    assert "camera.sensor.resolution" not in loaded.derived
+    assert "camera.focal_length_mm" not in loaded.derived
+
+
+def test_thinlens_sensor_becomes_the_thin_lens_with_its_blur(tmp_path):
+    xml = tmp_path / "lens.xml"
+    xml.write_text(THINLENS_XML)
+    loaded = scene_from_data(
+        {"mitsuba_scene": {"file": "lens.xml", "unit_m": 0.001}, "camera": {"match_scene_sensor": True}},
+        base_dir=tmp_path,
+    )
+    cam, geom = loaded.scene.camera, loaded.geometry()
+    # The thin lens reproduces Mitsuba's rays: S₁ = focus distance, the aperture radius f/2N =
+    # R, and the fov taken from the image distance v₁ (docs/physics.md, Thin lens).
+    fov_x = 2 * math.degrees(math.atan(cam.sensor.width_mm / (2 * geom.image_distance_mm)))
+    print(f"f = {cam.focal_length_mm:.4f} mm, N = {cam.f_number:.4f}, fov_x = {fov_x:.9f}°")
+    assert cam.model == "thin_lens" and cam.sensor.resolution == [48, 32]
+    assert cam.focus_distance_m == pytest.approx(2.0, rel=1e-12)
+    assert geom.aperture_radius_mm == pytest.approx(12.5, rel=1e-9)
+    assert fov_x == pytest.approx(30.0, rel=1e-9)
+    np.testing.assert_allclose(geom.center_m, [0.1, 0.2, -3.0], atol=1e-12)
+
+
+def test_mirrored_sensor_is_refused_at_its_xml_line(tmp_path):
+    xml = tmp_path / "mirror.xml"
+    xml.write_text(
+        THINLENS_XML.replace('<transform name="to_world">', '<transform name="to_world"><scale x="-1"/>')
+    )
+    with pytest.raises(SceneError) as err:
+        scene_from_data(
+            {"mitsuba_scene": {"file": str(xml)}, "camera": {"match_scene_sensor": True}}, base_dir=tmp_path
+        )
+    print(err.value)
+    assert str(err.value).startswith(f"{xml}:2: camera.match_scene_sensor: ")
+    assert "mirrors" in str(err.value)
+
+
+@pytest.mark.parametrize(
+    "broken, line, words",
+    [
+        ('<shape type="sphere"><float name="radius" value="abc"/></shape>', 12, "floating point"),
+        ('<shape type="sphere"><float name="radiuss" value="1"/></shape>', 12, "unreferenced property"),
+        ("<shape type='sphere'>", 13, "not valid XML"),
+    ],
+)
+def test_xml_errors_are_reported_at_the_xml_file_and_line(tmp_path, broken, line, words):
+    xml = tmp_path / "broken.xml"
+    xml.write_text(THINLENS_XML.replace("</scene>", broken + "\n</scene>"))
+    scene = tmp_path / "scene.yaml"
+    scene.write_text("mitsuba_scene: {file: broken.xml}\ncamera: {model: pinhole, focal_length_mm: 50}\n")
+    with pytest.raises(SceneError) as err:
+        load_scene(scene)
+    print(err.value)
+    assert err.value.file == str(xml) and err.value.line == line
+    assert words in str(err.value)
+
+
+def test_match_scene_sensor_needs_a_mitsuba_scene(tmp_path):
+    scene = tmp_path / "scene.yaml"
+    scene.write_text("camera:\n  model: pinhole\n  focal_length_mm: 50\n  match_scene_sensor: true\n")
+    with pytest.raises(
+        SceneError, match=r"scene.yaml:4: camera.match_scene_sensor: there is no mitsuba_scene"
+    ):
+        load_scene(scene)
+
+
+def test_a_missing_xml_file_is_named_at_its_key(tmp_path):
+    scene = tmp_path / "scene.yaml"
+    scene.write_text("mitsuba_scene:\n  file: nowhere.xml\ncamera: {model: pinhole, focal_length_mm: 50}\n")
+    with pytest.raises(SceneError, match=r"scene.yaml:2: mitsuba_scene.file: no such file"):
+        load_scene(scene)
+
+
+def test_camera_and_yaml_world_move_into_scene_units(variant):
+    """Lengths ÷ unit_m; a point intensity ÷ unit_m² keeps I/r² at r metres; radiance and the
+    pixel quantities stay (the irradiance weight area·v²/|p|⁴ is a ratio of lengths)."""
+    import mitsuba as mi
+
+    from lenssim.rendering.renderer import set_variant
+    from lenssim.scene.mitsuba_xml import sensor_in_scene_units, world_in_scene_units
+
+    set_variant(variant)
+    s = 1000.0
+    sensor = {
+        "type": "lenssim_camera",
+        "fx": 100.0,
+        "image_distance_m": 0.05,
+        "irradiance_area_m2": 2e-6,
+        "to_world": mi.ScalarTransform4f().translate([0.1, 0.2, 0.3]),
+    }
+    out = sensor_in_scene_units(sensor, s)
+    assert out["fx"] == 100.0 and out["image_distance_m"] == pytest.approx(50.0)
+    assert out["irradiance_area_m2"] == pytest.approx(2.0)
+    np.testing.assert_allclose(np.array(out["to_world"].matrix)[:3, 3], [100, 200, 300], rtol=1e-6)
+    world = world_in_scene_units(
+        {
+            "a": {"type": "sphere", "center": [0.1, 0.0, 1.0], "radius": 0.05, "emitter": {"type": "area"}},
+            "b": {
+                "type": "point",
+                "position": [0.0, 1.0, 0.0],
+                "intensity": {"type": "uniform", "value": 3.0},
+            },
+            "c": {"type": "constant", "radiance": {"type": "uniform", "value": 0.5}},
+        },
+        s,
+    )
+    assert world["a"]["center"] == pytest.approx([100.0, 0.0, 1000.0]) and world["a"]["radius"] == 50.0
+    assert world["b"]["position"] == [0.0, 1000.0, 0.0]
+    assert world["b"]["intensity"]["value"] == pytest.approx(3.0e6)
+    assert world["c"]["radiance"]["value"] == 0.5
