@@ -147,14 +147,19 @@ class CameraGeometry:
         """Full field of view (x, y) in degrees, from the sensor extent and the image distance.
 
         Fisheye: twice the field angle of the image's edge midpoints (θ with θ_d = W/(2 fx)),
-        at most 360°; parallel projections: 0 (no angular field). Distortion is not included
-        (the fov of the undistorted pinhole)."""
+        at most 180° (the image circle); parallel projections: 0 (no angular field). Distortion
+        is not included (the fov of the undistorted pinhole)."""
         w, h = self.resolution
         fx, fy = self.K[0, 0], self.K[1, 1]
         if self.parallel:
             return (0.0, 0.0)
         if self.model == "fisheye":
-            th = [analytic.fisheye_undistort_angle(n / (2 * f), self.fisheye) for n, f in ((w, fx), (h, fy))]
+            # The model images up to 90° (its image circle); a frame wider than it sees 180°.
+            circle = analytic.fisheye_distort_angle(np.pi / 2, self.fisheye)
+            th = [
+                analytic.fisheye_undistort_angle(min(n / (2 * f), circle), self.fisheye)
+                for n, f in ((w, fx), (h, fy))
+            ]
             return (float(np.degrees(2 * th[0])), float(np.degrees(2 * th[1])))
         return (
             float(np.degrees(2 * np.arctan(w / (2 * fx)))),

@@ -100,6 +100,13 @@ def camera_record(geom: CameraGeometry) -> dict:
             "light_loss_stops": float(-np.log2(geom.light_fraction)) if geom.light_fraction > 0 else None,
         },
         "vignetting": vignetting_record(geom),
+        # Geometric models (docs/scene-format.md): OpenCV's order of the coefficients.
+        "distortion": dict(zip(analytic.DISTORTION_KEYS, geom.distortion, strict=True))
+        if geom.distortion
+        else None,
+        "fisheye": dict(zip(("k1", "k2", "k3", "k4"), geom.fisheye, strict=True)) if geom.fisheye else None,
+        "view_width_m": geom.view_width_m,
+        "reference_depth_m": geom.reference_depth_m if geom.model == "weak_perspective" else None,
     }
 
 
@@ -133,6 +140,10 @@ def units_label(geom: CameraGeometry, spectral_film: bool = False) -> str:
         return "radiance W m^-2 sr^-1 (ray weight 1)"
     if geom.model == "pinhole" and geom.aperture_diameter_mm == 0:
         return "relative irradiance L cos^4(theta) (ideal pinhole)"
+    if geom.model == "fisheye":
+        return "relative irradiance L cos(theta) sin(theta) / (theta_d theta_d') (ideal fisheye)"
+    if geom.parallel:
+        return "relative irradiance L (parallel projection: a telecentric view, the same for every pixel)"
     return "sensor irradiance W m^-2"
 
 
