@@ -1,4 +1,5 @@
-"""The lenssim camera: one Mitsuba sensor plugin for the pinhole and thin-lens models.
+"""The lenssim camera: one Mitsuba sensor plugin for the pinhole, thin-lens, fisheye, orthographic
+and weak-perspective models.
 
 Mitsuba's built-in ``perspective`` and ``thinlens`` sensors cannot express a general K (fx ≠ fy,
 skew, off-centre principal point), have no focal length (``thinlens`` sets its fov directly), and
@@ -32,6 +33,17 @@ whole frame by default), t = lo + ξ·(hi − lo), and carries the weight (hi �
 images add up to the full time integral. Camera motion then turns the ray's origin offset and
 direction by Rot(ω t) about the camera centre and moves the centre by v·t. The slice bounds are
 opaque drjit scalars: the next slice reuses the compiled kernel.
+
+Geometric models (``docs/physics.md``: Lens distortion, Fisheye, Parallel projections):
+
+* distortion (pinhole, thin lens): (xₙ, yₙ) above are the *distorted* coordinates; they are
+  undistorted by :func:`lenssim.optics.analytic.undistort_brown_conrady` (the same function
+  ``CameraGeometry.project`` inverts, run here on drjit arrays) before the ray is formed, and the
+  irradiance weight uses the undistorted (real) ray.
+* fisheye: θ from θ_d = |(xₙ, yₙ)| by :func:`~lenssim.optics.analytic.fisheye_undistort_angle`, a
+  ray through the centre along (sin θ·cos φ, sin θ·sin φ, cos θ); weight
+  cos θ·sin θ/(θ_d·θ_d′) in irradiance mode; outside the image circle θ_d(90°), weight 0.
+* orthographic / weak perspective: a ray along +z from (xₙ·Z₀, yₙ·Z₀, 0), weight 1.
 
 All plugin parameters are Python floats: a numpy scalar multiplied with a drjit array would pull
 the whole wavefront into numpy. (The Aperture's numpy results are turned into Python floats at
