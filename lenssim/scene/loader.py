@@ -7,6 +7,7 @@ what is expected``; the CLI prints it and exits with status 2 before anything is
 from __future__ import annotations
 
 import difflib
+import functools
 import re
 import typing
 import unicodedata
@@ -234,6 +235,10 @@ def _schema_field_names(model: type[BaseModel] = Scene, seen: set | None = None)
     return names
 
 
+def _known_keys(data: Any) -> set[str]:
+    return set(_schema_keys()) | _data_keys(data)
+
+
 def _data_keys(node: Any) -> set[str]:
     if isinstance(node, dict):
         return {str(k) for k in node} | {k for v in node.values() for k in _data_keys(v)}
@@ -242,11 +247,22 @@ def _data_keys(node: Any) -> set[str]:
     return set()
 
 
-def _clean_loc(loc: tuple, data: Any) -> Path_:
-    """Turn a pydantic error location into the scene's key path."""
+@functools.cache
+def _schema_keys() -> frozenset[str]:
+    """Every field name of the schema and every object and light type (computed once)."""
+    return frozenset(_schema_field_names() | set(OBJECT_TYPES) | set(LIGHT_TYPES))
+
+
+def _clean_loc(loc: tuple, data: Any, known: frozenset[str] | set[str] | None = None) -> Path_:
+    """Turn a pydantic error location into the scene's key path.
+
+    ``known``: the schema's keys and the data's (:func:`_known_keys`); computed when not given,
+    which walks the whole scene, so a caller with many errors passes it once.
+    """
     # pydantic names union branches in loc ('literal[...]', 'constrained-float', 'str', a
     # model's class name): keep only parts that are keys of the schema or of the data.
-    known = _schema_field_names() | _data_keys(data) | set(OBJECT_TYPES) | set(LIGHT_TYPES)
+    if known is None:
+        known = _known_keys(data)
     path: list[str | int] = []
     node = data
     for part in loc:
@@ -288,14 +304,22 @@ def _describe(err: dict, valid_keys: list[str]) -> str:
     return f"got {shown(value)}; expected: {text}" if not isinstance(value, dict | list) else text
 
 
+#: Validation errors turned into located messages (the rest are not looked at).
+MAX_LOCATED = 200
+
+
 def _validate(data: dict, loc: _Locator, base_dir: Path) -> Scene:
     try:
         return Scene.model_validate(data, context={"base_dir": base_dir})
     except ValidationError as exc:
-        errors = exc.errors(include_url=False)
+        # A scene with thousands of bad entries gives thousands of errors (more with union
+        # branches): locate the first MAX_LOCATED only, each against keys gathered once, so the
+        # message comes in linear time (it is the first problem in file order that is shown).
+        errors = exc.errors(include_url=False)[:MAX_LOCATED]
+        known = _known_keys(data)
         located = []
         for err in errors:
-            path = _clean_loc(err["loc"], data)
+            path = _clean_loc(err["loc"], data, known)
             valid = _valid_keys_at(path[:-1], data) if err["type"] == "extra_forbidden" else []
             located.append(loc.error(path, _describe(err, valid)))
         # The deepest path first: of a union's branch errors it is the one that matched the

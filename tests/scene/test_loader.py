@@ -138,3 +138,23 @@ def test_a_mapping_that_contains_itself_is_refused():
     data["camera"]["self"] = data
     with pytest.raises(SceneError, match="nested deeper than 100 levels"):
         scene_from_data(data)
+
+
+def test_thousands_of_bad_entries_are_reported_in_linear_time():
+    """Every one of 4000 spheres has a bad radius: the first is reported, and locating the
+    errors no longer walks the whole scene once per error (44 s before; a few tenths of a second
+    now). The bound is generous for a loaded 2-core machine, and 30× below the old time."""
+    import time
+
+    data = {
+        "camera": {
+            "model": "pinhole",
+            "focal_length_mm": 20.0,
+            "sensor": {"width_mm": 8, "resolution": [8, 6]},
+        },
+        "objects": [{"type": "sphere", "center": [0, 0, i + 1], "radius": -1} for i in range(4000)],
+    }
+    t0 = time.perf_counter()
+    with pytest.raises(SceneError, match=r"objects\[0\]\.radius"):
+        scene_from_data(data)
+    assert time.perf_counter() - t0 < 1.5
