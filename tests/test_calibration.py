@@ -15,6 +15,7 @@ point to ~0.3 px, an order below the tolerances; the DLT's 14 sphere centroids c
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -34,7 +35,7 @@ from lenssim.calibration import (
 from lenssim.scene.loader import load_scene, scene_from_data
 from lenssim.validation.measure import blob_centroids
 
-SCENE = "scenes/calibration_checkerboard.yaml"
+SCENE = str(Path(__file__).resolve().parents[1] / "scenes" / "calibration_checkerboard.yaml")
 SMALL = [
     "camera.sensor.resolution=[480, 360]",
     "camera.intrinsics={fx: 450.0, fy: 450.0, cx: 243.0, cy: 177.5}",

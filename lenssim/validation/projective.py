@@ -13,7 +13,15 @@ import numpy as np
 from lenssim import geometry
 from lenssim.validation.measure import luminance
 
-__all__ = ["fit_line_tls", "quad_corners", "psnr_db", "strip_lines"]
+__all__ = [
+    "fit_line_tls",
+    "psnr_db",
+    "quad_corners",
+    "quad_mask",
+    "smooth_target_texture",
+    "strip_lines",
+    "warp_homography",
+]
 
 #: Fraction of the image's maximum above which a pixel belongs to a strip (antialiased edge
 #: pixels included: a strip's profile is read with its faint edges, not cut at half height).
@@ -107,7 +115,8 @@ def strip_lines(image: np.ndarray, min_pixels: int = 50) -> list[np.ndarray]:
 def quad_corners(image: np.ndarray, threshold: float = 0.5) -> np.ndarray:
     """The four corners (4×2, pixels) of the one bright convex quadrilateral in an image.
 
-    Its boundary is found at ``threshold`` of the region's median brightness; each side is
+    Its boundary is found at ``threshold`` of the region's 99th-percentile brightness (a target
+    with a uniform bright frame on a black background has its edge exactly there); each side is
     fitted with a line through the sub-pixel edge points (crossings of the threshold along rows
     or columns, whichever crosses the side more steeply) between the corners of the region's
     convex hull, and neighbouring sides are intersected (:func:`lenssim.geometry.intersect`).
@@ -122,7 +131,7 @@ def quad_corners(image: np.ndarray, threshold: float = 0.5) -> np.ndarray:
         raise ValueError("no bright region in the image")
     sizes = ndimage.sum(region, labels, range(1, n + 1))
     region = labels == 1 + int(np.argmax(sizes))
-    level = threshold * float(np.median(lum[region]))
+    level = threshold * float(np.percentile(lum[region], 99))
     v_idx, u_idx = np.nonzero(region)
     hull = spatial.ConvexHull(np.column_stack([u_idx, v_idx]).astype(float))
     poly = hull.points[hull.vertices]
@@ -184,3 +193,65 @@ def psnr_db(test: np.ndarray, reference: np.ndarray, mask: np.ndarray | None = N
     err = (t - r)[m]
     peak = float(r[m].max())
     return float(10 * np.log10(peak**2 / np.mean(err**2)))
+
+
+def quad_mask(shape: tuple[int, int], corners: np.ndarray, inset_px: float = 0.0) -> np.ndarray:
+    """Pixels (H×W bool) whose centres lie inside a convex quadrilateral, ``inset_px`` from its sides."""
+    H, W = shape
+    v, u = np.mgrid[0:H, 0:W]
+    pts = np.column_stack([u.ravel(), v.ravel()]).astype(float)
+    centre = corners.mean(axis=0)
+    inside = np.ones(len(pts), bool)
+    for i in range(4):
+        line = geometry.line_through(corners[i], corners[(i + 1) % 4])
+        sign = np.sign(geometry.line_distance_px(line, centre[None])[0])
+        inside &= sign * geometry.line_distance_px(line, pts) >= inset_px
+    return inside.reshape(H, W)
+
+
+def warp_homography(image: np.ndarray, H: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """Resample ``image`` so that output pixel p shows input pixel ``H⁻¹ p`` (bilinear; 0 outside).
+
+    ``H`` maps input pixels to output pixels (u, v, 1), pixel centres at integers as everywhere
+    in lenssim; ``shape`` is the output's (H, W).
+    """
+    from scipy import ndimage
+
+    h, w = shape
+    v, u = np.mgrid[0:h, 0:w].astype(float)
+    src = np.linalg.inv(H) @ np.stack([u.ravel(), v.ravel(), np.ones(u.size)])
+    su, sv = src[0] / src[2], src[1] / src[2]
+    img = np.asarray(image, dtype=np.float64)
+    channels = img[..., None] if img.ndim == 2 else img
+    out = np.stack(
+        [
+            ndimage.map_coordinates(channels[..., c], [sv, su], order=1, cval=0.0)
+            for c in range(channels.shape[-1])
+        ],
+        axis=-1,
+    ).reshape(h, w, -1)
+    return out[..., 0] if img.ndim == 2 else out
+
+
+def smooth_target_texture(
+    width: int = 320, height: int = 240, seed: int = 8, frame_px: int = 12
+) -> np.ndarray:
+    """The homography target's texture (H×W×3 uint8): smooth colour blobs inside a white frame.
+
+    Gaussian blobs of 25–60 texel standard deviation (so that foreshortening by 2× keeps them
+    resolved) on a grey ground, values 0.1–0.75, inside a frame of reflectance 0.95 whose outer
+    edge is the target's sharp, uniformly bright outline. ``scenes/textures/homography_target.png``
+    is this function's output (``tests/physics/test_homography.py`` regenerates and compares it).
+    """
+    rng = np.random.default_rng(seed)
+    v, u = np.mgrid[0:height, 0:width].astype(float)
+    img = np.full((height, width, 3), 0.3)
+    for _ in range(14):
+        cu, cv = rng.uniform(0, width), rng.uniform(0, height)
+        sigma = rng.uniform(25, 60)
+        amp = rng.uniform(-0.25, 0.35, size=3)
+        img += amp * np.exp(-((u - cu) ** 2 + (v - cv) ** 2) / (2 * sigma**2))[..., None]
+    img = np.clip(img, 0.1, 0.75)
+    frame = (u < frame_px) | (u >= width - frame_px) | (v < frame_px) | (v >= height - frame_px)
+    img[frame] = 0.95
+    return np.rint(img * 255).astype(np.uint8)

@@ -16,13 +16,15 @@ lines averages further.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from lenssim import geometry
 from lenssim.scene.loader import load_scene
 from lenssim.validation.projective import strip_lines
 
-SCENE = "scenes/vanishing_points.yaml"
+SCENE = str(Path(__file__).resolve().parents[2] / "scenes" / "vanishing_points.yaml")
 TOLERANCE_PX = 1.0
 FAMILIES = {"z-rail": [0.0, 0.0, 1.0], "x-rail": [1.0, 0.0, 0.0], "post": [0.0, 1.0, 0.0]}
 GROUND_NORMAL = [0.0, -1.0, 0.0]  # world y points down
