@@ -1026,3 +1026,41 @@ def test_mono_variant_on_the_command_line_is_refused_before_rendering(tmp_path):
     assert proc.stderr.strip().count("\n") == 0
     assert ":1: --variant:" in proc.stderr and "mono" in proc.stderr
     assert not out.exists()
+
+
+# Mitsuba BSDFs on objects (docs/scene-format.md, Mitsuba scenes and materials).
+BSDF_CASES = [
+    (
+        "bsdf-unknown-parameter",
+        GOOD.replace("emission: 1.0}", "emission: 1.0,\n     bsdf: {type: conductor, materail: Au}}"),
+        11,
+        "objects[0].bsdf.materail",
+        ["unknown parameter of Mitsuba's 'conductor' BSDF; expected one of material, eta, k"],
+    ),
+    (
+        "bsdf-unknown-plugin",
+        GOOD.replace("emission: 1.0}", "emission: 1.0,\n     bsdf: {type: metal}}"),
+        11,
+        "objects[0].bsdf.type",
+        ["expected a Mitsuba BSDF plugin, one of", "roughconductor"],
+    ),
+    (
+        "bsdf-refused-by-mitsuba",
+        GOOD.replace("emission: 1.0}", "emission: 1.0,\n     bsdf: {type: conductor, material: Unobtainium}}"),
+        11,
+        "objects[0].bsdf",
+        ["Mitsuba refuses it", "Unobtainium"],
+    ),
+]
+
+
+@pytest.mark.parametrize("case", BSDF_CASES, ids=[c[0] for c in BSDF_CASES])
+def test_bad_bsdf_gives_one_located_message_and_exit_2(tmp_path, capsys, case):
+    _, text, line, key, words = case
+    code, err, scene, out = _run(tmp_path, text, capsys)
+    print(err.strip())
+    m = MESSAGE.match(err.strip())
+    assert code == 2 and m and err.strip().count("\n") == 0, err
+    assert (m["file"], int(m["line"]), m["key"]) == (str(scene), line, key)
+    assert all(w in m["msg"] for w in words), m["msg"]
+    assert not out.exists()
