@@ -143,8 +143,8 @@ def test_moving_sphere_streak_is_its_projected_displacement_global_and_rolling(r
     of the sphere's image ≥ 3 px are measured one by one, and their mean compared."""
     v = 20.0  # m/s: fx·v·T/Z = 20 px at 2 m
     expected = float(analytic.point_streak_px(FX, v, 2.0, T))
-    for shutter, slices in (({"type": "global"}, "auto"), ({"type": "rolling", "readout_s": 0.005}, 160)):
-        result = render_scene(_sphere_scene(shutter, v, 128, slices))
+    for shutter, slices in (({"type": "global"}, "auto"), ({"type": "rolling", "readout_s": 0.005}, 80)):
+        result = render_scene(_sphere_scene(shutter, v, 64, slices))
         img = result.image[..., 0]
         widths = [half_level_width(row)[2] for row in img[8:16]]
         width = float(np.mean(widths))
