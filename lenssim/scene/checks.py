@@ -105,6 +105,15 @@ def check_mitsuba_scene(scene: Scene, loc: _Locator, base_dir: Path) -> None:
         from lenssim.scene.loader import SceneError
 
         raise SceneError(exc.file, exc.line, "mitsuba_scene.file", exc.message) from None
+    if xml.unit_m != 1.0:
+        for i, obj in enumerate(scene.objects):
+            if obj.motion is not None:
+                # The time slices move shapes in metres; the base scene renders in its own units.
+                raise loc.error(
+                    ("objects", i, "motion"),
+                    "moving objects are not supported with a mitsuba_scene whose unit_m is not 1; "
+                    "expected no motion here (or an XML in metres)",
+                )
 
 
 # --- camera -----------------------------------------------------------------------------------

@@ -366,19 +366,24 @@ def _scaled_spectrum(spec: dict, factor: float) -> dict:
     return out
 
 
+#: Lengths of Mitsuba's own sensors (the cross-checks' ``sensor=``), in scene units like the rest.
+BUILTIN_SENSOR_LENGTHS = ("aperture_radius", "focus_distance", "near_clip", "far_clip")
+
+
 def sensor_in_scene_units(sensor: dict, s: float) -> dict:
     """A sensor dict moved into scene units (``s`` = scene units per metre).
 
-    lenssim's camera names every length with ``_m`` and areas with ``_m2``: they scale by s and s²;
-    the pose's translation scales by s and its rotation stays. Pixel quantities (fx, cx, ...) and
-    ratios do not change, so the image, and its irradiance weight area·v²/|p|⁴, are the same.
+    lenssim's camera names every length with ``_m`` (and speeds ``_m_s``) and areas with ``_m2``:
+    they scale by s and s²; the pose's translation scales by s and its rotation stays. Pixel
+    quantities (fx, cx, ...) and ratios do not change, so the image, and its irradiance weight
+    area·v²/|p|⁴, are the same.
     A built-in sensor (cross-checks) scales its thinlens aperture and focus distance.
     """
     out = dict(sensor)
     for key, value in sensor.items():
         if isinstance(value, bool) or not isinstance(value, int | float):
             continue
-        if key.endswith("_m") or key in ("aperture_radius", "focus_distance", "near_clip", "far_clip"):
+        if key.endswith(("_m", "_m_s")) or key in BUILTIN_SENSOR_LENGTHS:
             out[key] = float(value) * s
         elif key.endswith("_m2"):
             out[key] = float(value) * s * s
