@@ -47,6 +47,10 @@ _MAP = "tag:yaml.org,2002:map"
 _SEQ = "tag:yaml.org,2002:seq"
 _MERGE = "tag:yaml.org,2002:merge"
 _STR = "tag:yaml.org,2002:str"
+_TIMESTAMP = "tag:yaml.org,2002:timestamp"
+#: The scalar tags a scene may hold (plain YAML values); !!set, !!omap, !!timestamp, !!binary,
+#: !!python/... and custom tags are refused.
+_SCALAR_TAGS = frozenset(f"tag:yaml.org,2002:{t}" for t in ("null", "bool", "int", "float", "str"))
 
 
 class _Loader(_BaseLoader):
@@ -124,6 +128,8 @@ def _scalar(loader, event) -> Any:
     tag = event.tag
     if tag is None or tag == "!":
         tag = loader.resolve(yaml.ScalarNode, event.value, event.implicit)
+        if tag == _TIMESTAMP:  # an unquoted date (`name: 2026-01-01`) is text to a scene
+            return event.value
     if tag == _STR:
         return event.value
     if tag == _MERGE:
@@ -131,15 +137,26 @@ def _scalar(loader, event) -> Any:
     node = yaml.ScalarNode(tag, event.value, event.start_mark, event.end_mark, event.style)
     constructor = loader.yaml_constructors.get(tag)
     line = event.start_mark.line + 1
-    if constructor is None or tag in (_MAP, _SEQ) or tag.startswith("tag:yaml.org,2002:python/"):
-        raise YamlProblem(line, None, f"unsupported YAML tag {event.tag!r}; expected plain values")
+    if constructor is None or tag not in _SCALAR_TAGS:
+        raise YamlProblem(
+            line,
+            None,
+            f"unsupported YAML tag {event.tag or tag!r}; expected plain values (null, bool, int, float, str)",
+        )
     try:
-        return constructor(loader, node)
+        value = constructor(loader, node)
     except ValueError as exc:  # e.g. an integer of more digits than Python converts
         reason = str(exc).split(";")[0]
         raise YamlProblem(
             line, None, f"cannot read {event.value[:20]!r}… ({reason}); expected a value of sensible size"
         ) from None
+    except Exception:  # PyYAML's constructors raise KeyError etc. on an explicit tag's bad value
+        raise YamlProblem(
+            line, None, f"cannot read {event.value[:20]!r} as {event.tag or tag!r}; expected a plain value"
+        ) from None
+    if value is not None and not isinstance(value, bool | int | float | str):
+        raise YamlProblem(line, None, f"unsupported YAML value {event.value[:20]!r}; expected a plain value")
+    return value
 
 
 def _build(loader) -> tuple[Any, dict[Path_, int]]:

@@ -119,3 +119,22 @@ def test_a_normal_scene_reads_faster_than_pyyaml_twice():
         yaml.safe_load(text)
     before = time.perf_counter() - start
     assert ours < before
+
+
+@pytest.mark.parametrize(
+    "value",
+    ["!!bool maybe", "!!timestamp foo", "!!set foo", "!!omap foo", "!!binary aGk=", "!!python/none ''"],
+)
+def test_tags_that_are_not_plain_values_are_one_clean_error(value):
+    """Explicit tags beyond null/bool/int/float/str, or a tag whose value its constructor
+    refuses, are refused at their line (they used to escape as KeyError/AttributeError, or
+    reach the schema as generator objects)."""
+    text = f"name: t\nrender: {{spp: {value}}}\n"
+    with pytest.raises(YamlProblem) as info:
+        read_yaml(text)
+    assert info.value.line == 2
+
+
+def test_an_unquoted_date_is_text():
+    data, _ = read_yaml("name: 2026-01-01\n")
+    assert data == {"name": "2026-01-01"}
