@@ -269,12 +269,8 @@ def sensor_camera_keys(
     ``S₁ = d_f``, ``v₁ = w / (2·tan(fov_x/2))``, ``f = v₁·S₁/(S₁ + v₁)`` (the Gaussian lens
     equation) and ``N = f/(2R)`` (``docs/physics.md``, Thin lens). Mitsuba's camera space has +x on
     the image's left and +y up; its ``to_world`` columns give the pose's forward (+z) and up (+y)
-    directions in world, and the position is its translation × ``unit_m``.
-
-    Examples
-    --------
-    >>> keys, where = sensor_camera_keys("scenes/xml/cornell_box.xml", 0.001, {"res": 32}, {}, 36.0)
-    ... # doctest: +SKIP
+    directions in world, and the position is its translation × ``unit_m``. Tested in
+    ``tests/scene/test_mitsuba_xml.py`` (it needs an XML file).
     """
     path = str(path)
     plugin, values, (width, height), file, line = _first_sensor(path, parameters)
