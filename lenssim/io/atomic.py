@@ -26,6 +26,7 @@ import os
 import re
 import shutil
 import signal
+import socket
 import stat
 import sys
 import tempfile
@@ -244,7 +245,14 @@ def _parse_owner(suffix: str) -> tuple[int, str] | None:
 
 
 def _owner_alive(pid: int, start: str) -> bool:
-    """Whether the process that made a staging folder may still be using it."""
+    """Whether the process that made a staging folder may still be using it.
+
+    Only a process of this machine can be asked: see :func:`_other_machine` for folders made
+    elsewhere. On Windows ``os.kill(pid, 0)`` would send a console Ctrl-C, so nothing is asked and
+    every owner counts as alive (stale folders are left there, as docs/outputs.md says).
+    """
+    if os.name == "nt":
+        return True
     if pid == os.getpid():
         return start in ("0", _start_ticks(pid) or "0")
     try:
@@ -259,8 +267,18 @@ def _owner_alive(pid: int, start: str) -> bool:
     return not (now is not None and start != "0" and now != start)  # a different process, same PID
 
 
+def _other_machine(owner: object) -> bool:
+    """Whether a marker's owner record names another machine (a shared or network folder), whose
+    processes this one cannot see; a record of this host from an earlier boot is this machine's
+    (its processes are all gone)."""
+    if not isinstance(owner, dict) or "host" not in owner:
+        return False  # written before hosts were recorded: judged by PID as before
+    return owner.get("host") != socket.gethostname()
+
+
 def _owner_record() -> dict:
     return {
+        "host": socket.gethostname(),
         "pid": os.getpid(),
         "start_ticks": _start_ticks(os.getpid()),
         "boot_id": _boot_id(),
@@ -269,11 +287,10 @@ def _owner_record() -> dict:
 
 
 def _write_marker(folder: Path, files: dict[str, int], state: str) -> None:
+    # Atomically: a kill mid-write must not leave a truncated marker, which would make the folder
+    # unrecognisable and so never cleaned (its temporary name is one a staging folder may hold).
     data = {"lenssim_output": _MARKER_FORMAT, "state": state, "files": files, "owner": _owner_record()}
-    with open(folder / MARKER_NAME, "w", encoding="utf-8") as handle:
-        handle.write(json.dumps(data, indent=2) + "\n")
-        handle.flush()
-        os.fsync(handle.fileno())
+    atomic_write_text(folder / MARKER_NAME, json.dumps(data, indent=2) + "\n")
 
 
 def _read_marker(folder: Path) -> dict | None:
@@ -313,13 +330,16 @@ def _is_staging_name(name: str) -> bool:
     return any(name.startswith(f".{f}.tmp-") for f in (*OUTPUT_FILES, MARKER_NAME))
 
 
-def _why_not_lenssims(folder: Path, *, allow_staging: bool = False) -> str | None:
+def _why_not_lenssims(
+    folder: Path, *, allow_staging: bool = False, entries: dict[str, os.stat_result] | None = None
+) -> str | None:
     """Why ``folder`` is not (entirely) lenssim's to delete; None if it is empty or it is.
 
     It is lenssim's when its marker lists exactly its entries, all regular files with the sizes
     recorded; a staging folder (``allow_staging``) may instead hold any of lenssim's own names.
+    ``entries``: the listing to judge (default: list the folder now).
     """
-    entries = _listing(folder)
+    entries = _listing(folder) if entries is None else entries
     if not entries:
         return None
     marker = _read_marker(folder)
@@ -398,7 +418,9 @@ def check_replaceable(final_dir: str | Path) -> str | None:
 def _locked(parent: Path, name: str) -> Iterator[None]:
     """Hold an exclusive ``flock`` that serialises swaps into ``parent/name``.
 
-    The lock is taken on the parent directory itself, so no lock file is left behind; where a
+    The lock is taken on the parent directory itself, so no lock file is left behind. It is
+    therefore one lock for every output folder in ``parent`` (all of ``renders/``): swaps into
+    sibling folders wait for each other too, which costs only the milliseconds of a swap. Where a
     filesystem refuses ``flock`` on a directory, a ``.NAME.lock`` file beside the folder is used
     (and left there: removing a lock file races with the next locker).
     """
@@ -494,11 +516,15 @@ def _renameat2(src: Path, dst: Path, flags: int) -> bool:
 def _remove_lenssims(folder: Path) -> None:
     """Delete a folder lenssim owns, file by file; leave it (with a warning) if it holds others."""
     try:
-        why = _why_not_lenssims(folder, allow_staging=True)
+        # Judge one listing and delete exactly the names it approved: a file that appears after
+        # the check is not in it, so it is never deleted (the final rmdir then fails: warn).
+        approved = _listing(folder)
+        why = _why_not_lenssims(folder, allow_staging=True, entries=approved)
         if why is None:
-            for name, st in _listing(folder).items():
+            for name, st in approved.items():
                 if name != MARKER_NAME and stat.S_ISREG(st.st_mode):
-                    os.unlink(folder / name)
+                    with contextlib.suppress(FileNotFoundError):
+                        os.unlink(folder / name)
             with contextlib.suppress(FileNotFoundError):
                 os.unlink(folder / MARKER_NAME)
             os.rmdir(folder)
@@ -517,7 +543,12 @@ def _staging_dirs(parent: Path, name: str) -> Iterator[tuple[Path, str]]:
             prefix = f".{name}.{kind}-"
             if entry.name.startswith(prefix):
                 owner = _parse_owner(entry.name[len(prefix) :])
-                if owner and not _owner_alive(*owner) and entry.is_dir(follow_symlinks=False):
+                if not owner or not entry.is_dir(follow_symlinks=False):
+                    continue
+                marker = _read_marker(Path(entry.path))
+                if marker is not None and _other_machine(marker.get("owner")):
+                    continue  # its owner may be alive on the other machine
+                if not _owner_alive(*owner):
                     yield Path(entry.path), kind
 
 

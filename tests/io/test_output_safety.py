@@ -218,3 +218,45 @@ def test_read_only_parent_is_refused_before_rendering(tmp_path, monkeypatch):
     with pytest.raises(OutputDirError, match=r"out cannot be written \(Read-only file system\)"):
         probe_output_dir(tmp_path / "out")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_stale_folder_of_another_machine_is_kept(tmp_path):
+    """A marker naming another host (a folder shared over the network): its PID says nothing
+    about a process there, so the folder is left, however dead the PID is here."""
+    other = _stale(tmp_path, "out", "tmp", _dead_pid(), "1", {"image.exr": b"x"}, "staging")
+    marker = json.loads((other / MARKER_NAME).read_text())
+    marker["owner"]["host"] = "another-machine.example"
+    (other / MARKER_NAME).write_text(json.dumps(marker))
+    probe_output_dir(tmp_path / "out")
+    assert (other / "image.exr").read_bytes() == b"x"
+    marker["owner"]["host"] = __import__("socket").gethostname()  # this host, an earlier run
+    (other / MARKER_NAME).write_text(json.dumps(marker))
+    probe_output_dir(tmp_path / "out")
+    assert not other.exists()
+
+
+def test_a_file_appearing_after_the_check_is_never_deleted(tmp_path, monkeypatch):
+    """Removing an old output deletes exactly the names the check approved: a user's file written
+    between the check and the deletion survives, and so does the folder holding it."""
+    out = tmp_path / "out"
+    _write_output(out, {"image.exr": b"old"})
+    judged = atomic._why_not_lenssims
+
+    def judge_then_race(folder, **kw):
+        verdict = judged(folder, **kw)
+        (folder / "precious.txt").write_bytes(b"mine")  # appears just after the check
+        return verdict
+
+    monkeypatch.setattr(atomic, "_why_not_lenssims", judge_then_race)
+    with pytest.warns(UserWarning, match="left"):
+        atomic._remove_lenssims(out)
+    assert (out / "precious.txt").read_bytes() == b"mine"
+
+
+def test_marker_is_written_atomically(tmp_path, monkeypatch):
+    """The marker goes through atomic_write_text: a kill mid-write leaves the old marker or none,
+    never a truncated one that would make the folder unrecognisable."""
+    written = []
+    monkeypatch.setattr(atomic, "atomic_write_text", lambda path, text: written.append(Path(path).name))
+    atomic._write_marker(tmp_path, {"image.exr": 3}, "complete")
+    assert written == [MARKER_NAME]
