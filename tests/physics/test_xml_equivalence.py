@@ -5,7 +5,9 @@ three ways: by Mitsuba itself from the XML file (its own ``perspective`` sensor)
 with ``camera.match_scene_sensor`` (the sensor becomes a pinhole of the same pose, field of view
 and resolution) in radiance mode and in irradiance mode.
 
-- Radiance mode must equal Mitsuba's render within Monte Carlo noise: per 8×8 block,
+- Radiance mode must equal Mitsuba's render within Monte Carlo noise, for the file's
+  ``perspective`` sensor and for the same file with a ``thinlens`` (aperture radius 40 mm, focus
+  1.1 m, which becomes a lenssim ``thin_lens``): per 8×8 block,
   z = mean(lenssim − Mitsuba)/σ with σ from two lenssim seeds, the method of
   ``tests/physics/test_builtin_crosscheck.py``: max |z| < 5 (~1e-4 chance of failing over 144
   blocks) and rms z in [0.6, 1.6]; a one-pixel shift of Mitsuba's image must fail.
@@ -35,11 +37,19 @@ MAX_Z = 5.0
 HOLE_MM = 0.02
 
 
-def xml_scene(radiometry: str = "radiance", **camera) -> dict:
+#: The thinlens variant of the file: blur c = R·|z − d_f|·W/(z·d_f·tan(fov_x/2)) of 1–2 px on the
+#: blocks and the back wall (docs/physics.md, Thin lens).
+THINLENS = (
+    '<sensor type="thinlens">\n<float name="aperture_radius" value="40"/>\n'
+    '<float name="focus_distance" value="1100"/>'
+)
+
+
+def xml_scene(radiometry: str = "radiance", xml: Path = XML, **camera) -> dict:
     return {
         "name": "cornell_xml",
         "mitsuba_scene": {
-            "file": str(XML),
+            "file": str(xml),
             "unit_m": 0.001,
             "parameters": {"res": RES, "max_depth": MAX_DEPTH, "spp": SPP},
         },
@@ -63,31 +73,41 @@ def summary(z) -> tuple[float, float]:
 
 
 @pytest.fixture(scope="module")
+def thinlens_xml(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("xml") / "cornell_box_thinlens.xml"
+    path.write_text(XML.read_text().replace('<sensor type="perspective">', THINLENS))
+    return path
+
+
+@pytest.fixture(scope="module")
 def radiance(render_scene):
     return render_scene(xml_scene())
 
 
-@pytest.fixture(scope="module")
-def mitsuba_own(radiance):
-    # Mitsuba's own render of the file, in the variant the lenssim render just used.
-    assert mi.variant() == radiance.variant
-    scene = mi.load_file(str(XML), res=str(RES), max_depth=str(MAX_DEPTH), spp=str(SPP))
+def mitsuba_render(xml: Path, variant: str) -> np.ndarray:
+    """Mitsuba's own render of the file, in the variant the lenssim render just used."""
+    assert mi.variant() == variant
+    scene = mi.load_file(str(xml), res=str(RES), max_depth=str(MAX_DEPTH), spp=str(SPP))
     return np.array(mi.render(scene, spp=SPP, seed=2), dtype=float)
 
 
-def test_radiance_mode_equals_mitsubas_render_of_the_xml(render_scene, radiance, mitsuba_own):
-    ours0 = radiance.image.astype(float)
-    ours1 = render_scene(xml_scene(), "render.seed=1").image.astype(float)
-    assert radiance.geometry.model == "pinhole" and radiance.geometry.resolution == (RES, RES)
-    z = z_scores(ours0, ours1, mitsuba_own)
+@pytest.mark.parametrize("sensor, model", [("perspective", "pinhole"), ("thinlens", "thin_lens")])
+def test_radiance_mode_equals_mitsubas_render_of_the_xml(render_scene, radiance, thinlens_xml, sensor, model):
+    xml = XML if sensor == "perspective" else thinlens_xml
+    first = radiance if sensor == "perspective" else render_scene(xml_scene(xml=xml))
+    ours0 = first.image.astype(float)
+    ours1 = render_scene(xml_scene(xml=xml), "render.seed=1").image.astype(float)
+    theirs = mitsuba_render(xml, first.variant)
+    assert first.geometry.model == model and first.geometry.resolution == (RES, RES)
+    z = z_scores(ours0, ours1, theirs)
     zmax, rms = summary(z)
     print(
-        f"XML Cornell box, lenssim (match_scene_sensor, radiance) vs Mitsuba: max |z| = {zmax:.2f}, "
-        f"rms z = {rms:.2f} over {z.size} blocks; mean ratio {ours0.mean() / mitsuba_own.mean():.4f}"
+        f"XML Cornell box ({sensor}), lenssim (match_scene_sensor, radiance) vs Mitsuba: max |z| = "
+        f"{zmax:.2f}, rms z = {rms:.2f} over {z.size} blocks; mean ratio {ours0.mean() / theirs.mean():.4f}"
     )
     assert zmax < MAX_Z
     assert 0.6 < rms < 1.6
-    assert summary(z_scores(ours0, ours1, np.roll(mitsuba_own, 1, axis=1)))[0] > MAX_Z
+    assert summary(z_scores(ours0, ours1, np.roll(theirs, 1, axis=1)))[0] > MAX_Z
 
 
 def test_irradiance_mode_scales_by_the_exact_disc_law(render_scene, radiance):
