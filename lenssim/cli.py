@@ -282,11 +282,23 @@ def _print_calibration(result, out: Path) -> None:
     print(f"{out / 'calibration.json'}, {out / 'corners.png'}")
 
 
-def main(argv: list[str] | None = None) -> int:
+class _StopNow(BaseException):
+    """A render interrupted while rendering: the render thread cannot be stopped, so the console
+    entry leaves the process at once; an in-process caller gets the exit status back."""
+
+    def __init__(self, code: int):
+        super().__init__(code)
+        self.code = code
+
+
+def main(argv: list[str] | None = None, *, exit_process: bool = False) -> int:
     """Run the command line; returns the exit status (0 ok, 2 bad input, 130/143 interrupted).
 
-    A render interrupted by SIGINT or SIGTERM while rendering exits the process at once
-    (:func:`os._exit`, since the render thread cannot be stopped and nothing has been written).
+    A render interrupted by SIGINT or SIGTERM while rendering (nothing has been written yet)
+    returns 130/143 at once, leaving the render thread to finish in the background; with
+    ``exit_process`` (the ``lenssim`` command) the process exits right away instead
+    (:func:`os._exit`, since that thread cannot be stopped). A notebook or test that calls
+    ``main`` keeps its process.
     """
     args = _parser().parse_args(argv)
     previous = None
@@ -294,6 +306,12 @@ def main(argv: list[str] | None = None) -> int:
         previous = signal.signal(signal.SIGTERM, _raise_terminated)
     try:
         return _main(args)
+    except _StopNow as stop:
+        if exit_process:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(stop.code)
+        return stop.code
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
@@ -356,8 +374,7 @@ def _main(args) -> int:
         except KeyboardInterrupt as exc:
             message, code = _stop_message(exc, out, installed=False)
             print(message, file=sys.stderr, flush=True)
-            sys.stdout.flush()
-            os._exit(code)  # the render thread cannot be stopped; nothing was written
+            raise _StopNow(code) from None  # nothing was written; see main()
 
         installed: list[Path] = []
         try:
@@ -382,7 +399,7 @@ def _main(args) -> int:
 
 def run() -> None:  # pragma: no cover - console entry
     try:
-        sys.exit(main())
+        sys.exit(main(exit_process=True))
     except KeyboardInterrupt as exc:
         message, code = _stop_message(exc, None, installed=False)
         print(message, file=sys.stderr)

@@ -192,7 +192,7 @@ def test_sigterm_while_writing_removes_the_staging_folder(tmp_path, variant):
 def test_unexpected_error_is_one_line_without_traceback(monkeypatch, capsys):
     from lenssim import cli
 
-    def broken(argv=None):
+    def broken(argv=None, **kwargs):
         raise RuntimeError("boom")
 
     monkeypatch.setattr(cli, "main", broken)
@@ -204,3 +204,22 @@ def test_unexpected_error_is_one_line_without_traceback(monkeypatch, capsys):
     assert len(err) == 1 and err[0].startswith(
         "lenssim: internal error: RuntimeError: boom at test_cli_signals.py:"
     )
+
+
+def test_in_process_main_returns_130_on_interrupt_and_keeps_the_process(tmp_path, monkeypatch, capsys):
+    """``cli.main`` called in-process (a notebook, a test) returns 130 on Ctrl-C during the render
+    instead of ending the interpreter with os._exit; only the console entry exits at once."""
+    from lenssim import cli
+
+    def interrupted(api, loaded, variant):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "_render_in_thread", interrupted)
+    scene = tmp_path / "s.yaml"
+    scene.write_text(
+        "camera: {model: pinhole, focal_length_mm: 20, sensor: {width_mm: 8, resolution: [8, 6]}}\n"
+    )
+    out = tmp_path / "out"
+    assert cli.main(["render", str(scene), "-o", str(out)]) == 130
+    assert "interrupted" in capsys.readouterr().err
+    assert not out.exists()
