@@ -48,6 +48,9 @@ DEFAULT_TILT_DEG = (15.0, 45.0)
 #: Fraction of the image width the board spans (at zero tilt) at the far and near distances;
 #: the default distance range follows from it, the board's width and fx.
 DEFAULT_FILL = (0.45, 0.8)
+#: The camera aims at a point up to this fraction of the board's size from its centre, so that
+#: the board also reaches the image's corners, where the distortion is largest.
+AIM_OFFSET = 0.1
 #: Margin kept between the board's outline and the image border, pixels.
 MARGIN_PX = 8.0
 #: The distortion terms calibrateCamera estimates: k1, k2, p1, p2 (k3 fixed at 0 unless the
@@ -212,7 +215,7 @@ def generate_poses(
 
     Notes
     -----
-    The camera looks at a point within ±10 % of the board's size from its centre, with an image
+    The camera looks at a point within ±:data:`AIM_OFFSET` of the board's size from its centre, with an image
     "up" turned by a roll uniform in ±20° from the board's height axis. A draw whose board outline
     falls within :data:`MARGIN_PX` of the image border is drawn again.
     """
@@ -228,8 +231,8 @@ def generate_poses(
             az = rng.uniform(0, 2 * np.pi)
             d = rng.uniform(*distance_m)
             roll = np.radians(rng.uniform(-20, 20))
-            aim = board.center_m + rng.uniform(-0.1, 0.1) * board.size_m[0] * wax
-            aim = aim + rng.uniform(-0.1, 0.1) * board.size_m[1] * hax
+            aim = board.center_m + rng.uniform(-AIM_OFFSET, AIM_OFFSET) * board.size_m[0] * wax
+            aim = aim + rng.uniform(-AIM_OFFSET, AIM_OFFSET) * board.size_m[1] * hax
             direction = np.cos(tilt) * n + np.sin(tilt) * (np.cos(az) * wax + np.sin(az) * hax)
             position = aim + d * direction
             up = np.cos(roll) * hax + np.sin(roll) * wax
@@ -431,8 +434,12 @@ def calibrate_scene(
     W, H = geom.resolution
     if distance_m is None:
         distance_m = default_distance_range_m(board, K_true, W)
-    if geom.model != "pinhole":
-        raise loaded.error(("camera", "model"), f"got {geom.model}; lenssim calibrate takes a pinhole camera")
+    if geom.model not in ("pinhole", "thin_lens"):  # OpenCV's calibrateCamera model is perspective
+        raise loaded.error(
+            ("camera", "model"),
+            f"got {geom.model}; lenssim calibrate takes a pinhole or thin_lens camera (OpenCV's "
+            "perspective model)",
+        )
     poses = generate_poses(board, geom, n_views, tilt_deg, distance_m, seed)
     obj = board.object_points()
     object_points, image_points, views, images, corners_all = [], [], [], [], []

@@ -239,3 +239,26 @@ def test_calibrate_refuses_bad_input_in_one_line(tmp_path, capsys, args, words):
     err = capsys.readouterr().err.strip()
     assert words in err and "\n" not in err
     assert not out.exists()
+
+
+def test_calibrate_without_opencv_says_so_in_one_line(tmp_path, capsys, monkeypatch):
+    import sys
+
+    from lenssim.cli import main
+
+    monkeypatch.setitem(sys.modules, "cv2", None)  # import cv2 raises ImportError
+    assert main(["calibrate", SCENE, "-o", str(tmp_path / "c")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "needs OpenCV" in err and "opencv-python-headless" in err and "\n" not in err
+
+
+def test_calibrate_refuses_a_fisheye_camera(tmp_path, capsys):
+    from lenssim.cli import main
+
+    fisheye = (
+        "camera={model: fisheye, sensor: {width_mm: 6.4, resolution: [64, 48]}, "
+        "intrinsics: {fx: 20.0, fy: 20.0, cx: 31.5, cy: 23.5}}"
+    )
+    code = main(["calibrate", SCENE, "-o", str(tmp_path / "c"), "--set", fisheye])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "pinhole or thin_lens" in err and "\n" not in err, err
