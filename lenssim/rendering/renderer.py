@@ -97,12 +97,17 @@ def render_dict(scene_dict: dict, passes: list[int], seed: int, slices=None) -> 
     n_slices = 1 if slices is None else slices.count
     acc = None
     for k in range(n_slices):
+        rows = slice(None)
         if slices is not None:
-            slices.enter(scene, k)
+            rows = slices.enter(scene, k)
+            if rows is None:  # no row's interval overlaps this slice
+                continue
         for i, spp_i in enumerate(passes):
             img = mi.render(scene, spp=int(spp_i), seed=pass_seed(seed, k * len(passes) + i))
             arr = np.array(img, dtype=np.float64)
-            acc = arr * spp_i if acc is None else acc + arr * spp_i
+            if acc is None:
+                acc = np.zeros((slices.height if slices is not None else arr.shape[0], *arr.shape[1:]))
+            acc[rows] += arr * spp_i
             del img
             dr.flush_malloc_cache()
     return (acc / sum(passes)).astype(np.float32)
@@ -118,6 +123,20 @@ class TimeSlices:
         self._keys = {i: to_mitsuba.object_key(i, loaded.scene.objects[i]) for i in plan.objects}
         self._params = None
         self._start: dict = {}
+        self.height = plan.shutter.height_px
+        # A rolling shutter's slice exposes only the rows whose interval overlaps it: the film is
+        # cropped to them, so a slice traces those rows only.
+        self._rows = None
+        if plan.shutter.readout_s > 0:
+            starts = plan.shutter.row_start_s(np.arange(self.height))
+            self._rows = []
+            for a, b in self.bounds:
+                hit = np.nonzero(motion.slice_weight(starts, plan.shutter.exposure_s, a, b) > 0)[0]
+                self._rows.append((int(hit.min()), int(hit.max()) + 1) if hit.size else None)
+            # One crop height for every slice (the film's block size is compiled in): the
+            # tallest band, slid to stay inside the film; its extra rows carry weight 0.
+            tall = max(r1 - r0 for r0, r1 in filter(None, self._rows))
+            self._rows = [None if r is None else (min(r[0], self.height - tall), tall) for r in self._rows]
 
     def _prepare(self, scene) -> None:
         params = mi.traverse(scene)
@@ -134,10 +153,21 @@ class TimeSlices:
                 self._start[i] = ("to_world", m, None)
         self._params = params
 
-    def enter(self, scene, k: int) -> None:
-        """Put slice k in place: shapes at the slice's middle time, the camera's bounds."""
+    def enter(self, scene, k: int):
+        """Put slice k in place: shapes at the slice's middle time, the camera's bounds and, for a
+        rolling shutter, the film cropped to the rows it exposes. Returns those rows (a slice of
+        the image), or None when no row is exposed during the slice."""
         if self._params is None:
             self._prepare(scene)
+        rows = slice(None)
+        if self._rows is not None:
+            if self._rows[k] is None:
+                return None
+            r0, tall = self._rows[k]
+            rows = slice(r0, r0 + tall)
+            width = int(scene.sensors()[0].film().size()[0])
+            self._params["sensor.film.crop_offset"] = [0, r0]
+            self._params["sensor.film.crop_size"] = [width, tall]
         a, b = self.bounds[k]
         t_mid = 0.5 * (a + b)
         params = self._params
@@ -151,7 +181,8 @@ class TimeSlices:
             else:
                 params[f"{key}.to_world"] = mi.Transform4f((m @ start).tolist())
         params.update()
-        scene.sensors()[0].set_time_slice(a, b)
+        scene.sensors()[0].set_time_slice(a, b, film_rows=self._rows is not None)
+        return rows
 
 
 def bounding_points(scene_dict: dict, loaded: LoadedScene, indices) -> dict:
