@@ -119,6 +119,18 @@ def check_mitsuba_scene(scene: Scene, loc: _Locator, base_dir: Path) -> None:
 # --- camera -----------------------------------------------------------------------------------
 
 
+def _given(model, key: str) -> bool:
+    """Whether ``key`` was given with a value other than its default.
+
+    A key that repeats its default is harmless anywhere, so a scene recorded in full (every
+    default filled in, as meta.json's ``scene`` is) loads again unchanged.
+    """
+    if key not in model.model_fields_set:
+        return False
+    field = type(model).model_fields[key]
+    return getattr(model, key) != field.get_default(call_default_factory=True)
+
+
 def check_camera(scene: Scene, loc: _Locator) -> None:
     """Which keys go with which camera model, and the focus distance."""
     cam = scene.camera
@@ -128,7 +140,7 @@ def check_camera(scene: Scene, loc: _Locator) -> None:
             if getattr(cam, key) is None:
                 raise loc.error(("camera", key), "required key is missing for model thin_lens")
         for key in ("aperture_diameter_mm", "intrinsics"):
-            if key in set_keys:
+            if _given(cam, key):
                 raise loc.error(
                     ("camera", key),
                     "applies to model pinhole only; remove it (thin_lens derives K from the lens)",
@@ -213,7 +225,7 @@ def check_camera_model(scene: Scene, loc: _Locator) -> None:
     if cam.model in IDEAL_MODELS:
         for key, given in (
             ("aperture_diameter_mm", cam.aperture_diameter_mm != 0),
-            ("aperture", "aperture" in set_keys),
+            ("aperture", _given(cam, "aperture")),
             ("vignetting", bool(cam.vignetting)),
             ("diffraction", cam.diffraction != "none"),
         ):

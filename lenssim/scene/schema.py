@@ -15,7 +15,15 @@ import typing
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationInfo, field_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationInfo,
+    field_validator,
+    model_serializer,
+)
 
 #: Largest magnitude of any number in a scene. Mitsuba computes in 32-bit floats (largest 3.4e38):
 #: 1e18 leaves 20 orders of magnitude for the squares, sums and products a render makes.
@@ -245,6 +253,17 @@ class Pose(_Model):
     """The world direction that appears up in the image (OpenCV camera: −y)."""
     R: Annotated[list[Vec3], Field(min_length=3, max_length=3)] | None = None
     t: Vec3 | None = None
+
+    @model_serializer(mode="wrap")
+    def _one_form(self, handler):
+        # The record of an extrinsics pose holds R and t alone: the look-at defaults are not its
+        # pose (and recorded beside R, t they would make the record unloadable).
+        data = handler(self)
+        if self.R is not None or self.t is not None:
+            for key in ("position", "look_at", "up"):
+                if key not in self.model_fields_set:
+                    data.pop(key, None)
+        return data
 
 
 class Stop(_Model):

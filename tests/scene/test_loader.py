@@ -158,3 +158,17 @@ def test_thousands_of_bad_entries_are_reported_in_linear_time():
     with pytest.raises(SceneError, match=r"objects\[0\]\.radius"):
         scene_from_data(data)
     assert time.perf_counter() - t0 < 1.5
+
+
+@pytest.mark.parametrize(
+    "path",
+    sorted(str(p) for p in (__import__("pathlib").Path(__file__).parents[2] / "scenes").glob("*.yaml")),
+)
+def test_the_recorded_scene_loads_again_to_the_same_scene(path):
+    """meta.json's ``scene`` (every default filled in) is a scene file of its own: it loads again
+    and resolves to the same record, so any output can be re-rendered from what it recorded.
+    (Broke for every thin-lens scene, whose recorded pinhole default was refused, and for an
+    extrinsics pose, recorded with look-at defaults beside R and t.)"""
+    loaded = load_scene(path)
+    again = scene_from_data(loaded.resolved(), base_dir=loaded.base_dir)
+    assert again.resolved() == loaded.resolved()
