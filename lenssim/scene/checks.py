@@ -25,7 +25,12 @@ if TYPE_CHECKING:
 #: Tolerance for checking that a given R is a rotation: |RᵀR − I| and |det R − 1|.
 ORTHONORMAL_TOL = 1e-6
 #: Variants lenssim renders with: RGB or spectral (Mitsuba's *_mono variants have one channel).
-VARIANT_RE = re.compile(r"^(auto|rgb|spectral|(scalar|llvm_ad|cuda_ad)_(rgb|spectral)(_polarized)?)$")
+#: Variant names lenssim renders with: RGB or spectral (optionally polarised, double precision),
+#: on any backend of a standard or custom Mitsuba build; whether this build has it is checked when
+#: rendering (rendering/variant.py). Monochrome variants are refused: the camera writes RGB.
+VARIANT_RE = re.compile(
+    r"^(auto|rgb|spectral|(scalar|llvm|llvm_ad|cuda|cuda_ad)_(rgb|spectral)(_polarized)?(_double)?)$"
+)
 #: Wavelengths of the visible range (nm) and how much of it a sensitivity CSV must cover.
 VISIBLE_NM = (380.0, 780.0)
 MIN_VISIBLE_OVERLAP_NM = 200.0
@@ -663,8 +668,10 @@ def _obj_problem(path: Path) -> None:
     largest = 0
     with open(path, encoding="utf-8", errors="replace") as fh:
         for lineno, line in enumerate(fh, 1):
-            if line.startswith("v "):
-                parts = line.split()[1:4]
+            tokens = line.split()  # OBJ separates by any whitespace: tabs and indents too
+            keyword = tokens[0] if tokens else ""
+            if keyword == "v":
+                parts = tokens[1:4]
                 try:
                     xyz = [float(p) for p in parts]
                 except ValueError:
@@ -674,8 +681,8 @@ def _obj_problem(path: Path) -> None:
                 if len(xyz) != 3 or not all(math.isfinite(c) and abs(c) <= MAX_MAGNITUDE for c in xyz):
                     raise _MeshProblem(f"line {lineno}: vertex {line.strip()[:40]!r} is not 3 finite numbers")
                 n_vertices += 1
-            elif line.startswith("f "):
-                refs = line.split()[1:]
+            elif keyword == "f":
+                refs = tokens[1:]
                 try:
                     idx = [int(r.split("/")[0]) for r in refs]
                 except ValueError:
@@ -816,7 +823,7 @@ def check_lights(scene: Scene, loc: _Locator) -> None:
                     f"{light.cutoff_angle_deg:g}°; "
                     "expected the full-intensity cone inside the cutoff",
                 )
-            if np.allclose(light.position, light.look_at):
+            if list(light.position) == list(light.look_at):  # (nearly equal: _nonzero below)
                 raise loc.error(
                     base + ("look_at",), "equals position; expected the point the spot is aimed at"
                 )

@@ -172,3 +172,36 @@ def test_the_recorded_scene_loads_again_to_the_same_scene(path):
     loaded = load_scene(path)
     again = scene_from_data(loaded.resolved(), base_dir=loaded.base_dir)
     assert again.resolved() == loaded.resolved()
+
+
+def _pinhole(**extra):
+    data = {
+        "camera": {
+            "model": "pinhole",
+            "focal_length_mm": 20.0,
+            "sensor": {"width_mm": 8, "resolution": [8, 6]},
+        }
+    }
+    data.update(extra)
+    return data
+
+
+def test_a_spot_aimed_5_cm_away_far_from_the_origin_is_accepted():
+    """np.allclose's absolute+relative tolerance refused a spot 5 cm from its target 10 km from
+    the origin; only a direction too short for float32 is refused."""
+    spot = {"type": "spot", "position": [1.0e4, 0.0, 0.0], "look_at": [1.0e4, 0.0, 0.05], "intensity": 1.0}
+    scene_from_data(_pinhole(lights=[spot]))
+
+
+def test_an_obj_written_with_tabs_and_indents_is_read(tmp_path):
+    """OBJ separates its fields by any whitespace: tab-separated or indented lines count."""
+    (tmp_path / "tri.obj").write_text("v\t0 0 0\n  v 1 0 0\nv 0\t1 0\nf\t1 2 3\n")
+    mesh = {"type": "mesh", "file": "tri.obj", "emission": 1.0}
+    scene_from_data(_pinhole(objects=[mesh]), base_dir=tmp_path)
+
+
+@pytest.mark.parametrize("variant", ["llvm_rgb", "scalar_spectral_double", "cuda_ad_rgb_polarized"])
+def test_custom_build_variant_names_pass_the_loader(variant):
+    """Whether this Mitsuba build has a variant is asked when rendering; the loader refuses only
+    what lenssim cannot render (monochrome) or what is no variant name at all."""
+    scene_from_data(_pinhole(render={"variant": variant}))
