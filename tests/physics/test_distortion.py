@@ -218,3 +218,42 @@ def test_straight_lines_bend_as_the_model_predicts(render_scene, name):
         print(f"{name} y={y:+.2f} m: sagitta rendered {s_meas:+.3f} px, model {s_model:+.3f} px")
         assert abs(s_model) > 5 * SAGITTA_TOLERANCE_PX, "the line must visibly bend"
         assert abs(s_meas - s_model) < SAGITTA_TOLERANCE_PX
+
+
+def test_thin_lens_with_distortion_matches_cv2_projectPoints(render_scene):
+    """The thin lens renders the same distorted image: spheres on its focus plane (no defocus
+    blur) land where ``cv2.projectPoints`` puts them with the lens's K (f/8, 4.8 mm lens)."""
+    c = COEFFS["barrel"]
+    scene = {
+        "name": "distortion_thin_lens",
+        "render": {"spp": 64, "seed": 9, "integrator": "direct"},
+        "camera": {
+            "model": "thin_lens",
+            "sensor": {"width_mm": 6.4, "resolution": [W, H]},
+            "focal_length_mm": 4.8,
+            "f_number": 8.0,
+            "focus_distance_m": 2.5,
+            "radiometry": "radiance",
+            "distortion": c,
+        },
+    }
+    from lenssim.camera.geometry import geometry_from_scene
+    from lenssim.scene.schema import Scene
+
+    Kt = geometry_from_scene(Scene.model_validate(scene).camera).K
+    uv = np.array([[u, v] for v in np.linspace(11, H - 12, 3) for u in np.linspace(11, W - 12, 5)])
+    xd, yd = (uv[:, 0] - Kt[0, 2]) / Kt[0, 0], (uv[:, 1] - Kt[1, 2]) / Kt[1, 1]
+    xn, yn = analytic.undistort_brown_conrady(xd, yd, tuple(_cv_dist(c)), iterations=200)
+    world = np.column_stack([xn * 2.5, yn * 2.5, np.full_like(xn, 2.5)])
+    scene["objects"] = [
+        {"type": "sphere", "center": p.tolist(), "radius": 0.02, "emission": 1.0} for p in world
+    ]
+    res = render_scene(scene)
+    expected, _ = cv2.projectPoints(world.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), Kt, _cv_dist(c))
+    expected = expected.reshape(-1, 2)
+    measured = blob_centroids(res.image, expected, window_px=6)
+    err = np.hypot(*(measured - expected).T)
+    print(
+        f"thin lens + barrel: centroid − cv2.projectPoints: max {err.max():.4f} px, mean {err.mean():.4f} px"
+    )
+    assert err.max() < TOLERANCE_PX
