@@ -371,18 +371,23 @@ def safe_name(stem: str) -> str:
     return name or "scene"
 
 
-def _unshared(node: Any, source: str, depth: int = 0) -> Any:
+def _unshared(node: Any, source: str, lines: dict[Path_, int], path: Path_ = ()) -> Any:
     """A copy in which no two places share a mapping or list (YAML aliases share them), so that a
     ``--set`` changes only the place it names; refuses nesting deeper than the YAML reader's bound
-    (which a mapping that contains itself also meets)."""
-    if isinstance(node, dict | list) and depth > MAX_DEPTH:
+    (which aliases nested in aliases, or a mapping that contains itself, also meet), at the line
+    of the deepest key that has one."""
+    if isinstance(node, dict | list) and len(path) > MAX_DEPTH:
+        line = next((lines[path[:n]] for n in range(len(path), -1, -1) if path[:n] in lines), 1)
         raise SceneError(
-            source, 1, "(scene)", f"nested deeper than {MAX_DEPTH} levels; expected at most {MAX_DEPTH}"
+            source,
+            line,
+            format_key(path[:3]) + ("…" if len(path) > 3 else ""),
+            f"nested deeper than {MAX_DEPTH} levels (through aliases); expected at most {MAX_DEPTH}",
         )
     if isinstance(node, dict):
-        return {k: _unshared(v, source, depth + 1) for k, v in node.items()}
+        return {k: _unshared(v, source, lines, (*path, k)) for k, v in node.items()}
     if isinstance(node, list):
-        return [_unshared(v, source, depth + 1) for v in node]
+        return [_unshared(v, source, lines, (*path, i)) for i, v in enumerate(node)]
     return node
 
 
@@ -417,7 +422,7 @@ def scene_from_data(
         raise SceneError(
             source, 1, "(scene)", f"expected a mapping of scene keys, got a {type(data).__name__}"
         )
-    data = _unshared(data, source)
+    data = _unshared(data, source, lines or {})
     overridden: dict[Path_, str] = {}
     for spec in overrides:
         key, _, _ = spec.partition("=")
