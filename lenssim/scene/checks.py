@@ -163,9 +163,11 @@ def check_camera(scene: Scene, loc: _Locator) -> None:
                     ("camera", key), "applies to model thin_lens only; a pinhole uses aperture_diameter_mm"
                 )
         if cam.intrinsics is None and cam.focal_length_mm is None:
+            fisheye = cam.model == "fisheye"
             raise loc.error(
-                ("camera", "focal_length_mm"),
-                "required key is missing: a pinhole needs focal_length_mm or intrinsics",
+                ("camera", "intrinsics" if fisheye else "focal_length_mm"),
+                f"required key is missing: model {cam.model} needs "
+                + ("intrinsics: {fx, fy, cx, cy}" if fisheye else "focal_length_mm or intrinsics"),
             )
         if cam.intrinsics is not None and cam.focal_length_mm is not None:
             raise loc.error(("camera", "intrinsics"), "give either intrinsics or focal_length_mm, not both")
