@@ -148,13 +148,33 @@ def test_impossible_output_folder_is_refused_before_rendering(
 
 
 def test_meta_json_and_exr_header_come_from_one_record(scene_file, tmp_path):
-    """Every EXR attribute equals its field of meta.json, through the one mapping."""
+    """Every EXR attribute equals its field of meta.json. The expected pairs are written out here
+    from the contract (README, docs/outputs.md), not read from the code's own mapping, so a wrong
+    entry in EXR_HEADER_FROM_RECORD fails; the mapping must also cover every one of them."""
     out = tmp_path / "out"
     _render(scene_file, out)
     _, header = read_exr(out / "image.exr")
     meta = json.loads((out / "meta.json").read_text())
-    expected = exr_header(meta)
-    assert set(EXR_HEADER_FROM_RECORD) <= set(header)
+    zero_if_none = lambda v: 0.0 if v is None else float(v)  # noqa: E731 - the documented rule
+    expected = {
+        "lenssim:K": np.asarray(meta["K"], dtype=np.float64),
+        "lenssim:pixel_pitch_mm": float(meta["pixel_pitch_mm"]),
+        "lenssim:focal_length_mm": float(meta["focal_length_mm"]),
+        "lenssim:image_distance_mm": float(meta["image_distance_mm"]),
+        "lenssim:f_number": zero_if_none(meta["f_number"]),
+        "lenssim:focus_distance_m": zero_if_none(meta["focus_distance_m"]),
+        "lenssim:aperture_diameter_mm": float(meta["aperture_diameter_mm"]),
+        "lenssim:model": meta["camera"]["model"],
+        "lenssim:radiometry": meta["camera"]["radiometry"],
+        "lenssim:units": meta["units"],
+        "lenssim:spp": meta["spp"],
+        "lenssim:seed": meta["seed"],
+        "lenssim:variant": meta["variant"],
+        "lenssim:scene_name": meta["scene_name"],
+        "lenssim:versions": meta["versions"],
+    }
+    assert set(expected) <= set(EXR_HEADER_FROM_RECORD) <= set(header)
+    assert {k: v for k, v in exr_header(meta).items() if k in expected}.keys() == expected.keys()
     for attr, value in expected.items():
         if isinstance(value, np.ndarray):
             assert np.array_equal(header[attr], value), attr

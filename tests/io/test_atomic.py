@@ -217,6 +217,13 @@ def test_swap_is_one_exchange_on_linux(tmp_path, monkeypatch):
     """With renameat2 the folder is never renamed away: no os.rename at all replaces it."""
     if not atomic._USE_RENAMEAT2:
         pytest.skip("renameat2 is Linux-only")
+    a, b = tmp_path / "probe-a", tmp_path / "probe-b"
+    a.mkdir()
+    b.mkdir()
+    if not atomic._renameat2(a, b, atomic._RENAME_EXCHANGE):
+        pytest.skip(f"this filesystem ({tmp_path}) refuses RENAME_EXCHANGE: the two-rename scheme is used")
+    a.rmdir()
+    b.rmdir()
     final = tmp_path / "out"
     _make_old_output(final)
     calls = []

@@ -83,7 +83,9 @@ def test_alias_bomb_is_refused_quickly():
     )
     start = time.perf_counter()
     p = _problem(bomb)
-    assert time.perf_counter() - start < 0.5
+    # Unbounded, the bomb expands to 10⁹ values (hours); bounded it stops after 10⁶ (tenths of a
+    # second). 5 s leaves room for a loaded 2-core machine and still tells the two apart.
+    assert time.perf_counter() - start < 5.0
     assert f"{MAX_NODES:,}" in p.message and "aliases" in p.message
 
 
