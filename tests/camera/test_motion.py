@@ -1,0 +1,125 @@
+"""lenssim.camera.motion: poses at time t, the geodesic second pose, shutters and the slice rule."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lenssim.camera import motion
+from lenssim.camera.geometry import look_at_rotation
+from lenssim.scene.loader import scene_from_data
+
+ROT_TOL = 1e-12
+
+
+def _random_rotation(rng: np.random.Generator) -> np.ndarray:
+    return motion.rotation_from_vector(rng.normal(size=3) * 0.8)
+
+
+def test_rotation_vector_round_trips_including_half_turns():
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        r = rng.normal(size=3)
+        r *= rng.uniform(0.0, np.pi - 1e-3) / np.linalg.norm(r)
+        assert np.allclose(motion.vector_from_rotation(motion.rotation_from_vector(r)), r, atol=1e-9)
+    half = motion.rotation_from_vector(np.array([0.0, np.pi, 0.0]))
+    assert np.allclose(np.abs(motion.vector_from_rotation(half)), [0.0, np.pi, 0.0], atol=1e-7)
+
+
+def test_second_pose_is_reached_along_the_geodesic_at_a_constant_rate():
+    """R(t) = Rot(ω t)·R₀ with ω = log(R₁R₀ᵀ)/t_end: R(t_end) = R₁, and R(t_end/2) is the geodesic
+    midpoint (its angle to R₀ equals its angle to R₁, half the total) — Shoemake's slerp."""
+    rng = np.random.default_rng(2)
+    for _ in range(10):
+        r0, r1 = _random_rotation(rng), _random_rotation(rng)
+        c0, c1 = rng.normal(size=3), rng.normal(size=3)
+        m = motion.camera_motion_from_poses(r0, c0, r1, c1, 0.25)
+        rot_end, c_end = motion.camera_pose_at(m, r0, c0, 0.25)
+        assert np.abs(rot_end - r1).max() < 1e-9 and np.allclose(c_end, c1)
+        mid, c_mid = motion.camera_pose_at(m, r0, c0, 0.125)
+
+        def angle(a, b):
+            return np.linalg.norm(motion.vector_from_rotation(a @ b.T))
+
+        total = angle(r1, r0)
+        assert angle(mid, r0) == pytest.approx(total / 2, abs=1e-9)
+        assert angle(r1, mid) == pytest.approx(total / 2, abs=1e-9)
+        assert np.allclose(c_mid, (c0 + c1) / 2)
+
+
+def test_object_motion_turns_about_its_centre_and_translates():
+    m = motion.Motion(
+        velocity_m_s=np.array([1.0, 0, 0]),
+        angular_velocity_rad_s=np.array([0, 0, np.pi / 2]),
+        center_m=np.array([0.0, 0.0, 2.0]),
+    )
+    # After 1 s: a quarter turn about z through (0, 0, 2), then 1 m along x.
+    assert np.allclose(m.apply(np.array([[1.0, 0.0, 2.0]]), 1.0), [[1.0, 1.0, 2.0]])
+    assert np.allclose(m.apply(np.array([[0.0, 0.0, 2.0]]), 0.5), [[0.5, 0.0, 2.0]])
+
+
+def test_rolling_rows_start_at_v_readout_over_h_and_the_frame_ends_after_the_last_row():
+    sh = motion.Shutter(exposure_s=0.01, height_px=480, readout_s=1 / 30)
+    assert sh.row_start_s(0) == 0.0
+    assert sh.row_start_s(240) == pytest.approx(1 / 60)
+    assert sh.frame_end_s == pytest.approx(479 / 480 / 30 + 0.01)
+    up = motion.Shutter(exposure_s=0.01, height_px=480, readout_s=1 / 30, bottom_to_top=True)
+    assert up.row_start_s(479) == 0.0
+
+
+@pytest.mark.parametrize("readout_s", [0.0, 0.004, 0.05])
+def test_slice_weights_add_up_to_one_for_every_row(readout_s):
+    sh = motion.Shutter(exposure_s=0.01, height_px=37, readout_s=readout_s)
+    starts = sh.row_start_s(np.arange(37))
+    for n in (1, 3, 17, 64):
+        total = sum(
+            motion.slice_weight(starts, sh.exposure_s, a, b)
+            for a, b in motion.slice_bounds(sh.frame_end_s, n)
+        )
+        assert np.allclose(total, 1.0, atol=ROT_TOL)
+
+
+def test_default_slices_keep_the_step_below_half_a_pixel():
+    for path in (0.3, 1.0, 7.9, 100.0):
+        n = motion.default_time_slices(path)
+        assert path / n <= motion.MAX_SLICE_STEP_PX and (n == 1 or path / (n - 1) > motion.MAX_SLICE_STEP_PX)
+    assert motion.default_time_slices(1e9) == motion.MAX_DEFAULT_TIME_SLICES
+
+
+def _scene(**camera) -> dict:
+    return {
+        "render": {"spp": 1},
+        "camera": {
+            "model": "pinhole",
+            "focal_length_mm": 20.0,
+            "exposure_s": 0.01,
+            "sensor": {"width_mm": 6.4, "resolution": [64, 48]},
+            **camera,
+        },
+        "objects": [
+            {"type": "sphere", "center": [0, 0, 2], "radius": 0.1, "motion": {"velocity_m_s": [1, 0, 0]}}
+        ],
+    }
+
+
+def test_plan_from_a_scene_counts_slices_from_the_projected_path():
+    """fx = 200 px; 1 m/s for 10 ms at 2 m moves the centre fx·v·T/Z = 1 px: 2 slices."""
+    loaded = scene_from_data(_scene())
+    plan = motion.plan_time(loaded.scene, loaded.geometry())
+    assert plan.path_px == pytest.approx(1.0, rel=1e-9)
+    assert plan.time_slices == 2 and plan.timed and plan.camera.is_static
+    rec = plan.record()
+    assert rec["exposure_interval_s"] == [0.0, 0.01] and rec["shutter"]["type"] == "global"
+    assert rec["object_motion"]["0"]["center"] == [0.0, 0.0, 2.0]
+
+
+def test_plan_second_pose_gives_the_rotation_between_the_two_look_ats():
+    to = {"position": [0.1, 0.0, 0.0], "look_at": [1.0, 0.0, 2.0], "up": [0.0, -1.0, 0.0]}
+    loaded = scene_from_data(_scene(motion={"to": to}, shutter={"type": "rolling", "readout_s": 0.02}))
+    geom = loaded.geometry()
+    plan = motion.plan_time(loaded.scene, geom)
+    t_end = 47 / 48 * 0.02 + 0.01
+    assert plan.shutter.frame_end_s == pytest.approx(t_end)
+    rot, c = motion.camera_pose_at(plan.camera, geom.R.T, geom.center_m, t_end)
+    r1 = look_at_rotation(to["position"], to["look_at"], to["up"])
+    assert np.abs(rot - np.asarray(r1).T).max() < 1e-9 and np.allclose(c, to["position"])
