@@ -8,7 +8,7 @@
 3. high spp: 1024×1024 at 4096 spp (2³² samples, split into passes): peak RSS (must fit 24 GiB);
 4. apertures: the same lenssim camera with a front stop (optical vignetting) and a 6-bladed
    aperture against the plain circular camera (target: ≤ 10 % slower);
-5. sensor pipeline: electrons, CFA, noise, Menon 2007 demosaicing, white balance, colour
+5. sensor pipeline: electrons, CFA, noise, white balance, Menon 2007 demosaicing, colour
    correction and sRGB after a 1536×1024, 64 spp render, as a share of the render time
    (target: ≤ 20 %).
 

@@ -3,8 +3,8 @@
 # through a window: a sky (constant environment) and a sun (directional light), both with the D65
 # spectrum, about 500 lux on the chart. The film records the Nikon 5100's measured RGB
 # sensitivities (NPL) as photoelectrons; then an RGGB mosaic, EMVA 1288 noise (100 000 e⁻ wells
-# of 10 µm pixels, 3 e⁻ read noise), a 14-bit ADC, Menon 2007 demosaicing, white balance for D65
-# and the 3 × 3 ColorChecker matrix fitted for this camera (white-point preserving, Finlayson 1997)
+# of 10 µm pixels, 3 e⁻ read noise), a 14-bit ADC, white balance for D65 on the mosaic, Menon 2007
+# demosaicing and the 3 × 3 ColorChecker matrix fitted for this camera (white-point preserving, Finlayson 1997)
 # take it to XYZ, adapted (Bradford) from the white-balance illuminant to sRGB's D65.
 # At 1/60 s and f/2.8 the white patch collects ≈ 45 000 e⁻ in green (45 % of the well) and no
 # pixel saturates. A white and a grey ball (the white 9.5 and neutral 5 reflectances) show the

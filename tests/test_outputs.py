@@ -287,3 +287,21 @@ def test_sensor_render_prints_its_saturation_counts(tmp_path, capsys, variant):
     ]
     assert main(["render", str(scene), "-o", str(out), "--variant", variant, "-q"]) == 0
     assert capsys.readouterr().out == ""
+
+
+def test_demosaiced_exr_says_the_white_balance_was_applied(tmp_path, variant):
+    """demosaiced.exr is white-balanced camera RGB (gains applied to the mosaic before
+    demosaicing): its header says so and carries the gains meta.json records."""
+    scene = tmp_path / "s.yaml"
+    scene.write_text(
+        "render: {spp: 4}\n"
+        "camera: {model: pinhole, focal_length_mm: 20, exposure_s: 0.001, sensor: {resolution: [16, 12]}}\n"
+        "lights: [{type: constant, radiance: 1.0}]\n"
+        "pipeline: {demosaic: bilinear}\n"
+    )
+    out = tmp_path / "out"
+    assert main(["render", str(scene), "-o", str(out), "--variant", variant, "-q"]) == 0
+    _, header = read_exr(out / "demosaiced.exr")
+    sensor = json.loads((out / "meta.json").read_text())["sensor"]
+    assert header["lenssim:white_balance_applied"] == 1 and sensor["demosaiced_white_balanced"] is True
+    assert np.allclose(header["lenssim:white_balance_gains"], sensor["white_balance"]["gains"])

@@ -405,6 +405,9 @@ def _write_sensor_outputs(write: _Writer, sensor, record: dict, header: dict) ->
         **header,
         "lenssim:units": "camera RGB, DN above black level",
         "lenssim:demosaic": info["demosaic"],
+        # The white-balance gains were applied to the mosaic before demosaicing (docs/pipeline.md).
+        "lenssim:white_balance_applied": bool(info.get("demosaiced_white_balanced", False)),
+        "lenssim:white_balance_gains": [float(g) for g in info["white_balance"]["gains"]],
     }
     write("demosaiced.exr", lambda p: write_exr(p, sensor.camera_rgb, demosaiced_header))
     png = record["png_exposure"]

@@ -5,7 +5,7 @@ Rendered (``llvm_ad_spectral``): colour-science's 24 "ColorChecker N Ohta" spect
 lit along the optical axis by a D65 directional light of irradiance E(λ) = π·L₀(λ), L₀ = D65
 normalised to 0.5 W·m⁻²·sr⁻¹·nm⁻¹ at 560 nm (about a sunlit chart). The film's channels are the
 Nikon 5100 (NPL) quantum-efficiency curves × λ; then the whole chain: electrons, RGGB mosaic,
-EMVA 1288 noise (seeded), black level, Menon 2007, white balance from the D65 white, the
+EMVA 1288 noise (seeded), black level, white balance from the D65 white on the mosaic, Menon 2007, the
 white-point preserving ColorChecker matrix to XYZ (Finlayson 1997, the default; the design notes
 below were measured with the unconstrained Cheung 2004 fit used before). Each patch's centre
 (60 × 60 px of its 70 × 70) is averaged.
@@ -55,8 +55,8 @@ Any illuminant (issue #7 §4): the same chart lit by A, D50, FL2 and D65, white-
 illuminant; the chain adapts the output from the illuminant's white to sRGB's D65 (Bradford). The
 white patch is neutral in CIELAB against D65 (|a*|, |b*| ≤ 1), and the chart under A is within
 mean ΔE2000 2.5 of its XYZ under A adapted to D65 by colour-science's own Bradford transform.
-Measured (seed 7): white patch a*, b* = A (0.11, 0.18), D50 (0.00, 0.29), FL2 (−0.22, 0.53),
-D65 (−0.09, 0.37); without the adaptation A (23.9, 60.0), D50 (2.3, 17.2), FL2 (6.7, 28.9).
+Measured (seed 7): white patch a*, b* = A (0.11, 0.17), D50 (0.02, 0.30), FL2 (−0.20, 0.51),
+D65 (−0.10, 0.37); without the adaptation A (23.9, 60.0), D50 (2.3, 17.2), FL2 (6.7, 28.9).
 Chart under A: mean 0.97, max 3.22, neutral max 0.43; without adaptation mean 19.4.
 """
 
