@@ -1046,7 +1046,9 @@ BSDF_CASES = [
     ),
     (
         "bsdf-refused-by-mitsuba",
-        GOOD.replace("emission: 1.0}", "emission: 1.0,\n     bsdf: {type: conductor, material: Unobtainium}}"),
+        GOOD.replace(
+            "emission: 1.0}", "emission: 1.0,\n     bsdf: {type: conductor, material: Unobtainium}}"
+        ),
         11,
         "objects[0].bsdf",
         ["Mitsuba refuses it", "Unobtainium"],
