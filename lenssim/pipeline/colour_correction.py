@@ -179,14 +179,20 @@ def xyz_to_linear_srgb(xyz: ArrayLike, source_white_xy: ArrayLike = SRGB_WHITE_X
 def chromatic_adaptation_record(source_white_xy: ArrayLike) -> dict:
     """What :func:`xyz_to_linear_srgb` did, for meta.json: transform and the two whites.
 
+    A source white that is sRGB's own D65 is not adapted at all: the record says ``"none"``
+    rather than naming a transform that did nothing.
+
     Examples
     --------
-    >>> chromatic_adaptation_record((0.3127, 0.329))["transform"]
+    >>> chromatic_adaptation_record(whitepoint_xy("A"))["transform"]
     'Bradford'
+    >>> chromatic_adaptation_record((0.3127, 0.329))["transform"]
+    'none'
     """
     x, y = _white_key(source_white_xy)
+    identity = (round(x, 6), round(y, 6)) == tuple(SRGB_WHITE_XY)
     return {
-        "transform": CHROMATIC_ADAPTATION_TRANSFORM,
+        "transform": "none" if identity else CHROMATIC_ADAPTATION_TRANSFORM,
         "from_white_xy": [round(x, 6), round(y, 6)],
         "to_white_xy": list(SRGB_WHITE_XY),
     }

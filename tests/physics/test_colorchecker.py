@@ -358,7 +358,8 @@ def test_white_patch_is_neutral_in_the_output_under_each_illuminant(render_scene
     adaptation (printed); the reference patch itself is not perfectly flat (printed too)."""
     out, srgb, xyz_unadapted = _chart_output(render_scene, illuminant)
     record = out.info["chromatic_adaptation"]
-    assert record["transform"] == "Bradford" and record["to_white_xy"] == list(SRGB_WHITE_XY)
+    assert record["transform"] == ("none" if illuminant == "D65" else "Bradford")
+    assert record["to_white_xy"] == list(SRGB_WHITE_XY)
     np.testing.assert_allclose(
         record["from_white_xy"], whitepoint_xy(illuminant), atol=1e-6 if illuminant != "D65" else 1e-4
     )

@@ -182,7 +182,7 @@ def test_the_colour_path_is_recorded_with_its_source_white():
     """RGB variants: the white balance equalises the white in linear sRGB, so no adaptation."""
     out, _ = run(flat(0.01), scene_from_data(scene(white_balance="illuminant", noise=False)))
     record = out.info["chromatic_adaptation"]
-    assert record["transform"] == "Bradford"
+    assert record["transform"] == "none"  # D65 to D65: no transform applied, none named
     assert record["from_white_xy"] == record["to_white_xy"] == [0.3127, 0.329]
 
 

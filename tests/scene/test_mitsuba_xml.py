@@ -169,3 +169,43 @@ def test_camera_and_yaml_world_move_into_scene_units(variant):
     assert world["b"]["position"] == [0.0, 1000.0, 0.0]
     assert world["b"]["intensity"]["value"] == pytest.approx(3.0e6)
     assert world["c"]["radiance"]["value"] == 0.5
+
+
+FLOOR_XML = """<scene version="3.0.0">
+    <shape type="rectangle">
+        <transform name="to_world">
+            <scale value="2000"/>
+            <rotate y="1" angle="180"/>
+            <translate z="2000"/>
+        </transform>
+        <bsdf type="diffuse"><float name="reflectance" value="0.5"/></bsdf>
+    </shape>
+</scene>
+"""
+#: Relative spread of E over the centre pixel (it spans 0.02 mm at 2 m: r² varies by 1e-8) and
+#: float32 rounding; the unit errors this guards against are factors of 10³ and 10⁶.
+POINT_LIGHT_TOL = 1e-4
+
+
+def test_yaml_point_light_in_a_millimetre_xml_gives_i_over_r_squared_in_metres(tmp_path, render_scene):
+    """A wall of albedo ρ = 0.5 at 2 m (written in mm) lit by a YAML point light of I = 3 W/sr
+    1 m in front of it: the wall's radiance is ρ·E/π with E = I/r² = 3 W/m² at r = 1 m
+    (Lambert; the light's intensity becomes I/unit_m² in scene units, the camera and light
+    positions are ÷ unit_m)."""
+    xml = tmp_path / "floor.xml"
+    xml.write_text(FLOOR_XML)
+    scene = {
+        "mitsuba_scene": {"file": str(xml), "unit_m": 0.001},
+        "render": {"spp": 4, "integrator": "direct"},
+        "camera": {
+            "model": "pinhole",
+            "focal_length_mm": 2000.0,
+            "radiometry": "radiance",
+            "sensor": {"width_mm": 3.6, "resolution": [3, 3]},
+        },
+        "lights": [{"type": "point", "position": [0.0, 0.0, 1.0], "intensity": 3.0}],
+    }
+    image = render_scene(scene).image
+    expected = 0.5 * 3.0 / 1.0**2 / math.pi
+    print(f"centre radiance {image[1, 1, 0]:.6f}, expected ρI/(πr²) = {expected:.6f}")
+    np.testing.assert_allclose(image[1, 1], expected, rtol=POINT_LIGHT_TOL)
