@@ -262,3 +262,27 @@ def test_calibrate_refuses_a_fisheye_camera(tmp_path, capsys):
     code = main(["calibrate", SCENE, "-o", str(tmp_path / "c"), "--set", fisheye])
     err = capsys.readouterr().err.strip()
     assert code == 2 and "pinhole or thin_lens" in err and "\n" not in err, err
+
+
+def test_poses_are_seeded_and_within_the_stated_ranges():
+    """generate_poses: same seed, same poses; tilt and distance inside their ranges; the board
+    (through the camera's distortion) inside the frame; the camera on the board's lit side."""
+    loaded = load_scene(SCENE, SMALL)
+    board, geom = board_from_scene(loaded), loaded.geometry()
+    a = generate_poses(board, geom, 12, tilt_deg=(20, 40), distance_m=(0.5, 0.7), seed=3)
+    b = generate_poses(board, geom, 12, tilt_deg=(20, 40), distance_m=(0.5, 0.7), seed=3)
+    assert all(
+        np.array_equal(p["R"], q["R"]) and np.array_equal(p["t"], q["t"]) for p, q in zip(a, b, strict=True)
+    )
+    import dataclasses
+
+    W, H = geom.resolution
+    normal = board.frame[:, 2]
+    for p in a:
+        assert 20 <= p["tilt_deg"] <= 40 and 0.5 <= p["distance_m"] <= 0.7
+        centre = -p["R"].T @ p["t"]
+        assert (centre - board.center_m) @ normal > 0  # in front of the reflecting side
+        uv = dataclasses.replace(geom, R=p["R"], t=p["t"]).project(board.outline_world())
+        assert np.all((uv >= 0) & (uv <= [W - 1, H - 1]))
+    c = generate_poses(board, geom, 12, tilt_deg=(20, 40), distance_m=(0.5, 0.7), seed=4)
+    assert not np.array_equal(a[0]["R"], c[0]["R"])
