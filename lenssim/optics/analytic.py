@@ -54,6 +54,8 @@ __all__ = [
     "field_angle_rad",
     "fit_cos_power",
     "fov_deg",
+    "image_distance_for_fov_mm",
+    "focal_length_from_conjugates_mm",
     "hyperfocal_distance_m",
     "image_distance_mm",
     "magnification",
@@ -196,6 +198,73 @@ def fov_deg(sensor_size_mm: ArrayLike, image_distance_mm: ArrayLike) -> FloatArr
     w = _f(sensor_size_mm)
     v = _f(image_distance_mm)
     return _out(np.degrees(2.0 * np.arctan(w / (2.0 * v))))
+
+
+def image_distance_for_fov_mm(sensor_size_mm: ArrayLike, fov_deg: ArrayLike) -> FloatArray:
+    """Lens-to-sensor distance that gives a field of view: the inverse of `fov_deg`.
+
+    Parameters
+    ----------
+    sensor_size_mm : array_like
+        Sensor width (or the size the fov spans) in mm.
+    fov_deg : array_like
+        Full field of view across it, in degrees (0 < fov < 180).
+
+    Returns
+    -------
+    numpy.ndarray or numpy.float64
+        v in mm; a pinhole's focal length, or a thin lens's v₁ (``docs/physics.md``, Thin lens).
+
+    Notes
+    -----
+    v = w / (2 tan(fov/2)). This is how a Mitsuba ``perspective`` or ``thinlens`` sensor, which
+    knows only its fov over the film width, becomes a lenssim camera (``camera.match_scene_sensor``).
+
+    References
+    ----------
+    R. Szeliski, *Computer Vision: Algorithms and Applications*, 2nd ed., section 2.1.
+
+    Examples
+    --------
+    >>> print(round(float(image_distance_for_fov_mm(36.0, 39.5978)), 3))
+    50.0
+    """
+    w = _f(sensor_size_mm)
+    return _out(w / (2.0 * np.tan(np.radians(_f(fov_deg)) / 2.0)))
+
+
+def focal_length_from_conjugates_mm(image_distance_mm: ArrayLike, object_distance_m: ArrayLike) -> FloatArray:
+    """Focal length of the thin lens that images an object distance onto an image distance.
+
+    Parameters
+    ----------
+    image_distance_mm : array_like
+        Image distance v behind the lens, in mm.
+    object_distance_m : array_like
+        Object distance S in front of the lens, in m.
+
+    Returns
+    -------
+    numpy.ndarray or numpy.float64
+        f in mm.
+
+    Notes
+    -----
+    The Gaussian lens equation 1/S + 1/v = 1/f solved for f: f = v S / (S + v); the inverse of
+    `image_distance_mm` in f.
+
+    References
+    ----------
+    E. Hecht, *Optics*, 5th ed., chapter 5 (thin lenses, Gaussian lens formula).
+
+    Examples
+    --------
+    >>> print(round(float(focal_length_from_conjugates_mm(51.282051, 2.0)), 4))
+    50.0
+    """
+    v = _f(image_distance_mm)
+    s_mm = _f(object_distance_m) * MM_PER_M
+    return _out(v * s_mm / (s_mm + v))
 
 
 def aperture_diameter_mm(focal_length_mm: ArrayLike, f_number: ArrayLike) -> FloatArray:

@@ -34,6 +34,8 @@ from typing import Any
 
 import numpy as np
 
+from lenssim.optics import analytic
+
 #: Parameters of Mitsuba 3's BSDF plugins (the names each plugin reads from its properties, as the
 #: plugin documentation lists them; ``tests/scene/test_bsdf.py`` has Mitsuba accept each one).
 BSDF_PARAMETERS: dict[str, tuple[str, ...]] = {
@@ -320,7 +322,7 @@ def sensor_camera_keys(
             "up": [float(c) for c in up / np.linalg.norm(up)],
         }
     put(("camera", "sensor", "resolution"), [int(width), int(height)])
-    v1_mm = width_mm / (2.0 * math.tan(math.radians(values["fov_x_deg"]) / 2.0))
+    v1_mm = float(analytic.image_distance_for_fov_mm(width_mm, values["fov_x_deg"]))
     if final_model == "pinhole" and "intrinsics" not in camera_data:
         put(("camera", "focal_length_mm"), float(v1_mm))
     elif final_model == "thin_lens":
@@ -333,8 +335,7 @@ def sensor_camera_keys(
             put(("camera", "focus_distance_m"), focus_m)
             focus = focus if isinstance(focus, int | float) and not isinstance(focus, bool) else focus_m
         if isinstance(focus, int | float) and not isinstance(focus, bool) and focus > 0:
-            s1_mm = float(focus) * MM_PER_M
-            f_mm = v1_mm * s1_mm / (s1_mm + v1_mm)
+            f_mm = float(analytic.focal_length_from_conjugates_mm(v1_mm, float(focus)))
             put(("camera", "focal_length_mm"), f_mm)
             if plugin == "thinlens" and radius_mm > 0:
                 focal = camera_data.get("focal_length_mm", f_mm)
