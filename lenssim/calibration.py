@@ -62,7 +62,9 @@ def _cv2():
     try:
         import cv2
     except ImportError as exc:  # pragma: no cover - depends on the installation
-        raise ImportError("lenssim calibrate needs OpenCV: pip install opencv-python-headless") from exc
+        raise ImportError(
+            "lenssim calibrate needs OpenCV: pip install 'lenssim[calibrate]' (opencv-python-headless)"
+        ) from exc
     return cv2
 
 

@@ -53,7 +53,12 @@ __all__ = [
 MARKER_NAME = ".lenssim"
 
 #: Files lenssim writes into an output folder (what a killed staging folder may hold).
-OUTPUT_FILES = frozenset({"image.exr", "image.png", "meta.json", "raw.exr", "raw.png", "demosaiced.exr"})
+OUTPUT_FILES = frozenset(
+    {
+        *("image.exr", "image.png", "meta.json", "raw.exr", "raw.png", "demosaiced.exr"),  # render
+        *("calibration.json", "corners.png"),  # lenssim calibrate
+    }
+)
 
 _MARKER_FORMAT = 1
 

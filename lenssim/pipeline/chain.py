@@ -67,6 +67,11 @@ PIPELINE_ORDER: tuple[str, ...] = (
 AUTO_EXPOSURE_PERCENTILE = 99.0
 #: …is placed at this fraction of the saturation capacity (one stop of headroom).
 AUTO_EXPOSURE_TARGET_FRACTION = 0.5
+#: The longest exposure auto exposure picks: the scene format's limit for exposure_s
+#: (``lenssim.scene.schema.MAX_EXPOSURE_S``, one hour; a test pins that the two agree). A dimmer
+#: scene is exposed for this long and comes out darker than the rule's target, as a camera's
+#: longest shutter time does.
+AUTO_EXPOSURE_MAX_S = 3600.0
 
 
 @dataclass
@@ -381,13 +386,15 @@ def run(image: np.ndarray, loaded, geom, spectral_film: bool, seed: int | None =
         )
         try:
             exposure_s = auto_exposure_s(per_s, params)
+            clamped = exposure_s > AUTO_EXPOSURE_MAX_S
+            exposure_s = min(exposure_s, AUTO_EXPOSURE_MAX_S)
         except ValueError as error:
             raise loaded.error(
                 ("camera", "exposure_s"),
                 f"{error}; auto exposure needs light: expected exposure_s in seconds",
             ) from None
     else:
-        exposure_s = float(camera.exposure_s)
+        exposure_s, clamped = float(camera.exposure_s), False
     mean_e = electrons_from_render(image, camera, geom, spectral_film, exposure_s)
     wb = pipeline.white_balance
     gray_world = wb.gains is None and wb.method == "gray_world"
@@ -407,6 +414,7 @@ def run(image: np.ndarray, loaded, geom, spectral_film: bool, seed: int | None =
     result.info["exposure"] = {
         "exposure_s": exposure_s,
         "auto": auto,
+        "clamped_to_max_s": clamped,
         "rule": (
             f"auto: the {AUTO_EXPOSURE_PERCENTILE:g}th percentile of the expected electrons per site "
             f"(signal + dark, before noise) at {AUTO_EXPOSURE_TARGET_FRACTION:.0%} of the saturation "

@@ -208,6 +208,12 @@ def poisson_cap_e(full_well_e: float, k: float = POISSON_CAP_SIGMAS) -> float:
     would with the true mean, in any frame ever drawn. The mean is capped, not the draw replaced
     by a Gaussian, so a pixel below saturation keeps its exact Poisson statistics.
 
+    The frame is unchanged *in distribution*, not draw for draw: numpy's Poisson sampler consumes
+    a varying number of random numbers per value, so capping one saturated pixel shifts the draws
+    of the pixels after it. A seeded frame with pixels above the cap therefore differs, pixel by
+    pixel, from one drawn without the cap (as by lenssim before the cap existed); frames without
+    such pixels are identical.
+
     Examples
     --------
     >>> poisson_cap_e(10000.0)
@@ -251,7 +257,7 @@ def expose_counted(
         dn = expected_dn(mu, exposure_s, params)
         at_full_well = mu + dark_e >= params.full_well_e
     else:
-        cap = poisson_cap_e(params.full_well_e)  # see poisson_cap_e: the output is unchanged
+        cap = poisson_cap_e(params.full_well_e)  # see poisson_cap_e: same distribution
         shot_e = rng.poisson(np.minimum(mu, cap))
         dark_draw_e = rng.poisson(np.minimum(dark_e, cap), size=mu.shape)
         read_e = rng.normal(0.0, params.read_noise_e, size=mu.shape)
@@ -317,8 +323,8 @@ def expose(
     distribution at zero and bias both the dark level and the measured read noise. Below
     saturation, mean and variance are μ_y = K(μ_e + μ_d) + y₀ and
     σ_y² = K²(σ_r² + μ_d + μ_e) + 1/12 DN². Means far above the full well are capped before the
-    Poisson draw (:func:`poisson_cap_e`), which leaves every output unchanged and lets any finite
-    exposure through.
+    Poisson draw (:func:`poisson_cap_e`), which leaves the output's distribution unchanged and lets
+    any finite exposure through.
 
     References
     ----------

@@ -340,3 +340,30 @@ def test_with_a_flat_field_the_highlight_clip_is_divided_by_it_too(monkeypatch):
     print(f"\nflat field {f.min():.4f}–{f.max():.4f}; clip {out.info['white_balance']['highlight_clip']}")
     assert f.min() < 0.95  # the correction is not trivially 1
     np.testing.assert_allclose(seen[0], s_dn * gains.min() / f, rtol=1e-12)
+
+
+def test_means_just_above_the_cap_still_read_the_full_well():
+    """A capped pixel draws Poisson(cap) instead of Poisson(μ > cap); the cap sits 12 √N_fw + 144
+    above the well, so such a pixel still reads exactly the full well (P(below) ≤ e⁻⁷² per pixel).
+    20 000 pixels just above the cap, and just below it (uncapped), all read the full well; with
+    a cap at the well itself about half of them would read below it, so the test can fail."""
+    params = SensorNoise(full_well_e=1000.0, dark_current_e_per_s=0.0, read_noise_e=0.0, gain_dn_per_e=1.0)
+    cap = poisson_cap_e(params.full_well_e)
+    mu = np.concatenate([np.full(10_000, cap * (1 + 1e-6)), np.full(10_000, cap - 1.0), [1e30]])
+    dn = expose(mu, 0.0, params, np.random.default_rng(11))
+    full_well_dn = np.round(params.gain_dn_per_e * params.full_well_e + params.black_level_dn)
+    assert np.all(dn == min(full_well_dn, params.max_dn))
+
+
+def test_auto_exposure_of_a_dim_scene_stops_at_the_longest_exposure():
+    """A scene so dim that the rule asks for more than an hour is exposed for the scene format's
+    longest exposure (the same limit as exposure_s itself), and the record says it was clamped."""
+    from lenssim.scene.schema import MAX_EXPOSURE_S
+
+    assert chain.AUTO_EXPOSURE_MAX_S == MAX_EXPOSURE_S
+    loaded = scene_from_data(scene(noise=False))
+    cam = loaded.scene.camera.model_copy(update={"exposure_s": "auto"})
+    loaded.scene = loaded.scene.model_copy(update={"camera": cam})
+    out, _ = run(flat(1e-12), loaded)
+    assert out.info["exposure"]["exposure_s"] == MAX_EXPOSURE_S
+    assert out.info["exposure"]["clamped_to_max_s"] is True
