@@ -187,25 +187,22 @@ def _lenssim_camera_class():
                 raise ValueError("lenssim_camera: a timed camera needs exposure_s > 0")
             self.set_time_slice(0.0, 1e30)
 
-        def set_time_slice(self, start_s: float, end_s: float, film_rows: bool = False) -> None:
+        def set_time_slice(self, start_s: float, end_s: float, row_offset: int | None = None) -> None:
             """Trace only the times in [start_s, end_s] (opaque: no recompilation per slice).
 
-            ``film_rows``: the renderer has cropped the film to the rows this slice exposes (a
-            rolling shutter); the crop's row offset and height are read again, as opaque values
-            too, so every crop shares one kernel."""
+            ``row_offset`` (a rolling shutter): the renderer has cut the film to a band of the
+            rows this slice exposes; its rays leave from the image rows row_offset onward (an
+            opaque value too, so every band shares one kernel; the film's own crop stays at the
+            top, since Mitsuba compiles a film block's offset into its kernels)."""
             if self._scalar:
                 self._slice = (float(start_s), float(end_s))
             else:
                 self._slice = (dr.opaque(mi.Float, float(start_s)), dr.opaque(mi.Float, float(end_s)))
-            if film_rows:
-                film = self.film()
-                off, crop = film.crop_offset(), film.crop_size()
-                if self._scalar:
-                    self._off = (float(off[0]), float(off[1]))
-                    self._crop = (float(crop[0]), float(crop[1]))
-                else:
-                    self._off = (float(off[0]), dr.opaque(mi.Float, float(off[1])))
-                    self._crop = (float(crop[0]), dr.opaque(mi.Float, float(crop[1])))
+            if row_offset is not None:
+                crop = self.film().crop_size()
+                off = float(row_offset) if self._scalar else dr.opaque(mi.Float, float(row_offset))
+                self._off = (self._off[0], off)
+                self._crop = (float(crop[0]), float(crop[1]))
 
         def _ray_time(self, xi, position_sample):
             """The ray's time (s) in its row's interval cut to the slice, and its weight overlap/T."""

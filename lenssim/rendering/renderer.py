@@ -151,6 +151,10 @@ class TimeSlices:
             else:
                 m = np.array(params[f"{key}.to_world"].matrix, dtype=np.float64).reshape(4, 4)
                 self._start[i] = ("to_world", m, None)
+        if self._rows is not None:
+            # The film holds one band of rows at its top; the camera moves the band's rays.
+            tall = next(r[1] for r in self._rows if r is not None)
+            params["sensor.film.crop_size"] = [int(scene.sensors()[0].film().size()[0]), tall]
         self._params = params
 
     def enter(self, scene, k: int):
@@ -165,9 +169,6 @@ class TimeSlices:
                 return None
             r0, tall = self._rows[k]
             rows = slice(r0, r0 + tall)
-            width = int(scene.sensors()[0].film().size()[0])
-            self._params["sensor.film.crop_offset"] = [0, r0]
-            self._params["sensor.film.crop_size"] = [width, tall]
         a, b = self.bounds[k]
         t_mid = 0.5 * (a + b)
         params = self._params
@@ -181,7 +182,7 @@ class TimeSlices:
             else:
                 params[f"{key}.to_world"] = mi.Transform4f((m @ start).tolist())
         params.update()
-        scene.sensors()[0].set_time_slice(a, b, film_rows=self._rows is not None)
+        scene.sensors()[0].set_time_slice(a, b, None if self._rows is None else rows.start)
         return rows
 
 
