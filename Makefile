@@ -31,6 +31,7 @@ test: setup
 
 bench: setup
 	$(PY) benchmarks/bench_camera.py
+	$(PY) benchmarks/bench_motion.py
 
 # The API reference (pdoc, numpydoc docstrings) in build/api/; fails on any pdoc warning.
 docs: setup
