@@ -12,8 +12,9 @@ Two granularities are offered:
   marker, locking, the atomic exchange and what is guaranteed where) are in ``docs/outputs.md``.
 
 Never deleting a user's data is the first rule: a folder is replaced only when it is empty or when
-its ``.lenssim`` marker lists exactly the files in it, with their sizes; lenssim removes only files
-that such a marker names, and hidden staging folders only when their owner process is gone.
+its ``.lenssim`` marker lists exactly the files in it (lenssim's own names only), with their sizes
+and hashes; lenssim removes only files that such a marker names, and hidden staging folders only
+when their owner process is gone.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import errno
+import hashlib
 import json
 import os
 import re
@@ -291,10 +293,23 @@ def _owner_record() -> dict:
     }
 
 
-def _write_marker(folder: Path, files: dict[str, int], state: str) -> None:
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _write_marker(
+    folder: Path, files: dict[str, int], state: str, sha256: dict[str, str] | None = None
+) -> None:
     # Atomically: a kill mid-write must not leave a truncated marker, which would make the folder
     # unrecognisable and so never cleaned (its temporary name is one a staging folder may hold).
-    data = {"lenssim_output": _MARKER_FORMAT, "state": state, "files": files, "owner": _owner_record()}
+    data = {"lenssim_output": _MARKER_FORMAT, "state": state, "files": files}
+    if sha256 is not None:
+        data["sha256"] = sha256
+    data["owner"] = _owner_record()
     atomic_write_text(folder / MARKER_NAME, json.dumps(data, indent=2) + "\n")
 
 
@@ -313,6 +328,15 @@ def _read_marker(folder: Path) -> dict | None:
         and data.get("state") in ("staging", "complete")
         and isinstance(data.get("files"), dict)
         and all(isinstance(k, str) and type(v) is int for k, v in data["files"].items())
+    ):
+        return None
+    # Content hashes (recorded since a same-size edit went unnoticed); a marker written before
+    # has none and is judged by sizes alone. One that has them must have one per listed file.
+    hashes = data.get("sha256")
+    if hashes is not None and not (
+        isinstance(hashes, dict)
+        and set(hashes) == set(data["files"])
+        and all(isinstance(v, str) and re.fullmatch(r"[0-9a-f]{64}", v) for v in hashes.values())
     ):
         return None
     return data
@@ -340,8 +364,11 @@ def _why_not_lenssims(
 ) -> str | None:
     """Why ``folder`` is not (entirely) lenssim's to delete; None if it is empty or it is.
 
-    It is lenssim's when its marker lists exactly its entries, all regular files with the sizes
-    recorded; a staging folder (``allow_staging``) may instead hold any of lenssim's own names.
+    It is lenssim's when its marker lists exactly its entries, all of them names lenssim writes
+    (:data:`OUTPUT_FILES`: a marker listing any other name is not lenssim's, however it got there),
+    all regular files with the sizes (and, where recorded, the SHA-256 hashes) recorded. A staging
+    folder (``allow_staging``: a stale or an old set, judged for removal) may instead hold any of
+    lenssim's own names, or a subset of what its complete marker lists (a removal cut short).
     ``entries``: the listing to judge (default: list the folder now).
     """
     entries = _listing(folder) if entries is None else entries
@@ -360,13 +387,18 @@ def _why_not_lenssims(
         unknown = [n for n in others if not _is_staging_name(n)]
         return f"holds files lenssim did not write ({_shown(unknown)})" if unknown else None
     listed = marker["files"]
+    foreign = [n for n in listed if n not in OUTPUT_FILES]
+    if foreign:
+        return f"has a {MARKER_NAME} marker listing files lenssim never writes ({_shown(foreign)})"
     extra = set(others) - set(listed)
     if extra:
         return f"holds files lenssim did not write ({_shown(extra)})"
     missing = set(listed) - set(others)
-    if missing:
+    if missing and not allow_staging:
         return f"lacks files its {MARKER_NAME} marker lists ({_shown(missing)})"
     changed = [n for n, s in others.items() if s.st_size != listed[n]]
+    if not changed and marker.get("sha256") is not None:
+        changed = [n for n in others if _sha256(folder / n) != marker["sha256"][n]]
     if changed:
         return f"holds files changed since lenssim wrote them ({_shown(changed)})"
     return None
@@ -391,8 +423,9 @@ def check_replaceable(final_dir: str | Path) -> str | None:
     """Why the folder ``final_dir`` must not be replaced by new outputs, or None if it may be.
 
     It may be if it does not exist, is empty, or is a complete previous output: its ``.lenssim``
-    marker lists exactly the files in it, with their sizes. Anything else (a file, a folder of
-    someone's files, a sub-directory, a file edited since) is refused, so nothing lenssim did not
+    marker lists exactly the files in it, all names lenssim writes, with their sizes and hashes.
+    Anything else (a file, a folder of someone's files, a sub-directory, a file edited since, a
+    mount point, the working directory or a folder above it) is refused, so nothing lenssim did not
     write is ever deleted. A symbolic link is judged by its target.
     """
     try:
@@ -410,6 +443,18 @@ def check_replaceable(final_dir: str | Path) -> str | None:
         return f"{final_dir} cannot be read ({exc.strerror})"
     if not stat.S_ISDIR(st.st_mode):
         return f"{final_dir} is a file; expected a folder for image.exr, image.png and meta.json"
+    # The folder itself is swapped, not its contents: a mount point cannot be renamed (EBUSY), and
+    # a working directory swapped away would leave the shell in a deleted folder.
+    if os.path.ismount(final):
+        return f"{final_dir} is a mount point, which cannot be replaced; choose a folder inside it"
+    with contextlib.suppress(OSError):
+        cwd = Path(os.path.realpath(os.getcwd()))
+        if final == cwd or final in cwd.parents:
+            what = "the current folder" if final == cwd else "a folder above the current one"
+            return (
+                f"{final_dir} is {what}, which would be swapped away under the shell; "
+                "choose a folder inside it or elsewhere"
+            )
     try:
         why = _why_not_lenssims(final)
     except OSError as exc:
@@ -527,7 +572,8 @@ def _remove_lenssims(folder: Path) -> None:
         why = _why_not_lenssims(folder, allow_staging=True, entries=approved)
         if why is None:
             for name, st in approved.items():
-                if name != MARKER_NAME and stat.S_ISREG(st.st_mode):
+                # Only lenssim's own names, whatever a marker says (a forged one may list others).
+                if name != MARKER_NAME and stat.S_ISREG(st.st_mode) and _is_staging_name(name):
                     with contextlib.suppress(FileNotFoundError):
                         os.unlink(folder / name)
             with contextlib.suppress(FileNotFoundError):
@@ -620,15 +666,46 @@ def probe_output_dir(final_dir: str | Path) -> Path:
     return final
 
 
+def _copy_folder_attributes(final: Path, staging: Path) -> None:
+    """Give the staging folder the mode (setgid included) and, as root, the owner and group of the
+    folder it replaces, since the folder itself is swapped; best effort."""
+    try:
+        st = final.stat()
+    except OSError:
+        return
+    with contextlib.suppress(OSError, AttributeError):
+        if hasattr(os, "geteuid") and os.geteuid() == 0:
+            os.chown(staging, st.st_uid, st.st_gid)
+    with contextlib.suppress(OSError):
+        os.chmod(staging, stat.S_IMODE(st.st_mode))  # after chown, which clears setgid
+
+
+class _ChangedDuringSwap(OutputDirError):
+    """The folder gained entries between the last check and the swap (the swap is undone)."""
+
+
+def _check_old_set(final_dir: str | Path, old: Path) -> None:
+    """After the swap: the old set (now at ``old``) must hold lenssim's files alone; anything that
+    appeared between the last check and the swap means the swap must be undone."""
+    why = _why_not_lenssims(old, allow_staging=True)
+    if why is not None:
+        raise _ChangedDuringSwap(
+            f"{final_dir} changed while lenssim replaced it: it {why}; nothing was replaced"
+        )
+
+
 def _finish_marker(staging: Path) -> None:
-    files = {}
+    files, hashes = {}, {}
     for name, st in _listing(staging).items():
         if name == MARKER_NAME:
             continue
         if not stat.S_ISREG(st.st_mode):
             raise OutputDirError(f"{staging / name} is not a file; an output folder holds files only")
+        if name not in OUTPUT_FILES:  # a later run could not recognise the folder as lenssim's
+            raise OutputDirError(f"{staging / name} is not one of lenssim's output files ({MARKER_NAME})")
         files[name] = st.st_size
-    _write_marker(staging, dict(sorted(files.items())), "complete")
+        hashes[name] = _sha256(staging / name)
+    _write_marker(staging, dict(sorted(files.items())), "complete", dict(sorted(hashes.items())))
 
 
 @contextlib.contextmanager
@@ -673,8 +750,10 @@ def atomic_output_dir(
     3. on Linux, ``renameat2(RENAME_EXCHANGE)`` swaps the staging folder and ``final_dir`` in one
        atomic step, so the name always points at a complete set; elsewhere ``final_dir`` is renamed
        to ``.{name}.old-*`` and the staging folder renamed to it (a short window without it; the
-       next run renames a stranded backup back);
-    4. the old outputs are deleted file by file (only the files their marker lists).
+       next run renames a stranded backup back); the old set is checked once more, and if
+       anything appeared in it after step 2 the swap is undone and :class:`OutputDirError` raised;
+    4. ``on_installed`` is called, then the old outputs are deleted file by file (only the files
+       their marker lists), even when ``on_installed`` raises.
 
     On an exception inside the block (``KeyboardInterrupt`` and ``SystemExit`` included) the
     staging directory is deleted, ``final_dir`` is left exactly as it was, the parent directories
@@ -691,6 +770,10 @@ def atomic_output_dir(
     ...     sorted(p.name for p in out.iterdir())
     ['.lenssim', 'meta.json']
     """
+    if on_installed is not None and not callable(on_installed):
+        raise TypeError(
+            f"atomic_output_dir: on_installed must be callable or None, not {type(on_installed).__name__}"
+        )
     final = resolve_output_dir(final_dir)
     if final.exists() and not final.is_dir():
         raise NotADirectoryError(f"{final} exists and is not a directory")
@@ -717,16 +800,28 @@ def atomic_output_dir(
             problem = check_replaceable(final_dir)
             if problem:
                 raise OutputDirError(problem)
+            if os.path.isdir(final):
+                _copy_folder_attributes(final, staging)
             _test_pause("swap")
             old: Path | None = None
             if os.path.lexists(final):
                 if _renameat2(staging, final, _RENAME_EXCHANGE):
                     old = staging  # the staging name now holds the previous outputs
+                    try:
+                        _check_old_set(final_dir, old)
+                    except _ChangedDuringSwap:
+                        # Something appeared in the folder after the last check: exchange back,
+                        # so the user's entry stays where it was put, then drop our new set.
+                        _renameat2(old, final, _RENAME_EXCHANGE)
+                        _remove_lenssims(staging)
+                        staging = None
+                        raise
                 else:
                     old = parent / f".{final.name}.old-{_owner_token()}-{uuid.uuid4().hex[:8]}"
                     os.rename(final, old)
                     _test_pause("between-renames")
                     try:
+                        _check_old_set(final_dir, old)  # nothing reaches it by its old name now
                         os.rename(staging, final)
                     except BaseException:
                         os.rename(old, final)
@@ -734,12 +829,14 @@ def atomic_output_dir(
             elif not _renameat2(staging, final, _RENAME_NOREPLACE):
                 os.rename(staging, final)
             staging = None  # installed: nothing of ours left to undo
-            if on_installed is not None:
-                on_installed(final)
-            _fsync_dir(parent)
-            _test_pause("swapped")
-            if old is not None:
-                _remove_lenssims(old)
+            try:
+                if on_installed is not None:
+                    on_installed(final)
+            finally:  # a failing callback must not strand the old set in a hidden folder
+                _fsync_dir(parent)
+                _test_pause("swapped")
+                if old is not None:
+                    _remove_lenssims(old)
     except BaseException:
         if staging is not None:
             shutil.rmtree(staging, ignore_errors=True)

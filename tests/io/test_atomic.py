@@ -108,11 +108,11 @@ def test_failure_when_folder_did_not_exist_leaves_nothing_at_all(tmp_path):
 def test_success_creates_missing_parents(tmp_path):
     final = tmp_path / "renders" / "scene" / "out"
     with atomic_output_dir(final) as staging:
-        (staging / "a.txt").write_text("a")
+        (staging / "meta.json").write_text("a")
     assert _files(tmp_path / "renders") == {
         "scene": None,
         "scene/out": None,
-        "scene/out/a.txt": b"a",
+        "scene/out/meta.json": b"a",
     }
 
 
@@ -247,4 +247,30 @@ def test_both_swap_schemes_install_the_new_set_and_remove_the_old(tmp_path, monk
         (staging / "meta.json").write_text("new")
     assert installed == [final.absolute()]
     assert _files(final) == {"meta.json": b"new"}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_on_installed_must_be_callable_and_is_checked_before_anything_is_made(tmp_path):
+    final = tmp_path / "renders" / "out"
+    with pytest.raises(TypeError, match="on_installed must be callable or None, not int"):
+        with atomic_output_dir(final, on_installed=5):
+            pytest.fail("the block must not run")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_failing_on_installed_still_removes_the_old_set(tmp_path):
+    """The callback runs after the swap: the new set is installed; the old set must not be left
+    in the hidden staging folder when the callback raises, and the error reaches the caller."""
+    final = tmp_path / "out"
+    _make_old_output(final)
+
+    def fails(path):
+        raise _Boom("callback failed")
+
+    with (
+        pytest.raises(_Boom, match="callback failed"),
+        atomic_output_dir(final, on_installed=fails) as staging,
+    ):
+        (staging / "image.exr").write_bytes(b"new")
+    assert _files(final) == {"image.exr": b"new"}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]

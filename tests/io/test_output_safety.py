@@ -260,3 +260,154 @@ def test_marker_is_written_atomically(tmp_path, monkeypatch):
     monkeypatch.setattr(atomic, "atomic_write_text", lambda path, text: written.append(Path(path).name))
     atomic._write_marker(tmp_path, {"image.exr": 3}, "complete")
     assert written == [MARKER_NAME]
+
+
+def _forge_marker(folder: Path, files: dict[str, int], state: str = "complete") -> None:
+    (folder / MARKER_NAME).write_text(
+        json.dumps({"lenssim_output": 1, "state": state, "files": files, "owner": {}})
+    )
+
+
+def test_forged_marker_listing_a_users_file_is_refused_and_the_file_kept(tmp_path):
+    """The reported data loss: a hand-written marker listing thesis.txt made lenssim delete it.
+    Only lenssim's own output names (atomic.OUTPUT_FILES) make a marker lenssim's."""
+    out = tmp_path / "f1"
+    out.mkdir()
+    (out / "thesis.txt").write_text("my thesis")  # 10 bytes, as the marker says
+    _forge_marker(out, {"thesis.txt": 10})
+    reason = check_replaceable(out)
+    print("refused:", reason)
+    assert reason is not None and "lenssim never writes (thesis.txt)" in reason
+    with pytest.raises(OutputDirError, match="never writes"), atomic_output_dir(out):
+        pytest.fail("the block must not run")
+    with pytest.warns(UserWarning, match="left"):
+        atomic._remove_lenssims(out)
+    assert (out / "thesis.txt").read_text() == "my thesis"
+    # The same forged marker in a stale staging folder of a dead run: not removed either.
+    stale = tmp_path / f".f1.tmp-{_dead_pid()}.1-deadbeef"
+    stale.mkdir()
+    (stale / "thesis.txt").write_text("my thesis")
+    _forge_marker(stale, {"thesis.txt": 10})
+    probe_output_dir(tmp_path / "f1b")
+    assert (stale / "thesis.txt").read_text() == "my thesis"
+
+
+def test_a_same_size_edit_is_refused_by_its_content_hash(tmp_path):
+    out = tmp_path / "ed"
+    _write_output(out, {"meta.json": b'{"spp": 4}', "image.exr": b"exr"})
+    marker = json.loads((out / MARKER_NAME).read_text())
+    assert marker["files"] == {"image.exr": 3, "meta.json": 10}  # sizes, as documented
+    assert set(marker["sha256"]) == {"image.exr", "meta.json"}
+    (out / "meta.json").write_bytes(b'{"spp": 8}')  # the user's edit: same byte count
+    before = _tree(tmp_path)
+    reason = check_replaceable(out)
+    print("refused:", reason)
+    assert reason is not None and "changed since lenssim wrote them (meta.json)" in reason
+    with pytest.raises(OutputDirError, match="changed since"), atomic_output_dir(out):
+        pytest.fail("the block must not run")
+    assert _tree(tmp_path) == before
+
+
+def test_a_marker_without_hashes_is_judged_by_sizes(tmp_path):
+    """Markers written before hashes were recorded stay replaceable when their sizes match."""
+    out = tmp_path / "out"
+    _write_output(out, {"image.exr": b"exr"})
+    marker = json.loads((out / MARKER_NAME).read_text())
+    del marker["sha256"]
+    (out / MARKER_NAME).write_text(json.dumps(marker))
+    (out / "image.exr").write_bytes(b"EXR")
+    assert check_replaceable(out) is None
+    (out / MARKER_NAME).write_text(json.dumps({**marker, "sha256": {"image.exr": "not hex"}}))
+    assert "no .lenssim marker" in check_replaceable(out)  # a malformed hash table: not lenssim's
+
+
+def test_half_removed_old_set_of_a_dead_run_is_cleaned(tmp_path):
+    """A run killed while deleting the old set leaves a complete marker with some listed files
+    gone: that remainder is lenssim's (nothing unlisted, sizes match) and the next run removes it."""
+    out = tmp_path / "out"
+    _write_output(out, {"image.exr": b"exr", "image.png": b"png", "meta.json": b"{}"})
+    dead = _dead_pid()
+    halves = []
+    for kind, gone in (("tmp", "image.png"), ("old", "meta.json")):
+        half = tmp_path / f".out.{kind}-{dead}.1-abcd"
+        half.mkdir()
+        for p in out.iterdir():
+            (half / p.name).write_bytes(p.read_bytes())
+        (half / gone).unlink()
+        halves.append(half)
+    kept = tmp_path / f".out.tmp-{dead}.1-keep"  # the same, but with a user's file in it
+    kept.mkdir()
+    for p in out.iterdir():
+        (kept / p.name).write_bytes(p.read_bytes())
+    (kept / "image.png").unlink()
+    (kept / "notes.txt").write_text("mine")
+    probe_output_dir(out)
+    assert not any(h.exists() for h in halves)
+    assert (kept / "notes.txt").read_text() == "mine"
+    assert (out / "image.exr").read_bytes() == b"exr"
+
+
+@pytest.mark.parametrize("exchange", [True, False], ids=["renameat2", "two-renames"])
+def test_a_file_appearing_just_before_the_swap_is_not_hidden(tmp_path, monkeypatch, exchange):
+    """A user's file written between the last check and the swap went into the hidden staging
+    folder with the old set: now the swap is undone and the run fails, the file where it was put."""
+    if exchange and not atomic._USE_RENAMEAT2:
+        pytest.skip("renameat2 is Linux-only")
+    monkeypatch.setattr(atomic, "_USE_RENAMEAT2", exchange)
+    out = tmp_path / "a"
+    _write_output(out, {"image.exr": b"old"})
+
+    def race(phase):
+        if phase == "swap":
+            (out / "notes.txt").write_text("user data")
+
+    monkeypatch.setattr(atomic, "_test_pause", race)
+    with pytest.raises(OutputDirError, match="changed while lenssim replaced it") as caught:
+        with atomic_output_dir(out) as staging:
+            (staging / "image.exr").write_bytes(b"new")
+    print(caught.value)
+    assert "\n" not in str(caught.value) and str(caught.value).endswith("nothing was replaced")
+    assert (out / "notes.txt").read_text() == "user data"
+    assert (out / "image.exr").read_bytes() == b"old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a"]
+
+
+def test_replaced_empty_folder_keeps_its_mode_and_owner(tmp_path):
+    """The folder itself is swapped: the new one gets the old one's mode (setgid) and owner."""
+    out = tmp_path / "e1"
+    out.mkdir()
+    os.chmod(out, 0o2770)
+    if os.geteuid() == 0:
+        os.chown(out, 65534, 65534)
+    before = out.stat()
+    _write_output(out, {"image.exr": b"new"})
+    after = out.stat()
+    print(f"mode {after.st_mode:o}, owner {after.st_uid}:{after.st_gid}")
+    assert (out / "image.exr").read_bytes() == b"new"
+    assert after.st_mode == before.st_mode
+    assert (after.st_uid, after.st_gid) == (before.st_uid, before.st_gid)
+
+
+def test_the_current_folder_is_refused_before_rendering(tmp_path, monkeypatch):
+    """``-o .`` would swap the shell's working directory away (leaving it in a deleted folder)."""
+    here = tmp_path / "d4"
+    (here / "sub").mkdir(parents=True)
+    monkeypatch.chdir(here)
+    with pytest.raises(OutputDirError, match="is the current folder"):
+        probe_output_dir(".")
+    monkeypatch.chdir(here / "sub")
+    with pytest.raises(OutputDirError, match="a folder above the current one"):
+        probe_output_dir(here)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d4"]
+
+
+def test_a_mount_point_is_refused_before_rendering(tmp_path, monkeypatch):
+    """A mount point cannot be renamed (EBUSY at the swap, after rendering): refused up front.
+    Mounting needs privileges, so os.path.ismount is told which folder is one."""
+    mnt = tmp_path / "mnt" / "small"
+    mnt.mkdir(parents=True)
+    real = os.path.ismount
+    monkeypatch.setattr(os.path, "ismount", lambda p: Path(p) == mnt or real(p))
+    with pytest.raises(OutputDirError, match="mount point, which cannot be replaced; choose a folder inside"):
+        probe_output_dir(mnt)
+    assert list(mnt.iterdir()) == []
