@@ -346,10 +346,7 @@ def plan_time(scene, geom, bounding_points=None) -> TimePlan:
         path = max(path, image_path_px(geom.project, np.asarray(pts, dtype=float), mo, shutter.frame_end_s))
     given = scene.render.time_slices
     if not objects:
-        n, rule = (
-            (1 if given == "auto" else int(given)),
-            "no moving objects: 1" if given == "auto" else "given",
-        )
+        n, rule = 1, "no moving objects: 1" + ("" if given == "auto" else " (render.time_slices unused)")
     elif given == "auto":
         n = default_time_slices(path)
         rule = (

@@ -190,7 +190,8 @@ def bounding_points(scene_dict: dict, loaded: LoadedScene, indices) -> dict:
     """Corners of the Mitsuba bounding boxes of ``scene.objects[i]`` at t = 0, for each index."""
     if not indices:
         return {}
-    world = {k: v for k, v in scene_dict.items() if k.startswith("object_")}
+    keys = {to_mitsuba.object_key(i, loaded.scene.objects[i]) for i in indices}
+    world = {k: v for k, v in scene_dict.items() if k in keys}
     shapes = {s.id(): s for s in mi.load_dict({"type": "scene", **world}).shapes()}
     out = {}
     for i in indices:
