@@ -1,0 +1,1 @@
+"""The lenses shipped with lenssim (package data): a bare lens name in a scene resolves here."""

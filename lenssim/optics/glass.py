@@ -1,0 +1,314 @@
+"""Optical glasses: catalogue glasses, model glasses and constant indices, as ``Material`` objects.
+
+A lens's ``material`` (docs/physics.md, "Real lens systems") is one of
+
+- a glass name, ``"N-BK7"``, looked up in the manufacturers' catalogues that the ``opticalglass``
+  package ships (Schott, Ohara, Hoya, CDGM, Hikari, Sumita: their own Excel files, read offline with
+  pandas/openpyxl/xlrd), searched in that order; the index is the manufacturer's dispersion formula
+  with the catalogue's coefficients (Sellmeier for Schott, Ohara, Hoya, Hikari, Sumita, CDGM);
+- ``{catalog: Schott, glass: N-BK7}``: the same, in one catalogue;
+- a model glass ``{n_d: 1.5168, v_d: 64.17}`` (optionally ``name``): Buchdahl's quadratic model in
+  his chromatic coordinate, through n_d with n_F − n_C = (n_d − 1)/V_d (see ``ModelGlass``);
+- a plain number n: no dispersion; 1 (or ``"air"``) is air, returned as None (``Surface.material``
+  None means air).
+
+Loading a catalogue takes 0.1–0.7 s (measured: Schott 0.07 s, Hoya 0.7 s; all six about 1.5 s after
+a 0.7 s import of ``opticalglass``), so catalogues are loaded lazily, one at a time, and cached.
+Pure numpy at import; ``opticalglass`` is imported only when a catalogue glass is asked for.
+"""
+
+from __future__ import annotations
+
+import difflib
+import functools
+import logging
+import math
+import threading
+import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from lenssim.optics.prescription import LensError, Material
+
+__all__ = [
+    "CATALOGS",
+    "FRAUNHOFER_NM",
+    "CatalogGlass",
+    "ConstantIndex",
+    "ModelGlass",
+    "abbe_number",
+    "catalog_glass",
+    "glass_names",
+    "material",
+]
+
+#: The catalogues searched for a bare glass name, in this order (the first that has it wins).
+CATALOGS: tuple[str, ...] = ("Schott", "Ohara", "Hoya", "CDGM", "Hikari", "Sumita")
+
+#: Fraunhofer lines (nm): F (hydrogen, 486.1327), d (helium, 587.5618), C (hydrogen, 656.2725), the
+#: wavelengths of n_d and of V_d = (n_d − 1)/(n_F − n_C) in the glass catalogues.
+FRAUNHOFER_NM: dict[str, float] = {"F": 486.1327, "d": 587.5618, "C": 656.2725}
+
+#: Number of suggestions for a misspelt glass name.
+SUGGESTIONS = 3
+
+
+def _as_float_or_array(n: Any) -> float | NDArray[np.float64]:
+    out = np.asarray(n, dtype=np.float64)
+    return float(out) if out.ndim == 0 else out
+
+
+@dataclass(frozen=True)
+class ConstantIndex:
+    """A medium with one index at every wavelength (no dispersion).
+
+    >>> ConstantIndex(1.5).index(np.array([450.0, 650.0])).tolist()
+    [1.5, 1.5]
+    """
+
+    n: float
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.name:
+            object.__setattr__(self, "name", f"n={self.n:g}")
+
+    def index(self, wavelength_nm: ArrayLike) -> float | NDArray[np.float64]:
+        wl = np.asarray(wavelength_nm, dtype=np.float64)
+        return _as_float_or_array(np.full(wl.shape, self.n))
+
+
+# Buchdahl's chromatic coordinate ω(λ) = Δλ / (1 + 2.5 Δλ), Δλ = λ − λ_d in µm (Buchdahl 1954).
+_BUCHDAHL_ALPHA_PER_UM = 2.5
+# The line ν₁ = b + m ν₂ through the catalogue glasses' quadratic Buchdahl coefficients, as fitted
+# by opticalglass (``opticalglass.buchdahl.Buchdahl2``); it fixes the second coefficient from n_d, V_d.
+_BUCHDAHL_B = -0.064667
+_BUCHDAHL_M = -1.604048
+
+
+def _omega(wavelength_nm: ArrayLike) -> NDArray[np.float64]:
+    d_um = (np.asarray(wavelength_nm, dtype=np.float64) - FRAUNHOFER_NM["d"]) * 1e-3
+    return d_um / (1.0 + _BUCHDAHL_ALPHA_PER_UM * d_um)
+
+
+@dataclass(frozen=True)
+class ModelGlass:
+    """A glass given by n_d and V_d only: Buchdahl's quadratic dispersion model.
+
+    Notes
+    -----
+    n(λ) = n_d + ν₁ ω + ν₂ ω², with Buchdahl's chromatic coordinate ω = Δλ/(1 + 2.5 Δλ), Δλ = λ − λ_d
+    in µm. The two coefficients satisfy n_F − n_C = ν₁(ω_F − ω_C) + ν₂(ω_F² − ω_C²) = (n_d − 1)/V_d
+    and ν₁ = b + m ν₂, the straight line that real glasses' coefficients follow (b = −0.064667,
+    m = −1.604048, fitted over the catalogues by the ``opticalglass`` package, whose
+    ``ModelGlass`` is the same model). So n(d) = n_d and the Abbe number is V_d exactly; the partial
+    dispersion is that of a "normal" glass.
+
+    References
+    ----------
+    H. A. Buchdahl, "Optical Aberration Coefficients", 1954; P. N. Robb and R. I. Mercado,
+    "Calculation of refractive indices using Buchdahl's chromatic coordinate", Applied Optics 22,
+    1198 (1983).
+
+    Examples
+    --------
+    >>> g = ModelGlass(1.5168, 64.17)
+    >>> round(float(g.index(FRAUNHOFER_NM["d"])), 6), round(float(abbe_number(g)), 6)
+    (1.5168, 64.17)
+    """
+
+    n_d: float
+    v_d: float
+    name: str = ""
+    nu: tuple[float, float] = field(default=(0.0, 0.0), compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not self.name:
+            object.__setattr__(self, "name", f"model n_d={self.n_d:g} V_d={self.v_d:g}")
+        om_f, om_c = (float(_omega(FRAUNHOFER_NM[x])) for x in ("F", "C"))
+        d_om, d_om2 = om_f - om_c, om_f**2 - om_c**2
+        d_fc = (self.n_d - 1.0) / self.v_d
+        nu2 = (d_fc - _BUCHDAHL_B * d_om) / (_BUCHDAHL_M * d_om + d_om2)
+        nu1 = _BUCHDAHL_B + _BUCHDAHL_M * nu2
+        object.__setattr__(self, "nu", (nu1, nu2))
+
+    def index(self, wavelength_nm: ArrayLike) -> float | NDArray[np.float64]:
+        om = _omega(wavelength_nm)
+        return _as_float_or_array(self.n_d + self.nu[0] * om + self.nu[1] * om * om)
+
+
+@dataclass(frozen=True)
+class CatalogGlass:
+    """A manufacturer's glass, its index from the catalogue's dispersion formula (via opticalglass)."""
+
+    name: str
+    catalog: str
+    medium: Any = field(compare=False, repr=False, hash=False)
+
+    def index(self, wavelength_nm: ArrayLike) -> float | NDArray[np.float64]:
+        wl = np.asarray(wavelength_nm, dtype=np.float64)
+        return _as_float_or_array(self.medium.calc_rindex(wl))
+
+
+def abbe_number(glass: Material) -> float:
+    """V_d = (n_d − 1)/(n_F − n_C) of a material (docs/physics.md, "Real lens systems")."""
+    n_f, n_d, n_c = (float(glass.index(FRAUNHOFER_NM[x])) for x in ("F", "d", "C"))
+    return (n_d - 1.0) / (n_f - n_c) if n_f != n_c else math.inf
+
+
+_LOCK = threading.Lock()
+
+
+@functools.cache
+def _catalog(name: str) -> Any:
+    """The opticalglass catalogue object (cached; the first call reads the Excel file)."""
+    with _LOCK:
+        logging.getLogger("opticalglass").setLevel(logging.ERROR)
+        import opticalglass.glassfactory as gf
+
+        # pandas deprecation warnings from opticalglass's Excel readers: not ours to fix.
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return gf.get_glass_catalog(name)
+
+
+@functools.cache
+def _names(catalog: str) -> dict[str, str]:
+    """Upper-case name → the catalogue's spelling."""
+    return {str(n).upper(): str(n) for n in _catalog(catalog).get_glass_names()}
+
+
+def glass_names(catalog: str | None = None) -> list[tuple[str, str]]:
+    """``(catalog, glass)`` pairs of one catalogue, or of all of ``CATALOGS``."""
+    cats = CATALOGS if catalog is None else (_canonical_catalog(catalog),)
+    return [(c, n) for c in cats for n in _names(c).values()]
+
+
+def _canonical_catalog(name: str) -> str:
+    for c in CATALOGS:
+        if c.upper() == str(name).strip().upper():
+            return c
+    raise LensError(f"unknown glass catalogue {name!r}; expected one of {', '.join(CATALOGS)}")
+
+
+def _lookup(glass: str, catalog: str) -> str | None:
+    """The catalogue's spelling of ``glass``: exact (ignoring case), else opticalglass's decoded form
+    (prefix, group, number, suffix: tolerates e.g. "NBK7" for "N-BK7"), else None."""
+    exact = _names(catalog).get(glass.upper())
+    if exact is not None:
+        return exact
+    from opticalglass.glass import decode_glass_name
+
+    try:
+        hit = _catalog(catalog).glass_lookup.get(decode_glass_name(glass))
+    except Exception:  # a name opticalglass cannot decode is simply not found
+        return None
+    return None if hit is None else str(hit[0])
+
+
+def _suggest(glass: str, catalogs: tuple[str, ...]) -> str:
+    pool = {n.upper(): f"{n} ({c})" for c in reversed(catalogs) for n in _names(c).values()}
+    close = difflib.get_close_matches(glass.upper(), list(pool), n=SUGGESTIONS, cutoff=0.5)
+    return f"; did you mean {', '.join(pool[c] for c in close)}?" if close else ""
+
+
+def catalog_glass(glass: str, catalog: str | None = None) -> CatalogGlass:
+    """A catalogue glass by name, in ``catalog`` or in the first of ``CATALOGS`` that has it.
+
+    Raises
+    ------
+    LensError
+        An unknown name, with the nearest names (difflib) over the catalogues searched.
+
+    Examples
+    --------
+    >>> g = catalog_glass("n-bk7")
+    >>> g.name, g.catalog, round(float(g.index(FRAUNHOFER_NM["d"])), 5)
+    ('N-BK7', 'Schott', 1.5168)
+    """
+    glass = str(glass).strip()
+    cats = CATALOGS if catalog is None else (_canonical_catalog(catalog),)
+    for c in cats:
+        hit = _lookup(glass, c)
+        if hit is not None:
+            import opticalglass.glassfactory as gf
+
+            return CatalogGlass(name=hit, catalog=c, medium=gf.create_glass(hit, c))
+    where = "the catalogues " + ", ".join(cats) if catalog is None else f"the {cats[0]} catalogue"
+    raise LensError(f"unknown glass {glass!r} in {where}{_suggest(glass, cats)}")
+
+
+def material(spec: Any) -> Material | None:
+    """The material of a ``material`` value in a prescription; None for air.
+
+    Parameters
+    ----------
+    spec
+        A glass name; ``{catalog: ..., glass: ...}``; ``{n_d: ..., v_d: ...}`` (optional ``name``);
+        a number n ≥ 1 (1: air); ``"air"``, ``""`` or None: air; or a ``Material`` (returned as is).
+
+    Raises
+    ------
+    LensError
+        With ``key`` None or the sub-key (``glass``, ``n_d``); the caller prefixes the surface's key.
+
+    Examples
+    --------
+    >>> material(None) is None, material("AIR") is None, material(1.0) is None
+    (True, True, True)
+    >>> material(1.6).index(500.0)
+    1.6
+    >>> material({"n_d": 1.62, "v_d": 36.4}).name
+    'model n_d=1.62 V_d=36.4'
+    >>> material({"catalog": "Schott", "glass": "N-SF5"}).catalog
+    'Schott'
+    """
+    if spec is None:
+        return None
+    if isinstance(spec, bool):
+        raise LensError(f"expected a glass name, a number or a mapping, got {spec!r}")
+    if isinstance(spec, int | float | np.number):
+        n = float(spec)
+        if not math.isfinite(n) or n < 1.0:
+            raise LensError(f"a refractive index must be a finite number >= 1, got {spec!r}")
+        return None if n == 1.0 else ConstantIndex(n)
+    if isinstance(spec, str):
+        text = spec.strip()
+        if text.upper() in ("", "AIR"):
+            return None
+        try:
+            return material(float(text))
+        except ValueError:
+            pass
+        return catalog_glass(text)
+    if isinstance(spec, Mapping):
+        keys = set(spec)
+        if {"n_d", "v_d"} <= keys:
+            extra = keys - {"n_d", "v_d", "name"}
+            if extra:
+                raise LensError(f"unknown keys {sorted(extra)} in a model glass; expected n_d, v_d, name")
+            n_d, v_d = spec["n_d"], spec["v_d"]
+            for k, v, ok in (("n_d", n_d, lambda x: 1.0 <= x <= 3.0), ("v_d", v_d, lambda x: 0.0 < x)):
+                if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or not ok(v):
+                    want = "a number in [1, 3]" if k == "n_d" else "a number > 0"
+                    raise LensError(f"expected {want}, got {v!r}", key=k)
+            return ModelGlass(float(n_d), float(v_d), name=str(spec.get("name", "")))
+        if "glass" in keys:
+            extra = keys - {"glass", "catalog"}
+            if extra:
+                raise LensError(f"unknown keys {sorted(extra)} in a catalogue glass; expected catalog, glass")
+            try:
+                return catalog_glass(str(spec["glass"]), spec.get("catalog"))
+            except LensError as err:
+                sub = "catalog" if err.message.startswith("unknown glass catalogue") else "glass"
+                raise err.with_context(key_prefix=sub) from None
+        raise LensError(
+            f"a material mapping needs {{catalog, glass}} or {{n_d, v_d}}, got keys {sorted(keys)}"
+        )
+    if isinstance(spec, Material):
+        return spec
+    raise LensError(f"expected a glass name, a number or a mapping, got {type(spec).__name__}")
