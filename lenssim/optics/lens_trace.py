@@ -1,0 +1,701 @@
+"""Sequential ray tracing through a lens prescription: paraxial first-order data and real rays.
+
+The lens frame (``docs/physics.md``, Real lens systems): the optical axis is z, light travels
+toward +z (object side first), the first vertex is at z = 0 and surface i's vertex at
+zᵢ = Σ_{j<i} t_j (thicknesses in mm). Radii follow the Zemax / CODE V sign convention
+(R > 0: centre of curvature on the image side); the sag of a conic plus even asphere is
+
+    z(ρ) = c ρ / (1 + √(1 − (1 + k) c² ρ)) + A4 ρ² + A6 ρ³ + …,   ρ = x² + y²,  c = 1/R.
+
+Two traces:
+
+* paraxial (y, n u): refraction n'u' = n u − y φ with φ = (n' − n) c, transfer y' = y + t u'.
+  First-order data (EFL, BFL, pupils, f-number, field of view) and focusing come from it.
+* real rays: exact intersection with each surface (closed form for a conic, Newton's method for
+  an even asphere), Snell's law in vector form, rays outside a semi-diameter (clear aperture) or
+  totally internally reflected are dead.
+
+The real-ray step (:func:`real_surface_step`) takes an ``ops`` namespace (``sqrt``, ``select``,
+``maximum``) and otherwise plain arithmetic, so that numpy (:data:`NUMPY_OPS`: the tests, the
+exit-pupil bounds) and drjit (the camera plugin, ``lenssim/camera/plugin.py``) run one and the same
+code. Surface constants reach it as Python floats.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from types import SimpleNamespace
+
+import numpy as np
+
+#: numpy's versions of the three operations the real-ray step needs (drjit: dr.sqrt, dr.select,
+#: dr.maximum).
+NUMPY_OPS = SimpleNamespace(sqrt=np.sqrt, select=np.where, maximum=np.maximum)
+
+#: Newton iterations for an even asphere, started from the base conic's exact intersection.
+#: Convergence is quadratic; with the shipped aspheres the residual |z − sag(ρ)| after 8 steps is
+#: below 1e-9 mm in float64 (pinned in tests/optics/test_lens_trace.py), far below float32's
+#: resolution at a lens's scale (1e-5 mm at 100 mm).
+ASPHERE_NEWTON_ITERATIONS = 8
+
+#: Fraunhofer lines (nm): F (hydrogen), d (helium), C (hydrogen); the d line is the default
+#: reference wavelength of first-order data.
+WAVELENGTH_F_NM = 486.1327
+WAVELENGTH_D_NM = 587.5618
+WAVELENGTH_C_NM = 656.2725
+
+
+@dataclass(frozen=True)
+class TraceSurface:
+    """One refracting surface as the tracer needs it (all Python floats).
+
+    Attributes
+    ----------
+    z_mm : float
+        The vertex's position on the axis (lens frame: first vertex at 0, +z toward the image).
+    curvature_per_mm : float
+        c = 1/R (0 for a flat surface).
+    conic : float
+        Conic constant k (0 sphere, −1 paraboloid).
+    aspheric : tuple of float
+        Even-asphere coefficients A4, A6, … (mm^(1−2j)).
+    semi_diameter_mm : float
+        Clear aperture radius; a ray hitting the surface farther from the axis is dead.
+    stop : bool
+        The aperture stop.
+    """
+
+    z_mm: float
+    curvature_per_mm: float
+    conic: float = 0.0
+    aspheric: tuple[float, ...] = ()
+    semi_diameter_mm: float = math.inf
+    stop: bool = False
+
+
+def trace_surfaces(
+    surfaces, stop_index: int | None = None, stop_semi_diameter_mm: float | None = None
+) -> tuple[TraceSurface, ...]:
+    """Vertex positions and curvatures of a prescription's surfaces (object side first).
+
+    Parameters
+    ----------
+    surfaces : sequence
+        Objects with ``radius_mm`` (0: flat), ``thickness_mm`` (None or 0 for the last),
+        ``semi_diameter_mm``, ``conic``, ``aspheric`` and ``stop``
+        (:class:`lenssim.optics.prescription.Surface`).
+    stop_index : int, optional
+        The stop (``LensPrescription.stop_index()``); default: the surface flagged ``stop``.
+    stop_semi_diameter_mm : float, optional
+        Replaces the stop's semi-diameter (f-number scaling).
+
+    Examples
+    --------
+    >>> S = SimpleNamespace
+    >>> s = trace_surfaces([S(radius_mm=50.0, thickness_mm=5.0, semi_diameter_mm=10.0, conic=0.0,
+    ...                       aspheric=(), stop=False),
+    ...                     S(radius_mm=0.0, thickness_mm=None, semi_diameter_mm=10.0, conic=0.0,
+    ...                       aspheric=(), stop=True)])
+    >>> [(x.z_mm, x.curvature_per_mm) for x in s]
+    [(0.0, 0.02), (5.0, 0.0)]
+    """
+    out = []
+    z = 0.0
+    for i, s in enumerate(surfaces):
+        r = float(s.radius_mm)
+        sd = float(s.semi_diameter_mm) if s.semi_diameter_mm else math.inf
+        is_stop = bool(getattr(s, "stop", False)) if stop_index is None else i == stop_index
+        if is_stop and stop_semi_diameter_mm is not None:
+            sd = float(stop_semi_diameter_mm)
+        out.append(
+            TraceSurface(
+                z_mm=z,
+                curvature_per_mm=0.0 if r == 0.0 else 1.0 / r,
+                conic=float(getattr(s, "conic", 0.0) or 0.0),
+                aspheric=tuple(float(a) for a in (getattr(s, "aspheric", ()) or ())),
+                semi_diameter_mm=sd,
+                stop=is_stop,
+            )
+        )
+        z += float(s.thickness_mm or 0.0)
+    return tuple(out)
+
+
+# --------------------------------------------------------------------------------------------
+# Paraxial trace and first-order data
+# --------------------------------------------------------------------------------------------
+
+
+def paraxial_trace(surfaces, indices, y0: float, u0: float, n0: float = 1.0):
+    """Trace one paraxial ray (height y, slope u) through every surface.
+
+    Parameters
+    ----------
+    surfaces : sequence of TraceSurface
+    indices : sequence of float
+        Refractive index after each surface (``LensPrescription.indices``).
+    y0 : float
+        Ray height at the first vertex (mm).
+    u0 : float
+        Slope in object space (dy/dz).
+    n0 : float
+        Object-space index.
+
+    Returns
+    -------
+    ys, us : list of float
+        Height at each surface and slope after it.
+
+    Notes
+    -----
+    n'u' = n u − y (n' − n) c, then y_{i+1} = y_i + (z_{i+1} − z_i) u'_i (Welford, *Aberrations
+    of Optical Systems*, ch. 2; ``docs/physics.md``).
+
+    Examples
+    --------
+    >>> s = [TraceSurface(0.0, 1 / 50.0), TraceSurface(5.0, 0.0)]
+    >>> ys, us = paraxial_trace(s, [1.5, 1.0], 1.0, 0.0)
+    >>> print(round(-1.0 / us[-1], 6))  # a plano-convex lens: f = R/(n − 1) = 100 mm
+    100.0
+    """
+    ys, us = [], []
+    y, nu, n = float(y0), float(n0) * float(u0), float(n0)
+    for i, s in enumerate(surfaces):
+        if i > 0:
+            y = y + (s.z_mm - surfaces[i - 1].z_mm) * (nu / n)
+        n2 = float(indices[i])
+        nu = nu - y * (n2 - n) * s.curvature_per_mm
+        n = n2
+        ys.append(y)
+        us.append(nu / n)
+    return ys, us
+
+
+@dataclass(frozen=True)
+class FirstOrder:
+    """Paraxial first-order data of a lens at one wavelength (mm; image space in air).
+
+    Positions: the entrance pupil from the first vertex, the exit pupil from the last vertex,
+    both positive toward the image (rayoptics' ``enp_dist`` and ``exp_dist``).
+    """
+
+    efl_mm: float
+    bfl_mm: float
+    entrance_pupil_position_mm: float
+    entrance_pupil_diameter_mm: float
+    exit_pupil_position_mm: float
+    exit_pupil_diameter_mm: float
+    total_track_mm: float
+
+    @property
+    def f_number(self) -> float:
+        """Paraxial f-number for an object at infinity, EFL / D_entrance pupil."""
+        return self.efl_mm / self.entrance_pupil_diameter_mm
+
+
+def stop_index(surfaces) -> int:
+    """The index of the aperture stop (the surface flagged ``stop``)."""
+    for i, s in enumerate(surfaces):
+        if s.stop:
+            return i
+    raise ValueError("the prescription has no aperture stop")
+
+
+def first_order(surfaces, indices, n0: float = 1.0) -> FirstOrder:
+    """EFL, BFL and the pupils from two paraxial rays.
+
+    Notes
+    -----
+    Ray a: y = 1, u = 0 (from infinity): f' = −1/u'_k, BFL = −y_k/u'_k. Ray b: y = 0, u = 1 at
+    the first vertex. The chief ray (through the stop's centre, height 0 there) is
+    y₁ = −y_b,s/y_a,s with u = 1; it crosses the axis in object space at the entrance pupil,
+    z = −y₁, and in image space at the exit pupil, z = −y_k/u_k. The pupil radii follow from the
+    Lagrange invariant between the chief ray and the marginal ray (through the stop's edge):
+    r = n_s u_s r_s / (n u) at a pupil, where the chief ray's height is 0.
+    """
+    ys_a, us_a = paraxial_trace(surfaces, indices, 1.0, 0.0, n0)
+    ys_b, us_b = paraxial_trace(surfaces, indices, 0.0, 1.0, n0)
+    k = len(surfaces) - 1
+    n_img = float(indices[k])
+    efl = -1.0 / us_a[k]  # image space in air: f' = −y₁/u'_k with y₁ = 1
+    bfl = -ys_a[k] / us_a[k]
+    s = stop_index(surfaces)
+    y1 = -ys_b[s] / ys_a[s]
+    ys_c, us_c = paraxial_trace(surfaces, indices, y1, 1.0, n0)
+    n_s = float(indices[s])
+    lagrange = n_s * us_c[s] * surfaces[s].semi_diameter_mm
+    enp_pos = -y1
+    enp_r = lagrange / (n0 * 1.0)
+    exp_pos = -ys_c[k] / us_c[k]
+    exp_r = lagrange / (n_img * us_c[k])
+    return FirstOrder(
+        efl_mm=efl,
+        bfl_mm=bfl,
+        entrance_pupil_position_mm=enp_pos,
+        entrance_pupil_diameter_mm=2.0 * abs(enp_r),
+        exit_pupil_position_mm=exp_pos,
+        exit_pupil_diameter_mm=2.0 * abs(exp_r),
+        total_track_mm=surfaces[k].z_mm - surfaces[0].z_mm,
+    )
+
+
+def stop_semi_diameter_for_f_number(surfaces, indices, f_number: float) -> float:
+    """The stop's semi-diameter that gives the paraxial f-number EFL/D_EP = N.
+
+    The entrance pupil is the stop's paraxial image: its diameter is proportional to the stop's.
+    """
+    fo = first_order(surfaces, indices)
+    s = stop_index(surfaces)
+    d_target = fo.efl_mm / float(f_number)
+    return surfaces[s].semi_diameter_mm * d_target / fo.entrance_pupil_diameter_mm
+
+
+def image_distance_mm(surfaces, indices, object_distance_mm: float, n0: float = 1.0) -> float:
+    """Paraxial image distance behind the last vertex for an axial object point.
+
+    ``object_distance_mm`` is counted from the entrance pupil toward the object (positive, may be
+    ``inf``): the camera's pose puts the entrance pupil at the camera centre.
+
+    Examples
+    --------
+    >>> s = [TraceSurface(0.0, 1 / 50.0), TraceSurface(5.0, 0.0, stop=True)]
+    >>> print(round(image_distance_mm(s, [1.5, 1.0], math.inf), 6))  # BFL = f − t/n
+    96.666667
+    """
+    if math.isinf(object_distance_mm):
+        ys, us = paraxial_trace(surfaces, indices, 1.0, 0.0, n0)
+    else:
+        enp = first_order(surfaces, indices, n0).entrance_pupil_position_mm
+        z_obj = enp - float(object_distance_mm)
+        ys, us = paraxial_trace(surfaces, indices, -z_obj, 1.0, n0)
+    return -ys[-1] / us[-1]
+
+
+def chief_ray_image_height_per_slope_mm(surfaces, indices, sensor_distance_mm: float) -> float:
+    """Paraxial image height on the sensor per unit object-space slope of the chief ray (mm).
+
+    The chief ray of a world point at (X, Z) from the entrance pupil has slope −X/Z toward the
+    lens and meets the sensor at −X/Z times this (inverted): it is the distance of the
+    equivalent pinhole (the camera's K), and sets the paraxial field of view.
+    """
+    ys_a, _ = paraxial_trace(surfaces, indices, 1.0, 0.0)
+    ys_b, _ = paraxial_trace(surfaces, indices, 0.0, 1.0)
+    s = stop_index(surfaces)
+    y1 = -ys_b[s] / ys_a[s]
+    ys, us = paraxial_trace(surfaces, indices, y1, 1.0)
+    return ys[-1] + sensor_distance_mm * us[-1]
+
+
+# --------------------------------------------------------------------------------------------
+# Real rays
+# --------------------------------------------------------------------------------------------
+
+
+def _sag_and_slope(ops, rho, surf: TraceSurface):
+    """Sag z(ρ), its derivative dz/dρ, and whether ρ lies inside the conic's domain."""
+    c, k = surf.curvature_per_mm, surf.conic
+    arg = 1.0 - (1.0 + k) * c * c * rho
+    ok = arg >= 0.0
+    root = ops.sqrt(ops.maximum(arg, 0.0))
+    z = c * rho / (1.0 + root)
+    dz = 0.5 * c / ops.maximum(root, 1e-12)
+    rho_j = rho  # ρ^(j−1) for A_{2j}, j = 2, 3, …
+    for j, a in enumerate(surf.aspheric, start=2):
+        z = z + a * rho_j * rho
+        dz = dz + (j * a) * rho_j
+        rho_j = rho_j * rho
+    return z, dz, ok
+
+
+def real_surface_step(ops, px, py, pz, dx, dy, dz, alive, surf: TraceSurface, n1, n2):
+    """Intersect one surface exactly and refract: the ray's new point, direction and liveness.
+
+    Parameters
+    ----------
+    ops : namespace
+        ``sqrt``, ``select`` and ``maximum`` for the array type (:data:`NUMPY_OPS`, or drjit's).
+    px, py, pz : array_like
+        Ray origin, lens frame (mm).
+    dx, dy, dz : array_like
+        Unit direction (either sense along z: the plugin traces from the film toward the object).
+    alive : array_like of bool
+    surf : TraceSurface
+    n1, n2 : float or array_like
+        Indices before and after the surface along the ray's travel.
+
+    Returns
+    -------
+    px, py, pz, dx, dy, dz, alive
+
+    Notes
+    -----
+    The ray is first moved to the vertex plane (t₀ = (z_v − p_z)/d_z). A conic
+    c(x² + y² + (1 + k) z²) − 2z = 0 then gives A t² + B t + C = 0 with
+    A = c(dx² + dy² + (1 + k) dz²), B = 2(c(x dx + y dy) − dz), C = c(x² + y²); the root on the
+    vertex's sheet is t = C/q, q = −(B + sign(B)√(B² − 4AC))/2 (stable, finite as c → 0, and
+    the same point for either direction of travel). An even asphere refines it by Newton's method
+    on f(t) = z(t) − sag(ρ(t)), f′ = d_z − 2 sag′(ρ)(x dx + y dy)
+    (:data:`ASPHERE_NEWTON_ITERATIONS`). The normal is (−2x sag′, −2y sag′, 1), turned to face the
+    incoming ray; Snell in vector form (``docs/physics.md``): μ = n₁/n₂, cos θᵢ = −N·d,
+    κ = 1 − μ²(1 − cos²θᵢ), d′ = μ d + (μ cos θᵢ − √κ) N; κ < 0 is total internal reflection.
+    Dead rays keep finite numbers (square roots of clamped arguments).
+    """
+    sel = ops.select
+    t0 = (surf.z_mm - pz) / dz
+    x = px + t0 * dx
+    y = py + t0 * dy
+    c, k = surf.curvature_per_mm, surf.conic
+    if c != 0.0:
+        a_q = c * (dx * dx + dy * dy + (1.0 + k) * dz * dz)
+        b_q = 2.0 * (c * (x * dx + y * dy) - dz)
+        c_q = c * (x * x + y * y)
+        disc = b_q * b_q - 4.0 * a_q * c_q
+        alive = alive & (disc >= 0.0)
+        root = ops.sqrt(ops.maximum(disc, 0.0))
+        q = -0.5 * (b_q + sel(b_q >= 0.0, root, -root))
+        t = sel(q != 0.0, c_q / sel(q != 0.0, q, 1.0), 0.0)
+    else:
+        t = 0.0 * x
+    if surf.aspheric:
+        for _ in range(ASPHERE_NEWTON_ITERATIONS):
+            xt, yt = x + t * dx, y + t * dy
+            sag, slope, _ok = _sag_and_slope(ops, xt * xt + yt * yt, surf)
+            f = t * dz - sag
+            fp = dz - 2.0 * slope * (xt * dx + yt * dy)
+            t = t - f / fp
+    x = x + t * dx
+    y = y + t * dy
+    z = surf.z_mm + t * dz
+    rho = x * x + y * y
+    _sag, slope, ok = _sag_and_slope(ops, rho, surf)
+    alive = alive & ok & (rho <= surf.semi_diameter_mm * surf.semi_diameter_mm)
+    # Surface normal, unit, facing the incoming ray.
+    nx, ny = -2.0 * slope * x, -2.0 * slope * y
+    inv = 1.0 / ops.sqrt(nx * nx + ny * ny + 1.0)
+    nx, ny, nz = nx * inv, ny * inv, inv
+    cos_i = -(nx * dx + ny * dy + nz * dz)
+    flip = cos_i < 0.0
+    nx, ny, nz = sel(flip, -nx, nx), sel(flip, -ny, ny), sel(flip, -nz, nz)
+    cos_i = sel(flip, -cos_i, cos_i)
+    mu = n1 / n2
+    kappa = 1.0 - mu * mu * (1.0 - cos_i * cos_i)
+    alive = alive & (kappa >= 0.0)
+    g = mu * cos_i - ops.sqrt(ops.maximum(kappa, 0.0))
+    dx, dy, dz = mu * dx + g * nx, mu * dy + g * ny, mu * dz + g * nz
+    return x, y, z, dx, dy, dz, alive
+
+
+def trace_real(
+    ops, surfaces, indices, px, py, pz, dx, dy, dz, alive=True, reverse=False, n0=1.0, record=None
+):
+    """Trace real rays through every surface (object side first, or from the image side).
+
+    Parameters
+    ----------
+    ops : namespace
+        :data:`NUMPY_OPS` or drjit's (see :func:`real_surface_step`).
+    surfaces : sequence of TraceSurface
+    indices : sequence of (float or array_like)
+        Index after each surface (per ray where the wavelength differs between rays).
+    px, py, pz, dx, dy, dz : array_like
+        Start point (mm, lens frame) and unit direction.
+    alive : bool or array_like of bool
+    reverse : bool
+        Trace from the image side (last surface first) toward the object.
+    n0 : float
+        Object-space index.
+    record : list, optional
+        Receives (x, y, z) at every surface in the order traced.
+
+    Returns
+    -------
+    px, py, pz, dx, dy, dz, alive
+        After the last surface traced.
+    """
+    m = len(surfaces)
+    order = range(m - 1, -1, -1) if reverse else range(m)
+    for i in order:
+        before = n0 if i == 0 else indices[i - 1]
+        after = indices[i]
+        n1, n2 = (after, before) if reverse else (before, after)
+        px, py, pz, dx, dy, dz, alive = real_surface_step(
+            ops, px, py, pz, dx, dy, dz, alive, surfaces[i], n1, n2
+        )
+        if record is not None:
+            record.append((px, py, pz))
+    return px, py, pz, dx, dy, dz, alive
+
+
+# --------------------------------------------------------------------------------------------
+# Exit-pupil bounds (pbrt-v4 RealisticCamera::BoundExitPupil)
+# --------------------------------------------------------------------------------------------
+
+#: Film-radius intervals of the exit-pupil bound table, and the grid traced per interval.
+PUPIL_BOUND_INTERVALS = 64
+PUPIL_BOUND_GRID = 64
+PUPIL_BOUND_FILM_POINTS = 8
+
+
+def exit_pupil_bounds(
+    surfaces,
+    index_sets,
+    sensor_z_mm: float,
+    film_radius_max_mm: float,
+    intervals: int = PUPIL_BOUND_INTERVALS,
+    grid: int = PUPIL_BOUND_GRID,
+    film_points: int = PUPIL_BOUND_FILM_POINTS,
+) -> np.ndarray:
+    """Bounding boxes, on the rear vertex plane, of the rays from the film that pass the lens.
+
+    Parameters
+    ----------
+    surfaces : sequence of TraceSurface
+    index_sets : sequence of index lists
+        One per wavelength the renderer uses (the union of their bounds is kept).
+    sensor_z_mm : float
+        The film plane's z (lens frame).
+    film_radius_max_mm : float
+        The largest film radius (half the sensor diagonal).
+
+    Returns
+    -------
+    bounds : ndarray, shape (intervals, 4)
+        (x_min, x_max, y_min, y_max) for film points (r, 0) with r in interval i of
+        [0, film_radius_max_mm]; all zeros where no ray passes.
+
+    Notes
+    -----
+    As pbrt-v4's ``RealisticCamera::BoundExitPupil`` (Pharr, Jakob & Humphreys, *PBR*, 4th ed.,
+    §5.3.3): film points along +x across the interval, a grid of targets over 1.5× the rear
+    element's square on its vertex plane, each ray traced to the object side; the box of the
+    targets that pass, grown by two grid cells so that the sampled area contains every ray that
+    can pass. The camera rotates a box to its film point's azimuth (the lens is rotationally
+    symmetric).
+    """
+    rear = surfaces[-1]
+    z_rear = rear.z_mm
+    half = 1.5 * min(rear.semi_diameter_mm, 1e6)
+    g = (np.arange(grid) + 0.5) / grid * 2.0 * half - half
+    gx, gy = np.meshgrid(g, g, indexing="xy")
+    gx, gy = gx.ravel(), gy.ravel()
+    cell = 2.0 * half / grid
+    out = np.zeros((intervals, 4))
+    for i in range(intervals):
+        r0 = film_radius_max_mm * i / intervals
+        r1 = film_radius_max_mm * (i + 1) / intervals
+        radii = np.linspace(r0, r1, film_points)
+        hit = np.zeros(gx.shape, dtype=bool)
+        for r in radii:
+            vx, vy, vz = gx - r, gy, np.full_like(gx, z_rear - sensor_z_mm)
+            inv = 1.0 / np.sqrt(vx * vx + vy * vy + vz * vz)
+            for idx in index_sets:
+                *_, alive = trace_real(
+                    NUMPY_OPS,
+                    surfaces,
+                    idx,
+                    np.full_like(gx, r),
+                    np.zeros_like(gx),
+                    np.full_like(gx, sensor_z_mm),
+                    vx * inv,
+                    vy * inv,
+                    vz * inv,
+                    np.ones(gx.shape, dtype=bool),
+                    reverse=True,
+                )
+                hit |= alive
+        if hit.any():
+            out[i] = (
+                gx[hit].min() - 2 * cell,
+                gx[hit].max() + 2 * cell,
+                gy[hit].min() - 2 * cell,
+                gy[hit].max() + 2 * cell,
+            )
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# A focused lens camera
+# --------------------------------------------------------------------------------------------
+
+#: The RGB variants' stand-in wavelengths (nm) for the R, G, B channels
+#: (lenssim.optics.diffraction.RGB_WAVELENGTHS_NM; docs/physics.md).
+SPECTRAL_TABLE_NM = (360.0, 830.0, 2.0)
+
+
+@dataclass(frozen=True)
+class LensCamera:
+    """A prescription set up as a camera: stop scaled, focused, with its first-order data.
+
+    Attributes
+    ----------
+    prescription : LensPrescription
+        The lens with its stop scaled to the f-number asked for.
+    surfaces : tuple of TraceSurface
+        The tracer's surfaces (lens frame, first vertex at z = 0).
+    reference_wavelength_nm : float
+    indices : tuple of float
+        Index after each surface at the reference wavelength.
+    first_order : FirstOrder
+        At the reference wavelength.
+    sensor_distance_mm : float
+        Last vertex to sensor.
+    focus_distance_m : float or None
+        The object distance (from the entrance pupil) in paraxial focus; None when the sensor
+        distance was set directly.
+    working_f_number : float
+        1/(2 n′ |u′|) of the paraxial marginal ray from the axial object at the focus distance
+        (from infinity when the sensor was placed directly).
+    pinhole_distance_mm : float
+        Image height on the sensor per unit object slope of the chief ray (the equivalent
+        pinhole's distance, which sets K and the paraxial field of view).
+    """
+
+    prescription: object
+    surfaces: tuple[TraceSurface, ...]
+    reference_wavelength_nm: float
+    indices: tuple[float, ...]
+    first_order: FirstOrder
+    sensor_distance_mm: float
+    focus_distance_m: float | None
+    working_f_number: float
+    pinhole_distance_mm: float
+
+    @property
+    def sensor_z_mm(self) -> float:
+        """The film plane's z in the lens frame."""
+        return self.surfaces[-1].z_mm + self.sensor_distance_mm
+
+    @property
+    def entrance_pupil_z_mm(self) -> float:
+        """The entrance pupil's z in the lens frame: the camera centre."""
+        return self.first_order.entrance_pupil_position_mm
+
+    def indices_at(self, wavelength_nm: float) -> tuple[float, ...]:
+        """Index after each surface at one wavelength (Python floats)."""
+        return tuple(float(n) for n in self.prescription.indices(float(wavelength_nm)))
+
+    def field_of_view_deg(self, width_mm: float, height_mm: float) -> tuple[float, float]:
+        """Paraxial full field of view across the sensor's width and height (degrees)."""
+        v = abs(self.pinhole_distance_mm)
+        return (
+            math.degrees(2.0 * math.atan(0.5 * width_mm / v)),
+            math.degrees(2.0 * math.atan(0.5 * height_mm / v)),
+        )
+
+    def record(self, width_mm: float, height_mm: float) -> dict:
+        """The ``lens`` record of ``lenssim info`` and meta.json (docs/outputs.md)."""
+        fo = self.first_order
+        p = self.prescription
+        return {
+            "name": getattr(p, "name", ""),
+            "source": getattr(p, "source", ""),
+            "reference_wavelength_nm": self.reference_wavelength_nm,
+            "efl_mm": fo.efl_mm,
+            "bfl_mm": fo.bfl_mm,
+            "sensor_distance_mm": self.sensor_distance_mm,
+            "focus_distance_m": None
+            if self.focus_distance_m is None or math.isinf(self.focus_distance_m)
+            else self.focus_distance_m,
+            "entrance_pupil": {
+                "position_mm": fo.entrance_pupil_position_mm,
+                "diameter_mm": fo.entrance_pupil_diameter_mm,
+            },
+            "exit_pupil": {
+                "position_mm": fo.exit_pupil_position_mm,
+                "diameter_mm": fo.exit_pupil_diameter_mm,
+            },
+            "f_number": fo.f_number,
+            "working_f_number": self.working_f_number,
+            "field_of_view_deg": list(self.field_of_view_deg(width_mm, height_mm)),
+            "total_track_mm": fo.total_track_mm,
+            "surfaces": p.describe(self.reference_wavelength_nm),
+        }
+
+    def plugin_data(self, rgb_wavelengths_nm) -> dict:
+        """What the camera plugin needs, as plain Python numbers (JSON-serialisable)."""
+        lo, hi, step = SPECTRAL_TABLE_NM
+        grid = np.arange(lo, hi + 0.5 * step, step)
+        table = np.asarray(self.prescription.indices(grid), dtype=float)  # (surfaces, wavelengths)
+        return {
+            "surfaces": [
+                {
+                    "z_mm": s.z_mm,
+                    "curvature_per_mm": s.curvature_per_mm,
+                    "conic": s.conic,
+                    "aspheric": list(s.aspheric),
+                    "semi_diameter_mm": s.semi_diameter_mm,
+                    "stop": s.stop,
+                }
+                for s in self.surfaces
+            ],
+            "sensor_z_mm": self.sensor_z_mm,
+            "entrance_pupil_z_mm": self.entrance_pupil_z_mm,
+            "rgb_indices": [list(self.indices_at(w)) for w in rgb_wavelengths_nm],
+            "spectral_grid_nm": [lo, hi, step],
+            "spectral_indices": table.tolist(),
+        }
+
+
+def lens_camera(
+    prescription,
+    f_number: float | None = None,
+    focus_distance_m: float | None = None,
+    sensor_distance_mm: float | None = None,
+    reference_wavelength_nm: float = WAVELENGTH_D_NM,
+) -> LensCamera:
+    """Scale the stop, focus, and compute the first-order data of a lens camera.
+
+    Parameters
+    ----------
+    prescription : LensPrescription
+    f_number : float, optional
+        Paraxial f-number EFL/D_EP at the reference wavelength; the stop's semi-diameter is scaled
+        to give it (default: the prescription's stop).
+    focus_distance_m : float, optional
+        Object distance from the entrance pupil brought to paraxial focus (``inf`` allowed);
+        default infinity unless ``sensor_distance_mm`` is given.
+    sensor_distance_mm : float, optional
+        Last vertex to sensor, set directly.
+    reference_wavelength_nm : float
+        Wavelength of the first-order data (d line).
+    """
+    from lenssim.units import MM_PER_M
+
+    wl = float(reference_wavelength_nm)
+    idx = tuple(float(n) for n in prescription.indices(wl))
+    s_i = int(prescription.stop_index())
+    surfaces = trace_surfaces(prescription.surfaces, stop_index=s_i)
+    if f_number is not None:
+        sd = stop_semi_diameter_for_f_number(surfaces, idx, float(f_number))
+        prescription = prescription.scaled_stop(sd)
+        surfaces = trace_surfaces(prescription.surfaces, stop_index=s_i)
+    fo = first_order(surfaces, idx)
+    if sensor_distance_mm is not None:
+        v = float(sensor_distance_mm)
+        s_mm = math.inf
+        focus_m = None
+    else:
+        focus_m = math.inf if focus_distance_m is None else float(focus_distance_m)
+        s_mm = focus_m * MM_PER_M
+        v = image_distance_mm(surfaces, idx, s_mm)
+    # Working f-number: the marginal ray from the axial object point through the pupil's edge.
+    r_ep = 0.5 * fo.entrance_pupil_diameter_mm
+    if math.isinf(s_mm):
+        _, us = paraxial_trace(surfaces, idx, r_ep, 0.0)
+    else:
+        u0 = r_ep / s_mm
+        _, us = paraxial_trace(surfaces, idx, (s_mm - fo.entrance_pupil_position_mm) * u0, u0)
+    n_img = idx[-1]
+    working = 1.0 / (2.0 * n_img * abs(us[-1]))
+    return LensCamera(
+        prescription=prescription,
+        surfaces=surfaces,
+        reference_wavelength_nm=wl,
+        indices=idx,
+        first_order=fo,
+        sensor_distance_mm=v,
+        focus_distance_m=focus_m,
+        working_f_number=working,
+        pinhole_distance_mm=chief_ray_image_height_per_slope_mm(surfaces, idx, v),
+    )
