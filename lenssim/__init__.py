@@ -19,6 +19,8 @@ SceneError
     A scene problem, reported as ``file:line: key: message``.
 OutputError
     An output folder that must not be replaced or could not be written (one line).
+VariantError
+    A Mitsuba variant this installation does not have (a ValueError).
 
 These names are imported lazily, so that ``import lenssim`` is cheap and ``lenssim.optics`` and
 ``lenssim.io`` stay importable without Mitsuba; ``dir(lenssim)`` and ``help(lenssim)`` list them.
@@ -42,6 +44,7 @@ _LAZY = {
     "versions": "lenssim.api",
     "SceneError": "lenssim.scene.loader",
     "OutputError": "lenssim.io.outputs",
+    "VariantError": "lenssim.rendering.variant",
 }
 
 __all__ = sorted(_LAZY) + ["__version__"]

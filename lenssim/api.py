@@ -135,6 +135,11 @@ def render(scene, overrides=(), variant: str | None = None, sensor: dict | None 
         For an argument of the wrong kind, naming it.
     SceneError
         For a problem with the scene.
+    VariantError
+        For an explicit variant this Mitsuba does not have (``lenssim.VariantError``, a ValueError).
+    ValueError
+        For a ``sensor`` dict Mitsuba refuses (an unknown type, a parameter of the wrong type),
+        with Mitsuba's message.
     """
     if variant is not None and not isinstance(variant, str):
         raise TypeError(
@@ -154,7 +159,15 @@ def render(scene, overrides=(), variant: str | None = None, sensor: dict | None 
             raise SceneError(loaded.source, 1, "variant", problem)
     from lenssim.rendering.renderer import render as _render
 
-    return _render(loaded, variant=variant, sensor=dict(sensor) if sensor is not None else None)
+    if sensor is None:
+        return _render(loaded, variant=variant)
+    try:
+        return _render(loaded, variant=variant, sensor=dict(sensor))
+    except RuntimeError as exc:
+        first = (str(exc).strip().splitlines() or [""])[0]
+        if 'node "sensor' not in first:  # not Mitsuba refusing the sensor dict
+            raise
+        raise ValueError(f"render: sensor {sensor.get('type')!r} was refused by Mitsuba: {first}") from None
 
 
 def _raw(loaded: LoadedScene) -> dict:

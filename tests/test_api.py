@@ -155,7 +155,7 @@ def test_dir_and_help_list_the_public_api():
     import pydoc
 
     public = {"load_scene", "scene_from_data", "render", "scene_info", "write_outputs", "versions"}
-    public |= {"SceneError", "OutputError"}
+    public |= {"SceneError", "OutputError", "VariantError"}
     assert public <= set(lenssim.__all__)
     assert public <= set(dir(lenssim))
     text = pydoc.render_doc(lenssim, renderer=pydoc.plaintext)
@@ -184,3 +184,57 @@ def test_render_refuses_a_mono_variant_before_rendering():
     }
     with pytest.raises(lenssim.SceneError, match=r"variant: .*mono"):
         lenssim.render(scene, variant="llvm_ad_mono")
+
+
+def test_write_outputs_refuses_images_it_cannot_write_before_writing_anything(render_scene, tmp_path):
+    """NaN or inf in an output would break "every output is finite"; a 2-channel image has no
+    PNG or RGB EXR; a NUL in the path is no path; on_installed must be callable. All are refused
+    with one line and nothing is created."""
+    import copy
+
+    result = render_scene(TINY)
+    loaded = lenssim.scene_from_data(TINY)
+    nan = copy.copy(result)
+    nan.image = result.image * np.float32("nan")
+    one_inf = copy.copy(result)
+    one_inf.image = result.image.copy()
+    one_inf.image[0, 0, 1] = np.inf
+    two = copy.copy(result)
+    two.image = result.image[:, :, :2]
+    cases = [
+        (nan, "o6", {}, lenssim.OutputError, rf"result.image holds {result.image.size} non-finite values"),
+        (one_inf, "o7", {}, lenssim.OutputError, r"result.image holds 1 non-finite values"),
+        (two, "o8", {}, ValueError, r"result.image has shape \(8, 16, 2\); expected \(H, W, 3\)"),
+        (result, "a\x00b", {}, lenssim.OutputError, r"out_dir '.*a\\x00b' holds a NUL character"),
+        (result, "o9", {"on_installed": 5}, TypeError, r"on_installed must be callable or None, not int"),
+    ]
+    for res, name, kw, kind, match in cases:
+        with pytest.raises(kind, match=match) as caught:
+            lenssim.write_outputs(res, loaded, tmp_path / name, **kw)
+        print(caught.value)
+        assert "\n" not in str(caught.value)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_variant_error_is_exported_and_a_value_error(variant):
+    from lenssim.rendering.variant import VariantError
+
+    assert lenssim.VariantError is VariantError and issubclass(VariantError, ValueError)
+    assert "VariantError" in lenssim.__all__
+    with pytest.raises(lenssim.VariantError):
+        lenssim.render(TINY, variant="cuda_ad_rgb")
+
+
+@pytest.mark.parametrize(
+    "sensor, match",
+    [
+        ({"type": "bogus"}, r"render: sensor 'bogus' was refused by Mitsuba: .*Plugin \"bogus\" not found"),
+        ({"type": "perspective", "fov": "x"}, r"render: sensor 'perspective' .*\"fov\" has the wrong type"),
+    ],
+    ids=["unknown-type", "wrong-parameter-type"],
+)
+def test_a_sensor_dict_mitsuba_refuses_is_a_value_error_naming_the_argument(variant, sensor, match):
+    with pytest.raises(ValueError, match=match) as caught:
+        lenssim.render(TINY, variant=variant, sensor=sensor)
+    print(caught.value)
+    assert "\n" not in str(caught.value)

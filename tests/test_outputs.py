@@ -207,6 +207,25 @@ def test_full_disk_names_the_file_and_the_space_needed(scene_file, tmp_path, cap
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "tiny.yaml"]
 
 
+def test_full_disk_with_kilobytes_free_says_kb_not_zero_mb(scene_file, tmp_path, capsys, monkeypatch):
+    """A nearly full disk said "0.0 MB free": below 1 MB the free space is given in kB."""
+    import collections
+    import errno
+
+    from lenssim.io import outputs
+
+    def full(path, *a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+
+    usage = collections.namedtuple("usage", "total used free")
+    monkeypatch.setattr(outputs, "write_meta_json", full)
+    monkeypatch.setattr(outputs.shutil, "disk_usage", lambda path: usage(10**9, 10**9 - 12_288, 12_288))
+    assert main(["render", str(scene_file), "-o", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    print(err)
+    assert re.search(r"the outputs need about \d+\.\d MB, 12 kB free\)", err)
+
+
 def test_scene_error_raised_while_rendering_is_one_line_and_writes_nothing(
     scene_file, tmp_path, capsys, monkeypatch
 ):

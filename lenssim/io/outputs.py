@@ -278,7 +278,8 @@ def _needed_bytes(result: Any) -> int:
 
 
 def _mb(n: int) -> str:
-    return f"{n / 1e6:.1f} MB"
+    """A size for a message: MB, or kB below 1 MB (a nearly full disk is not "0.0 MB free")."""
+    return f"{n / 1e6:.1f} MB" if n >= 1e6 else f"{n / 1e3:.0f} kB"
 
 
 class _Writer:
@@ -307,7 +308,34 @@ class _Writer:
         return f"{target}: could not be written ({exc.strerror or exc}); the folder is unchanged"
 
 
-def _check_args(result: Any, loaded: Any, out_dir: Any) -> None:
+def _check_arrays(result: Any) -> None:
+    """The images to be written: H×W×3 (the image) and finite, or nothing is written."""
+    image = np.asarray(result.image)
+    if image.ndim != 3 or image.shape[2] != 3 or 0 in image.shape:
+        raise OutputError(
+            f"write_outputs: result.image has shape {image.shape}; expected (H, W, 3), an RGB image"
+        )
+    sensor = getattr(result, "sensor", None)
+    arrays = {"result.image": image}
+    if sensor is not None:
+        arrays.update(
+            {f"result.sensor.{name}": getattr(sensor, name, None) for name in ("raw_dn", "camera_rgb")}
+        )
+    for name, values in arrays.items():
+        if values is None:
+            continue
+        values = np.asarray(values)
+        if not np.issubdtype(values.dtype, np.number):
+            raise OutputError(f"write_outputs: {name} holds {values.dtype} values; expected numbers")
+        bad = int(values.size - np.count_nonzero(np.isfinite(values)))
+        if bad:
+            raise OutputError(
+                f"write_outputs: {name} holds {bad} non-finite values (NaN or inf) of {values.size}; "
+                "nothing was written"
+            )
+
+
+def _check_args(result: Any, loaded: Any, out_dir: Any, on_installed: Any = None) -> None:
     if result is None or not all(hasattr(result, a) for a in ("image", "geometry", "spp", "seed")):
         raise TypeError(
             f"write_outputs: result must be a RenderResult (from lenssim.render), not {type(result).__name__}"
@@ -321,6 +349,12 @@ def _check_args(result: Any, loaded: Any, out_dir: Any) -> None:
         raise TypeError(
             f"write_outputs: out_dir must be a path (str or Path) or None, not {type(out_dir).__name__}"
         )
+    if on_installed is not None and not callable(on_installed):
+        raise TypeError(
+            f"write_outputs: on_installed must be callable or None, not {type(on_installed).__name__}"
+        )
+    if out_dir is not None and "\x00" in str(out_dir):
+        raise OutputError(f"write_outputs: out_dir {str(out_dir)!r} holds a NUL character; expected a path")
 
 
 def write_outputs(
@@ -351,13 +385,16 @@ def write_outputs(
     Raises
     ------
     TypeError
-        For arguments of the wrong kind.
+        For arguments of the wrong kind (``on_installed`` that is not callable included).
     OutputError
         When the folder must not be replaced (it holds files lenssim did not write) or a file
-        could not be written (the message names it and, for a full disk, the space needed). The
-        previous contents survive any failure.
+        could not be written (the message names it and, for a full disk, the space needed); for a
+        path holding a NUL character, an image that is not H×W×3, or an image (or sensor output)
+        holding NaN or infinite values, before anything is written. The previous contents survive
+        any failure.
     """
-    _check_args(result, loaded, out_dir)
+    _check_args(result, loaded, out_dir, on_installed)
+    _check_arrays(result)
     out = Path(out_dir) if out_dir is not None else Path("renders") / loaded.name
     record = output_record(result, loaded)
     header = exr_header(record)
