@@ -1,78 +1,26 @@
 """Depth of field: the blur of a defocused edge against the thin-lens circle of confusion.
 
-Formula (``docs/physics.md``; ``analytic.circle_of_confusion_mm``): a point at depth S₂ seen by
-a thin lens of aperture A = f/N focused at S₁ (sensor at v₁ = f·S₁/(S₁ − f)) blurs into a uniform
-disc of diameter c = A·v₁·|1/S₁ − 1/S₂|, i.e. c / pitch pixels.
-
-Measurement: a half-plane emitter whose edge passes through the optical axis at depth S₂ (it
-projects to the column u = cx at every depth); the row-averaged profile is fitted with the disc's
-edge-spread function convolved with the 1-px box of the film (box filter), which leaves the blur
-diameter as the only shape parameter (``validation.measure.fit_edge_blur_px``).
-
-Radiance mode: the circle-of-confusion formula is geometric, and irradiance weights (cos⁴θ over
-the lens) would make the disc slightly non-uniform.
-
-Tolerance: the issue's 2 % or 0.3 px, whichever is larger. Noise: each profile point averages
-40 rows × 256 spp, σ ≤ 0.5/√10240 ≈ 0.005 of the edge contrast; the fit's own standard error is
-asserted to be under a quarter of the tolerance.
+The check (c = A·v₁·|1/S₁ − 1/S₂|, the edge fit, the tolerance of 2 % or 0.3 px and its noise
+derivation) is defined once, in ``lenssim/validation/registry/depth_of_field.py``, and run both
+here and by ``lenssim validate``; these tests assert that every record it returns passed and print
+what it measured (``pytest -s``).
 """
 
 from __future__ import annotations
 
 import pytest
 
-from lenssim.optics import analytic
-from lenssim.validation.measure import edge_profile, fit_edge_blur_px
-
-FOCAL_MM, F_NUMBER, FOCUS_M = 50.0, 2.0, 2.0
-PITCH_MM = 0.02
-W, H = 200, 40
+from lenssim.validation.registry import assert_passed, run_check
+from lenssim.validation.registry.depth_of_field import DEPTHS_M
 
 
-def edge_scene(depth_m: float) -> dict:
-    return {
-        "name": "dof_edge",
-        "render": {"spp": 256, "seed": 5, "integrator": "direct"},
-        "camera": {
-            "model": "thin_lens",
-            "sensor": {"width_mm": W * PITCH_MM, "resolution": [W, H]},
-            "focal_length_mm": FOCAL_MM,
-            "f_number": F_NUMBER,
-            "focus_distance_m": FOCUS_M,
-            "radiometry": "radiance",
-        },
-        # Half-plane x ≥ 0 at depth S₂, facing the camera, much larger than the view.
-        "objects": [
-            {
-                "type": "rectangle",
-                "center": [2.0, 0.0, depth_m],
-                "size": [4.0, 4.0],
-                "normal": [0, 0, -1],
-                "emission": 1.0,
-            }
-        ],
-    }
-
-
-@pytest.mark.parametrize("depth_m", [1.2, 1.5, 1.75, 2.5, 3.0, 4.0])
+@pytest.mark.parametrize("depth_m", list(DEPTHS_M))
 def test_edge_blur_matches_circle_of_confusion(render_scene, depth_m):
-    res = render_scene(edge_scene(depth_m))
-    g = res.geometry
-    expected_px = analytic.circle_of_confusion_mm(FOCAL_MM, F_NUMBER, FOCUS_M, depth_m) / g.pixel_pitch_mm[0]
-    fit = fit_edge_blur_px(edge_profile(res.image, axis=1))
-    measured = fit["blur_diameter_px"]
-    tol = max(0.02 * expected_px, 0.3)
-    print(
-        f"S2 = {depth_m} m: blur {measured:.3f} px, c/pitch {expected_px:.3f} px, "
-        f"error {100 * (measured / expected_px - 1):+.2f} % (fit σ {fit['blur_diameter_stderr_px']:.3f} px)"
-    )
-    assert fit["blur_diameter_stderr_px"] < tol / 4
-    assert abs(fit["edge_px"] - g.K[0, 2]) < 0.1  # the edge stays at the pinhole projection
-    assert measured == pytest.approx(expected_px, abs=tol)
+    result = run_check(f"depth_of_field[{depth_m}]", render_scene)
+    expected_px = result.records[0].analytic
+    assert result.records[0].tolerance == max(0.02 * expected_px, 0.3)
+    assert_passed(result)
 
 
 def test_in_focus_edge_is_sharp(render_scene):
-    res = render_scene(edge_scene(FOCUS_M))
-    fit = fit_edge_blur_px(edge_profile(res.image, axis=1))
-    print(f"S2 = S1: blur {fit['blur_diameter_px']:.3f} px")
-    assert fit["blur_diameter_px"] < 0.3
+    assert_passed(run_check("depth_of_field[in-focus]", render_scene))
