@@ -1,4 +1,4 @@
-"""``lenssim render``, ``lenssim info`` and ``lenssim calibrate``: argument parsing and printing only."""
+"""``lenssim render``, ``info``, ``calibrate`` and ``figure``: argument parsing and printing only."""
 
 from __future__ import annotations
 
@@ -68,7 +68,92 @@ def _parser() -> argparse.ArgumentParser:
     )
     c.add_argument("--variant", help="Mitsuba variant, overriding render.variant")
     c.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    f = sub.add_parser("figure", help="make a lecture figure (lenssim figure --list names them)")
+    f.add_argument("name", nargs="?", help="figure name (see --list)")
+    f.add_argument("--list", action="store_true", help="list the figures, available or why not")
+    f.add_argument("--all", action="store_true", help="make every available figure")
+    f.add_argument("-o", "--output", metavar="DIR", default="figures", help="output folder (figures/)")
+    f.add_argument("--format", choices=("png", "pdf", "svg"), default="png", help="file format (default png)")
+    f.add_argument(
+        "--quality", choices=("test", "draft", "final"), default="draft", help="draft (default) or final"
+    )
+    f.add_argument(
+        "--png-exposure",
+        metavar="auto|shared|SCALE",
+        help="display exposure of a figure's images: one scale for a series (shared, the default for "
+        "series), each its own (auto), or a number",
+    )
+    f.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY.PATH=VALUE",
+        help="override a key of every scene the figure renders; repeatable",
+    )
+    f.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     return p
+
+
+def _figure(args) -> int:
+    """``lenssim figure``: parsing and printing; the figures are in :mod:`lenssim.figures`."""
+    import shlex
+
+    from lenssim import figures
+    from lenssim.scene.loader import SceneError
+
+    if args.list:
+        width = max(len(n) for n in figures.FIGURES)
+        for name, spec in figures.FIGURES.items():
+            state = "available" if spec.func is not None else f"unavailable: {spec.unavailable}"
+            print(f"{name:<{width}}  {spec.summary}  [{state}]")
+        return 0
+    if args.png_exposure is not None:
+        from lenssim.figures._base import parse_png_exposure
+
+        try:
+            parse_png_exposure(args.png_exposure)
+        except ValueError as exc:
+            print(f"lenssim figure: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    if args.all == (args.name is not None):
+        print("lenssim figure: give one NAME, --all or --list", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    names = figures.available() if args.all else [args.name]
+    if not args.all:
+        if args.name not in figures.FIGURES:
+            hint = figures.nearest(args.name)
+            print(
+                f"lenssim figure: unknown figure {args.name!r}; did you mean {hint!r}? (see --list)",
+                file=sys.stderr,
+            )
+            return EXIT_BAD_INPUT
+        spec = figures.FIGURES[args.name]
+        if spec.func is None:
+            print(f"lenssim figure: {args.name} is unavailable: {spec.unavailable}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    for name in names:
+        parts = ["lenssim", "figure", name, "--quality", args.quality, "--format", args.format]
+        if args.png_exposure is not None:
+            parts += ["--png-exposure", args.png_exposure]
+        for o in args.overrides:
+            parts += ["--set", o]
+        try:
+            path, sidecar, fig = figures.write(
+                name,
+                args.output,
+                args.format,
+                quality=args.quality,
+                overrides=args.overrides,
+                png_exposure=args.png_exposure,
+                command=shlex.join(parts),
+            )
+        except SceneError as exc:
+            print(str(exc), file=sys.stderr)
+            return EXIT_BAD_INPUT
+        if not args.quiet:
+            print(f"{path}  ({fig.lenssim_record['seconds']:.1f} s; command and scenes in {sidecar.name})")
+    return 0
 
 
 def _fmt(x, nd=4) -> str:
@@ -318,6 +403,8 @@ def main(argv: list[str] | None = None, *, exit_process: bool = False) -> int:
 
 
 def _main(args) -> int:
+    if args.command == "figure":
+        return _figure(args)
     from lenssim.scene.loader import SceneError, load_scene
 
     try:
@@ -397,7 +484,30 @@ def _main(args) -> int:
     return 0
 
 
+def _quiet_interrupt_hooks() -> None:
+    """Keep an interrupt that lands where Python cannot raise it quiet.
+
+    A SIGINT during start-up may hit importlib's module-lock callback (a weakref callback), where
+    Python prints ``Exception ignored in ...`` with a traceback through ``sys.unraisablehook``
+    before our one line; a thread's KeyboardInterrupt goes to ``threading.excepthook``. Both are
+    dropped for KeyboardInterrupt (our _Terminated included) and passed on otherwise.
+    """
+    default_unraisable, default_thread = sys.unraisablehook, threading.excepthook
+
+    def unraisable(info):
+        if not isinstance(info.exc_value, KeyboardInterrupt):
+            default_unraisable(info)
+
+    def thread_hook(args):
+        if not issubclass(args.exc_type, KeyboardInterrupt):
+            default_thread(args)
+
+    sys.unraisablehook = unraisable
+    threading.excepthook = thread_hook
+
+
 def run() -> None:  # pragma: no cover - console entry
+    _quiet_interrupt_hooks()
     try:
         sys.exit(main(exit_process=True))
     except KeyboardInterrupt as exc:

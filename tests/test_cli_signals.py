@@ -197,6 +197,8 @@ def test_unexpected_error_is_one_line_without_traceback(monkeypatch, capsys):
 
     monkeypatch.setattr(cli, "main", broken)
     monkeypatch.delenv("LENSSIM_DEBUG", raising=False)
+    monkeypatch.setattr(sys, "unraisablehook", sys.unraisablehook)  # run() installs its own
+    monkeypatch.setattr("threading.excepthook", __import__("threading").excepthook)
     with pytest.raises(SystemExit) as exit_info:
         cli.run()
     assert exit_info.value.code == 1
@@ -223,3 +225,54 @@ def test_in_process_main_returns_130_on_interrupt_and_keeps_the_process(tmp_path
     assert cli.main(["render", str(scene), "-o", str(out)]) == 130
     assert "interrupted" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_interrupt_python_cannot_raise_prints_no_traceback(tmp_path):
+    """A SIGINT landing in importlib's module-lock callback during start-up printed "Exception
+    ignored in ... KeyboardInterrupt" with a traceback before "lenssim: interrupted". The console
+    entry drops unraisable (and thread) KeyboardInterrupts, and passes every other one on."""
+    code = (
+        "import threading, lenssim.cli as cli\n"
+        "class Bomb:\n"
+        "    def __init__(self, exc): self.exc = exc\n"
+        "    def __del__(self): raise self.exc\n"
+        "def stop(): raise KeyboardInterrupt\n"
+        "def fake_main(argv=None, **kw):\n"
+        "    Bomb(KeyboardInterrupt())\n"
+        "    Bomb(cli._Terminated())\n"
+        "    t = threading.Thread(target=stop); t.start(); t.join()\n"
+        "    Bomb(ValueError('not an interrupt'))\n"
+        "    return 0\n"
+        "cli.main = fake_main\n"
+        "cli.run()\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    print(proc.stderr)
+    assert proc.returncode == 0
+    assert "KeyboardInterrupt" not in proc.stderr and "_Terminated" not in proc.stderr
+    assert "ValueError: not an interrupt" in proc.stderr  # the default hook for everything else
+
+
+def test_a_file_written_into_the_folder_at_the_swap_fails_the_run_and_stays(tmp_path, variant):
+    """Finding 3 end to end: a user's file appearing just before the exchange is not hidden in a
+    staging folder; the run says so in one line, exits 2 and replaces nothing."""
+    scene = tmp_path / "tiny.yaml"
+    scene.write_text(TINY.format(seed=7))
+    out = tmp_path / "a"
+    before = _old_output(out)
+    proc = _cli(
+        "render", str(scene), "-o", str(out), "--variant", variant, "-q",
+        LENSSIM_TEST_PAUSE_AT="swap", LENSSIM_TEST_PAUSE_S="1.5",
+    )  # fmt: skip
+    _wait_for(proc, "paused at swap")
+    (out / "notes.txt").write_text("user data")
+    proc.wait(timeout=60)
+    err = proc.stderr.read().strip()
+    print(err)
+    assert proc.returncode == 2
+    assert err == (
+        f"{scene}:1: -o: {out} changed while lenssim replaced it: it holds files lenssim did not "
+        "write (notes.txt); nothing was replaced"
+    )
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == {**before, "notes.txt": b"user data"}
+    assert _hidden(tmp_path) == []

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import re
 
 import numpy as np
@@ -205,6 +206,20 @@ def test_full_disk_names_the_file_and_the_space_needed(scene_file, tmp_path, cap
     assert re.search(r"the outputs need about \d+\.\d MB, [\d.]+ MB free", err[0])
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "tiny.yaml"]
+
+
+def test_output_into_the_working_directory_is_refused_before_rendering(
+    scene_file, tmp_path, capsys, monkeypatch
+):
+    """``-o .`` swapped the shell's working directory away (the shell was left in a deleted one)."""
+    here = tmp_path / "d4"
+    here.mkdir()
+    monkeypatch.chdir(here)
+    assert main(["render", str(scene_file), "-o", "."]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    print(err)
+    assert len(err) == 1 and ": -o: . is the current folder" in err[0]
+    assert here.is_dir() and list(here.iterdir()) == [] and os.getcwd() == str(here)
 
 
 def test_full_disk_with_kilobytes_free_says_kb_not_zero_mb(scene_file, tmp_path, capsys, monkeypatch):
