@@ -12,9 +12,14 @@ through ``mi.traverse`` (a sphere's, rectangle's or disk's ``to_world``; a mesh'
 positions and normals) and the plugin is told the slice's bounds, so its rays take their times
 inside the slice with the weight overlap/T. Each slice renders every pass at the scene's spp and
 the slices' images are summed: their weights add up to one for every row, so the sum is the full
-time integral. A rolling shutter's row v contributes only in the slices that overlap
-[t_v, t_v + T]. The slice bounds are opaque drjit scalars and the shapes' parameters are data, so
-the slices reuse the compiled kernels (``benchmarks/bench_motion.py`` counts them).
+time integral. Rows and slices under a rolling shutter: row v is exposed in exactly the slices
+that overlap [t_v, t_v + T] (t_v = v·readout/H), a contiguous band of rows per slice. The film is
+cut to the tallest such band once (kept at the film's top: Mitsuba compiles a film block's offset
+into its kernels) and, per slice, the camera moves the band's rays to the slice's first row (an
+opaque offset); the band's image is added at those rows, and a slice that exposes no row is
+skipped. So a slice traces only rays whose times fall inside it, up to the band's few extra rows
+(weight 0). The slice bounds and row offset are opaque drjit scalars and the shapes' parameters
+are data, so the slices reuse the compiled kernels (``benchmarks/bench_motion.py`` counts them).
 """
 
 from __future__ import annotations
