@@ -1,0 +1,243 @@
+"""Lecture figures: one function per figure, one registry, one ``make``.
+
+Every plotted prediction comes from :mod:`lenssim.optics.analytic` (or :mod:`lenssim.geometry`,
+:mod:`lenssim.calibration`), every measured point from :mod:`lenssim.validation.measure` on a
+render made here; nothing is typed in.
+
+Examples
+--------
+In a notebook::
+
+    import lenssim.figures
+    fig = lenssim.figures.make("aperture-sweep", quality="draft")
+    lenssim.figures.save(fig, "aperture-sweep.png")
+
+From the shell: ``lenssim figure aperture-sweep -o figures/``, ``lenssim figure --list``.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import io
+import json
+import shlex
+import time
+from pathlib import Path
+
+from lenssim.figures._base import QUALITIES, Context, FigureSpec, parse_png_exposure
+
+__all__ = ["FIGURES", "FigureSpec", "available", "make", "nearest", "save", "write"]
+
+FORMATS = ("png", "pdf", "svg")
+
+
+def _registry() -> dict[str, FigureSpec]:
+    from lenssim.figures import optics, projection, sensor
+
+    specs: list[FigureSpec] = []
+    for module in (projection, optics, sensor):
+        specs += module.FIGURES
+    lens_system = "needs the lens_system camera (issue: lens systems), not in lenssim yet"
+    aovs = "needs depth AOVs (render.aovs, issue 11 §3), not in lenssim yet"
+    specs += [
+        FigureSpec(
+            "spherical-aberration",
+            "ray fans and renders of a singlet's spherical aberration",
+            None,
+            lens_system,
+        ),
+        FigureSpec("chromatic-aberration", "longitudinal and lateral colour of a singlet", None, lens_system),
+        FigureSpec("achromat", "a cemented doublet against a singlet", None, lens_system),
+        FigureSpec("stereo-disparity", "disparity = f·B/Z from a stereo pair", None, aovs),
+        FigureSpec("depth-from-focus", "depth from a focus stack", None, aovs),
+    ]
+    not_built = "not built yet (issue 11 §3): the scene and the analytic model exist, the figure does not"
+    done = {s.name for s in specs}
+    for name, summary in _NOT_BUILT:
+        if name not in done:
+            specs.append(FigureSpec(name, summary, None, not_built))
+    names = [s.name for s in specs]
+    assert len(names) == len(set(names)), names
+    return {s.name: s for s in specs}
+
+
+#: Figures of the issue's list that have no function yet (listed as unavailable, never faked).
+_NOT_BUILT = [
+    ("intrinsics", "fx ≠ fy, principal point and skew on one render"),
+    ("world-camera-frames", "a second camera's frustum and axes drawn into the scene"),
+    ("homography", "a tilted target rectified with the homography from four corners"),
+    ("calibration", "detected corners, true vs estimated K"),
+    ("focal-length-fov", "field of view against focal length, with renders"),
+    ("pinhole-vs-lens", "light gathered by a pinhole and by a lens of the same view"),
+    ("vignetting-correction", "flat-field correction of a vignetted render"),
+    ("bayer-pipeline", "scene, mosaic, each demosaicer, crops and CPSNR"),
+    ("sensor-noise", "photon transfer curve; images across ISO at equal signal"),
+    ("adc-quantisation", "the ADC's bits against the signal"),
+    ("white-balance", "D65 against tungsten white balance"),
+    ("colour-spaces", "a render split into RGB, HSV, YCbCr and L*a*b* channels"),
+    ("rolling-shutter", "a rolling shutter's slant and bent propeller blades"),
+    ("motion-blur", "pan, parallax and a moving object under a global shutter"),
+]
+
+
+class _Lazy(dict):
+    def _fill(self):
+        if not dict.__len__(self):
+            self.update(_registry())
+
+    def __getitem__(self, k):
+        self._fill()
+        return dict.__getitem__(self, k)
+
+    def __iter__(self):
+        self._fill()
+        return dict.__iter__(self)
+
+    def __len__(self):
+        self._fill()
+        return dict.__len__(self)
+
+    def __contains__(self, k):
+        self._fill()
+        return dict.__contains__(self, k)
+
+    def items(self):
+        self._fill()
+        return dict.items(self)
+
+    def values(self):
+        self._fill()
+        return dict.values(self)
+
+    def keys(self):
+        self._fill()
+        return dict.keys(self)
+
+
+#: name → :class:`FigureSpec`, in the order ``--list`` and ``--all`` use.
+FIGURES: dict[str, FigureSpec] = _Lazy()
+
+
+def available() -> list[str]:
+    """Names of the figures that can be made now."""
+    return [n for n, s in FIGURES.items() if s.func is not None]
+
+
+def nearest(name: str) -> str | None:
+    """The registered figure name closest to ``name`` (for 'did you mean')."""
+    match = difflib.get_close_matches(name, list(FIGURES), n=1, cutoff=0.0)
+    return match[0] if match else None
+
+
+def make(name: str, quality: str = "draft", overrides=(), png_exposure: str | None = None, command=None):
+    """Make figure ``name``; returns a matplotlib Figure.
+
+    Parameters
+    ----------
+    name
+        A figure name (``lenssim figure --list``).
+    quality
+        ``test`` (tiny, for the test suite), ``draft`` (≤ 256 px renders, 16 spp) or ``final``
+        (the scenes' own resolution and spp).
+    overrides
+        ``key.path=value`` strings applied to every scene the figure renders (before the
+        figure's own series keys).
+    png_exposure
+        ``auto``, ``shared`` or a number: how the images of a series are exposed for display
+        (default ``shared`` for series, ``auto`` for single images).
+    command
+        The command line to store with the figure (default: the equivalent ``lenssim figure``).
+
+    The figure carries ``fig.lenssim_record``: the command, quality, timings, measured values and
+    every rendered scene resolved with its overrides (what :func:`save` stores beside it).
+    """
+    if name not in FIGURES:
+        hint = nearest(name)
+        raise KeyError(f"unknown figure {name!r}" + (f"; did you mean {hint!r}?" if hint else ""))
+    spec = FIGURES[name]
+    if spec.func is None:
+        raise ValueError(f"figure {name!r} is unavailable: {spec.unavailable}")
+    if quality not in QUALITIES:
+        raise ValueError(f"quality must be one of {', '.join(QUALITIES)}, not {quality!r}")
+    if isinstance(overrides, str):
+        overrides = [overrides]
+    exposure = parse_png_exposure(png_exposure or ("shared" if spec.series else "auto"))
+    ctx = Context(QUALITIES[quality], list(overrides), exposure)
+    t0 = time.perf_counter()
+    fig = spec.func(ctx)
+    seconds = time.perf_counter() - t0
+    if command is None:
+        parts = ["lenssim", "figure", name, "--quality", quality]
+        if png_exposure is not None:
+            parts += ["--png-exposure", png_exposure]
+        for o in overrides:
+            parts += ["--set", o]
+        command = shlex.join(parts)
+    from lenssim.io.outputs import versions
+
+    fig.lenssim_record = {
+        "figure": name,
+        "summary": spec.summary,
+        "command": command,
+        "quality": quality,
+        "png_exposure": exposure,
+        "seconds": round(seconds, 2),
+        "measured": ctx.measured,
+        "versions": versions(),
+        "renders": ctx.records,
+    }
+    return fig
+
+
+def _metadata(fmt: str, record: dict) -> dict:
+    command = record.get("command", "")
+    if fmt == "png":
+        return {"Software": None, "lenssim:command": command, "lenssim:figure": record.get("figure", "")}
+    if fmt == "pdf":
+        return {"Creator": None, "Producer": None, "CreationDate": None, "Subject": command}
+    return {"Date": None, "Creator": None, "Description": command}
+
+
+def figure_bytes(fig, fmt: str = "png", dpi: int | None = None) -> bytes:
+    """The figure encoded as ``fmt``, deterministically (no dates, fixed SVG ids)."""
+    import matplotlib
+
+    if fmt not in FORMATS:
+        raise ValueError(f"format must be one of {', '.join(FORMATS)}, not {fmt!r}")
+    record = getattr(fig, "lenssim_record", {})
+    if dpi is None:
+        dpi = QUALITIES[record.get("quality", "draft")].dpi
+    buf = io.BytesIO()
+    with matplotlib.rc_context({"svg.hashsalt": "lenssim"}):
+        fig.savefig(buf, format=fmt, dpi=dpi, metadata=_metadata(fmt, record))
+    return buf.getvalue()
+
+
+def save(fig, path, fmt: str | None = None, dpi: int | None = None) -> tuple[Path, Path]:
+    """Write the figure and its sidecar ``<stem>.json`` (command, resolved scenes) atomically."""
+    from lenssim.io import to_jsonable
+    from lenssim.io.atomic import atomic_write_bytes, atomic_write_text
+
+    path = Path(path)
+    fmt = fmt or path.suffix.lstrip(".") or "png"
+    atomic_write_bytes(path, figure_bytes(fig, fmt, dpi))
+    record = copy.deepcopy(getattr(fig, "lenssim_record", {}))
+    record.pop("seconds", None)  # timings differ run to run; the sidecar stays deterministic
+    for r in record.get("renders", []):
+        r.pop("render_seconds", None)
+    sidecar = path.with_suffix(".json")
+    atomic_write_text(sidecar, json.dumps(to_jsonable(record), indent=1, sort_keys=True) + "\n")
+    return path, sidecar
+
+
+def write(name: str, out_dir=".", fmt: str = "png", **kw) -> tuple[Path, Path, object]:
+    """:func:`make` then :func:`save` into ``out_dir/<name>.<fmt>``; returns (path, sidecar, fig)."""
+    import matplotlib.pyplot as plt
+
+    fig = make(name, **kw)
+    try:
+        path, sidecar = save(fig, Path(out_dir) / f"{name}.{fmt}", fmt)
+    finally:
+        plt.close(fig)
+    return path, sidecar, fig

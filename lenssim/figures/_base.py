@@ -1,0 +1,255 @@
+"""What every figure shares: qualities, the preview scale, rendering with a record, exposure, style.
+
+Only ``lenssim.figures`` imports matplotlib (``import lenssim`` and ``lenssim render`` stay light).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+#: The repository's example scenes, which most figures start from.
+SCENES = Path(__file__).resolve().parents[2] / "scenes"
+
+#: Okabe & Ito (2008), "Color Universal Design": distinguishable with every common colour-vision
+#: deficiency (matplotlib's default tab10 is not).
+OKABE_ITO = {
+    "black": "#000000",
+    "orange": "#E69F00",
+    "sky": "#56B4E9",
+    "green": "#009E73",
+    "yellow": "#F0E442",
+    "blue": "#0072B2",
+    "vermillion": "#D55E00",
+    "purple": "#CC79A7",
+}
+CYCLE = ["#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000", "#F0E442"]
+
+
+@dataclass(frozen=True)
+class FigureSpec:
+    """A registered figure: its name, one line, its function (``None``: unavailable) and why not."""
+
+    name: str
+    summary: str
+    func: object | None
+    unavailable: str | None = None
+    series: bool = False  # a series of images: png_exposure defaults to shared
+
+
+@dataclass(frozen=True)
+class Quality:
+    """How hard a figure works: its longest image side in pixels, its spp and its output dpi.
+
+    The figure is 12.8 in wide, so ``dpi = 150`` is 1920 px; text is 14 pt, ≥ 12 pt at 1920 px.
+    """
+
+    name: str
+    max_width_px: int | None  # None: the scene's own resolution
+    spp: int | None  # None: the scene's own spp
+    dpi: int
+    series: int  # how many steps a series has at most
+
+
+QUALITIES = {
+    "test": Quality("test", 48, 4, 30, 3),
+    "draft": Quality("draft", 256, 16, 80, 6),
+    "final": Quality("final", None, None, 150, 8),
+}
+
+FIG_WIDTH_IN = 12.8
+FONT_PT = 14
+
+
+def preview_overrides(loaded, max_width_px: int | None) -> list[str]:
+    """``--set`` overrides that lower a scene's resolution without changing its physics.
+
+    The sensor keeps ``width_mm`` (so field of view, blur in millimetres and irradiance, a
+    per-area quantity, stay the same); the pixel pitch grows by W/W′; intrinsics given in pixels
+    are scaled with it (f_px ∝ 1/pitch; a pixel centre u maps to (u + ½)·s − ½).
+
+    Examples
+    --------
+    >>> class C:  # a stand-in for a LoadedScene's camera
+    ...     class sensor: resolution = [640, 480]
+    ...     intrinsics = None
+    >>> class L:
+    ...     class scene: camera = C
+    >>> preview_overrides(L, 160)
+    ['camera.sensor.resolution=[160, 120]']
+    >>> preview_overrides(L, None)
+    []
+    """
+    cam = loaded.scene.camera
+    w, h = cam.sensor.resolution
+    if max_width_px is None or w <= max_width_px:
+        return []
+    w2 = int(max_width_px)
+    s = w2 / w
+    h2 = max(1, round(h * s))
+    out = [f"camera.sensor.resolution=[{w2}, {h2}]"]
+    k = getattr(cam, "intrinsics", None)
+    if k is not None:
+        out += [
+            f"camera.intrinsics.fx={k.fx * s!r}",
+            f"camera.intrinsics.fy={k.fy * s!r}",
+            f"camera.intrinsics.cx={(k.cx + 0.5) * s - 0.5!r}",
+            f"camera.intrinsics.cy={(k.cy + 0.5) * s - 0.5!r}",
+            f"camera.intrinsics.skew={(k.skew or 0.0) * s!r}",
+        ]
+    return out
+
+
+@dataclass
+class Context:
+    """What a figure function gets: the quality, the user's ``--set`` and the exposure rule.
+
+    ``render`` records every scene it renders (resolved, with its overrides) for the sidecar.
+    """
+
+    quality: Quality
+    overrides: list[str] = field(default_factory=list)
+    png_exposure: str = "shared"
+    records: list[dict] = field(default_factory=list)
+    measured: dict = field(default_factory=dict)
+    _applied: dict = field(default_factory=dict, repr=False)
+
+    def load(self, scene, overrides=(), min_width_px: int = 0):
+        """A scene (path under scenes/, path, or mapping) with the user's overrides, then ``overrides``.
+
+        ``min_width_px``: a floor under the quality's width, for figures whose measurement needs
+        a few pixels across a feature (thin strips).
+        """
+        import lenssim
+
+        if isinstance(scene, dict):
+            loaded = lenssim.scene_from_data(scene, overrides=self.overrides)
+        else:
+            path = Path(scene)
+            if not path.exists() and (SCENES / path).exists():
+                path = SCENES / path
+            loaded = lenssim.load_scene(path, overrides=self.overrides)
+        width = self.quality.max_width_px
+        extra = preview_overrides(loaded, None if width is None else max(width, min_width_px))
+        if self.quality.spp is not None:
+            extra.append(f"render.spp={min(self.quality.spp, loaded.scene.render.spp)}")
+        all_over = extra + list(overrides)
+        if all_over:
+            loaded = lenssim.scene_from_data(
+                loaded.scene.model_dump(mode="python", exclude_unset=True),
+                overrides=all_over,
+                source=loaded.source,
+                base_dir=loaded.base_dir,
+                name=loaded.name,
+            )
+        self._applied[id(loaded)] = list(self.overrides) + all_over  # for the record
+        return loaded
+
+    def render(self, scene, overrides=(), min_width_px: int = 0):
+        """Render ``scene`` (see :meth:`load`) and record it."""
+        import lenssim
+
+        loaded = scene if hasattr(scene, "geometry") and not isinstance(scene, dict) else None
+        if loaded is None:
+            loaded = self.load(scene, overrides, min_width_px)
+        t0 = time.perf_counter()
+        result = lenssim.render(loaded)
+        self.records.append(
+            {
+                "source": str(loaded.source) if loaded.source else None,
+                "overrides": self._applied.get(id(loaded), []),
+                "render_seconds": round(time.perf_counter() - t0, 3),
+                "scene": loaded.resolved(),
+            }
+        )
+        return result
+
+    def exposures(self, images) -> list[float]:
+        """Display scales for a series of linear images, by ``png_exposure``.
+
+        ``auto``: each image its own 99th-percentile scale; ``shared``: the smallest of those
+        (the brightest image's), for every image, so differences in exposure stay visible; a
+        number: that scale for every image.
+        """
+        from lenssim.io.png import preview_scale
+
+        if self.png_exposure == "auto":
+            return [preview_scale(im) for im in images]
+        if self.png_exposure == "shared":
+            s = min(preview_scale(im) for im in images)
+            return [s] * len(images)
+        s = float(self.png_exposure)
+        return [s] * len(images)
+
+
+def parse_png_exposure(value: str) -> str:
+    """``auto``, ``shared`` or a positive number (as a string); ``ValueError`` otherwise."""
+    if value in ("auto", "shared"):
+        return value
+    x = float(value)
+    if not (math.isfinite(x) and x > 0):
+        raise ValueError(f"--png-exposure: expected auto, shared or a positive scale, got {value!r}")
+    return value
+
+
+def srgb(image, scale: float) -> np.ndarray:
+    """A linear image as display sRGB (uint8), the same encoding as the render's ``image.png``."""
+    from lenssim.io.png import to_srgb8
+
+    return to_srgb8(np.asarray(image, dtype=np.float32), scale)
+
+
+def style():
+    """matplotlib set up for slides: Agg, 14 pt text, Okabe–Ito cycle, fixed SVG hash salt."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False) if os.environ.get("MPLBACKEND") is None else None
+    import matplotlib.pyplot as plt
+    from cycler import cycler
+
+    plt.rcParams.update(
+        {
+            "font.size": FONT_PT,
+            "axes.titlesize": FONT_PT,
+            "axes.labelsize": FONT_PT,
+            "xtick.labelsize": FONT_PT - 1,
+            "ytick.labelsize": FONT_PT - 1,
+            "legend.fontsize": FONT_PT - 1,
+            "figure.titlesize": FONT_PT + 2,
+            "axes.prop_cycle": cycler(color=CYCLE),
+            "image.cmap": "cividis",
+            "svg.hashsalt": "lenssim",
+            "svg.fonttype": "path",
+            "pdf.fonttype": 42,
+            "axes.grid": False,
+            "lines.linewidth": 2.0,
+        }
+    )
+    return plt
+
+
+def new_figure(nrows=1, ncols=1, height_in=None, **kw):
+    """A figure 12.8 in wide (1920 px at 150 dpi) with a grid of axes."""
+    plt = style()
+    height_in = height_in or FIG_WIDTH_IN * 0.5
+    fig, axes = plt.subplots(nrows, ncols, figsize=(FIG_WIDTH_IN, height_in), squeeze=False, **kw)
+    return fig, axes
+
+
+def show_image(ax, rgb8, title=None, pixel_axes=True):
+    """An sRGB image in pixel coordinates (u right, v down, pixel centres at integers)."""
+    h, w = rgb8.shape[:2]
+    ax.imshow(rgb8, extent=(-0.5, w - 0.5, h - 0.5, -0.5), interpolation="nearest")
+    if title:
+        ax.set_title(title)
+    if pixel_axes:
+        ax.set_xlabel("u (px)")
+        ax.set_ylabel("v (px)")
+    else:
+        ax.set_xticks([])
+        ax.set_yticks([])

@@ -1,0 +1,267 @@
+"""Projection figures: K[R|t] on a render, vanishing points, distortion, fisheye, parallel views."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lenssim import geometry as pg
+from lenssim.figures._base import OKABE_ITO as C
+from lenssim.figures._base import FigureSpec, new_figure, show_image, srgb
+
+
+def _polyline(a, b, n=64):
+    return np.linspace(np.asarray(a, float), np.asarray(b, float), n)
+
+
+def _in_front(geom, pts):
+    return geom.depth_m(pts) > 1e-6
+
+
+def pinhole_projection(ctx):
+    """The render with every sphere's K[R|t] projection, its measured centroid and world axes."""
+    from lenssim.validation.measure import blob_centroids
+
+    loaded = ctx.load("pinhole_projection.yaml")
+    res = ctx.render(loaded)
+    g = res.geometry
+    spheres = [o for o in loaded.scene.objects if o.type == "sphere"]
+    centres = np.array([o.center for o in spheres], float)
+    predicted = g.project(centres)
+    r_px = max(o.radius for o in spheres) * g.K[0, 0] / float(np.min(g.depth_m(centres)))
+    measured = blob_centroids(res.image, predicted, window_px=max(2.0, 2.5 * r_px))
+    err = np.hypot(*(measured - predicted).T)
+    ctx.measured["centroid_error_px"] = {"max": float(err.max()), "mean": float(err.mean())}
+    fig, axes = new_figure(1, 1, height_in=8.6)
+    ax = axes[0, 0]
+    show_image(ax, srgb(res.image, ctx.exposures([res.image])[0]))
+    ax.plot(*predicted.T, "+", color=C["yellow"], ms=14, mew=2, label="K[R|t]·X (predicted)")
+    ax.plot(*measured.T, "o", mfc="none", color=C["sky"], ms=10, mew=1.5, label="centroid (measured)")
+    origin = np.array([0.2, 0.0, 3.0])
+    for axis, colour, name in zip(np.eye(3), (C["vermillion"], C["green"], C["blue"]), "xyz", strict=True):
+        seg = g.project(_polyline(origin, origin + 0.4 * axis, 2))
+        ax.annotate("", xy=seg[1], xytext=seg[0], arrowprops={"arrowstyle": "-|>", "color": colour, "lw": 3})
+        ax.text(*seg[1], f" world {name}", color=colour, fontsize=13, fontweight="bold")
+    K = g.K
+    ax.plot(K[0, 2], K[1, 2], "x", color=C["orange"], ms=14, mew=3, label="principal point (cx, cy)")
+    ax.set_title(
+        f"Pinhole K[R|t]: fx = {K[0, 0]:.1f}, fy = {K[1, 1]:.1f}, s = {K[0, 1]:.2f} px; "
+        f"centroids within {err.max():.2f} px of the projection"
+    )
+    ax.legend(loc="lower left", framealpha=0.85)
+    fig.tight_layout()
+    return fig
+
+
+def vanishing_points(ctx):
+    """Rendered rails with their fitted lines, predicted vanishing points K·R·d and the horizon."""
+    from lenssim.validation.projective import strip_lines
+
+    res = ctx.render("vanishing_points.yaml", min_width_px=160)
+    g = res.geometry
+    h, w = res.image.shape[:2]
+    dirs = {"x": [1, 0, 0], "z": [0, 0, 1], "y (posts)": [0, 1, 0]}
+    vps = {k: pg.vanishing_point(g.K, g.R, d) for k, d in dirs.items()}
+    horizon = pg.horizon_line(g.K, g.R, [0, 1, 0])
+    lines = strip_lines(res.image, min_pixels=max(6, w // 40))
+    fig, axes = new_figure(1, 1, height_in=8.6)
+    ax = axes[0, 0]
+    show_image(ax, srgb(res.image, ctx.exposures([res.image])[0]))
+    pts = [pg.from_homogeneous(v) for v in vps.values() if not pg.is_at_infinity(v)]
+    xs = [p[0] for p in pts] + [-0.5, w - 0.5]
+    ys = [p[1] for p in pts] + [-0.5, h - 0.5]
+    pad = 0.05 * w
+    xlim = (min(xs) - pad, max(xs) + pad)
+    ylim = (max(ys) + pad, min(ys) - pad)
+    uu = np.array(xlim)
+    colours = {"x": C["vermillion"], "z": C["blue"], "y (posts)": C["green"]}
+    groups = {k: [] for k in vps}
+    for line in lines:
+        dist = {
+            k: abs(pg.line_distance_px(line, [pg.from_homogeneous(v)])[0])
+            for k, v in vps.items()
+            if not pg.is_at_infinity(v)
+        }
+        best = min(dist, key=dist.get)
+        if dist[best] < 0.02 * w:  # crossing strips merge into one region: not a rail's line
+            groups[best].append(line)
+    ctx.measured["vanishing_point_error_px"] = {}
+    for k, v in vps.items():
+        col = colours[k]
+        for line in groups[k]:
+            a, b, c = line
+            if abs(b) > abs(a):
+                ax.plot(uu, -(a * uu + c) / b, "-", color=col, lw=1, alpha=0.8)
+            else:
+                vv = np.array(ylim)
+                ax.plot(-(b * vv + c) / a, vv, "-", color=col, lw=1, alpha=0.8)
+        if pg.is_at_infinity(v):
+            continue
+        p = pg.from_homogeneous(v)
+        ax.plot(*p, "*", color=col, ms=22, mec="black", label=f"K·R·d, d = world {k}")
+        if len(groups[k]) >= 2:
+            m = pg.from_homogeneous(pg.intersect_lines(groups[k]))
+            ctx.measured["vanishing_point_error_px"][k] = float(np.hypot(*(m - p)))
+            ax.plot(*m, "o", mfc="none", mec=col, ms=16, mew=2)
+    a, b, c = horizon
+    ax.plot(uu, -(a * uu + c) / b, "--", color=C["orange"], lw=2.5, label="horizon K⁻ᵀ·R·n (ground)")
+    ax.plot([], [], "o", mfc="none", mec="gray", ms=12, mew=2, label="intersection of fitted lines")
+    ax.set_xlim(xlim)
+    ax.set_ylim(ylim)
+    ax.set_title("Vanishing points: fitted rail lines meet at the predicted K·R·d")
+    ax.legend(loc="lower left", framealpha=0.85, fontsize=12)
+    fig.tight_layout()
+    return fig
+
+
+def lens_distortion(ctx):
+    """Barrel, none and pincushion (Brown–Conrady) with the model's image of the four lines."""
+    cases = [
+        ("barrel k1 = −0.28, k2 = 0.07", []),
+        ("no distortion", ["camera.distortion.k1=0.0", "camera.distortion.k2=0.0"]),
+        ("pincushion k1 = +0.18", ["camera.distortion.k1=0.18", "camera.distortion.k2=0.0"]),
+    ]
+    renders = [(t, ctx.render("lens_distortion.yaml", o)) for t, o in cases]
+    scales = ctx.exposures([r.image for _, r in renders])
+    fig, axes = new_figure(1, 3, height_in=3.9)
+    for ax, (title, res), s in zip(axes[0], renders, scales, strict=True):
+        g = res.geometry
+        show_image(ax, srgb(res.image, s), title)
+        for a, b in (
+            ([-2, -0.75, 1.99], [2, -0.75, 1.99]),
+            ([-2, 0.75, 1.99], [2, 0.75, 1.99]),
+            ([-1.2, -1.5, 1.99], [-1.2, 1.5, 1.99]),
+            ([1.2, -1.5, 1.99], [1.2, 1.5, 1.99]),
+        ):
+            ax.plot(*g.project(_polyline(a, b, 200)).T, "--", color=C["yellow"], lw=1.5)
+        w, h = g.resolution
+        ax.set_xlim(-0.5, w - 0.5)
+        ax.set_ylim(h - 0.5, -0.5)
+    axes[0, 0].plot([], [], "--", color=C["yellow"], label="model (OpenCV projectPoints form)")
+    axes[0, 0].legend(loc="lower left", fontsize=11, framealpha=0.85)
+    fig.suptitle("Lens distortion: straight lines through the Brown–Conrady model")
+    fig.tight_layout()
+    return fig
+
+
+def fisheye(ctx):
+    """A fisheye room with the model's image circle and room edges; r(θ) against other mappings."""
+    from lenssim.optics import analytic
+
+    res = ctx.render("fisheye.yaml")
+    g = res.geometry
+    fig, axes = new_figure(1, 2, height_in=6.2, width_ratios=[1, 1.1])
+    ax = axes[0, 0]
+    show_image(ax, srgb(res.image, ctx.exposures([res.image])[0]), "render with predicted room edges")
+    k = g.fisheye
+    r90 = float(analytic.fisheye_distort_angle(np.pi / 2, k)) * g.K[0, 0]
+    t = np.linspace(0, 2 * np.pi, 361)
+    ax.plot(
+        g.K[0, 2] + r90 * np.cos(t),
+        g.K[1, 2] + r90 * np.sin(t),
+        ":",
+        color=C["orange"],
+        lw=2,
+        label="image circle θ = 90°",
+    )
+    corners = np.array([[x, y, z] for x in (-2, 2) for y in (-1, 1) for z in (-2, 2)], float)
+    for i in range(8):
+        for j in range(i + 1, 8):
+            if np.sum(corners[i] != corners[j]) != 1:
+                continue
+            pts = _polyline(corners[i], corners[j], 300)
+            pc = g.world_to_camera(pts)
+            theta = np.arctan2(np.hypot(pc[:, 0], pc[:, 1]), pc[:, 2])
+            uv = g.project(pts)
+            uv[theta > np.radians(89.5)] = np.nan
+            ax.plot(*uv.T, "-", color=C["yellow"], lw=1.2)
+    ax.plot([], [], "-", color=C["yellow"], label="room edges, Kannala–Brandt model")
+    w, h = g.resolution
+    ax.set_xlim(-0.5, w - 0.5)
+    ax.set_ylim(h - 0.5, -0.5)
+    ax.legend(loc="lower center", fontsize=11, framealpha=0.85)
+    ax = axes[0, 1]
+    theta = np.linspace(0, np.radians(89), 200)
+    f = g.K[0, 0]
+    ax.plot(np.degrees(theta), f * theta, label="equidistant r = f·θ")
+    ax.plot(np.degrees(theta), f * analytic.fisheye_distort_angle(theta, k), label="this lens: f·θ_d(θ)")
+    ax.plot(np.degrees(theta), f * np.tan(theta), label="pinhole r = f·tan θ")
+    ax.plot(np.degrees(theta), 2 * f * np.sin(theta / 2), label="equisolid r = 2f·sin(θ/2)")
+    ax.set_ylim(0, 1.3 * r90)
+    ax.set_xlabel("field angle θ (°)")
+    ax.set_ylabel("image radius r (px)")
+    ax.set_title("radial mappings")
+    ax.legend(fontsize=12)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def perspective_vs_orthographic(ctx):
+    """The same rails and cubes through orthographic, weak perspective and pinhole projection."""
+    base = ctx.load("orthographic_vs_perspective.yaml")
+    w = base.scene.camera.sensor.resolution[0]
+    width_mm = base.scene.camera.sensor.width_mm
+    z0 = 5.0
+    # Weak perspective at Z₀ and the pinhole share fx with the orthographic view at Z₀:
+    # fx = W·Z₀/view_width (so the plane Z = Z₀ has the same scale in all three).
+    fx = w * z0 / base.scene.camera.view_width_m
+    focal_mm = fx * width_mm / w
+    cases = [
+        ("orthographic", []),
+        (
+            f"weak perspective, Z₀ = {z0:g} m",
+            [
+                "camera.model=weak_perspective",
+                f"camera.reference_depth_m={z0}",
+                "camera.view_width_m=null",
+                f"camera.focal_length_mm={focal_mm}",
+            ],
+        ),
+        (
+            "perspective (pinhole)",
+            ["camera.model=pinhole", "camera.view_width_m=null", f"camera.focal_length_mm={focal_mm}"],
+        ),
+    ]
+    renders = [(t, ctx.render("orthographic_vs_perspective.yaml", o)) for t, o in cases]
+    scales = ctx.exposures([r.image for _, r in renders])
+    fig, axes = new_figure(1, 3, height_in=3.9)
+    for ax, (title, res), s in zip(axes[0], renders, scales, strict=True):
+        g = res.geometry
+        show_image(ax, srgb(res.image, s), title)
+        for x in (0.3, 0.9):
+            ax.plot(*g.project(_polyline([x, 0.47, 1.0], [x, 0.47, 9.0], 50)).T, "--", color=C["sky"], lw=1.5)
+        ww, hh = g.resolution
+        ax.set_xlim(-0.5, ww - 0.5)
+        ax.set_ylim(hh - 0.5, -0.5)
+    axes[0, 0].plot([], [], "--", color=C["sky"], label="rails, model projection")
+    axes[0, 0].legend(loc="lower left", fontsize=11, framealpha=0.85)
+    fig.suptitle("Parallel rails stay parallel without perspective division")
+    fig.tight_layout()
+    return fig
+
+
+FIGURES = [
+    FigureSpec(
+        "pinhole-projection",
+        "K[R|t]-projected sphere centres and world axes on a pinhole render",
+        pinhole_projection,
+    ),
+    FigureSpec(
+        "vanishing-points",
+        "fitted rail lines, predicted vanishing points K·R·d and horizon",
+        vanishing_points,
+    ),
+    FigureSpec(
+        "lens-distortion",
+        "barrel / none / pincushion with the model's image of straight lines",
+        lens_distortion,
+        series=True,
+    ),
+    FigureSpec("fisheye", "fisheye render with predicted image circle and edges; r(θ) mappings", fisheye),
+    FigureSpec(
+        "perspective-vs-orthographic",
+        "orthographic, weak perspective and pinhole of one scene",
+        perspective_vs_orthographic,
+        series=True,
+    ),
+]

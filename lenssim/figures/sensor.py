@@ -1,0 +1,3 @@
+"""Sensor figures (Bayer, noise, colour)."""
+
+FIGURES: list = []
