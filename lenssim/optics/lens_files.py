@@ -23,6 +23,7 @@ input reads ``FILE:LINE: key: what was wrong``). Pure numpy and PyYAML.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -200,12 +201,390 @@ def _decode(raw: bytes, path: Path) -> str:
 
 
 def read_lens_yaml(text: str, path: Path) -> LensPrescription:
-    raise LensError("not implemented yet", path=path)
+    """lenssim's own lens file: ``name``, ``source`` and ``surfaces`` (the scene's inline list)."""
+    import yaml
+
+    try:
+        root = yaml.compose(text)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        line = None if mark is None else mark.line + 1
+        raise LensError(f"not valid YAML: {getattr(err, 'problem', err)}", line=line, path=path) from None
+    if root is None or not isinstance(root, yaml.MappingNode):
+        raise LensError("expected a mapping with name, source and surfaces", line=1, path=path)
+    lines: dict[str, int] = {}
+    row_lines: list[int | None] = []
+    for knode, vnode in root.value:
+        lines[knode.value] = knode.start_mark.line + 1
+        if knode.value == "surfaces" and isinstance(vnode, yaml.SequenceNode):
+            row_lines = [item.start_mark.line + 1 for item in vnode.value]
+    data = yaml.safe_load(text)
+    unknown = sorted(set(data) - {"name", "source", "surfaces"})
+    if unknown:
+        raise LensError(
+            f"unknown keys {unknown}; expected name, source, surfaces", line=lines[unknown[0]], path=path
+        )
+    if "source" not in data or not str(data["source"]).strip():
+        raise LensError("missing: say where the prescription comes from", key="source", line=1, path=path)
+    surfaces = surfaces_from_dicts(data.get("surfaces"), lines=row_lines, path=path)
+    return _prescription(
+        surfaces,
+        name=str(data.get("name", path.stem)),
+        source=str(data["source"]),
+        path=path,
+        line=lines.get("surfaces"),
+    )
+
+
+def _comments(text: str, marker: str = "#") -> str:
+    out = []
+    for raw in text.splitlines():
+        line = raw.strip()
+        if line.startswith(marker):
+            out.append(line.lstrip(marker).strip())
+    return " ".join(x for x in out if x)
 
 
 def read_pbrt_dat(text: str, path: Path) -> LensPrescription:
-    raise LensError("not implemented yet", path=path)
+    """pbrt's ``RealisticCamera`` lens file (``radius thickness n aperture_diameter`` per row, mm).
+
+    Notes
+    -----
+    pbrt-v4 (``cameras.cpp``, ``RealisticCamera::Create``) reads the rows object side first, takes
+    the fourth column as a *diameter* (it halves it), treats n = 0 as air (1 is air too) and the
+    row with radius 0 as the aperture stop. The thickness of the last row is the distance to the
+    film in the lens's design (kept as ``image_distance_mm``).
+    """
+    rows: list[tuple[int, list[float]]] = []
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        line = raw.split("#", 1)[0].strip()
+        if not line:
+            continue
+        fields = line.split()
+        if len(fields) != 4:
+            raise LensError(
+                f"expected 4 numbers (radius thickness n aperture_diameter), got {len(fields)}",
+                line=lineno,
+                path=path,
+            )
+        try:
+            values = [float(f) for f in fields]
+        except ValueError:
+            raise LensError(f"expected numbers, got {line!r}", line=lineno, path=path) from None
+        rows.append((lineno, values))
+    if not rows:
+        raise LensError("no surfaces (rows of radius thickness n aperture_diameter)", line=1, path=path)
+    surfaces = []
+    for i, (lineno, (radius, thickness, n, diameter)) in enumerate(rows):
+        last = i == len(rows) - 1
+        try:
+            mat = None if n in (0.0, 1.0) else material(n)
+            surfaces.append(
+                Surface(
+                    radius_mm=radius,
+                    thickness_mm=0.0 if last else thickness,
+                    semi_diameter_mm=diameter / 2.0,
+                    material=mat,
+                    stop=radius == 0.0,
+                )
+            )
+        except LensError as err:
+            raise err.with_context(key_prefix=f"surfaces[{i}]", line=lineno, path=path) from None
+    stops = [i for i, s in enumerate(surfaces) if s.stop]
+    if len(stops) > 1:
+        # pbrt's convention takes the flat row as the stop; flats that are glass faces are not stops.
+        stops_air = [i for i in stops if _medium_before_is_air(surfaces, i) and surfaces[i].material is None]
+        keep = stops_air[:1] if len(stops_air) == 1 else None
+        if keep is None:
+            raise LensError(
+                f"more than one row with radius 0 (rows of surfaces {stops}); pbrt takes one as the stop",
+                line=rows[stops[1]][0],
+                path=path,
+            )
+        from dataclasses import replace
+
+        surfaces = [replace(s, stop=(j == keep[0])) for j, s in enumerate(surfaces)]
+    return _prescription(
+        tuple(surfaces),
+        name=path.stem,
+        source=_comments(text) or str(path),
+        image_distance_mm=rows[-1][1][1] if rows[-1][1][1] > 0.0 else None,
+        path=path,
+    )
+
+
+def _medium_before_is_air(surfaces: Sequence[Surface], i: int) -> bool:
+    return i == 0 or surfaces[i - 1].material is None
+
+
+# Zemax length units (UNIT record) in mm.
+_ZMX_UNITS_MM = {"MM": 1.0, "CM": 10.0, "IN": 25.4, "METER": 1000.0, "M": 1000.0}
+# Zemax records lenssim reads; the others (wavelengths, fields, tolerances, coatings, ...) are ignored.
+_ZMX_UNSUPPORTED_TYPES_HINT = "only sequential STANDARD and EVENASPH surfaces are supported"
+
+
+class _ZmxSurface:
+    def __init__(self, number: int, line: int) -> None:
+        self.number = number
+        self.line = line
+        self.lines: dict[str, int] = {}
+        self.type = "STANDARD"
+        self.curv = 0.0
+        self.curv_pickup: tuple[int, float] | None = None
+        self.disz: float | None = None
+        self.disz_pickup: tuple[int, float, float] | None = None
+        self.glass: str | None = None
+        self.glass_nd_vd: tuple[float, float] | None = None
+        self.diam: float | None = None
+        self.diam_pickup: int | None = None
+        self.conic = 0.0
+        self.parm: dict[int, float] = {}
+        self.stop = False
+        self.comment = ""
+
+
+def _num(text: str, lineno: int, path: Path, what: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise LensError(f"{what}: expected a number, got {text!r}", line=lineno, path=path) from None
+    return value
 
 
 def read_zmx(raw: bytes, path: Path) -> LensPrescription:
-    raise LensError("not implemented yet", path=path)
+    """A Zemax sequential lens file (see the module docstring for what is read)."""
+    text = _decode(raw, path)
+    name = ""
+    notes: list[str] = []
+    unit = 1.0
+    surfs: list[_ZmxSurface] = []
+    mode_seq = True
+    cur: _ZmxSurface | None = None
+    for lineno, raw_line in enumerate(text.splitlines(), start=1):
+        line = raw_line.strip()
+        if not line:
+            continue
+        cmd, _, rest = line.partition(" ")
+        rest = rest.strip()
+        args = rest.split()
+        if cmd == "SURF":
+            if not args or not args[0].isdigit():
+                raise LensError(f"SURF: expected a surface number, got {rest!r}", line=lineno, path=path)
+            number = int(args[0])
+            if number != len(surfs):
+                raise LensError(f"SURF {number}: expected SURF {len(surfs)} next", line=lineno, path=path)
+            cur = _ZmxSurface(number, lineno)
+            surfs.append(cur)
+            continue
+        if raw_line[:1] not in (" ", "\t"):
+            cur = None  # a top-level record ends the surface block
+            if cmd == "NAME":
+                name = rest
+            elif cmd == "NOTE":
+                notes.append(rest.partition(" ")[2] if args and args[0].isdigit() else rest)
+            elif cmd == "MODE":
+                mode_seq = rest.upper().startswith("SEQ")
+            elif cmd == "UNIT":
+                key = args[0].upper() if args else ""
+                if key not in _ZMX_UNITS_MM:
+                    raise LensError(
+                        f"UNIT: unknown lens unit {key!r}; expected one of {', '.join(_ZMX_UNITS_MM)}",
+                        line=lineno,
+                        path=path,
+                    )
+                unit = _ZMX_UNITS_MM[key]
+            continue
+        if cur is None:
+            continue
+        cur.lines.setdefault(cmd, lineno)
+        if cmd == "TYPE":
+            cur.type = args[0].upper() if args else "STANDARD"
+        elif cmd == "STOP":
+            cur.stop = True
+        elif cmd == "COMM":
+            cur.comment = rest
+        elif cmd == "CURV":
+            cur.curv = _num(args[0] if args else "", lineno, path, "CURV")
+            if len(args) >= 4 and args[1] == "4":  # solve type 4: pickup from surface, with a scale
+                cur.curv_pickup = (int(float(args[2])), _num(args[3], lineno, path, "CURV pickup scale"))
+        elif cmd == "DISZ":
+            value = args[0] if args else ""
+            cur.disz = float("inf") if value.upper() == "INFINITY" else _num(value, lineno, path, "DISZ")
+        elif cmd == "PZUP":  # thickness pickup: from surface, scale, offset
+            vals = [_num(a, lineno, path, "PZUP") for a in args[:3]] + [0.0, 1.0, 0.0][len(args[:3]) :]
+            cur.disz_pickup = (int(vals[0]), vals[1], vals[2])
+        elif cmd == "GLAS":
+            if not args:
+                raise LensError("GLAS: expected a glass name", line=lineno, path=path)
+            cur.glass = args[0]
+            if len(args) >= 5:
+                try:
+                    cur.glass_nd_vd = (float(args[3]), float(args[4]))
+                except ValueError:
+                    cur.glass_nd_vd = None
+        elif cmd == "DIAM":
+            cur.diam = _num(args[0] if args else "", lineno, path, "DIAM")
+            if len(args) >= 3 and args[1] == "2":  # solve type 2: pickup from surface args[2]
+                cur.diam_pickup = int(float(args[2]))
+        elif cmd == "CONI":
+            cur.conic = _num(args[0] if args else "", lineno, path, "CONI")
+        elif cmd == "PARM":
+            if len(args) < 2 or not args[0].isdigit():
+                raise LensError(f"PARM: expected 'PARM index value', got {rest!r}", line=lineno, path=path)
+            cur.parm[int(args[0])] = _num(args[1], lineno, path, "PARM")
+    if not mode_seq:
+        raise LensError("MODE: only sequential (MODE SEQ) files are supported", line=1, path=path)
+    if len(surfs) < 3:
+        raise LensError(
+            f"expected an object surface, at least one lens surface and the image surface; "
+            f"found {len(surfs)} SURF records",
+            line=surfs[-1].line if surfs else 1,
+            path=path,
+        )
+    _resolve_zmx_pickups(surfs, path)
+    lens_surfs = surfs[1:-1]
+    surfaces = []
+    for i, zs in enumerate(lens_surfs):
+        key = f"surfaces[{i}]"
+        where = dict(line=zs.line, path=path)
+        if zs.type not in ("STANDARD", "EVENASPH"):
+            raise LensError(
+                f"SURF {zs.number}: TYPE {zs.type} is not supported; {_ZMX_UNSUPPORTED_TYPES_HINT}",
+                key=key,
+                line=zs.lines.get("TYPE", zs.line),
+                path=path,
+            )
+        mat = _zmx_material(zs, key, path)
+        if zs.disz is None and i < len(lens_surfs) - 1:
+            raise LensError(f"SURF {zs.number}: no DISZ (thickness)", key=key, **where)
+        if zs.disz is not None and not math.isfinite(zs.disz):
+            raise LensError(
+                f"SURF {zs.number}: DISZ INFINITY is allowed on the object surface only",
+                key=f"{key}.thickness_mm",
+                line=zs.lines.get("DISZ", zs.line),
+                path=path,
+            )
+        if zs.diam is None or zs.diam <= 0.0:
+            raise LensError(
+                f"SURF {zs.number}: no semi-diameter (DIAM > 0) to bound the surface",
+                key=f"{key}.semi_diameter_mm",
+                line=zs.lines.get("DIAM", zs.line),
+                path=path,
+            )
+        aspheric: tuple[float, ...] = ()
+        if zs.type == "EVENASPH" and zs.parm:
+            if zs.parm.get(1, 0.0) != 0.0:
+                raise LensError(
+                    f"SURF {zs.number}: PARM 1 (an r² term of an even asphere) is not supported; "
+                    "fold it into CURV",
+                    key=f"{key}.aspheric",
+                    line=zs.lines.get("PARM", zs.line),
+                    path=path,
+                )
+            top = max(zs.parm)
+            # PARM j (j >= 2) multiplies r^(2j); in mm that coefficient scales as unit^(1 - 2j).
+            aspheric = tuple(zs.parm.get(j, 0.0) * unit ** (1 - 2 * j) for j in range(2, top + 1))
+            while aspheric and aspheric[-1] == 0.0:
+                aspheric = aspheric[:-1]
+        last = i == len(lens_surfs) - 1
+        try:
+            surfaces.append(
+                Surface(
+                    radius_mm=0.0 if zs.curv == 0.0 else unit / zs.curv,
+                    thickness_mm=0.0 if last else zs.disz * unit,
+                    semi_diameter_mm=zs.diam * unit,
+                    material=mat,
+                    conic=zs.conic,
+                    aspheric=aspheric,
+                    stop=zs.stop,
+                )
+            )
+        except LensError as err:
+            raise err.with_context(key_prefix=key, **where) from None
+    if surfs[-1].stop or surfs[0].stop:
+        raise LensError(
+            "STOP on the object or image surface",
+            line=(surfs[0] if surfs[0].stop else surfs[-1]).line,
+            path=path,
+        )
+    if surfs[0].disz is not None and surfs[0].disz != float("inf"):
+        raise LensError(
+            f"the object surface is at DISZ {surfs[0].disz:g}; only objects at INFINITY are supported "
+            "(lenssim focuses the lens itself)",
+            line=surfs[0].lines.get("DISZ", surfs[0].line),
+            path=path,
+        )
+    source = " ".join(notes).strip() or str(path)
+    back = lens_surfs[-1].disz
+    return _prescription(
+        tuple(surfaces),
+        name=name or path.stem,
+        source=source,
+        image_distance_mm=None if back is None else back * unit,
+        path=path,
+        line=surfs[1].line,
+    )
+
+
+def _zmx_material(zs: _ZmxSurface, key: str, path: Path):
+    if zs.glass is None:
+        return None
+    line = zs.lines.get("GLAS", zs.line)
+    name = zs.glass
+    if name.upper() == "MIRROR":
+        raise LensError(
+            f"SURF {zs.number}: mirrors are not supported (refracting lenses only)",
+            key=f"{key}.material",
+            line=line,
+            path=path,
+        )
+    if name == "___BLANK":  # Zemax's model glass: n_d, V_d on the GLAS record (V_d = 0: no dispersion)
+        if zs.glass_nd_vd is None:
+            raise LensError("GLAS ___BLANK without n_d and V_d", key=f"{key}.material", line=line, path=path)
+        nd, vd = zs.glass_nd_vd
+        spec: Any = nd if vd == 0.0 else {"n_d": nd, "v_d": vd}
+    else:
+        spec = name
+    try:
+        return material(spec)
+    except LensError as err:
+        raise err.with_context(key_prefix=f"{key}.material", line=line, path=path) from None
+
+
+def _resolve_zmx_pickups(surfs: list[_ZmxSurface], path: Path) -> None:
+    """Pickups (Zemax solves that copy another surface's value): CURV (solve 4: from, scale), DISZ
+    (PZUP: from, scale, offset) and DIAM (solve 2: from). Resolved in surface order, so chains work."""
+    for zs in surfs:
+        for what, pick, rec in (
+            ("CURV", zs.curv_pickup, "CURV"),
+            ("DISZ", zs.disz_pickup, "PZUP"),
+            ("DIAM", None if zs.diam_pickup is None else (zs.diam_pickup,), "DIAM"),
+        ):
+            if pick is None:
+                continue
+            src = pick[0]
+            if not 0 <= src < zs.number:
+                raise LensError(
+                    f"SURF {zs.number}: {rec} picks up from surface {src}, which is not an earlier surface",
+                    line=zs.lines.get(rec, zs.line),
+                    path=path,
+                )
+            other = surfs[src]
+            if what == "CURV":
+                zs.curv = other.curv * pick[1]
+            elif what == "DISZ":
+                if other.disz is None or not math.isfinite(other.disz):
+                    raise LensError(
+                        f"SURF {zs.number}: PZUP from surface {src}, which has no finite DISZ",
+                        line=zs.lines.get(rec, zs.line),
+                        path=path,
+                    )
+                zs.disz = other.disz * pick[1] + pick[2]
+            else:
+                if other.diam is None:
+                    raise LensError(
+                        f"SURF {zs.number}: DIAM picks up from surface {src}, which has no DIAM",
+                        line=zs.lines.get(rec, zs.line),
+                        path=path,
+                    )
+                zs.diam = other.diam
