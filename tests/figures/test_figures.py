@@ -1,0 +1,125 @@
+"""Lecture figures (``lenssim figure``): every available one builds, is deterministic, carries
+its command; unavailable ones say why; a bad name gets one line and exit status 2.
+
+The builds use the ``test`` quality (48 px wide renders, 4 spp) so the whole file stays near
+20 s on 2 cores; what is checked is the figure machinery, not the physics (tests/physics does
+that with the same analytic functions and measurements).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("matplotlib")
+
+import matplotlib  # noqa: E402
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from lenssim import figures  # noqa: E402
+from lenssim.cli import main  # noqa: E402
+from lenssim.figures._base import QUALITIES, preview_overrides  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def built():
+    """Every available figure made once at test quality, as (record, PNG bytes)."""
+    out = {}
+    for name in figures.available():
+        fig = figures.make(name, quality="test")
+        out[name] = (fig.lenssim_record, figures.figure_bytes(fig, "png"))
+        plt.close(fig)
+    return out
+
+
+def test_every_available_figure_builds_with_its_command_and_scenes(built):
+    from PIL import Image
+
+    assert len(built) >= 10
+    for name, (record, png) in built.items():
+        text = Image.open(io.BytesIO(png)).text
+        print(f"{name}: {record['seconds']:.2f} s, {len(record['renders'])} renders, {len(png)} bytes")
+        assert text["lenssim:command"].startswith(f"lenssim figure {name} ")
+        assert record["command"] == text["lenssim:command"]
+        for r in record["renders"]:
+            assert r["scene"]["camera"]["sensor"]["resolution"][0] <= max(QUALITIES["test"].max_width_px, 160)
+
+
+def test_same_figure_twice_gives_the_same_bytes_in_every_format(built, tmp_path):
+    name = "natural-vignetting"
+    again = figures.make(name, quality="test")
+    try:
+        assert figures.figure_bytes(again, "png") == built[name][1]
+        for fmt in ("pdf", "svg"):
+            assert figures.figure_bytes(again, fmt) == figures.figure_bytes(again, fmt)
+        path, sidecar = figures.save(again, tmp_path / "a.svg")
+        first = path.read_bytes(), sidecar.read_bytes()
+        figures.save(again, tmp_path / "a.svg")
+        assert (path.read_bytes(), sidecar.read_bytes()) == first
+    finally:
+        plt.close(again)
+    meta = json.loads(sidecar.read_text())
+    assert meta["figure"] == name and meta["renders"][0]["scene"]["camera"]["model"] == "thin_lens"
+
+
+def test_preview_scale_keeps_sensor_size_field_of_view_and_focal_length():
+    """Draft renders lower the resolution only: width_mm fixed, so fov and pitch·f_px fixed."""
+    import lenssim
+    from lenssim.figures._base import SCENES
+
+    for scene in ("pinhole_projection.yaml", "depth_of_field.yaml"):
+        full = lenssim.load_scene(SCENES / scene)
+        small = lenssim.load_scene(SCENES / scene, overrides=preview_overrides(full, 160))
+        g, s = full.geometry(), small.geometry()
+        ratio = g.resolution[0] / s.resolution[0]
+        print(f"{scene}: {g.resolution} → {s.resolution}, fov {g.fov_deg} → {s.fov_deg}")
+        assert s.resolution[0] == 160
+        assert s.sensor_size_mm[0] == pytest.approx(g.sensor_size_mm[0])
+        assert s.pixel_pitch_mm[0] == pytest.approx(g.pixel_pitch_mm[0] * ratio)
+        assert s.K[0, 0] * s.pixel_pitch_mm[0] == pytest.approx(g.K[0, 0] * g.pixel_pitch_mm[0])
+        # the principal point keeps its place on the sensor (in mm from the top-left corner)
+        mm_from_corner = (g.K[0, 2] + 0.5) * g.pixel_pitch_mm[0]
+        assert (s.K[0, 2] + 0.5) * s.pixel_pitch_mm[0] == pytest.approx(mm_from_corner)
+
+
+def test_shared_exposure_is_one_scale_for_the_series():
+    from lenssim.figures._base import Context
+
+    bright, dim = np.full((4, 4, 3), 2.0), np.full((4, 4, 3), 0.5)
+    ctx = Context(QUALITIES["test"], png_exposure="shared")
+    assert ctx.exposures([bright, dim]) == [pytest.approx(0.5)] * 2
+    ctx.png_exposure = "auto"
+    assert ctx.exposures([bright, dim]) == [pytest.approx(0.5), pytest.approx(2.0)]
+    ctx.png_exposure = "3"
+    assert ctx.exposures([bright, dim]) == [3.0, 3.0]
+
+
+def test_list_marks_unavailable_figures_with_their_reason(capsys):
+    assert main(["figure", "--list"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    by_name = {line.split()[0]: line for line in lines}
+    assert set(by_name) == set(figures.FIGURES)
+    assert "[available]" in by_name["aperture-sweep"]
+    assert "unavailable: needs the lens_system camera" in by_name["spherical-aberration"]
+    for name, spec in figures.FIGURES.items():
+        assert (spec.func is None) == ("unavailable:" in by_name[name])
+
+
+def test_bad_figure_name_exits_2_with_one_line_naming_the_nearest(capsys, tmp_path):
+    assert main(["figure", "aperture-swep", "-o", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "'aperture-sweep'" in err[0]
+    assert main(["figure", "achromat", "-o", str(tmp_path)]) == 2
+    assert "unavailable" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_figure_command_writes_the_figure_and_its_sidecar(tmp_path, capsys):
+    assert main(["figure", "depth-of-field-chart", "-o", str(tmp_path), "--quality", "test", "-q"]) == 0
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == ["depth-of-field-chart.json", "depth-of-field-chart.png"]
