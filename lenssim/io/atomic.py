@@ -694,6 +694,22 @@ def _check_old_set(final_dir: str | Path, old: Path) -> None:
         )
 
 
+def _undo_exchange(final_dir: str | Path, final: Path, old: Path, changed: _ChangedDuringSwap) -> None:
+    """Something appeared in the folder after the last check: exchange back, so that the entry
+    stays where it was put, drop the new set (under the staging name again) and raise ``changed``."""
+    try:
+        back = _renameat2(old, final, _RENAME_EXCHANGE)
+    except OSError:
+        back = False
+    if not back:  # cannot happen just after an exchange succeeded; say where everything is
+        raise OutputDirError(
+            f"{str(changed).rsplit('; nothing was replaced', 1)[0]}; the new outputs are installed "
+            f"and the previous contents, with that entry, are in {old}"
+        ) from None
+    _remove_lenssims(old)
+    raise changed
+
+
 def _finish_marker(staging: Path) -> None:
     files, hashes = {}, {}
     for name, st in _listing(staging).items():
@@ -806,16 +822,12 @@ def atomic_output_dir(
             old: Path | None = None
             if os.path.lexists(final):
                 if _renameat2(staging, final, _RENAME_EXCHANGE):
-                    old = staging  # the staging name now holds the previous outputs
+                    # The staging name now holds the previous outputs: never rmtree it below.
+                    old, staging = staging, None
                     try:
                         _check_old_set(final_dir, old)
-                    except _ChangedDuringSwap:
-                        # Something appeared in the folder after the last check: exchange back,
-                        # so the user's entry stays where it was put, then drop our new set.
-                        _renameat2(old, final, _RENAME_EXCHANGE)
-                        _remove_lenssims(staging)
-                        staging = None
-                        raise
+                    except _ChangedDuringSwap as changed:
+                        _undo_exchange(final_dir, final, old, changed)
                 else:
                     old = parent / f".{final.name}.old-{_owner_token()}-{uuid.uuid4().hex[:8]}"
                     os.rename(final, old)

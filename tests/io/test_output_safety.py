@@ -411,3 +411,35 @@ def test_a_mount_point_is_refused_before_rendering(tmp_path, monkeypatch):
     with pytest.raises(OutputDirError, match="mount point, which cannot be replaced; choose a folder inside"):
         probe_output_dir(mnt)
     assert list(mnt.iterdir()) == []
+
+
+def test_a_failed_exchange_back_keeps_the_users_file_and_says_where(tmp_path, monkeypatch):
+    """If undoing the swap failed, the hidden folder holding the user's file must not be deleted
+    as if it were our staging folder: the message names it instead."""
+    if not atomic._USE_RENAMEAT2:
+        pytest.skip("renameat2 is Linux-only")
+    out = tmp_path / "a"
+    _write_output(out, {"image.exr": b"old"})
+    real = atomic._renameat2
+    calls = []
+
+    def second_exchange_fails(src, dst, flags):
+        calls.append(flags)
+        if len(calls) == 2:
+            raise OSError(5, "Input/output error (simulated)")
+        return real(src, dst, flags)
+
+    monkeypatch.setattr(atomic, "_renameat2", second_exchange_fails)
+    monkeypatch.setattr(atomic, "_test_pause", lambda p: p == "swap" and (out / "notes.txt").write_text("x"))
+    with pytest.raises(
+        OutputDirError, match="the new outputs are installed and the previous contents"
+    ) as caught:
+        with atomic_output_dir(out) as staging:
+            (staging / "image.exr").write_bytes(b"new")
+    print(caught.value)
+    if not calls or calls[0] != atomic._RENAME_EXCHANGE:
+        pytest.skip("this filesystem refuses RENAME_EXCHANGE")
+    hidden = [p for p in tmp_path.iterdir() if p.name.startswith(".a.tmp-")]
+    assert len(hidden) == 1 and str(hidden[0]) in str(caught.value)
+    assert (hidden[0] / "notes.txt").read_text() == "x" and (hidden[0] / "image.exr").read_bytes() == b"old"
+    assert (out / "image.exr").read_bytes() == b"new"
