@@ -59,6 +59,7 @@ OUTPUT_FILES = frozenset(
     {
         *("image.exr", "image.png", "meta.json", "raw.exr", "raw.png", "demosaiced.exr"),  # render
         *("calibration.json", "corners.png"),  # lenssim calibrate
+        *("report.md", "report.html", "report.json"),  # lenssim validate
     }
 )
 
