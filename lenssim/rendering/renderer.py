@@ -93,10 +93,11 @@ def pass_seed(seed: int, index: int) -> int:
     return (seed * 2654435761 + index * 40503 + 0x9E3779B9) % 2**32
 
 
-def render_dict(scene_dict: dict, passes: list[int], seed: int, slices=None) -> np.ndarray:
+def render_dict(scene_dict: dict, passes: list[int], seed: int, slices=None, progress=None) -> np.ndarray:
     """Render a Mitsuba scene dictionary pass by pass; returns the spp-weighted mean image.
 
     ``slices`` (a :class:`TimeSlices`) renders the passes once per time slice and sums the slices.
+    ``progress(done, total)`` is called after every pass (``total``: passes × time slices).
     """
     scene = mi.load_dict(scene_dict)
     n_slices = 1 if slices is None else slices.count
@@ -115,6 +116,8 @@ def render_dict(scene_dict: dict, passes: list[int], seed: int, slices=None) -> 
             acc[rows] += arr * spp_i
             del img
             dr.flush_malloc_cache()
+            if progress is not None:
+                progress(k * len(passes) + i + 1, n_slices * len(passes))
     return (acc / sum(passes)).astype(np.float32)
 
 
@@ -244,7 +247,9 @@ def _crop(kernel: np.ndarray, radius: int) -> np.ndarray:
     return k / k.sum()
 
 
-def render(loaded: LoadedScene, variant: str | None = None, sensor: dict | None = None) -> RenderResult:
+def render(
+    loaded: LoadedScene, variant: str | None = None, sensor: dict | None = None, progress=None
+) -> RenderResult:
     """Render a loaded scene through the lenssim camera (or ``sensor``, a Mitsuba sensor dict).
 
     Parameters
@@ -255,6 +260,8 @@ def render(loaded: LoadedScene, variant: str | None = None, sensor: dict | None 
         Overrides ``render.variant``.
     sensor : dict, optional
         A Mitsuba sensor dictionary used instead of the lenssim camera (cross-checks).
+    progress : callable, optional
+        ``progress(done, total)`` after every pass (the command line draws it, ``lenssim/progress.py``).
     """
     settings = loaded.scene.render
     name = resolve_variant(variant or settings.variant)
@@ -277,7 +284,7 @@ def render(loaded: LoadedScene, variant: str | None = None, sensor: dict | None 
         if plan.objects:
             slices = TimeSlices(plan, loaded)
     t0 = time.perf_counter()
-    image = render_dict(d, passes, settings.seed, slices)
+    image = render_dict(d, passes, settings.seed, slices, progress=progress)
     if cam.diffraction != "none" and sensor is None:
         image = apply_camera_diffraction(image, geom, cam.diffraction)
     seconds = time.perf_counter() - t0
