@@ -113,7 +113,7 @@ def _loaded(scene, overrides, func: str) -> LoadedScene:
     )
 
 
-def render(scene, overrides=(), variant: str | None = None, sensor: dict | None = None):
+def render(scene, overrides=(), variant: str | None = None, sensor: dict | None = None, progress=None):
     """Render a scene to a ``RenderResult`` (``result.image``: H×W×3 float32).
 
     Parameters
@@ -128,6 +128,8 @@ def render(scene, overrides=(), variant: str | None = None, sensor: dict | None 
     sensor
         A Mitsuba sensor dictionary (with a ``"type"``) used instead of the lenssim camera, for
         cross-checks.
+    progress
+        ``progress(done, total)``, called after every render pass (``lenssim/progress.py`` draws it).
 
     Raises
     ------
@@ -160,9 +162,9 @@ def render(scene, overrides=(), variant: str | None = None, sensor: dict | None 
     from lenssim.rendering.renderer import render as _render
 
     if sensor is None:
-        return _render(loaded, variant=variant)
+        return _render(loaded, variant=variant, progress=progress)
     try:
-        return _render(loaded, variant=variant, sensor=dict(sensor))
+        return _render(loaded, variant=variant, sensor=dict(sensor), progress=progress)
     except RuntimeError as exc:
         first = (str(exc).strip().splitlines() or [""])[0]
         if 'node "sensor' not in first:  # not Mitsuba refusing the sensor dict
