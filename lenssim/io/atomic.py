@@ -647,8 +647,10 @@ def probe_output_dir(final_dir: str | Path) -> Path:
     parent = final.parent
     created = _missing_ancestors(parent)
     probe = parent / f".{final.name}.tmp-{_owner_token()}-probe{uuid.uuid4().hex[:6]}"
+    parent_made = False
     try:
         parent.mkdir(parents=True, exist_ok=True)
+        parent_made = True
         with _locked(parent, final.name):
             _recover_and_clean(final)
             problem = check_replaceable(final_dir)
@@ -657,6 +659,12 @@ def probe_output_dir(final_dir: str | Path) -> Path:
             probe.mkdir()
             _write_marker(probe, {}, "staging")
     except OSError as exc:
+        if parent_made and exc.errno == errno.ENOENT and not parent.is_dir():
+            # A concurrent run (into the folder above, say) swapped or removed it meanwhile.
+            raise OutputDirError(
+                f"{final_dir} cannot be written: its folder {parent} was removed or replaced while "
+                "lenssim checked it (by another program, or a lenssim run into that folder); try again"
+            ) from None
         raise OutputDirError(f"{final_dir} cannot be written ({exc.strerror or exc})") from None
     finally:
         with contextlib.suppress(OSError):

@@ -443,3 +443,18 @@ def test_a_failed_exchange_back_keeps_the_users_file_and_says_where(tmp_path, mo
     assert len(hidden) == 1 and str(hidden[0]) in str(caught.value)
     assert (hidden[0] / "notes.txt").read_text() == "x" and (hidden[0] / "image.exr").read_bytes() == b"old"
     assert (out / "image.exr").read_bytes() == b"new"
+
+
+def test_a_parent_removed_during_the_probe_is_named_as_such(tmp_path, monkeypatch):
+    """Concurrent runs into ``a`` and ``a/b``: the folder ``a`` may vanish under the probe of
+    ``a/b``; that said "No such file or directory", as if the path could never be written."""
+    out = tmp_path / "a" / "b"
+
+    def parent_vanishes(final):
+        final.parent.rmdir()
+
+    monkeypatch.setattr(atomic, "_recover_and_clean", parent_vanishes)
+    with pytest.raises(
+        OutputDirError, match=r"its folder .*a was removed or replaced while lenssim checked it"
+    ):
+        probe_output_dir(out)
