@@ -45,24 +45,31 @@ Geometric models (``docs/physics.md``: Lens distortion, Fisheye, Parallel projec
   cos θ·sin θ/(θ_d·θ_d′) in irradiance mode; outside the image circle θ_d(90°), weight 0.
 * orthographic / weak perspective: a ray along +z from (xₙ·Z₀, yₙ·Z₀, 0), weight 1.
 
-All plugin parameters are Python floats: a numpy scalar multiplied with a drjit array would pull
-the whole wavefront into numpy. (The Aperture's numpy results are turned into Python floats at
-construction.)
+The continuous parameters (K, image distance, aperture radius, focus distance, irradiance area,
+the stops' radii and distances: :func:`continuous_props`) are opaque drjit scalars, exposed through
+``traverse``: a new value set with ``mi.traverse`` reuses the loaded scene and the compiled kernel
+(``lenssim/sweep.py``, ``docs/sweeps.md``). The rest are Python floats: a numpy scalar multiplied
+with a drjit array would pull the whole wavefront into numpy. (The Aperture's numpy results are
+turned into Python floats.)
 """
 
 from __future__ import annotations
 
+import json
 import math
+from types import SimpleNamespace
 
 import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from lenssim.optics import analytic
+from lenssim.optics import analytic, lens_trace
 from lenssim.optics.aperture import Aperture, load_aperture_mask
 from lenssim.units import MM2_PER_M2, MM_PER_M
 
 PLUGIN_NAME = "lenssim_camera"
+#: drjit's versions of the operations the real-ray step takes (lenssim/optics/lens_trace.py).
+_DRJIT_OPS = SimpleNamespace(sqrt=dr.sqrt, select=dr.select, maximum=dr.maximum)
 
 #: Property names the plugin reads (all floats unless noted).
 _FLOAT_PROPS = (
@@ -77,10 +84,33 @@ _FLOAT_PROPS = (
     "reference_depth_m",
 )
 #: The camera models (``docs/physics.md``: Lens distortion, Fisheye, Parallel projections).
-MODELS = ("pinhole", "thin_lens", "fisheye", "orthographic", "weak_perspective")
+MODELS = ("pinhole", "thin_lens", "fisheye", "orthographic", "weak_perspective", "lens_system")
 #: Property names of the Brown–Conrady and fisheye coefficients (``distortion_k1`` …).
 DISTORTION_PROPS = tuple("distortion_" + k for k in analytic.DISTORTION_KEYS)
 FISHEYE_PROPS = ("fisheye_k1", "fisheye_k2", "fisheye_k3", "fisheye_k4")
+
+
+def continuous_props(stop_count: int) -> tuple[str, ...]:
+    """The properties a loaded camera takes new values of through ``mi.traverse`` (no reload).
+
+    Each is an opaque drjit scalar in the kernel, so a new value does not recompile either, except
+    the distortion and fisheye coefficients (Python floats in the kernel: they recompile). Whether
+    the aperture radius or the distortion is zero is structure: changing that needs a new scene.
+
+    Examples
+    --------
+    >>> continuous_props(1)[-2:]
+    ('stop0_radius_m', 'stop0_distance_m')
+    """
+    stops = tuple(f"stop{i}_{k}" for i in range(stop_count) for k in ("radius_m", "distance_m"))
+    return (
+        *_FLOAT_PROPS,
+        "irradiance_area_m2",
+        "blade_rotation_deg",
+        *DISTORTION_PROPS,
+        *FISHEYE_PROPS,
+        *stops,
+    )
 
 
 def polygon_fan_m(aperture: Aperture) -> tuple[list[float], list[float]]:
@@ -108,21 +138,16 @@ def _lenssim_camera_class():
     class LenssimCamera(mi.Sensor):
         def __init__(self, props):
             super().__init__(props)
-            for name in _FLOAT_PROPS:
-                setattr(self, "_" + name, float(props.get(name, 0.0)))
+            # The continuous parameters, as Python floats; _derive() turns them into the opaque
+            # drjit scalars that the kernel reads, and traverse() exposes them (docs/sweeps.md).
+            stop_count = int(props.get("stop_count", 0))
+            self._values = {name: float(props.get(name, 0.0)) for name in continuous_props(stop_count)}
             self._model = str(props.get("model", "pinhole"))
             self._radiometry = str(props.get("radiometry", "irradiance"))
             if self._model not in MODELS:
                 raise ValueError(f"lenssim_camera: unknown model {self._model!r}")
             if self._radiometry not in ("irradiance", "radiance"):
                 raise ValueError(f"lenssim_camera: unknown radiometry {self._radiometry!r}")
-            # Distortion and fisheye coefficients as Python floats; () when all are 0.
-            dist = tuple(float(props.get(name, 0.0)) for name in DISTORTION_PROPS)
-            self._distortion = dist if any(dist) else ()
-            self._fisheye = tuple(float(props.get(name, 0.0)) for name in FISHEYE_PROPS)
-            # The fisheye's image circle: θ_d(90°) (θ_d increases up to there or beyond the
-            # frame, lenssim/scene/checks.py); film points outside it see nothing.
-            self._theta_d_max = float(analytic.fisheye_distort_angle(float(np.pi / 2), self._fisheye))
             # Camera-to-world as Python floats: rotation rows of Rᵀ and the centre C.
             # (Read once with numpy, then kept as Python floats for the hot path.)
             mat = np.asarray(self.m_to_world.matrix, dtype=float).reshape(4, 4).tolist()
@@ -133,46 +158,31 @@ def _lenssim_camera_class():
             crop = film.crop_size()
             self._off = (float(off[0]), float(off[1]))
             self._crop = (float(crop[0]), float(crop[1]))
-            self.m_needs_sample_3 = self._aperture_radius_m > 0.0
-            a, v = self._aperture_radius_m, self._image_distance_m
             scalar = mi.variant().startswith("scalar")
             self._scalar = scalar
+            # Structure, fixed at load (a change reloads the scene; docs/sweeps.md): whether
+            # there is an aperture to sample, distortion, the blades, the mask, the stops.
+            a = self._values["aperture_radius_m"]
+            self._has_aperture = a > 0.0
+            self.m_needs_sample_3 = self._has_aperture
+            self._distortion_used = any(self._values[name] for name in DISTORTION_PROPS)
+            self._stop_count = stop_count
+            self._blade_count = int(props.get("blades", 0))
             # Aperture shape: circle (blades = 0), regular polygon inscribed in the circle of
             # radius a, or a transmission mask spanning the square of side 2a; one Aperture
             # holds the convention, the plugin keeps its numbers as Python floats.
             mask_file = str(props.get("aperture_mask", ""))
             mask = load_aperture_mask(mask_file) if mask_file and a > 0.0 else None
-            self.aperture = Aperture(
-                2.0 * a * MM_PER_M,
-                int(props.get("blades", 0)),
-                float(props.get("blade_rotation_deg", 0.0)),
-                mask,
-            )
-            self._blades = self.aperture.blades
-            # Fan vertices v_0 … v_n (v_n = v_0), metres; drjit arrays to gather from per ray.
-            self._fan_x, self._fan_y = polygon_fan_m(self.aperture)
-            if self._blades and not scalar:
-                self._fan_x_arr, self._fan_y_arr = mi.Float(self._fan_x), mi.Float(self._fan_y)
+            self._mask_array = mask
             self._mask = None
             if mask is not None:
                 self._mask_shape = (int(mask.shape[1]), int(mask.shape[0]))  # (W, H)
-                pmf = self.aperture.mask.ravel().astype(np.float32)
+                pmf = Aperture(2.0 * a * MM_PER_M, 0, 0.0, mask).mask.ravel().astype(np.float32)
                 self._mask = mi.DiscreteDistribution(dr.scalar.ArrayXf(pmf) if scalar else mi.Float(pmf))
-            area = float(self.aperture.area_mm2) / MM2_PER_M2
-            self._aperture_area_m2 = area
-            # Front stops (lens barrel openings) at distance d in front of the lens: (r², d).
-            self._stops = [
-                (float(props.get(f"stop{i}_radius_m")) ** 2, float(props.get(f"stop{i}_distance_m")))
-                for i in range(int(props.get("stop_count", 0)))
-            ]
-            # area · v² / |p_a − p_f|⁴ = (area/v²) cos⁴θ; ideal pinhole: v⁴/|·|⁴ = cos⁴θ, or,
-            # when a hole's area is given for a ray through its centre (Fresnel diffraction
-            # applied afterwards), (area/v²) cos⁴θ again.
-            ideal_area = float(props.get("irradiance_area_m2", 0.0))
-            if a > 0.0:
-                self._irr_k = area * v * v
-            else:
-                self._irr_k = ideal_area * v * v if ideal_area > 0.0 else v**4
+            # What traverse() exposes: mi.traverse writes into these very arrays. Float64, so that
+            # the derived terms (and the image) of a scene updated in place equal a fresh one's.
+            self._traversed = {} if scalar else {k: dr.opaque(mi.Float64, x) for k, x in self._values.items()}
+            self._derive()
             # Time during the exposure: the frame's shutter and the camera's constant motion.
             self._timed = bool(props.get("timed", False))
             self._exposure_s = float(props.get("exposure_s", 0.0))
@@ -186,6 +196,73 @@ def _lenssim_camera_class():
             if self._timed and not self._exposure_s > 0.0:
                 raise ValueError("lenssim_camera: a timed camera needs exposure_s > 0")
             self.set_time_slice(0.0, 1e30)
+            if self._model == "lens_system":
+                self._lens_setup(props)
+
+        def _opaque(self, x: float):
+            return float(x) if self._scalar else dr.opaque(mi.Float, float(x))
+
+        def _derive(self) -> None:
+            """What the kernel reads, from the continuous parameters (``self._values``): opaque
+            drjit scalars (Python floats in scalar variants), so a new value reuses the kernel."""
+            val, o = self._values, self._opaque
+            a, v = val["aperture_radius_m"], val["image_distance_m"]
+            self.aperture = Aperture(
+                2.0 * a * MM_PER_M, self._blade_count, val["blade_rotation_deg"], self._mask_array
+            )
+            self._blades = self.aperture.blades
+            # Fan vertices v_0 … v_n (v_n = v_0), metres; drjit arrays to gather from per ray.
+            self._fan_x, self._fan_y = polygon_fan_m(self.aperture)
+            if self._blades and not self._scalar:
+                self._fan_x_arr, self._fan_y_arr = mi.Float(self._fan_x), mi.Float(self._fan_y)
+            area = float(self.aperture.area_mm2) / MM2_PER_M2
+            self._aperture_area_m2 = area
+            # area · v² / |p_a − p_f|⁴ = (area/v²) cos⁴θ; ideal pinhole: v⁴/|·|⁴ = cos⁴θ, or,
+            # when a hole's area is given for a ray through its centre (Fresnel diffraction
+            # applied afterwards), (area/v²) cos⁴θ again.
+            ideal_area = val["irradiance_area_m2"]
+            if a > 0.0:
+                irr_k = area * v * v
+            else:
+                irr_k = ideal_area * v * v if ideal_area > 0.0 else v**4
+            self._irr_k = o(irr_k)
+            for name in _FLOAT_PROPS:
+                setattr(self, "_" + name, o(val[name]))
+            # Distortion and fisheye coefficients stay Python floats (the analytic functions
+            # take floats): a new value recompiles, without reloading the scene.
+            dist = tuple(val[name] for name in DISTORTION_PROPS)
+            self._distortion = dist if self._distortion_used else ()
+            self._fisheye = tuple(val[name] for name in FISHEYE_PROPS)
+            # The fisheye's image circle: θ_d(90°) (θ_d increases up to there or beyond the
+            # frame, lenssim/scene/checks.py); film points outside it see nothing.
+            self._theta_d_max = o(analytic.fisheye_distort_angle(float(np.pi / 2), self._fisheye))
+            # Front stops (lens barrel openings) at distance d in front of the lens: (r², d).
+            self._stops = [
+                (o(val[f"stop{i}_radius_m"] ** 2), o(val[f"stop{i}_distance_m"]))
+                for i in range(self._stop_count)
+            ]
+
+        def traverse(self, callback):
+            super().traverse(callback)
+            for name, value in self._traversed.items():
+                callback.put(name, value, mi.ParamFlags.NonDifferentiable)
+
+        def parameters_changed(self, keys=()):
+            changed = [k for k in keys if k in self._traversed]
+            for name in changed:
+                value = self._traversed[name]
+                self._values[name] = float(value[0])
+                dr.make_opaque(value)  # mi.traverse assigned a literal: keep it out of the kernel
+            if changed:
+                if (self._values["aperture_radius_m"] > 0.0) != self._has_aperture or (
+                    any(self._values[name] for name in DISTORTION_PROPS) != self._distortion_used
+                ):
+                    raise ValueError(
+                        "lenssim_camera: a zero aperture radius or zero distortion is structure; "
+                        "reload the scene to change it"
+                    )
+                self._derive()
+            super().parameters_changed(keys)
 
         def set_time_slice(self, start_s: float, end_s: float, row_offset: int | None = None) -> None:
             """Trace only the times in [start_s, end_s] (opaque: no recompilation per slice).
@@ -254,9 +331,8 @@ def _lenssim_camera_class():
                 # The film holds the distorted image: (xn, yn) so far are distorted normalised
                 # coordinates; the ray leaves along the undistorted direction.
                 xn, yn = analytic.undistort_brown_conrady(xn, yn, self._distortion)
-            a = self._aperture_radius_m
             vd = self._image_distance_m
-            if a > 0.0:
+            if self._has_aperture:
                 px, py = self._aperture_point(aperture_sample)
             else:
                 px, py = mi.Float(0.0), mi.Float(0.0)
@@ -331,13 +407,184 @@ def _lenssim_camera_class():
             disk = mi.warp.square_to_uniform_disk_concentric(sample)
             return disk.x * a, disk.y * a
 
+        def _lens_setup(self, props) -> None:
+            """A real lens (``lens_json``, :meth:`lenssim.optics.lens_trace.LensCamera.plugin_data`):
+            surfaces as Python floats, index tables as drjit arrays, and the exit-pupil bounds per
+            film radius traced once with numpy (pbrt-v4 ``RealisticCamera``)."""
+            if self._scalar:
+                raise ValueError("lenssim_camera: lens_system needs a JIT (llvm_ad_*) variant")
+            data = json.loads(str(props.get("lens_json")))
+            surfaces = tuple(
+                lens_trace.TraceSurface(
+                    z_mm=float(s["z_mm"]),
+                    curvature_per_mm=float(s["curvature_per_mm"]),
+                    conic=float(s["conic"]),
+                    aspheric=tuple(float(a) for a in s["aspheric"]),
+                    semi_diameter_mm=float(s["semi_diameter_mm"]),
+                    stop=bool(s["stop"]),
+                )
+                for s in data["surfaces"]
+            )
+            self._lens_surfaces = surfaces
+            self._sensor_z_mm = float(data["sensor_z_mm"])
+            self._ep_z_mm = float(data["entrance_pupil_z_mm"])
+            self._rear_z_mm = surfaces[-1].z_mm
+            # One lens millimetre in world units (metres; a base scene's units scale every *_m key).
+            self._lens_world_scale = float(props.get("lens_unit_m", 1.0 / MM_PER_M))
+            # The film: K's principal point and the pitch (fx = v/pitch for the pinhole distance v).
+            v_mm = float(props.get("image_distance_m")) * MM_PER_M
+            self._pitch_mm = (v_mm / float(props.get("fx")), v_mm / float(props.get("fy")))
+            self._lens_c = (float(props.get("cx")), float(props.get("cy")))
+            rgb = [[float(n) for n in row] for row in data["rgb_indices"]]
+            # Per surface: a Python float where the medium does not disperse (air), else the
+            # three channel indices (RGB) or a table over wavelength (spectral).
+            self._rgb_indices = [
+                rgb[0][i] if rgb[0][i] == rgb[1][i] == rgb[2][i] else (rgb[0][i], rgb[1][i], rgb[2][i])
+                for i in range(len(surfaces))
+            ]
+            lo, hi, step = (float(x) for x in data["spectral_grid_nm"])
+            self._spectral_grid = (lo, step, len(data["spectral_indices"][0]))
+            self._spectral_tables = [
+                float(row[0]) if min(row) == max(row) else mi.Float([float(n) for n in row])
+                for row in data["spectral_indices"]
+            ]
+            # Exit-pupil bounds for film radii up to the sensor's half diagonal (+1 pixel), traced
+            # at the wavelengths the variant uses (their union).
+            w, h = (float(x) for x in self.film().size())
+            r_max = 0.5 * math.hypot(w * self._pitch_mm[0], h * self._pitch_mm[1])
+            r_max += math.hypot(*self._pitch_mm)
+            if mi.is_spectral:
+                grid = np.arange(lo, hi + 0.5 * step, step)
+                pick = np.linspace(0, len(grid) - 1, 5).round().astype(int)
+                index_sets = [[float(row[j]) for row in data["spectral_indices"]] for j in pick]
+            else:
+                index_sets = rgb
+            bounds = lens_trace.exit_pupil_bounds(surfaces, index_sets, self._sensor_z_mm, r_max)
+            self._bound_count = int(bounds.shape[0])
+            self._bound_r_max = float(r_max)
+            self._bounds = [mi.Float([float(x) for x in bounds[:, j]]) for j in range(4)]
+            # Radiance mode: divide by the on-axis E/L so that a uniform scene reads L at the centre.
+            ref = rgb[1] if not mi.is_spectral else index_sets[len(index_sets) // 2]
+            g0 = lens_trace.film_irradiance_factor(surfaces, ref, self._sensor_z_mm, 0.0)
+            self._lens_radiance_scale = 1.0 / g0 if g0 > 0.0 else 0.0
+            self.m_needs_sample_3 = True
+
+        def _lens_indices(self, channel, wavelength):
+            """Index after each surface for each ray's one wavelength (RGB: its channel k)."""
+            if mi.is_spectral:
+                lo, step, count = self._spectral_grid
+                t = dr.clip((wavelength - lo) * (1.0 / step), 0.0, count - 1.001)
+                i0 = mi.UInt32(dr.floor(t))
+                f = t - mi.Float(i0)
+                out = []
+                for tab in self._spectral_tables:
+                    if isinstance(tab, float):
+                        out.append(tab)
+                    else:
+                        out.append(dr.lerp(dr.gather(mi.Float, tab, i0), dr.gather(mi.Float, tab, i0 + 1), f))
+                return out
+            k = channel
+            out = []
+            for n in self._rgb_indices:
+                if not isinstance(n, float):
+                    n = dr.select(k == 0.0, n[0], dr.select(k == 1.0, n[1], n[2]))
+                out.append(n)
+            return out
+
+        def _lens_ray(self, sample1, position_sample, aperture_sample, active):
+            """A ray through the real lens: camera frame (world units), weight, wavelengths, channel.
+
+            From the film point, a point uniform in the exit-pupil bound of its film radius
+            (rotated to its azimuth) on the rear vertex plane; the ray is traced from the film
+            through every surface to the object side; weight cos⁴θ·A_bound/d² (the measurement
+            equation, pbrt-v4 ``RealisticCamera::GenerateRay``), 0 for a blocked ray."""
+            u = position_sample.x * self._crop[0] + (self._off[0] - 0.5)
+            v = position_sample.y * self._crop[1] + (self._off[1] - 0.5)
+            channel = None
+            if not mi.is_spectral:
+                # RGB variants draw no wavelength sample: the channel k comes from the sub-pixel
+                # position, u's fraction f ↦ (k = ⌊3f⌋, 3f − k), both uniform and independent, so
+                # the film position stays uniform over the pixel (box filter: the same pixel).
+                cell = dr.floor(u + 0.5)
+                f3 = (u + 0.5 - cell) * 3.0
+                channel = dr.minimum(dr.floor(f3), 2.0)
+                u = cell - 0.5 + (f3 - channel)
+            # The film point in the lens frame: the image is inverted (as the pinhole's film).
+            xf = (self._lens_c[0] - u) * self._pitch_mm[0]
+            yf = (self._lens_c[1] - v) * self._pitch_mm[1]
+            if mi.is_spectral:
+                wavelengths, wav_weight = self.sample_wavelengths(
+                    dr.zeros(mi.SurfaceInteraction3f), sample1, active
+                )
+                n = self._lens_indices(None, wavelengths[0])
+            else:
+                wavelengths, wav_weight = [], None
+                n = self._lens_indices(channel, None)
+            # The exit-pupil bound of this film radius, rotated to the film point's azimuth.
+            r = dr.sqrt(dr.fma(xf, xf, yf * yf))
+            nb = self._bound_count
+            idx = mi.UInt32(dr.minimum(dr.floor(r * (nb / self._bound_r_max)), nb - 1))
+            x0, x1, y0, y1 = (dr.gather(mi.Float, b, idx) for b in self._bounds)
+            bx = dr.lerp(x0, x1, aperture_sample.x)
+            by = dr.lerp(y0, y1, aperture_sample.y)
+            area = (x1 - x0) * (y1 - y0)
+            cos_p = dr.select(r > 0.0, xf / r, 1.0)
+            sin_p = dr.select(r > 0.0, yf / r, 0.0)
+            rx, ry = cos_p * bx - sin_p * by, sin_p * bx + cos_p * by
+            wx, wy, wz = rx - xf, ry - yf, self._rear_z_mm - self._sensor_z_mm
+            inv = dr.rsqrt(dr.fma(wx, wx, dr.fma(wy, wy, wz * wz)))
+            cos_t = -wz * inv
+            px, py, pz, dx, dy, dz, alive = lens_trace.trace_real(
+                _DRJIT_OPS,
+                self._lens_surfaces,
+                n,
+                xf,
+                yf,
+                dr.full(mi.Float, self._sensor_z_mm, dr.width(xf)),
+                wx * inv,
+                wy * inv,
+                wz * inv,
+                r >= 0.0,
+                reverse=True,
+            )
+            weight = dr.square(dr.square(cos_t)) * area * (1.0 / (wz * wz))
+            if self._radiometry == "radiance":
+                weight = weight * self._lens_radiance_scale
+            weight = dr.select(alive, weight, 0.0)
+            s = self._lens_world_scale
+            # Lens frame to camera frame: z toward the object from the entrance pupil.
+            dx, dy, dz = dr.select(alive, dx, 0.0), dr.select(alive, dy, 0.0), dr.select(alive, -dz, 1.0)
+            pz = (self._ep_z_mm - pz) * s
+            return px * s, py * s, pz, dx, dy, dz, weight, wavelengths, wav_weight, channel
+
+        def _lens_spectrum(self, weight, wav_weight, channel):
+            """One wavelength per ray: the first of the spectral samples (the others' weights 0,
+            the first's × their count, as pbrt's dispersive dielectrics), or one RGB channel × 3."""
+            if mi.is_spectral:
+                m = dr.size_v(mi.Spectrum)
+                first = wav_weight[0] * weight * float(m)
+                zero = dr.zeros(mi.Float, dr.width(first))
+                return mi.Spectrum(first, *([zero] * (m - 1)))
+            w3 = weight * 3.0
+            return mi.Spectrum(
+                dr.select(channel == 0.0, w3, 0.0),
+                dr.select(channel == 1.0, w3, 0.0),
+                dr.select(channel == 2.0, w3, 0.0),
+            )
+
         def sample_ray(self, time, sample1, sample2, sample3, active=True):
-            px, py, dx, dy, dz, weight = self._camera_ray(sample2, sample3)
+            if self._model == "lens_system":
+                px, py, pz, dx, dy, dz, weight, wavelengths, wav_weight, channel = self._lens_ray(
+                    sample1, sample2, sample3, active
+                )
+            else:
+                px, py, dx, dy, dz, weight = self._camera_ray(sample2, sample3)
+                pz = 0.0
             r, c = self._rot, self._center
             o = mi.Point3f(
-                c[0] + r[0][0] * px + r[0][1] * py,
-                c[1] + r[1][0] * px + r[1][1] * py,
-                c[2] + r[2][0] * px + r[2][1] * py,
+                c[0] + r[0][0] * px + r[0][1] * py + r[0][2] * pz,
+                c[1] + r[1][0] * px + r[1][1] * py + r[1][2] * pz,
+                c[2] + r[2][0] * px + r[2][1] * py + r[2][2] * pz,
             )
             d = mi.Vector3f(
                 r[0][0] * dx + r[0][1] * dy + r[0][2] * dz,
@@ -348,7 +595,9 @@ def _lenssim_camera_class():
                 time, time_weight = self._ray_time(time, sample2)
                 weight = weight * time_weight
                 o, d = self._move(o, d, time)
-            if mi.is_spectral:
+            if self._model == "lens_system":
+                spec = self._lens_spectrum(weight, wav_weight, channel)
+            elif mi.is_spectral:
                 wavelengths, wav_weight = self.sample_wavelengths(
                     dr.zeros(mi.SurfaceInteraction3f), sample1, active
                 )

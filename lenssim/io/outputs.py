@@ -156,7 +156,7 @@ def check_output_dir(out_dir: str | Path) -> str | None:
     return check_replaceable(out_dir)
 
 
-def output_record(result: Any, loaded: LoadedScene) -> dict:
+def output_record(result: Any, loaded: LoadedScene, png_scale: float | None = None) -> dict:
     """The one record of a render: written as ``meta.json``, and the source of every EXR attribute.
 
     Parameters
@@ -165,11 +165,17 @@ def output_record(result: Any, loaded: LoadedScene) -> dict:
         A :class:`lenssim.rendering.renderer.RenderResult`.
     loaded
         The :class:`lenssim.scene.loader.LoadedScene` it was rendered from.
+    png_scale
+        The preview's exposure factor when the caller chose it (a sweep's shared exposure);
+        None applies the automatic rule.
     """
     geom = result.geometry
     cam = camera_record(geom)
     sensor = getattr(result, "sensor", None)
-    if sensor is None:
+    if sensor is None and png_scale is not None:
+        scale = float(png_scale)
+        rule = "explicit (a series' shared exposure: the automatic rule over all its images)"
+    elif sensor is None:
         scale = preview_scale(result.image)
         rule = EXPOSURE_RULE.format(percentile=99.0)
     else:
@@ -363,6 +369,7 @@ def write_outputs(
     out_dir: str | Path | None = None,
     *,
     on_installed: Callable[[Path], None] | None = None,
+    png_scale: float | None = None,
 ) -> Path:
     """Write ``image.exr``, ``image.png`` and ``meta.json`` atomically into ``out_dir``.
 
@@ -376,6 +383,8 @@ def write_outputs(
         The output folder; ``renders/<name>/`` by default. A symbolic link is followed.
     on_installed
         Called with the folder as soon as the new outputs took its name.
+    png_scale
+        Exposure factor of ``image.png`` (no pipeline); None: the automatic rule.
 
     Returns
     -------
@@ -396,7 +405,7 @@ def write_outputs(
     _check_args(result, loaded, out_dir, on_installed)
     _check_arrays(result)
     out = Path(out_dir) if out_dir is not None else Path("renders") / loaded.name
-    record = output_record(result, loaded)
+    record = output_record(result, loaded, png_scale)
     header = exr_header(record)
     sensor = getattr(result, "sensor", None)
     try:
@@ -404,7 +413,7 @@ def write_outputs(
             write = _Writer(tmp, out, _needed_bytes(result))
             write("image.exr", lambda p: write_exr(p, result.image, header))
             if sensor is None:
-                write("image.png", lambda p: write_png(p, result.image))
+                write("image.png", lambda p: write_png(p, result.image, png_scale))
             else:
                 _write_sensor_outputs(write, sensor, record, header)
             write("meta.json", lambda p: write_meta_json(p, record))

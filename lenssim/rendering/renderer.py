@@ -93,13 +93,27 @@ def pass_seed(seed: int, index: int) -> int:
     return (seed * 2654435761 + index * 40503 + 0x9E3779B9) % 2**32
 
 
-def render_dict(scene_dict: dict, passes: list[int], seed: int, slices=None, progress=None) -> np.ndarray:
+def render_dict(
+    scene_dict: dict,
+    passes: list[int],
+    seed: int,
+    slices=None,
+    reuse: SceneReuse | None = None,
+    progress=None,
+) -> np.ndarray:
     """Render a Mitsuba scene dictionary pass by pass; returns the spp-weighted mean image.
 
     ``slices`` (a :class:`TimeSlices`) renders the passes once per time slice and sums the slices.
     ``progress(done, total)`` is called after every pass (``total``: passes × time slices).
+    ``reuse`` (a :class:`SceneReuse`) keeps the loaded scene from the previous call and changes
+    only the values that differ (a sweep); a scene with time slices is always loaded afresh.
     """
-    scene = mi.load_dict(scene_dict)
+    if reuse is not None and slices is None:
+        scene = reuse.scene_for(scene_dict)
+    else:
+        scene = mi.load_dict(scene_dict)
+        if reuse is not None:
+            reuse.forget()  # time slices move shapes and crop the film of this scene
     n_slices = 1 if slices is None else slices.count
     acc = None
     for k in range(n_slices):
@@ -119,6 +133,100 @@ def render_dict(scene_dict: dict, passes: list[int], seed: int, slices=None, pro
             if progress is not None:
                 progress(k * len(passes) + i + 1, n_slices * len(passes))
     return (acc / sum(passes)).astype(np.float32)
+
+
+def _leaves(d, prefix: str = "") -> dict | None:
+    """A Mitsuba scene dictionary flattened to ``{"sensor.fx": value, ...}`` (None for values
+    that cannot be compared, such as loaded Mitsuba objects)."""
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            sub = _leaves(v, key + ".")
+            if sub is None:
+                return None
+            out.update(sub)
+            out[key + ".__keys__"] = tuple(v)  # a key added or removed is structure
+        elif isinstance(v, bool | int | float | str) or v is None:
+            out[key] = v
+        elif isinstance(v, list | tuple) and all(isinstance(x, int | float) for x in v):
+            out[key] = tuple(v)
+        elif isinstance(v, list | tuple):
+            out[key] = repr(v)
+        elif hasattr(v, "matrix"):  # a ScalarTransform4f
+            out[key] = tuple(np.asarray(v.matrix, dtype=float).ravel().tolist())
+        else:
+            return None
+    return out
+
+
+class SceneReuse:
+    """One loaded Mitsuba scene kept across renders whose dictionaries differ only in values.
+
+    :meth:`scene_for` compares the new scene dictionary with the one the scene was loaded from.
+    Where every differing entry is a parameter of ``mi.traverse`` (the camera's continuous
+    parameters, ``lenssim/camera/plugin.py``; an emitter's or a material's value), the values are
+    set and the scene and its compiled kernels are kept; anything else (a new type, resolution,
+    sampler, object count, a changed transform, the variant) loads the scene again. ``loads`` and
+    ``updates`` count what happened (``docs/sweeps.md``).
+    """
+
+    def __init__(self):
+        self.scene = None
+        self._leaves: dict | None = None
+        self._variant = None
+        self.loads = 0
+        self.updates = 0
+
+    def forget(self) -> None:
+        self.scene, self._leaves = None, None
+
+    def _changes(self, leaves: dict | None) -> dict | None:
+        """The traverse keys to set, or None when the scene must be loaded again."""
+        if self.scene is None or leaves is None or self._leaves is None or mi.variant() != self._variant:
+            return None
+        if leaves.keys() != self._leaves.keys():
+            return None
+        changed = {k: v for k, v in leaves.items() if v != self._leaves[k]}
+        if not changed:
+            return {}
+        params = mi.traverse(self.scene)
+        if not all(k in params and isinstance(v, int | float | tuple) for k, v in changed.items()):
+            return None
+        return changed
+
+    def scene_for(self, scene_dict: dict):
+        """The loaded scene for ``scene_dict``: the kept one with its values updated, or a new one."""
+        leaves = _leaves(scene_dict)
+        changes = self._changes(leaves)
+        if changes is None:
+            self.scene = mi.load_dict(scene_dict)
+            self._variant = mi.variant()
+            self.loads += 1
+        elif changes:
+            params = mi.traverse(self.scene)
+            try:
+                for key, value in changes.items():
+                    current = params[key]
+                    params[key] = type(current)(*value) if isinstance(value, tuple) else value
+                params.update()
+            except (ValueError, TypeError):  # a value the plugin reads as structure
+                self.scene = mi.load_dict(scene_dict)
+                self.loads += 1
+            else:
+                self.updates += 1
+        self._leaves = leaves
+        return self.scene
+
+
+def count_kernels(start: bool = False) -> dict:
+    """JIT kernels launched and compiled (not in drjit's cache) since the last call, from
+    ``dr.kernel_history()``; ``start`` clears the history and turns the recording on."""
+    history = [k for k in dr.kernel_history() if k["type"] == dr.KernelType.JIT]
+    if start:
+        dr.set_flag(dr.JitFlag.KernelHistory, True)
+        return {"launched": 0, "compiled": 0}
+    return {"launched": len(history), "compiled": sum(1 for k in history if not k.get("cache_hit"))}
 
 
 class TimeSlices:
@@ -248,7 +356,11 @@ def _crop(kernel: np.ndarray, radius: int) -> np.ndarray:
 
 
 def render(
-    loaded: LoadedScene, variant: str | None = None, sensor: dict | None = None, progress=None
+    loaded: LoadedScene,
+    variant: str | None = None,
+    sensor: dict | None = None,
+    reuse: SceneReuse | None = None,
+    progress=None,
 ) -> RenderResult:
     """Render a loaded scene through the lenssim camera (or ``sensor``, a Mitsuba sensor dict).
 
@@ -262,6 +374,8 @@ def render(
         A Mitsuba sensor dictionary used instead of the lenssim camera (cross-checks).
     progress : callable, optional
         ``progress(done, total)`` after every pass (the command line draws it, ``lenssim/progress.py``).
+    reuse : SceneReuse, optional
+        Keeps the loaded Mitsuba scene between calls (sweeps, ``lenssim/sweep.py``).
     """
     settings = loaded.scene.render
     name = resolve_variant(variant or settings.variant)
@@ -284,7 +398,7 @@ def render(
         if plan.objects:
             slices = TimeSlices(plan, loaded)
     t0 = time.perf_counter()
-    image = render_dict(d, passes, settings.seed, slices, progress=progress)
+    image = render_dict(d, passes, settings.seed, slices, reuse=reuse, progress=progress)
     if cam.diffraction != "none" and sensor is None:
         image = apply_camera_diffraction(image, geom, cam.diffraction)
     seconds = time.perf_counter() - t0

@@ -1,0 +1,517 @@
+"""Parameter sweeps: renders of one scene over a grid of key values, sharing one compiled kernel.
+
+``lenssim sweep scene.yaml --set camera.f_number=1.4,2,2.8,4`` (or :func:`run` from Python) renders
+every step of the grid that its ``--set`` values span (several keys: their product, the first key
+outermost) and writes ``renders/<name>-sweep/``: a folder per step with the usual outputs
+(:func:`lenssim.io.outputs.write_outputs`), ``index.json`` (each step's parameters, its figures
+from ``meta.json`` and the kernels it compiled) and ``sheet.png``, a labelled contact sheet.
+
+One loaded Mitsuba scene serves all the steps (:class:`lenssim.rendering.renderer.SceneReuse`):
+between steps only the values that changed are set through ``mi.traverse``; the camera's
+continuous parameters are opaque drjit scalars (``lenssim/camera/plugin.py``), so a new f-number,
+focus distance or light value reuses the compiled kernel. A key that changes the structure
+(resolution, model, number of blades or stops, integrator, object count, ...) loads the scene
+again: ``docs/sweeps.md`` lists them.
+
+Values of a ``--set``: ``1.4,2,2.8`` (a list, each item YAML; commas inside brackets belong to the
+item, so ``[1,0,0],[0,1,0]`` is two values), ``0.5:4:8`` (8 values from 0.5 to 4, linear),
+``log:1.4:16:7`` (7 values, geometric). A single value is a fixed override of every step.
+
+Steps run in this process, in ``jobs`` worker processes, or on a Dask cluster (``dask``: the
+address of its scheduler); every way gives bit-identical images (the seeds are the scene's).
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import os
+import re
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lenssim.scene.loader import LoadedScene, SceneError, _at_set
+
+__all__ = ["MAX_STEPS", "Axis", "SweepResult", "SweepStep", "parse_axis", "run"]
+
+#: The most steps one sweep may have (a grid beyond is almost certainly a typing mistake).
+MAX_STEPS = 10_000
+#: The most values one range (``a:b:n``) may give.
+MAX_RANGE_VALUES = MAX_STEPS
+#: Width of a contact-sheet cell, pixels (images are shrunk to it, never enlarged).
+SHEET_CELL_PX = 256
+_LABEL_PX = 14
+
+_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+_RANGE_RE = re.compile(rf"^(?P<log>log:)?(?P<a>{_NUMBER}):(?P<b>{_NUMBER}):(?P<n>[^:]+)$")
+
+
+@dataclass
+class Axis:
+    """One swept key: its values as YAML text (what ``--set`` gets) and as parsed values."""
+
+    key: str
+    texts: list[str]
+    values: list[Any]
+    spec: str = ""
+
+
+def _split_items(raw: str) -> list[str]:
+    """Split at commas outside brackets and quotes: ``[1,0],[0,1]`` → ``["[1,0]", "[0,1]"]``."""
+    items, depth, quote, cur = [], 0, "", ""
+    for ch in raw:
+        if quote:
+            quote = "" if ch == quote else quote
+        elif ch in "'\"":
+            quote = ch
+        elif ch in "[{":
+            depth += 1
+        elif ch in "]}":
+            depth -= 1
+        elif ch == "," and depth == 0:
+            items.append(cur.strip())
+            cur = ""
+            continue
+        cur += ch
+    items.append(cur.strip())
+    return items
+
+
+def _format(x: float) -> str:
+    return repr(float(x))
+
+
+def parse_axis(spec: str, file: str = "<sweep>") -> Axis:
+    """Parse one ``--set key=values`` of a sweep (see the module docstring).
+
+    Raises
+    ------
+    SceneError
+        ``FILE:--set SPEC: key: message`` for a malformed spec or range.
+
+    Examples
+    --------
+    >>> parse_axis("camera.f_number=2,4").values
+    [2, 4]
+    >>> parse_axis("camera.focus_distance_m=1:2:3").texts
+    ['1.0', '1.5', '2.0']
+    >>> [round(v, 3) for v in parse_axis("camera.f_number=log:2:8:3").values]
+    [2.0, 4.0, 8.0]
+    """
+    from lenssim.scene.yaml_reader import YamlProblem, read_yaml
+
+    where = _at_set(spec)
+    if "=" not in spec:
+        raise SceneError(file, where, spec or "(--set)", "expected key.path=value")
+    key, _, raw = spec.partition("=")
+    key = key.strip()
+    raw = raw.strip()
+    m = _RANGE_RE.match(raw)
+    if m:
+        a, b = float(m["a"]), float(m["b"])
+        try:
+            n = int(m["n"])
+        except ValueError:
+            n = 0
+        kind = "log:START:STOP:COUNT" if m["log"] else "START:STOP:COUNT"
+        if n < 2 or n > MAX_RANGE_VALUES:
+            raise SceneError(
+                file,
+                where,
+                key,
+                f"got COUNT {m['n']!r} in {raw!r}; expected {kind} with 2 <= COUNT <= {MAX_RANGE_VALUES}",
+            )
+        if not a < b:
+            raise SceneError(
+                file, where, key, f"got {raw!r}; expected {kind} with START < STOP (list values to go down)"
+            )
+        if m["log"]:
+            if not a > 0:
+                raise SceneError(
+                    file, where, key, f"got {raw!r}; expected log:START:STOP:COUNT with 0 < START"
+                )
+            values = [a * (b / a) ** (i / (n - 1)) for i in range(n)]
+            values[-1] = b
+        else:
+            values = [a + (b - a) * i / (n - 1) for i in range(n)]
+            values[-1] = b
+        return Axis(key, [_format(v) for v in values], values, spec)
+    texts = _split_items(raw)
+    values = []
+    for text in texts:
+        if not text:
+            raise SceneError(
+                file, where, key, f"got an empty value in {raw!r}; expected values joined by commas"
+            )
+        try:
+            value, _ = read_yaml(text)
+        except YamlProblem as exc:
+            raise SceneError(file, where, key, f"value {text!r} is not valid YAML ({exc.message})") from None
+        values.append(value)
+    return Axis(key, texts, values, spec)
+
+
+def _axes(axes: Mapping[str, Any] | Sequence[str], file: str) -> list[Axis]:
+    if isinstance(axes, Mapping):
+        out = []
+        for key, values in axes.items():
+            if isinstance(values, str):
+                out.append(parse_axis(f"{key}={values}", file))
+            else:
+                values = list(values) if isinstance(values, Sequence | np.ndarray) else [values]
+                values = [v.item() if isinstance(v, np.generic) else v for v in values]
+                out.append(Axis(key, [json.dumps(v) for v in values], values, f"{key}=..."))
+        return out
+    return [parse_axis(spec, file) for spec in axes]
+
+
+@dataclass
+class SweepStep:
+    """One rendered step: its name (its folder), its parameters and its render."""
+
+    name: str
+    params: dict[str, Any]
+    overrides: list[str]
+    result: Any
+    """The step's :class:`lenssim.rendering.renderer.RenderResult`."""
+    loaded: LoadedScene | None = None
+    kernels: dict = field(default_factory=dict)
+    """JIT kernels the step launched and compiled (``dr.kernel_history()``)."""
+    seconds: float = 0.0
+    scene_loaded: bool = True
+    """Whether the Mitsuba scene was loaded for this step (False: updated in place)."""
+
+
+@dataclass
+class SweepResult:
+    """The steps of a sweep, in grid order (the first key outermost)."""
+
+    steps: list[SweepStep]
+    axes: list[Axis]
+    out_dir: Path | None = None
+    index: dict = field(default_factory=dict)
+    sheet: np.ndarray | None = None
+    """The contact sheet (H×W×3 uint8)."""
+    png_scale: float | None = None
+    """The shared preview exposure factor (``png_exposure="shared"`` or a number)."""
+
+    @property
+    def results(self) -> list:
+        """The steps' RenderResults."""
+        return [s.result for s in self.steps]
+
+    @property
+    def compiled_kernels(self) -> int:
+        return sum(s.kernels.get("compiled", 0) for s in self.steps)
+
+
+def _step_name(i: int, n: int) -> str:
+    return f"{i:0{max(3, len(str(n - 1)))}d}"
+
+
+def _scene_arg(scene, overrides: Sequence[str]):
+    """What a worker needs to load a step: a path, or the scene's data (picklable)."""
+    from lenssim import api
+
+    if isinstance(scene, str | os.PathLike):
+        return ("path", os.fspath(Path(scene).absolute()), list(overrides))
+    loaded = api._loaded(scene, list(overrides), "sweep")
+    return ("data", api._raw(loaded), loaded.source, str(loaded.base_dir), loaded.name)
+
+
+def _load(arg, step_overrides: list[str]) -> LoadedScene:
+    from lenssim.scene import loader
+
+    if arg[0] == "path":
+        return loader.load_scene(arg[1], [*arg[2], *step_overrides])
+    _, data, source, base_dir, name = arg
+    import copy
+
+    return loader.scene_from_data(
+        copy.deepcopy(data), source=source, base_dir=base_dir, overrides=step_overrides, name=name
+    )
+
+
+_WORKER_REUSE = None
+
+
+def render_steps(arg, steps: list[list[str]], variant: str | None = None) -> list[tuple]:
+    """Render steps (their override lists) one after another on one kept Mitsuba scene.
+
+    Runs in this process, a worker process or a Dask worker; returns per step (result, kernels,
+    seconds, whether the scene was loaded). Module-level, so that it pickles by name."""
+    global _WORKER_REUSE
+    from lenssim.rendering import renderer
+
+    if _WORKER_REUSE is None:
+        _WORKER_REUSE = renderer.SceneReuse()
+    reuse = _WORKER_REUSE
+    out = []
+    for overrides in steps:
+        loaded = _load(arg, overrides)
+        renderer.count_kernels(start=True)
+        loads = reuse.loads
+        t0 = time.perf_counter()
+        result = renderer.render(loaded, variant=variant, reuse=reuse)
+        seconds = time.perf_counter() - t0
+        out.append((result, renderer.count_kernels(), seconds, reuse.loads > loads))
+    return out
+
+
+def _chunks(items: list, n: int) -> list[list]:
+    """``n`` contiguous chunks (neighbouring steps share a kept scene best)."""
+    n = max(1, min(n, len(items)))
+    size, extra = divmod(len(items), n)
+    out, start = [], 0
+    for i in range(n):
+        end = start + size + (1 if i < extra else 0)
+        out.append(items[start:end])
+        start = end
+    return out
+
+
+def _run_steps(arg, overrides: list[list[str]], variant, jobs: int, dask: str | Any | None) -> list[tuple]:
+    if dask is not None:
+        from lenssim.tiles import dask_client
+
+        client, close = dask_client(dask)
+        try:
+            futures = [
+                client.submit(render_steps, arg, c, variant, pure=False)
+                for c in _chunks(overrides, len(overrides))
+            ]
+            return [r for f in futures for r in f.result()]
+        finally:
+            close()
+    if jobs > 1:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        ctx = multiprocessing.get_context("spawn")  # drjit's threads do not survive a fork
+        chunks = _chunks(overrides, jobs)
+        with ProcessPoolExecutor(max_workers=len(chunks), mp_context=ctx) as pool:
+            parts = list(pool.map(render_steps, [arg] * len(chunks), chunks, [variant] * len(chunks)))
+        return [r for part in parts for r in part]
+    return render_steps(arg, overrides, variant)
+
+
+def run(
+    scene,
+    axes: Mapping[str, Any] | Sequence[str],
+    out_dir: str | Path | None = None,
+    *,
+    overrides: Sequence[str] = (),
+    png_exposure: str | float = "shared",
+    variant: str | None = None,
+    jobs: int = 1,
+    dask: str | Any | None = None,
+    write: bool | None = None,
+    progress: Callable[[int, int, SweepStep], None] | None = None,
+) -> SweepResult:
+    """Render a scene over a grid of key values.
+
+    Parameters
+    ----------
+    scene
+        A scene file path, a :class:`LoadedScene` or a mapping (as :func:`lenssim.render`).
+    axes
+        ``{"camera.f_number": [1.4, 2, 2.8]}`` (values, or a string such as ``"0.5:4:8"``), or
+        ``--set`` strings (``["camera.f_number=1.4,2,2.8"]``). Several keys make a grid.
+    out_dir
+        Where to write the sweep folder; ``None`` with ``write=True`` writes
+        ``renders/<name>-sweep/``; with neither, nothing is written.
+    overrides
+        Fixed ``key=value`` overrides of every step.
+    png_exposure
+        ``"shared"`` (one preview exposure for all steps: the 99th-percentile luminance over the
+        whole sweep, so that exposure differences stay visible), ``"auto"`` (per image, as a single
+        render) or a number (the scale itself).
+    jobs, dask
+        Worker processes, or a Dask scheduler address (or a ``distributed.Client``).
+
+    Returns
+    -------
+    SweepResult
+        With the per-step RenderResults (``result.results``), the index and the contact sheet.
+    """
+    file = str(scene) if isinstance(scene, str | os.PathLike) else getattr(scene, "source", "<dict>")
+    parsed = _axes(axes, file)
+    fixed = [a for a in parsed if len(a.values) == 1]
+    swept = [a for a in parsed if len(a.values) > 1] or parsed[:1]
+    n = math.prod(len(a.values) for a in swept) if swept else 1
+    if n > MAX_STEPS:
+        spec = swept[-1].spec
+        raise SceneError(
+            file,
+            _at_set(spec),
+            swept[-1].key,
+            f"the grid has {n} steps ({' x '.join(str(len(a.values)) for a in swept)}); "
+            f"expected at most {MAX_STEPS}",
+        )
+    scale_fixed = _png_mode(png_exposure, file)
+    base = [*overrides, *(f"{a.key}={a.texts[0]}" for a in fixed)]
+    combos = list(itertools.product(*(range(len(a.values)) for a in swept)))
+    step_overrides = [
+        [f"{a.key}={a.texts[i]}" for a, i in zip(swept, combo, strict=True)] for combo in combos
+    ]
+    arg = _scene_arg(scene, base)
+    # Every step's scene is validated before anything renders: a bad value stops the sweep at once.
+    loaded_steps = [_load(arg, o) for o in step_overrides]
+    rendered = _run_steps(arg, step_overrides, variant, int(jobs), dask)
+    steps = []
+    for i, (combo, ov, loaded, (result, kernels, seconds, fresh)) in enumerate(
+        zip(combos, step_overrides, loaded_steps, rendered, strict=True)
+    ):
+        params = {a.key: a.values[j] for a, j in zip(swept, combo, strict=True)}
+        step = SweepStep(_step_name(i, n), params, ov, result, loaded, kernels, seconds, fresh)
+        steps.append(step)
+        if progress is not None:
+            progress(i, n, step)
+    out = SweepResult(steps, swept)
+    out.png_scale = _shared_scale(steps) if scale_fixed == "shared" else scale_fixed
+    out.sheet = contact_sheet(steps, out.png_scale)
+    out.index = index_record(out, file, base)
+    if out_dir is not None or write:
+        name = loaded_steps[0].name
+        target = Path(out_dir) if out_dir is not None else Path("renders") / f"{name}-sweep"
+        out.out_dir = write_sweep(out, target)
+    return out
+
+
+def _png_mode(png_exposure, file: str):
+    if png_exposure in ("shared", "auto"):
+        return png_exposure
+    try:
+        scale = float(png_exposure)
+    except (TypeError, ValueError):
+        scale = float("nan")
+    if not (math.isfinite(scale) and scale > 0):
+        raise SceneError(
+            file, 1, "--png-exposure", f"got {png_exposure!r}; expected auto, shared or a positive number"
+        )
+    return scale
+
+
+def _shared_scale(steps: list[SweepStep]) -> float | None:
+    """One preview scale for every step: the preview rule over all the steps' pixels at once."""
+    from lenssim.io.png import preview_scale
+
+    images = [s.result.image for s in steps if getattr(s.result, "sensor", None) is None]
+    if not images:
+        return None
+    return preview_scale(np.concatenate([im.reshape(-1, 1, 3) for im in images], axis=0))
+
+
+def _preview(step: SweepStep, scale) -> np.ndarray:
+    from lenssim.io.png import to_srgb8
+
+    sensor = getattr(step.result, "sensor", None)
+    if sensor is not None:
+        return sensor.srgb8
+    return to_srgb8(step.result.image, None if scale == "auto" else scale)
+
+
+def _label(params: dict) -> str:
+    def short(v):
+        return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+    return "  ".join(f"{k.split('.')[-1]}={short(v)}" for k, v in params.items())
+
+
+def contact_sheet(steps: list[SweepStep], scale) -> np.ndarray:
+    """The steps' previews in a grid (a row per value of the outer key), each labelled."""
+    from PIL import Image, ImageDraw
+
+    n = len(steps)
+    cols = min(n, 8) if n else 1
+    rows = -(-n // cols)
+    first = _preview(steps[0], scale)
+    h0, w0 = first.shape[:2]
+    w = min(SHEET_CELL_PX, w0)
+    h = max(1, round(h0 * w / w0))
+    sheet = Image.new("RGB", (cols * w, rows * (h + _LABEL_PX)), (255, 255, 255))
+    draw = ImageDraw.Draw(sheet)
+    for i, step in enumerate(steps):
+        img = Image.fromarray(_preview(step, scale) if i else first)
+        if img.size != (w, h):
+            img = img.resize((w, h), Image.Resampling.BOX)
+        x, y = (i % cols) * w, (i // cols) * (h + _LABEL_PX)
+        sheet.paste(img, (x, y))
+        draw.text((x + 2, y + h + 1), _label(step.params), fill=(0, 0, 0))
+    return np.asarray(sheet)
+
+
+def _figures(meta: dict) -> dict:
+    keys = ("f_number", "focus_distance_m", "focal_length_mm", "aperture_diameter_mm", "fov_deg")
+    out = {k: meta[k] for k in keys if k in meta}
+    out["png_exposure_scale"] = meta.get("png_exposure", {}).get("scale")
+    return out
+
+
+def index_record(result: SweepResult, source: str, fixed: list[str]) -> dict:
+    """``index.json``: the axes, then per step its folder, parameters, figures and kernels."""
+    from lenssim.io.outputs import output_record
+
+    steps = []
+    for s in result.steps:
+        meta = output_record(s.result, s.loaded, png_scale=_step_scale(s, result.png_scale))
+        steps.append(
+            {
+                "name": s.name,
+                "params": s.params,
+                "overrides": s.overrides,
+                "figures": _figures(meta),
+                "seconds": s.seconds,
+                "scene_loaded": s.scene_loaded,
+                "kernels": s.kernels,
+            }
+        )
+    return {
+        "lenssim_sweep": 1,
+        "source": source,
+        "fixed_overrides": fixed,
+        "axes": [{"key": a.key, "values": a.values} for a in result.axes],
+        "png_exposure": {"mode": "auto" if result.png_scale is None else "shared", "scale": result.png_scale},
+        "compiles": {
+            "total": sum(s.kernels.get("compiled", 0) for s in result.steps),
+            "per_step": [s.kernels.get("compiled", 0) for s in result.steps],
+            "scene_loads": sum(1 for s in result.steps if s.scene_loaded),
+        },
+        "steps": steps,
+    }
+
+
+def _step_scale(step: SweepStep, scale):
+    return None if getattr(step.result, "sensor", None) is not None else scale
+
+
+def write_sweep(result: SweepResult, out_dir: str | Path) -> Path:
+    """Write the sweep folder atomically: the step folders, ``index.json`` and ``sheet.png``.
+
+    The folder is one output (:func:`lenssim.io.atomic.atomic_output_dir`): its marker lists its
+    files and its step folders, each a complete render output with its own marker, so a later
+    sweep may replace it and nothing else is ever deleted (``docs/outputs.md``)."""
+    from PIL import Image
+
+    from lenssim.io.atomic import atomic_output_dir, atomic_write_text
+    from lenssim.io.outputs import write_outputs
+
+    out = Path(out_dir)
+    with atomic_output_dir(out) as tmp:
+        for s in result.steps:
+            write_outputs(s.result, s.loaded, tmp / s.name, png_scale=_step_scale(s, result.png_scale))
+        atomic_write_text(tmp / "index.json", json.dumps(_jsonable(result.index), indent=2) + "\n")
+        Image.fromarray(result.sheet).save(tmp / "sheet.png", compress_level=1)
+    return out
+
+
+def _jsonable(x):
+    from lenssim.io import to_jsonable
+
+    return to_jsonable(x)
