@@ -13,6 +13,7 @@ top-left pixel at (0, 0); a physical camera's optical axis meets the sensor cent
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -75,6 +76,11 @@ class CameraGeometry:
         fx = fy = W/view_width_m in pixels per metre.
     view_width_m : float or None
         Orthographic only: the width of the viewed region.
+    lens : LensCamera or None
+        Model lens_system only (:class:`lenssim.optics.lens_trace.LensCamera`): the prescription,
+        focused, with its first-order data. K is its paraxial projection from the entrance pupil
+        (the camera centre), ``image_distance_mm`` the equivalent pinhole's distance, and the
+        aperture the entrance pupil.
     """
 
     model: str
@@ -95,6 +101,7 @@ class CameraGeometry:
     fisheye: tuple[float, float, float, float] | None = None
     reference_depth_m: float | None = None
     view_width_m: float | None = None
+    lens: object | None = None
 
     @property
     def parallel(self) -> bool:
@@ -299,6 +306,28 @@ def geometry_from_scene(camera, resolve=lambda p: p) -> CameraGeometry:
             **_aperture_fields(camera, diameter, resolve),
         )
 
+    if camera.model == "lens_system":
+        lens = lens_camera_from_scene(camera, resolve)
+        pitch = camera.sensor.width_mm / w
+        v_mm = float(lens.pinhole_distance_mm)
+        f_px = v_mm / pitch
+        focus = lens.focus_distance_m
+        return CameraGeometry(
+            model="lens_system",
+            resolution=(w, h),
+            K=intrinsics_matrix(f_px, f_px, (w - 1) / 2, (h - 1) / 2),
+            R=R,
+            t=t,
+            image_distance_mm=v_mm,
+            pixel_pitch_mm=(pitch, pitch),
+            aperture=Aperture(float(lens.first_order.entrance_pupil_diameter_mm)),
+            focal_length_mm=float(lens.first_order.efl_mm),
+            f_number=float(lens.first_order.f_number),
+            focus_distance_m=None if focus is None or np.isinf(focus) else float(focus),
+            radiometry=camera.radiometry,
+            lens=lens,
+        )
+
     if camera.model == "orthographic":
         # u = cx + X·W/view_width_m: K in pixels per metre with Z₀ = 1 m; no lens, no image
         # distance (0), the sensor's width only sets the pixel pitch.
@@ -350,6 +379,32 @@ def geometry_from_scene(camera, resolve=lambda p: p) -> CameraGeometry:
         fisheye=_fisheye(camera),
         reference_depth_m=camera.reference_depth_m if camera.model == "weak_perspective" else None,
         **_aperture_fields(camera, camera.aperture_diameter_mm, resolve),
+    )
+
+
+def lens_spec(camera, resolve=lambda p: p) -> dict:
+    """The ``camera.lens`` value for :func:`lenssim.optics.prescription.load_lens`, with a lens
+    file's path resolved against the scene's folder (a bare shipped-lens name is kept)."""
+    spec = camera.lens
+    if spec.file is not None:
+        path = resolve(spec.file)
+        return {"file": str(path) if Path(path).exists() else spec.file}
+    return {"surfaces": [dict(s) for s in spec.surfaces or []]}
+
+
+def lens_camera_from_scene(camera, resolve=lambda p: p):
+    """The focused :class:`~lenssim.optics.lens_trace.LensCamera` of a lens_system camera.
+
+    Raises ``LensError`` (a ValueError) for a bad prescription."""
+    from lenssim.optics.lens_trace import lens_camera
+    from lenssim.optics.prescription import load_lens
+
+    return lens_camera(
+        load_lens(lens_spec(camera, resolve)),
+        f_number=camera.f_number,
+        focus_distance_m=camera.focus_distance_m,
+        sensor_distance_mm=camera.sensor_distance_mm,
+        reference_wavelength_nm=camera.lens.reference_wavelength_nm,
     )
 
 

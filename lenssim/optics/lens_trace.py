@@ -699,3 +699,58 @@ def lens_camera(
         working_f_number=working,
         pinhole_distance_mm=chief_ray_image_height_per_slope_mm(surfaces, idx, v),
     )
+
+
+def film_irradiance_factor(
+    surfaces, indices, sensor_z_mm: float, film_radius_mm: float, grid: int = 256
+) -> float:
+    """E/L at a film point: ∫ cos⁴θ / d² dA over the rear-plane points whose rays pass the lens.
+
+    Parameters
+    ----------
+    surfaces : sequence of TraceSurface
+    indices : sequence of float
+    sensor_z_mm : float
+        The film plane's z (lens frame).
+    film_radius_mm : float
+        The film point (r, 0).
+    grid : int
+        Quadrature points per side over 1.5× the rear element's square.
+
+    Returns
+    -------
+    float
+        The projected solid angle (sr) of the exit pupil seen from the film point, vignetting by
+        every clear aperture included: a scene of uniform radiance L gives E = L times this.
+
+    Notes
+    -----
+    The measurement equation of the camera (``docs/physics.md``, Radiometry): dω cos θ =
+    cos⁴θ dA / d², d the film-to-rear-plane distance, integrated by the midpoint rule over the
+    points whose real rays reach the object side. On axis, for a small aperture, it tends to
+    π sin²θ′ of the image-space marginal ray.
+    """
+    rear = surfaces[-1]
+    half = 1.5 * rear.semi_diameter_mm
+    g = (np.arange(grid) + 0.5) / grid * 2.0 * half - half
+    gx, gy = np.meshgrid(g, g, indexing="xy")
+    gx, gy = gx.ravel(), gy.ravel()
+    d = rear.z_mm - sensor_z_mm
+    vx, vy = gx - film_radius_mm, gy
+    length = np.sqrt(vx * vx + vy * vy + d * d)
+    *_, alive = trace_real(
+        NUMPY_OPS,
+        surfaces,
+        indices,
+        np.full_like(gx, film_radius_mm),
+        np.zeros_like(gx),
+        np.full_like(gx, sensor_z_mm),
+        vx / length,
+        vy / length,
+        d / length,
+        np.ones(gx.shape, dtype=bool),
+        reverse=True,
+    )
+    cos4 = (d / length) ** 4
+    cell = (2.0 * half / grid) ** 2
+    return float(np.sum(np.where(alive, cos4, 0.0)) * cell / (d * d))

@@ -47,6 +47,51 @@ MAGIC_TEXTURES = {".exr": (b"\x76\x2f\x31\x01",), ".hdr": (b"#?RADIANCE", b"#?RG
 Key = tuple[str | int, ...]
 
 
+def file_kind_problem(path: Path) -> str | None:
+    """What keeps ``path`` from being read as a regular file, in words (``"no such file"``, ``"is a
+    directory"``, ``"is a FIFO, not a regular file"``, ``"is a symbolic link loop"``, ...), or None.
+
+    It looks with ``stat`` only and never opens the path: opening a FIFO for reading would block.
+    Used by the loader for the scene file and by every referenced-file check.
+    """
+    import errno
+    import os
+    import stat
+
+    try:
+        mode = os.stat(path).st_mode
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            return "is a symbolic link loop"
+        if exc.errno == errno.ENOENT and os.path.islink(path):
+            return "is a symbolic link to a missing file"
+        if exc.errno in (errno.ENOENT, errno.ENOTDIR):
+            return "no such file"
+        return f"cannot be reached ({exc.strerror or exc})"
+    if stat.S_ISREG(mode):
+        return None
+    if stat.S_ISDIR(mode):
+        return "is a directory"
+    if stat.S_ISFIFO(mode):
+        return "is a FIFO, not a regular file"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "is a device, not a regular file"
+    if stat.S_ISSOCK(mode):
+        return "is a socket, not a regular file"
+    return "is not a regular file"
+
+
+def _referenced_file(what: str, name: str, key: Key, loc: _Locator, base_dir: Path) -> Path:
+    """The resolved path of a referenced file, or a located refusal saying what it is instead."""
+    path = resolve_path(base_dir, name)
+    problem = file_kind_problem(path)
+    if problem == "no such file":
+        raise loc.error(key, f"{what} file {name!r} not found (looked in {base_dir})")
+    if problem is not None:
+        raise loc.error(key, f"{what} file {name!r} {problem} ({path}); expected a regular file")
+    return path
+
+
 def check_variant(variant: str) -> str | None:
     """The problem with a variant name (``render.variant`` or ``--variant``), or None."""
     if VARIANT_RE.match(variant):
@@ -63,6 +108,7 @@ def check_scene(scene: Scene, loc: _Locator, base_dir: Path) -> None:
     check_mitsuba_scene(scene, loc, base_dir)
     check_camera(scene, loc)
     check_camera_model(scene, loc)
+    check_lens(scene, loc, base_dir)
     check_sensor(scene, loc, base_dir)
     check_aperture(scene, loc, base_dir)
     check_pose(scene, loc)
@@ -101,8 +147,8 @@ def check_mitsuba_scene(scene: Scene, loc: _Locator, base_dir: Path) -> None:
             )
         return
     path = resolve_path(base_dir, xml.file)
-    if not path.is_file():
-        what = "is a directory" if path.is_dir() else "no such file"
+    what = file_kind_problem(path)
+    if what is not None:
         raise loc.error(("mitsuba_scene", "file"), f"{what} ({path}); expected a Mitsuba 3 XML scene file")
     try:
         check_base_scene(path, xml.parameters)
@@ -156,6 +202,8 @@ def check_camera(scene: Scene, loc: _Locator) -> None:
                 f"got {cam.focus_distance_m} m; expected a focus distance beyond the focal length "
                 f"({cam.focal_length_mm / MM_PER_M:g} m): nearer objects form no real image",
             )
+    elif cam.model == "lens_system":
+        check_lens_system(cam, loc)
     elif cam.model != "orthographic":  # pinhole, fisheye, weak_perspective (check_camera_model)
         for key in ("f_number", "focus_distance_m"):
             if key in set_keys and getattr(cam, key) is not None:
@@ -189,6 +237,93 @@ def check_camera(scene: Scene, loc: _Locator) -> None:
                 "non-square pixels (fx != fy) cannot be used with the sensor pipeline or diffraction, "
                 "which assume square pixels; expected fy == fx",
             )
+
+
+#: Keys a lens_system camera takes its values of from the prescription instead.
+LENS_SYSTEM_FOREIGN = (
+    "focal_length_mm",
+    "intrinsics",
+    "aperture_diameter_mm",
+    "aperture",
+    "vignetting",
+    "distortion",
+    "fisheye",
+    "view_width_m",
+    "reference_depth_m",
+)
+
+
+def check_lens_system(cam, loc: _Locator) -> None:
+    """The keys of model lens_system: a lens, at most one way of focusing, none of the ideal
+    models' lens keys (the prescription sets them)."""
+    if cam.lens is None:
+        raise loc.error(("camera", "lens"), "required key is missing for model lens_system: {file: ...}")
+    if (cam.lens.file is None) == (cam.lens.surfaces is None):
+        raise loc.error(("camera", "lens"), "expected exactly one of file (a lens file) or surfaces (inline)")
+    if cam.focus_distance_m is not None and cam.sensor_distance_mm is not None:
+        raise loc.error(
+            ("camera", "sensor_distance_mm"),
+            "give either focus_distance_m (the sensor distance is solved) or sensor_distance_mm, not both",
+        )
+    for key in LENS_SYSTEM_FOREIGN:
+        if _given(cam, key):
+            raise loc.error(
+                ("camera", key),
+                "does not apply to model lens_system (the prescription sets the focal length, "
+                "pupils and vignetting); remove it",
+            )
+    if cam.diffraction != "none":
+        raise loc.error(("camera", "diffraction"), "is not modelled for lens_system; expected none")
+
+
+def _lens_key(key: str | None) -> Key:
+    """A LensError key such as ``surfaces[3].material`` as a key path ("surfaces", 3, "material")."""
+    out: list[str | int] = []
+    for part in re.findall(r"[^.\[\]]+|\[\d+\]", key or ""):
+        out.append(int(part[1:-1]) if part.startswith("[") else part)
+    return tuple(out)
+
+
+def check_lens(scene: Scene, loc: _Locator, base_dir: Path) -> None:
+    """A lens_system camera's prescription loads, its stop scales and it focuses: a LensError
+    from an inline surface is reported at that surface's key, one from a lens file at the file's
+    own line (``LENSFILE:LINE: camera.lens.file: ...``)."""
+    from lenssim.camera.geometry import lens_camera_from_scene
+    from lenssim.optics.prescription import LensError
+    from lenssim.scene.loader import SceneError, format_key
+
+    cam = scene.camera
+    if cam.model != "lens_system":
+        for key in ("lens", "sensor_distance_mm"):
+            if _given(cam, key):
+                raise loc.error(("camera", key), "applies to model lens_system only")
+        return
+    try:
+        with np.errstate(all="ignore"):
+            lens = lens_camera_from_scene(cam, lambda p: resolve_path(base_dir, p))
+    except LensError as exc:
+        if cam.lens.file is not None:
+            key = ("camera", "lens", "file")
+            if exc.path is not None and exc.line is not None:
+                raise SceneError(
+                    exc.path, exc.line, format_key(key + _lens_key(exc.key)), exc.message
+                ) from None
+            raise loc.error(key, f"{exc}") from None
+        raise loc.error(("camera", "lens") + _lens_key(exc.key), exc.message) from None
+    fo = lens.first_order
+    numbers = (fo.efl_mm, fo.bfl_mm, fo.entrance_pupil_diameter_mm, lens.pinhole_distance_mm)
+    if not all(math.isfinite(x) for x in numbers) or fo.efl_mm <= 0.0:
+        raise loc.error(
+            ("camera", "lens"),
+            f"has no finite positive focal length (EFL {fo.efl_mm:.6g} mm); expected an imaging lens",
+        )
+    if not (lens.sensor_distance_mm > 0.0 and math.isfinite(lens.sensor_distance_mm)):
+        key = ("camera", "sensor_distance_mm" if cam.sensor_distance_mm is not None else "focus_distance_m")
+        raise loc.error(
+            key,
+            f"puts the sensor {lens.sensor_distance_mm:.6g} mm behind the last vertex; expected a real "
+            "image behind the lens (focus beyond the front focal point)",
+        )
 
 
 #: Models whose rays all pass one ideal point (fisheye) or run parallel: no aperture, no stops.
@@ -365,9 +500,7 @@ def _check_sensitivities(scene: Scene, loc: _Locator, base_dir: Path) -> None:
                 f"or one of: {', '.join(known)}",
             )
         return
-    path = resolve_path(base_dir, sensor.sensitivities)
-    if not path.is_file():
-        raise loc.error(key, f"sensitivity file {sensor.sensitivities!r} not found (looked in {base_dir})")
+    path = _referenced_file("sensitivity", sensor.sensitivities, key, loc, base_dir)
     from lenssim.pipeline.colour_correction import load_sensitivities_csv
 
     try:
@@ -409,9 +542,7 @@ def check_aperture(scene: Scene, loc: _Locator, base_dir: Path) -> None:
     key = ("camera", "aperture", "mask")
     if ap.blades:
         raise loc.error(key, "give either blades or a mask, not both")
-    path = resolve_path(base_dir, ap.mask)
-    if not path.is_file():
-        raise loc.error(key, f"mask file {ap.mask!r} not found (looked in {base_dir})")
+    path = _referenced_file("mask", ap.mask, key, loc, base_dir)
     from lenssim.camera.geometry import load_aperture_mask
 
     try:
@@ -491,6 +622,8 @@ def check_derived_camera(scene: Scene, loc: _Locator, base_dir: Path) -> None:
     if cam.model == "thin_lens":
         focal_key: Key = ("camera", "focal_length_mm")
         aperture_key: Key = ("camera", "f_number")
+    elif cam.model == "lens_system":
+        focal_key, aperture_key = ("camera", "lens"), ("camera", "f_number")
     elif cam.intrinsics is not None:
         focal_key, aperture_key = ("camera", "intrinsics", "fx"), ("camera", "aperture_diameter_mm")
     else:
@@ -647,9 +780,7 @@ def _check_mesh_file(name: str, key: Key, loc: _Locator, base_dir: Path) -> None
     suffix = Path(name).suffix.lower()
     if suffix not in (".obj", ".ply"):
         raise loc.error(key, f"got {name!r}; expected a .obj or .ply file")
-    path = resolve_path(base_dir, name)
-    if not path.is_file():
-        raise loc.error(key, f"mesh file {name!r} not found (looked in {base_dir})")
+    path = _referenced_file("mesh", name, key, loc, base_dir)
     try:
         _obj_problem(path) if suffix == ".obj" else _ply_problem(path)
     except _MeshProblem as exc:
@@ -761,9 +892,7 @@ def _ply_problem(path: Path) -> None:
 
 
 def _check_texture_file(name: str, key: Key, loc: _Locator, base_dir: Path) -> None:
-    path = resolve_path(base_dir, name)
-    if not path.is_file():
-        raise loc.error(key, f"texture file {name!r} not found (looked in {base_dir})")
+    path = _referenced_file("texture", name, key, loc, base_dir)
     suffix = path.suffix.lower()
     expected = "expected a PNG, JPEG, BMP, TGA, PPM, EXR, HDR or PFM image"
     if suffix in MAGIC_TEXTURES:

@@ -328,8 +328,20 @@ class ObjectMotion(_Model):
     """Centre of rotation; default the object's centre (a mesh's transform.translate)."""
 
 
+class Lens(_Model):
+    """A real lens (model lens_system): a lens file or inline surfaces, object side first
+    (lenssim/optics/prescription.py reads them; docs/scene-format.md)."""
+
+    file: str | None = None
+    """A ``.zmx`` (Zemax sequential), ``.dat`` (pbrt) or ``.yaml`` lens file, or a shipped lens."""
+    surfaces: list[dict[str, Any]] | None = None
+    """Inline: ``{radius_mm, thickness_mm, semi_diameter_mm, material, conic, aspheric, stop}``."""
+    reference_wavelength_nm: Annotated[PositiveFloat, Field(ge=300.0, le=1100.0)] = 587.5618
+    """Wavelength of the first-order data, the f-number and the focusing (the d line)."""
+
+
 class Camera(_Model):
-    model: Literal["pinhole", "thin_lens", "fisheye", "orthographic", "weak_perspective"]
+    model: Literal["pinhole", "thin_lens", "fisheye", "orthographic", "weak_perspective", "lens_system"]
     exposure_s: Annotated[PositiveFloat, Field(le=MAX_EXPOSURE_S)] | Literal["auto"] = 0.01
     """Exposure time (used by the sensor pipeline), or ``auto``: chosen by the pipeline."""
     sensor: Sensor = Sensor()
@@ -363,6 +375,10 @@ class Camera(_Model):
     """Model orthographic only: width of the viewed region in metres (square pixels)."""
     reference_depth_m: PositiveFloat | None = None
     """Model weak_perspective only: the depth Z₀ at which every point is projected."""
+    lens: Lens | None = None
+    """Model lens_system only: the prescription traced ray by ray (lenssim/optics/lens_trace.py)."""
+    sensor_distance_mm: PositiveFloat | None = None
+    """Model lens_system only: last vertex to sensor, instead of focusing at focus_distance_m."""
 
     @field_validator("exposure_s", mode="before")
     @classmethod

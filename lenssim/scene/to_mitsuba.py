@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 
 from lenssim.camera.geometry import CameraGeometry
@@ -243,6 +245,19 @@ def sensor_dict(geom: CameraGeometry, loaded: LoadedScene, spp: int, film_curves
         else spectral_film_dict(w, h, film_curves, settings.filter),
         "sampler": {"type": settings.sampler, "sample_count": int(spp), "seed": int(settings.seed)},
         **time_props(geom, loaded),
+        **lens_props(geom),
+    }
+
+
+def lens_props(geom: CameraGeometry) -> dict:
+    """A lens_system camera's prescription for the plugin (JSON: surfaces, focus, index tables)."""
+    if geom.lens is None:
+        return {}
+    from lenssim.optics.diffraction import RGB_WAVELENGTHS_NM
+
+    return {
+        "lens_json": json.dumps(geom.lens.plugin_data(RGB_WAVELENGTHS_NM)),
+        "lens_unit_m": 1.0 / MM_PER_M,
     }
 
 
