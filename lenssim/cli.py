@@ -25,7 +25,12 @@ def _parser() -> argparse.ArgumentParser:
         description="Physically based image formation: render a YAML scene through a physical camera.",
     )
     sub = p.add_subparsers(dest="command", required=True)
-    common = argparse.ArgumentParser(add_help=False)
+    # -q / -v on every subcommand.
+    verbosity = argparse.ArgumentParser(add_help=False)
+    loud = verbosity.add_mutually_exclusive_group()
+    loud.add_argument("-q", "--quiet", action="store_true", help="print nothing on success (no progress)")
+    loud.add_argument("-v", "--verbose", action="store_true", help="print more: timings, measured values")
+    common = argparse.ArgumentParser(add_help=False, parents=[verbosity])
     common.add_argument("scene", help="scene file (YAML)")
     common.add_argument(
         "--set",
@@ -38,7 +43,6 @@ def _parser() -> argparse.ArgumentParser:
     r = sub.add_parser("render", parents=[common], help="render the scene into an output folder")
     r.add_argument("-o", "--output", metavar="DIR", help="output folder (default: renders/<name>/)")
     r.add_argument("--variant", help="Mitsuba variant, overriding render.variant")
-    r.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     i = sub.add_parser("info", parents=[common], help="print derived camera quantities; no rendering")
     i.add_argument("--json", action="store_true", help="print as JSON")
     c = sub.add_parser(
@@ -67,8 +71,9 @@ def _parser() -> argparse.ArgumentParser:
         help="range of camera distances, metres (default: the board spans 45-80 %% of the width)",
     )
     c.add_argument("--variant", help="Mitsuba variant, overriding render.variant")
-    c.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
-    f = sub.add_parser("figure", help="make a lecture figure (lenssim figure --list names them)")
+    f = sub.add_parser(
+        "figure", parents=[verbosity], help="make a lecture figure (lenssim figure --list names them)"
+    )
     f.add_argument("name", nargs="?", help="figure name (see --list)")
     f.add_argument("--list", action="store_true", help="list the figures, available or why not")
     f.add_argument("--all", action="store_true", help="make every available figure")
@@ -91,7 +96,18 @@ def _parser() -> argparse.ArgumentParser:
         metavar="KEY.PATH=VALUE",
         help="override a key of every scene the figure renders; repeatable",
     )
-    f.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    v = sub.add_parser(
+        "validate",
+        parents=[verbosity],
+        help="run every analytic-vs-render check and write report.md, report.html, report.json",
+    )
+    v.add_argument("--quick", action="store_true", help="each check's quick settings (under 2 minutes)")
+    v.add_argument("-o", "--output", metavar="DIR", help="report folder (default: renders/validation/)")
+    v.add_argument(
+        "--only", action="append", metavar="NAME", help="run only this check (or name prefix); repeatable"
+    )
+    v.add_argument("--list", action="store_true", help="list the registered checks and exit")
+    v.add_argument("--variant", help="Mitsuba variant (default: llvm_ad_rgb, else the best available)")
     return p
 
 
@@ -234,7 +250,7 @@ def _stop_message(exc: KeyboardInterrupt, out: Path | None, installed: bool) -> 
     return f"lenssim: {what}; {out} unchanged", code
 
 
-def _render_in_thread(api, loaded, variant):
+def _render_in_thread(api, loaded, variant, progress=None):
     """Run the render in a worker thread and wait in short joins.
 
     Mitsuba renders a whole pass in one C++ call that releases the GIL, so the main thread keeps
@@ -246,7 +262,7 @@ def _render_in_thread(api, loaded, variant):
 
     def work():
         try:
-            box["result"] = api.render(loaded, variant=variant)
+            box["result"] = api.render(loaded, variant=variant, progress=progress)
         except BaseException as exc:  # handed to the main thread
             box["error"] = exc
 
@@ -402,9 +418,110 @@ def main(argv: list[str] | None = None, *, exit_process: bool = False) -> int:
             signal.signal(signal.SIGTERM, previous)
 
 
+def _validate(args) -> int:
+    """``lenssim validate``: run the registry's checks, write the report, exit 1 if any failed."""
+    import time
+
+    from lenssim.validation import registry, report
+
+    checks = registry.discover()
+    if args.list:
+        for name, check in checks.items():
+            print(f"{name:<36} {check.area}: {check.quantity}")
+        return 0
+    try:
+        names = report.select(args.only)
+    except KeyError as exc:
+        print(f"lenssim validate: {exc.args[0]}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    from lenssim.io.atomic import OutputDirError, probe_output_dir
+
+    out = Path(args.output if args.output is not None else "renders/validation")
+    try:
+        probe_output_dir(out)
+    except OutputDirError as exc:
+        print(f"lenssim validate: -o: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.variant is not None:
+        from lenssim.scene.checks import check_variant
+
+        problem = check_variant(args.variant)
+        if problem:
+            print(f"lenssim validate: --variant: {problem}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    from lenssim.progress import Progress
+
+    variant = report.default_variant(args.variant)
+    render = report.make_renderer(variant)
+    bar = Progress(len(names), "checks", enabled=not args.quiet)
+
+    def on_result(result):
+        if args.verbose:
+            for line in result.lines:
+                bar.write(f"  {result.check.name}: {line}")
+        if not result.passed and not args.quiet:
+            bad = result.error or next(r.quantity for r in result.records if not r.passed)
+            bar.write(f"FAIL {result.check.name}: {bad}")
+
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.formatwarning = lambda msg, *a, **k: f"{msg}\n"
+        results = report.run_checks(render, args.quick, names, progress=bar, on_result=on_result)
+    bar.close()
+    seconds = time.perf_counter() - t0
+    argv = ["lenssim", "validate"] + (["--quick"] if args.quick else [])
+    argv += [f"--only {n}" for n in args.only or []]
+    from lenssim.api import versions
+
+    data = report.report_data(
+        results,
+        quick=args.quick,
+        seconds=seconds,
+        variant=variant,
+        versions=versions(),
+        command=" ".join(argv),
+    )
+    try:
+        report.write_report(data, out)
+    except OutputDirError as exc:
+        print(f"lenssim validate: -o: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if not args.quiet or not data["passed"]:
+        verdict = "all passed" if data["passed"] else f"{data['n_failed']} FAILED"
+        print(
+            f"validation: {data['n_checks']} checks, {verdict} in {seconds:.1f} s ({variant}); "
+            f"{out / 'report.html'}, {out / 'report.md'}, {out / 'report.json'}",
+            file=sys.stdout if data["passed"] else sys.stderr,
+        )
+    return 0 if data["passed"] else 1
+
+
+def _render_progress(args):
+    """A progress callback for a render's passes: a bar (or plain lines) from the first finished
+    pass on, when there is more than one; None with -q."""
+    if args.quiet:
+        return None
+    from lenssim.progress import Progress
+
+    box: dict = {}
+
+    def progress(done: int, total: int) -> None:
+        if total <= 1:
+            return
+        if "bar" not in box:
+            box["bar"] = Progress(total, "passes")
+        box["bar"].callback(done, total)
+        if done >= total:
+            box["bar"].close()
+
+    return progress
+
+
 def _main(args) -> int:
     if args.command == "figure":
         return _figure(args)
+    if args.command == "validate":
+        return _validate(args)
     from lenssim.scene.loader import SceneError, load_scene
 
     try:
@@ -425,6 +542,8 @@ def _main(args) -> int:
 
     if args.command == "info":
         info = api.scene_info(loaded)
+        if args.quiet:
+            return 0  # the scene loaded and its checks passed
         if args.json:
             from lenssim.io import to_jsonable
 
@@ -450,7 +569,7 @@ def _main(args) -> int:
         from lenssim.rendering.variant import VariantError
 
         try:
-            result = _render_in_thread(api, loaded, args.variant)
+            result = _render_in_thread(api, loaded, args.variant, _render_progress(args))
         except VariantError as exc:  # an explicit variant this Mitsuba does not have
             where = "--variant" if args.variant else "render.variant"
             print(f"{args.scene}:1: {where}: {exc}", file=sys.stderr)
@@ -481,6 +600,11 @@ def _main(args) -> int:
         line = _saturation_line(result)
         if line:
             print(line)
+        if args.verbose:
+            print(
+                f"passes {result.passes}, render {result.render_seconds:.3f} s, "
+                f"pipeline {result.pipeline_seconds:.3f} s"
+            )
     return 0
 
 

@@ -1,0 +1,345 @@
+"""The validation report: run the registry's checks, write ``report.md``, ``report.html``, ``report.json``.
+
+``lenssim validate`` calls :func:`run_checks` and :func:`write_report`. The JSON is the source of
+the other two and of the README's validation table (``tools/update_readme_validation.py``); the
+HTML is self-contained (its plots are embedded as base64 PNG, drawn with matplotlib's Agg
+backend). Every number comes from a :class:`lenssim.validation.registry.Record`.
+"""
+
+from __future__ import annotations
+
+import base64
+import html as _html
+import io
+import math
+import time
+from pathlib import Path
+
+from lenssim.validation import registry
+
+REPORT_FILES = ("report.md", "report.html", "report.json")
+FORMAT = 1
+
+
+def default_variant(requested: str | None = None) -> str:
+    """The variant the checks run in: ``requested``, else ``llvm_ad_rgb`` (what the tests use and
+    the tolerances are sized for) when drjit's LLVM backend works, else the best available."""
+    from lenssim.rendering.variant import configure_libllvm, llvm_backend_works, resolve_variant
+
+    if requested is not None:
+        return resolve_variant(requested)
+    configure_libllvm()
+    return "llvm_ad_rgb" if llvm_backend_works() else resolve_variant("auto")
+
+
+def make_renderer(variant: str):
+    """``render(data, *overrides, sensor=None)`` for the checks: lenssim's API in ``variant``
+    (the same callable as the ``render_scene`` fixture of the tests)."""
+    from lenssim.api import render as _render
+    from lenssim.scene.loader import scene_from_data
+
+    def render(data: dict, *overrides: str, sensor: dict | None = None):
+        return _render(scene_from_data(data, overrides=list(overrides)), variant=variant, sensor=sensor)
+
+    return render
+
+
+def run_checks(render, quick: bool = False, only=None, progress=None, on_result=None) -> list:
+    """Run the registered checks (``only``: names or name prefixes) and return their results.
+
+    ``progress`` (a :class:`lenssim.progress.Progress` or None) is advanced once per check;
+    ``on_result(result)`` is called after each. An exception inside a check is a failed check
+    with a one-line error, not an aborted run.
+    """
+    names = select(only)
+    results = []
+    for name in names:
+        result = registry.run_check(name, render, quick, catch=True)
+        results.append(result)
+        if progress is not None:
+            progress.update(f"{name} {'pass' if result.passed else 'FAIL'}")
+        if on_result is not None:
+            on_result(result)
+    return results
+
+
+def select(only=None) -> list[str]:
+    """Names of the checks to run: all, or those equal to or starting with one of ``only``.
+
+    Raises ``KeyError`` naming a pattern that matches nothing.
+    """
+    names = list(registry.discover())
+    if not only:
+        return names
+    chosen = []
+    for pattern in only:
+        hit = [n for n in names if n == pattern or n.startswith(pattern)]
+        if not hit:
+            raise KeyError(f"--only {pattern}: no such check; known: {', '.join(names)}")
+        chosen += [n for n in hit if n not in chosen]
+    return chosen
+
+
+def report_data(results, *, quick: bool, seconds: float, variant: str, versions: dict, command: str) -> dict:
+    """The report as a JSON-ready dict (what ``report.json`` holds)."""
+    checks = []
+    for res in results:
+        c = res.check
+        checks.append(
+            {
+                "name": c.name,
+                "area": c.area,
+                "quantity": c.quantity,
+                "formula": c.formula,
+                "source": c.source,
+                "tolerance": c.tolerance,
+                "test": c.test,
+                "quick_settings": c.quick,
+                "seconds": res.seconds,
+                "passed": res.passed,
+                "error": res.error,
+                "lines": res.lines,
+                "records": [r.to_dict() for r in res.records],
+            }
+        )
+    return {
+        "lenssim_validation": FORMAT,
+        "quick": quick,
+        "passed": all(c["passed"] for c in checks),
+        "n_checks": len(checks),
+        "n_failed": sum(not c["passed"] for c in checks),
+        "seconds": seconds,
+        "variant": variant,
+        "versions": versions,
+        "command": command,
+        "date_utc": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+        "checks": checks,
+        "not_in_registry": dict(registry.NOT_YET_MIGRATED),
+    }
+
+
+# --- formatting -----------------------------------------------------------------------------------
+
+
+def _num(x, unit: str = "") -> str:
+    if x is None:
+        return "—"
+    if isinstance(x, float) and not math.isfinite(x):
+        return "inf" if x > 0 else ("−inf" if x < 0 else "nan")
+    if x == 0:
+        s = "0"
+    elif abs(x) >= 1e5 or abs(x) < 1e-3:
+        s = f"{x:.3e}"
+    else:
+        s = f"{x:.6g}"
+    return f"{s} {unit}".strip()
+
+
+def fmt_error(r: dict) -> str:
+    kind, e = r["kind"], r["error"]
+    if e is None:
+        return "inf"
+    if kind == "rel":
+        return f"{100 * e:+.3f} %"
+    if kind == "abs":
+        return f"{e:+.3g} {r['unit']}".strip()
+    return "—"
+
+
+def fmt_tolerance(r: dict) -> str:
+    kind, t, unit = r["kind"], r["tolerance"], r["unit"]
+    if kind == "rel":
+        return f"{100 * t:.3g} %"
+    if kind == "abs":
+        return f"± {_num(t, unit)}"
+    return f"{'<' if kind == 'below' else '>'} {_num(t, unit)}"
+
+
+def tolerance_used(r: dict) -> float:
+    """How much of its tolerance a record uses (< 1 passes): |error|/tol, measured/bound, or
+    bound/measured for a bound that must be exceeded."""
+    kind, t, m = r["kind"], r["tolerance"], r["measured"]
+    if r["error"] is None or m is None:
+        return math.inf
+    if kind in ("rel", "abs"):
+        return abs(r["error"]) / t if t else math.inf
+    if kind == "below":
+        return m / t if t else math.inf
+    return t / m if m else math.inf
+
+
+def _areas(data: dict) -> dict[str, list[dict]]:
+    out: dict[str, list[dict]] = {}
+    for c in data["checks"]:
+        out.setdefault(c["area"], []).append(c)
+    return out
+
+
+def _md_cell(s) -> str:
+    return str(s).replace("|", "\\|").replace("\n", " ")
+
+
+def markdown(data: dict) -> str:
+    """``report.md``: one table per area, then what is not yet in the registry."""
+    verdict = "all passed" if data["passed"] else f"{data['n_failed']} of {data['n_checks']} checks FAILED"
+    lines = [
+        "# lenssim validation report",
+        "",
+        f"{'Quick' if data['quick'] else 'Full'} run, {data['n_checks']} checks: **{verdict}** "
+        f"in {data['seconds']:.1f} s ({data['variant']}, {data['date_utc']}).",
+        "",
+        f"Command: `{data['command']}`. Each check is defined once in `lenssim/validation/registry/` and "
+        "asserted by the test named with it. Every row is one comparison the check makes: the headline "
+        "measurement first, then the noise bound that makes a pass meaningful and the counter-checks "
+        "(a bound that must be *exceeded* shows that the check can fail).",
+        "",
+    ]
+    for area, checks in _areas(data).items():
+        lines += [
+            f"## {area}",
+            "",
+            "| check | quantity | formula / oracle | source | analytic | measured | error | tolerance "
+            "| pass | s |",
+            "|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        for c in checks:
+            if c["error"]:
+                lines.append(
+                    f"| `{c['name']}` | {_md_cell(c['quantity'])} | {_md_cell(c['formula'])} | "
+                    f"{_md_cell(c['source'])} | — | — | {_md_cell(c['error'])} | "
+                    f"{_md_cell(c['tolerance'])} | **FAIL** | {c['seconds']:.2f} |"
+                )
+            for r in c["records"]:
+                lines.append(
+                    f"| `{c['name']}` | {_md_cell(r['quantity'])} | {_md_cell(r['formula'])} | "
+                    f"{_md_cell(r['source'])} | {_num(r['analytic'], r['unit'])} | "
+                    f"{_num(r['measured'], r['unit'])} | {fmt_error(r)} | {fmt_tolerance(r)} | "
+                    f"{'pass' if r['passed'] else '**FAIL**'} | {r['seconds']:.2f} |"
+                )
+        lines += ["", "Tolerances and where they come from:", ""]
+        for c in checks:
+            said = "; ".join(c["lines"])
+            lines.append(
+                f"- `{c['name']}` ({c['test']}): {c['tolerance']}." + (f" Measured: {said}" if said else "")
+            )
+        lines.append("")
+    lines += [
+        "## Not yet in the registry",
+        "",
+        "These analytic-vs-render checks are asserted only by their tests (run `pytest -s FILE`):",
+        "",
+    ]
+    lines += [
+        f"- {what}: not yet in the registry (asserted only by `{path}`)"
+        for path, what in data["not_in_registry"].items()
+    ]
+    lines.append("")
+    return "\n".join(lines)
+
+
+def _plot_png(checks: list[dict], title: str) -> bytes:
+    """Horizontal bars: the fraction of its tolerance each comparison uses (log scale, 1 = limit)."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+
+    rows = [
+        (f"{c['name']}: {r['quantity']}"[:70], tolerance_used(r), r["passed"])
+        for c in checks
+        for r in c["records"]
+    ]
+    if not rows:
+        rows = [("(no records)", math.inf, False)]
+    fig = Figure(figsize=(9, 0.32 * len(rows) + 1.2), dpi=100)
+    ax = fig.add_subplot()
+    floor, cap = 1e-4, 10.0
+    vals = [min(max(v, floor), cap) if math.isfinite(v) else cap for _, v, _ in rows]
+    colours = ["#0072B2" if ok else "#D55E00" for *_, ok in rows]  # colour-blind-safe (Okabe-Ito)
+    y = list(range(len(rows)))[::-1]
+    ax.barh(y, vals, color=colours, left=floor)
+    ax.axvline(1.0, color="black", lw=1)
+    ax.set_xscale("log")
+    ax.set_xlim(floor, cap)
+    ax.set_yticks(y, [label for label, *_ in rows], fontsize=7)
+    ax.set_xlabel("fraction of the tolerance used (|error| / tolerance; < 1 passes)")
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", metadata={"Software": None})
+    return buf.getvalue()
+
+
+def html(data: dict) -> str:
+    """``report.html``: the same tables, each area with its plot embedded as a base64 PNG."""
+    e = _html.escape
+    verdict = "all passed" if data["passed"] else f"{data['n_failed']} of {data['n_checks']} checks FAILED"
+    out = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8"><title>lenssim validation report</title>',
+        "<style>body{font-family:sans-serif;margin:2em;max-width:110em}table{border-collapse:collapse;"
+        "font-size:90%}td,th{border:1px solid #bbb;padding:3px 6px;vertical-align:top}th{background:#eee}"
+        ".fail{color:#D55E00;font-weight:bold}.pass{color:#0072B2}code{font-size:95%}</style></head><body>",
+        "<h1>lenssim validation report</h1>",
+        f"<p>{'Quick' if data['quick'] else 'Full'} run, {data['n_checks']} checks: "
+        f'<b class="{"pass" if data["passed"] else "fail"}">{e(verdict)}</b> in {data["seconds"]:.1f} s '
+        f"({e(data['variant'])}, {e(data['date_utc'])}). Command: <code>{e(data['command'])}</code>.</p>",
+    ]
+    for area, checks in _areas(data).items():
+        png = base64.b64encode(_plot_png(checks, area)).decode("ascii")
+        out += [
+            f"<h2>{e(area)}</h2>",
+            f'<img alt="fraction of tolerance used, {e(area)}" src="data:image/png;base64,{png}">',
+            "<table><tr><th>check</th><th>quantity</th><th>formula / oracle</th><th>source</th>"
+            "<th>analytic</th><th>measured</th><th>error</th><th>tolerance</th><th>pass</th><th>s</th></tr>",
+        ]
+        for c in checks:
+            if c["error"]:
+                out.append(
+                    f"<tr><td><code>{e(c['name'])}</code></td><td>{e(c['quantity'])}</td><td>{e(c['formula'])}</td>"
+                    f"<td>{e(c['source'])}</td><td>—</td><td>—</td><td>{e(c['error'])}</td>"
+                    f'<td>{e(c["tolerance"])}</td><td class="fail">FAIL</td><td>{c["seconds"]:.2f}</td></tr>'
+                )
+            for r in c["records"]:
+                ok = r["passed"]
+                out.append(
+                    f"<tr><td><code>{e(c['name'])}</code></td><td>{e(r['quantity'])}</td><td>{e(r['formula'])}</td>"
+                    f"<td>{e(r['source'])}</td><td>{e(_num(r['analytic'], r['unit']))}</td>"
+                    f"<td>{e(_num(r['measured'], r['unit']))}</td><td>{e(fmt_error(r))}</td>"
+                    f'<td>{e(fmt_tolerance(r))}</td><td class="{"pass" if ok else "fail"}">'
+                    f"{'pass' if ok else 'FAIL'}</td><td>{r['seconds']:.2f}</td></tr>"
+                )
+        out.append("</table><ul>")
+        for c in checks:
+            said = "; ".join(c["lines"])
+            out.append(
+                f"<li><code>{e(c['name'])}</code> ({e(c['test'])}): {e(c['tolerance'])}."
+                + (f" Measured: {e(said)}" if said else "")
+                + "</li>"
+            )
+        out.append("</ul>")
+    out += ["<h2>Not yet in the registry</h2><ul>"]
+    out += [
+        f"<li>{e(what)}: not yet in the registry (asserted only by <code>{e(path)}</code>)</li>"
+        for path, what in data["not_in_registry"].items()
+    ]
+    out += ["</ul></body></html>", ""]
+    return "\n".join(out)
+
+
+def write_report(data: dict, out_dir: str | Path) -> Path:
+    """Write ``report.md``, ``report.html`` and ``report.json`` into ``out_dir`` atomically
+    (:func:`lenssim.io.atomic.atomic_output_dir`: the folder is replaced only when all three are
+    written)."""
+    import json
+
+    from lenssim.io.atomic import atomic_output_dir
+
+    md, page = markdown(data), html(data)
+    with atomic_output_dir(out_dir) as staging:
+        (staging / "report.json").write_text(
+            json.dumps(data, indent=2, ensure_ascii=False) + "\n", encoding="utf-8"
+        )
+        (staging / "report.md").write_text(md, encoding="utf-8")
+        (staging / "report.html").write_text(page, encoding="utf-8")
+    return Path(out_dir)
