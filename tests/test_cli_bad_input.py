@@ -3,6 +3,7 @@ status 2, no traceback, and no output folder created or changed."""
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import sys
@@ -333,6 +334,26 @@ def test_missing_scene_file(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert code == 2
     assert err == f"{missing}:1: (file): no such file; expected a path to a scene .yaml file"
+
+
+@pytest.mark.parametrize(
+    "make, what",
+    [
+        (Path.mkdir, "is a directory"),
+        (os.mkfifo, "is a FIFO, not a regular file"),
+        (lambda p: p.symlink_to(p), "is a symbolic link loop"),
+        (lambda p: p.symlink_to("/dev/zero"), "is a device, not a regular file"),
+    ],
+    ids=["directory", "fifo", "symlink-loop", "device"],
+)
+def test_scene_path_that_is_not_a_regular_file_says_what_it_is(tmp_path, capsys, make, what):
+    path = tmp_path / "s.yaml"
+    make(path)
+    code = main(["render", str(path), "-o", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert err == f"{path}:1: (file): {what}; expected a path to a scene .yaml file"
+    assert not (tmp_path / "out").exists()
 
 
 def test_bad_override_names_the_set_option(tmp_path, capsys):
@@ -899,6 +920,53 @@ FILE_CASES = [
         5,
         "camera.sensor.sensitivities",
         ["channel b is zero"],
+    ),
+    # Not a regular file: said as what it is, never "not found", and a FIFO is never opened.
+    (
+        "mesh-is-directory",
+        GOOD + MESH,
+        "d.obj",
+        Path.mkdir,
+        11,
+        "objects[1].file",
+        ["'d.obj' is a directory"],
+    ),
+    (
+        "mesh-is-fifo",
+        GOOD + MESH,
+        "f.obj",
+        os.mkfifo,
+        11,
+        "objects[1].file",
+        ["is a FIFO, not a regular file"],
+    ),
+    (
+        "texture-symlink-loop",
+        GOOD + TEXTURE,
+        "l.png",
+        lambda p: p.symlink_to(p),
+        11,
+        "objects[1].reflectance.image",
+        ["'l.png' is a symbolic link loop"],
+    ),
+    (
+        "texture-is-device",
+        GOOD + TEXTURE,
+        "/dev/zero",
+        lambda p: None,
+        11,
+        "objects[1].reflectance.image",
+        ["is a device, not a regular file"],
+    ),
+    ("mask-is-fifo", MASK, "m.png", os.mkfifo, 8, "camera.aperture.mask", ["'m.png' is a FIFO"]),
+    (
+        "sensitivities-is-directory",
+        CSV,
+        "s.csv",
+        Path.mkdir,
+        5,
+        "camera.sensor.sensitivities",
+        ["is a directory"],
     ),
 ]
 

@@ -17,7 +17,7 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
-from lenssim.scene.checks import check_scene
+from lenssim.scene.checks import check_scene, file_kind_problem
 from lenssim.scene.schema import LIGHT_TYPES, MAX_NAME_LENGTH, OBJECT_TYPES, Scene, resolve_path, shown
 from lenssim.scene.yaml_reader import MAX_DEPTH, MAX_FILE_BYTES, YamlProblem, read_yaml
 
@@ -478,7 +478,7 @@ def _scene_sensor_keys(data: dict, base_dir: Path, source: str) -> dict[Path_, t
         or not isinstance(unit, int | float)
         or not 0 < unit < float("inf")
         or not isinstance(params, dict)
-        or not resolve_path(base_dir, file).is_file()
+        or file_kind_problem(resolve_path(base_dir, file)) is not None
     ):
         return {}
     from lenssim.scene.mitsuba_xml import XmlProblem, sensor_camera_keys
@@ -520,8 +520,8 @@ def load_scene(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) ->
     """
     file = str(path)
     p = Path(path)
-    if not p.is_file():
-        what = "is a directory" if p.is_dir() else "no such file"
+    what = file_kind_problem(p)
+    if what is not None:
         raise SceneError(file, 1, "(file)", f"{what}; expected a path to a scene .yaml file")
     try:
         size = p.stat().st_size
