@@ -1,0 +1,87 @@
+"""The validation registry and ``lenssim validate``: one definition of each check, two ways to run it."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from lenssim import cli
+from lenssim.optics import analytic
+from lenssim.validation import registry, report
+
+ROOT = Path(__file__).resolve().parents[2]
+FAST = "depth_of_field[1.5]"  # one 200×40 render, a fraction of a second
+
+
+def test_registry_lists_named_documented_checks():
+    checks = registry.discover()
+    assert len(checks) >= 20
+    for name, check in checks.items():
+        assert check.name == name
+        for field in ("area", "quantity", "formula", "source", "tolerance"):
+            assert getattr(check, field).strip(), f"{name}: empty {field}"
+        assert (ROOT / check.test).is_file(), f"{name}: its test {check.test} does not exist"
+    with pytest.raises(ValueError, match="registered twice"):
+        registry.add(checks[FAST])
+
+
+def test_every_physics_test_file_is_in_the_registry_or_listed_as_not_yet():
+    checks = registry.discover()
+    migrated = {c.test for c in checks.values()}
+    listed = set(registry.NOT_YET_MIGRATED)
+    assert not migrated & listed
+    for path in (ROOT / "tests" / "physics").glob("test_*.py"):
+        rel = path.relative_to(ROOT).as_posix()
+        assert rel in migrated | listed, f"{rel} is neither in the registry nor listed as not yet migrated"
+
+
+def test_compare_kinds():
+    assert registry.compare("x", 1.02, analytic=1.0, tolerance=0.01).passed is False
+    assert registry.compare("x", 0.4, analytic=0.5, tolerance=0.2, kind="abs").passed is True
+    assert registry.compare("x", 3.0, tolerance=2.0, kind="above").passed is True
+    assert registry.compare("x", float("nan"), tolerance=2.0, kind="below").passed is False
+    with pytest.raises(ValueError):
+        registry.compare("x", 1.0, tolerance=1.0, kind="approx")
+
+
+def _validate(tmp_path, *extra):
+    return cli.main(["validate", "--quick", "-q", "--only", FAST, "-o", str(tmp_path / "v"), *extra])
+
+
+def test_validate_quick_one_check_writes_the_report(tmp_path, variant):
+    assert _validate(tmp_path, "--variant", variant) == 0
+    out = tmp_path / "v"
+    assert sorted(p.name for p in out.iterdir()) == [".lenssim", "report.html", "report.json", "report.md"]
+    data = json.loads((out / "report.json").read_text())
+    assert data["passed"] and data["quick"] and [c["name"] for c in data["checks"]] == [FAST]
+    rec = data["checks"][0]["records"][0]
+    assert rec["passed"] and rec["analytic"] == pytest.approx(10.6838, abs=1e-3)
+    assert "not yet in the registry" in (out / "report.md").read_text()
+    page = (out / "report.html").read_text()
+    assert "data:image/png;base64," in page and "<script" not in page and 'src="http' not in page
+
+
+def test_validate_exits_1_when_a_check_fails(tmp_path, variant, monkeypatch):
+    true_coc = analytic.circle_of_confusion_mm
+    monkeypatch.setattr(analytic, "circle_of_confusion_mm", lambda *a: 1.1 * true_coc(*a))  # 10 % wrong
+    assert _validate(tmp_path, "--variant", variant) == 1
+    data = json.loads((tmp_path / "v" / "report.json").read_text())
+    assert not data["passed"] and data["n_failed"] == 1
+    assert "**FAIL**" in (tmp_path / "v" / "report.md").read_text()
+
+
+def test_validate_unknown_check_is_one_line_exit_2(tmp_path, capsys):
+    code = cli.main(["validate", "--only", "no-such-check", "-o", str(tmp_path / "v")])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "no-such-check" in err
+    assert not (tmp_path / "v").exists()
+
+
+def test_select_by_prefix():
+    assert report.select(["exposure.centre"]) == [
+        "exposure.centre[f/1.4]",
+        "exposure.centre[f/2.8]",
+        "exposure.centre[f/8]",
+    ]
