@@ -363,6 +363,13 @@ def run(
     arg = _scene_arg(scene, base)
     # Every step's scene is validated before anything renders: a bad value stops the sweep at once.
     loaded_steps = [_load(arg, o) for o in step_overrides]
+    target = None
+    if out_dir is not None or write:
+        from lenssim.io.atomic import probe_output_dir
+
+        name = loaded_steps[0].name
+        target = Path(out_dir) if out_dir is not None else Path("renders") / f"{name}-sweep"
+        probe_output_dir(target)  # refused before rendering (OutputDirError, one line)
     rendered = _run_steps(arg, step_overrides, variant, int(jobs), dask)
     steps = []
     for i, (combo, ov, loaded, (result, kernels, seconds, fresh)) in enumerate(
@@ -377,9 +384,7 @@ def run(
     out.png_scale = _shared_scale(steps) if scale_fixed == "shared" else scale_fixed
     out.sheet = contact_sheet(steps, out.png_scale)
     out.index = index_record(out, file, base)
-    if out_dir is not None or write:
-        name = loaded_steps[0].name
-        target = Path(out_dir) if out_dir is not None else Path("renders") / f"{name}-sweep"
+    if target is not None:
         out.out_dir = write_sweep(out, target)
     return out
 

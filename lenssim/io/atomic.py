@@ -60,8 +60,14 @@ OUTPUT_FILES = frozenset(
         *("image.exr", "image.png", "meta.json", "raw.exr", "raw.png", "demosaiced.exr"),  # render
         *("calibration.json", "corners.png"),  # lenssim calibrate
         *("report.md", "report.html", "report.json"),  # lenssim validate
+        *("index.json", "sheet.png"),  # lenssim sweep
     }
 )
+
+#: Sub-folders an output may hold: a sweep's step folders, each a complete output with its own
+#: marker, listed in the sweep folder's marker under ``folders`` (``docs/outputs.md``).
+STEP_FOLDER_RE = re.compile(r"^\d{3,6}$")
+_STAGING_STEP_RE = re.compile(r"^\.\d{3,6}\.(tmp|old)-")
 
 _MARKER_FORMAT = 1
 
@@ -303,13 +309,19 @@ def _sha256(path: Path) -> str:
 
 
 def _write_marker(
-    folder: Path, files: dict[str, int], state: str, sha256: dict[str, str] | None = None
+    folder: Path,
+    files: dict[str, int],
+    state: str,
+    sha256: dict[str, str] | None = None,
+    folders: list[str] | None = None,
 ) -> None:
     # Atomically: a kill mid-write must not leave a truncated marker, which would make the folder
     # unrecognisable and so never cleaned (its temporary name is one a staging folder may hold).
     data = {"lenssim_output": _MARKER_FORMAT, "state": state, "files": files}
     if sha256 is not None:
         data["sha256"] = sha256
+    if folders:
+        data["folders"] = folders
     data["owner"] = _owner_record()
     atomic_write_text(folder / MARKER_NAME, json.dumps(data, indent=2) + "\n")
 
@@ -340,6 +352,11 @@ def _read_marker(folder: Path) -> dict | None:
         and all(isinstance(v, str) and re.fullmatch(r"[0-9a-f]{64}", v) for v in hashes.values())
     ):
         return None
+    folders = data.get("folders")
+    if folders is not None and not (
+        isinstance(folders, list) and all(isinstance(n, str) and STEP_FOLDER_RE.match(n) for n in folders)
+    ):
+        return None
     return data
 
 
@@ -361,7 +378,11 @@ def _is_staging_name(name: str) -> bool:
 
 
 def _why_not_lenssims(
-    folder: Path, *, allow_staging: bool = False, entries: dict[str, os.stat_result] | None = None
+    folder: Path,
+    *,
+    allow_staging: bool = False,
+    entries: dict[str, os.stat_result] | None = None,
+    nested: bool = False,
 ) -> str | None:
     """Why ``folder`` is not (entirely) lenssim's to delete; None if it is empty or it is.
 
@@ -371,6 +392,10 @@ def _why_not_lenssims(
     folder (``allow_staging``: a stale or an old set, judged for removal) may instead hold any of
     lenssim's own names, or a subset of what its complete marker lists (a removal cut short).
     ``entries``: the listing to judge (default: list the folder now).
+
+    A sweep folder also holds step folders (:data:`STEP_FOLDER_RE`), one level deep: those its
+    marker lists under ``folders`` (or, staging, any step folder or a step's own staging folder)
+    are lenssim's when they are, by these same rules; any other sub-folder is not.
     """
     entries = _listing(folder) if entries is None else entries
     if not entries:
@@ -379,14 +404,44 @@ def _why_not_lenssims(
     if marker is None:
         return f"holds files lenssim did not write ({_shown(entries)}; no {MARKER_NAME} marker)"
     others = {n: s for n, s in entries.items() if n != MARKER_NAME}
-    not_files = [n for n, s in others.items() if not stat.S_ISREG(s.st_mode)]
+    dirs = {n for n, s in others.items() if stat.S_ISDIR(s.st_mode)}
+    staging = marker["state"] == "staging"
+    allowed_dirs = set() if nested else set(marker.get("folders", ()))
+    not_files = [
+        n
+        for n, s in others.items()
+        if not stat.S_ISREG(s.st_mode)
+        and not (
+            n in dirs
+            and (
+                n in allowed_dirs
+                or (
+                    staging
+                    and allow_staging
+                    and not nested
+                    and (STEP_FOLDER_RE.match(n) or _STAGING_STEP_RE.match(n))
+                )
+            )
+        )
+    ]
     if not_files:
         return f"holds entries that are not files lenssim wrote ({_shown(not_files)})"
-    if marker["state"] == "staging":
+    for n in sorted(dirs):
+        why = _why_not_lenssims(folder / n, allow_staging=allow_staging or staging, nested=True)
+        if why is None and not (staging or allow_staging):
+            sub = _read_marker(folder / n)
+            why = None if sub is not None and sub["state"] == "complete" else "is unfinished"
+        if why is not None:
+            return f"holds a folder {n} that {why}"
+    others = {n: s for n, s in others.items() if n not in dirs}
+    if staging:
         if not allow_staging:
             return f"holds an unfinished lenssim output ({MARKER_NAME} says 'staging')"
         unknown = [n for n in others if not _is_staging_name(n)]
         return f"holds files lenssim did not write ({_shown(unknown)})" if unknown else None
+    missing_dirs = allowed_dirs - dirs
+    if missing_dirs and not allow_staging:
+        return f"lacks folders its {MARKER_NAME} marker lists ({_shown(missing_dirs)})"
     listed = marker["files"]
     foreign = [n for n in listed if n not in OUTPUT_FILES]
     if foreign:
@@ -573,6 +628,9 @@ def _remove_lenssims(folder: Path) -> None:
         why = _why_not_lenssims(folder, allow_staging=True, entries=approved)
         if why is None:
             for name, st in approved.items():
+                if stat.S_ISDIR(st.st_mode):  # a step folder of a sweep, judged above
+                    _remove_lenssims(folder / name)
+            for name, st in approved.items():
                 # Only lenssim's own names, whatever a marker says (a forged one may list others).
                 if name != MARKER_NAME and stat.S_ISREG(st.st_mode) and _is_staging_name(name):
                     with contextlib.suppress(FileNotFoundError):
@@ -720,9 +778,16 @@ def _undo_exchange(final_dir: str | Path, final: Path, old: Path, changed: _Chan
 
 
 def _finish_marker(staging: Path) -> None:
-    files, hashes = {}, {}
+    files, hashes, folders = {}, {}, []
     for name, st in _listing(staging).items():
         if name == MARKER_NAME:
+            continue
+        if stat.S_ISDIR(st.st_mode) and STEP_FOLDER_RE.match(name):
+            # A sweep's step: a complete output of its own (written by atomic_output_dir).
+            sub = _read_marker(staging / name)
+            if sub is None or sub["state"] != "complete" or _why_not_lenssims(staging / name, nested=True):
+                raise OutputDirError(f"{staging / name} is not a complete lenssim output")
+            folders.append(name)
             continue
         if not stat.S_ISREG(st.st_mode):
             raise OutputDirError(f"{staging / name} is not a file; an output folder holds files only")
@@ -730,7 +795,9 @@ def _finish_marker(staging: Path) -> None:
             raise OutputDirError(f"{staging / name} is not one of lenssim's output files ({MARKER_NAME})")
         files[name] = st.st_size
         hashes[name] = _sha256(staging / name)
-    _write_marker(staging, dict(sorted(files.items())), "complete", dict(sorted(hashes.items())))
+    _write_marker(
+        staging, dict(sorted(files.items())), "complete", dict(sorted(hashes.items())), sorted(folders)
+    )
 
 
 @contextlib.contextmanager
