@@ -40,6 +40,15 @@ def _parser() -> argparse.ArgumentParser:
         metavar="KEY.PATH=VALUE",
         help="override a scene key (value typed as in YAML), e.g. --set camera.f_number=4; repeatable",
     )
+    common.add_argument(
+        "--unset",
+        dest="overrides",
+        action="append",
+        type=_unset,
+        metavar="KEY.PATH",
+        help="remove a scene key or list entry, e.g. --unset camera.aperture_diameter_mm, --unset "
+        "lights[0]; repeatable, applied in order with --set",
+    )
     r = sub.add_parser("render", parents=[common], help="render the scene into an output folder")
     r.add_argument("-o", "--output", metavar="DIR", help="output folder (default: renders/<name>/)")
     r.add_argument("--variant", help="Mitsuba variant, overriding render.variant")
@@ -96,6 +105,24 @@ def _parser() -> argparse.ArgumentParser:
         metavar="KEY.PATH=VALUE",
         help="override a key of every scene the figure renders; repeatable",
     )
+    s = sub.add_parser(
+        "sweep",
+        parents=[common],
+        help="render the scene over a grid of --set values (1,2,4 or 0.5:4:8 or log:1.4:16:7)",
+    )
+    s.add_argument("-o", "--output", metavar="DIR", help="sweep folder (default: renders/<name>-sweep/)")
+    s.add_argument("--variant", help="Mitsuba variant, overriding render.variant")
+    s.add_argument(
+        "--png-exposure",
+        default="shared",
+        metavar="auto|shared|SCALE",
+        help="preview exposure: one scale for every step (shared, the default), each its own (auto), "
+        "or a number",
+    )
+    s.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes (default 1)")
+    s.add_argument(
+        "--dask", metavar="ADDRESS", help="run the steps on this Dask scheduler (dask.distributed)"
+    )
     v = sub.add_parser(
         "validate",
         parents=[verbosity],
@@ -109,6 +136,76 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--list", action="store_true", help="list the registered checks and exit")
     v.add_argument("--variant", help="Mitsuba variant (default: llvm_ad_rgb, else the best available)")
     return p
+
+
+def _unset(key: str) -> str:
+    from lenssim.scene.loader import unset_spec
+
+    return unset_spec(key)
+
+
+def _sweep(args) -> int:
+    """``lenssim sweep``: parsing and printing; the sweep is :func:`lenssim.sweep.run`."""
+    from lenssim import sweep
+    from lenssim.io.atomic import OutputDirError
+    from lenssim.rendering.variant import VariantError
+    from lenssim.scene.loader import UNSET_PREFIX, SceneError
+
+    where = f"{args.scene}:1"
+    if args.jobs < 1:
+        print(f"{where}: --jobs: got {args.jobs}; expected at least 1", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.dask is not None:
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            print(f"{where}: --dask: needs dask.distributed (pip install 'lenssim[dask]')", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    unsets = [o for o in args.overrides if o.startswith(UNSET_PREFIX)]
+    axes = [o for o in args.overrides if not o.startswith(UNSET_PREFIX)]
+    if not axes:
+        print(f"{where}: --set: a sweep needs at least one --set KEY=VALUES", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+    def progress(i, n, step):
+        if not args.quiet:
+            params = ", ".join(f"{k}={v}" for k, v in step.params.items())
+            print(
+                f"step {i + 1}/{n} {step.name}: {params} ({step.seconds:.2f} s, "
+                f"{step.kernels.get('compiled', 0)} compiled)",
+                flush=True,
+            )
+
+    try:
+        result = sweep.run(
+            args.scene,
+            axes,
+            args.output,
+            overrides=unsets,
+            png_exposure=args.png_exposure,
+            variant=args.variant,
+            jobs=args.jobs,
+            dask=args.dask,
+            write=True,
+            progress=progress,
+        )
+    except SceneError as exc:
+        print(str(exc), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except VariantError as exc:
+        print(f"{where}: {'--variant' if args.variant else 'render.variant'}: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OutputDirError as exc:
+        print(f"{where}: -o: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if not args.quiet:
+        c = result.index["compiles"]
+        print(
+            f"{result.out_dir / 'index.json'}, {result.out_dir / 'sheet.png'}  ({len(result.steps)} steps, "
+            f"{c['distinct_kernels']} distinct kernels, {c['compiled']} compiled, "
+            f"{c['scene_loads']} scene loads)"
+        )
+    return 0
 
 
 def _figure(args) -> int:
@@ -522,6 +619,8 @@ def _main(args) -> int:
         return _figure(args)
     if args.command == "validate":
         return _validate(args)
+    if args.command == "sweep":
+        return _sweep(args)
     from lenssim.scene.loader import SceneError, load_scene
 
     try:

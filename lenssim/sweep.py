@@ -276,29 +276,38 @@ def _chunks(items: list, n: int) -> list[list]:
     return out
 
 
-def _run_steps(arg, overrides: list[list[str]], variant, jobs: int, dask: str | Any | None) -> list[tuple]:
+def _run_steps(arg, overrides: list[list[str]], variant, jobs: int, dask: str | Any | None):
+    """Yield ``(index, (result, kernels, seconds, loaded))`` per step as the steps finish."""
     if dask is not None:
         from lenssim.tiles import dask_client
 
         client, close = dask_client(dask)
         try:
-            futures = [
-                client.submit(render_steps, arg, c, variant, pure=False)
-                for c in _chunks(overrides, len(overrides))
-            ]
-            return [r for f in futures for r in f.result()]
+            from distributed import as_completed
+
+            chunks = _chunks(list(range(len(overrides))), len(overrides))
+            futures = {
+                client.submit(render_steps, arg, [overrides[i] for i in c], variant, pure=False): c
+                for c in chunks
+            }
+            for future in as_completed(futures):
+                yield from zip(futures[future], future.result(), strict=True)
         finally:
             close()
+        return
     if jobs > 1:
         import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
+        from concurrent.futures import ProcessPoolExecutor, as_completed
 
         ctx = multiprocessing.get_context("spawn")  # drjit's threads do not survive a fork
-        chunks = _chunks(overrides, jobs)
+        chunks = _chunks(list(range(len(overrides))), jobs)
         with ProcessPoolExecutor(max_workers=len(chunks), mp_context=ctx) as pool:
-            parts = list(pool.map(render_steps, [arg] * len(chunks), chunks, [variant] * len(chunks)))
-        return [r for part in parts for r in part]
-    return render_steps(arg, overrides, variant)
+            futures = {pool.submit(render_steps, arg, [overrides[i] for i in c], variant): c for c in chunks}
+            for future in as_completed(futures):
+                yield from zip(futures[future], future.result(), strict=True)
+        return
+    for i, o in enumerate(overrides):
+        yield i, render_steps(arg, [o], variant)[0]
 
 
 def run(
@@ -370,16 +379,17 @@ def run(
         name = loaded_steps[0].name
         target = Path(out_dir) if out_dir is not None else Path("renders") / f"{name}-sweep"
         probe_output_dir(target)  # refused before rendering (OutputDirError, one line)
-    rendered = _run_steps(arg, step_overrides, variant, int(jobs), dask)
-    steps = []
-    for i, (combo, ov, loaded, (result, kernels, seconds, fresh)) in enumerate(
-        zip(combos, step_overrides, loaded_steps, rendered, strict=True)
+    steps: list[SweepStep | None] = [None] * n
+    for done, (i, (result, kernels, seconds, fresh)) in enumerate(
+        _run_steps(arg, step_overrides, variant, int(jobs), dask)
     ):
-        params = {a.key: a.values[j] for a, j in zip(swept, combo, strict=True)}
-        step = SweepStep(_step_name(i, n), params, ov, result, loaded, kernels, seconds, fresh)
-        steps.append(step)
+        params = {a.key: a.values[j] for a, j in zip(swept, combos[i], strict=True)}
+        step = SweepStep(
+            _step_name(i, n), params, step_overrides[i], result, loaded_steps[i], kernels, seconds, fresh
+        )
+        steps[i] = step
         if progress is not None:
-            progress(i, n, step)
+            progress(done, n, step)
     out = SweepResult(steps, swept)
     out.png_scale = _shared_scale(steps) if scale_fixed == "shared" else scale_fixed
     out.sheet = contact_sheet(steps, out.png_scale)
@@ -474,7 +484,7 @@ def index_record(result: SweepResult, source: str, fixed: list[str]) -> dict:
                 "figures": _figures(meta),
                 "seconds": s.seconds,
                 "scene_loaded": s.scene_loaded,
-                "kernels": s.kernels,
+                "kernels": {k: v for k, v in s.kernels.items() if k != "hashes"},
             }
         )
     return {
@@ -483,12 +493,28 @@ def index_record(result: SweepResult, source: str, fixed: list[str]) -> dict:
         "fixed_overrides": fixed,
         "axes": [{"key": a.key, "values": a.values} for a in result.axes],
         "png_exposure": {"mode": "auto" if result.png_scale is None else "shared", "scale": result.png_scale},
-        "compiles": {
-            "total": sum(s.kernels.get("compiled", 0) for s in result.steps),
-            "per_step": [s.kernels.get("compiled", 0) for s in result.steps],
-            "scene_loads": sum(1 for s in result.steps if s.scene_loaded),
-        },
+        "compiles": _compiles(result.steps),
         "steps": steps,
+    }
+
+
+def _compiles(steps: list[SweepStep]) -> dict:
+    """Kernels per sweep: ``new_kernels_per_step`` counts kernels (by hash) no earlier step of the
+    sweep launched, i.e. what a cold cache would compile; ``compiled`` what was compiled here
+    (drjit's disk cache may hold kernels from an earlier run)."""
+    seen: set[str] = set()
+    new = []
+    for s in steps:
+        hashes = set(s.kernels.get("hashes", ()))
+        new.append(len(hashes - seen))
+        seen |= hashes
+    return {
+        "distinct_kernels": len(seen),
+        "new_kernels_per_step": new,
+        "compiled": sum(s.kernels.get("compiled", 0) for s in steps),
+        "compiled_per_step": [s.kernels.get("compiled", 0) for s in steps],
+        "launched": sum(s.kernels.get("launched", 0) for s in steps),
+        "scene_loads": sum(1 for s in steps if s.scene_loaded),
     }
 
 

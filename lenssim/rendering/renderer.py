@@ -220,13 +220,18 @@ class SceneReuse:
 
 
 def count_kernels(start: bool = False) -> dict:
-    """JIT kernels launched and compiled (not in drjit's cache) since the last call, from
-    ``dr.kernel_history()``; ``start`` clears the history and turns the recording on."""
+    """JIT kernels launched, compiled (not in drjit's in-memory or disk cache) and their hashes
+    since the last call, from ``dr.kernel_history()``; ``start`` clears the history and turns the
+    recording on."""
     history = [k for k in dr.kernel_history() if k["type"] == dr.KernelType.JIT]
     if start:
         dr.set_flag(dr.JitFlag.KernelHistory, True)
         return {"launched": 0, "compiled": 0}
-    return {"launched": len(history), "compiled": sum(1 for k in history if not k.get("cache_hit"))}
+    return {
+        "launched": len(history),
+        "compiled": sum(1 for k in history if not k.get("cache_hit")),
+        "hashes": sorted({str(k["hash"]) for k in history}),
+    }
 
 
 class TimeSlices:

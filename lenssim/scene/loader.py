@@ -85,9 +85,19 @@ class LoadedScene:
 # --- key paths and where they are ---------------------------------------------------------
 
 
+#: How an override that removes a key or a list entry is written (``--unset KEY``).
+UNSET_PREFIX = "--unset "
+
+
+def unset_spec(key: str) -> str:
+    """The override string that removes ``key`` (``camera.aperture_diameter_mm``, ``lights[0]``)."""
+    return UNSET_PREFIX + key
+
+
 def _at_set(spec: str) -> str:
-    """The location of a ``--set`` in a message (a long one cut short)."""
-    return f"--set {spec if len(spec) <= 80 else spec[:79] + '…'}"
+    """The location of a ``--set`` (or ``--unset``) in a message (a long one cut short)."""
+    shown_spec = spec if len(spec) <= 80 else spec[:79] + "…"
+    return shown_spec if spec.startswith(UNSET_PREFIX) else f"--set {shown_spec}"
 
 
 def format_key(path: Path_) -> str:
@@ -166,8 +176,59 @@ def _split_key(key: str) -> Path_:
     return tuple(parts)
 
 
+def _apply_unset(data: dict, spec: str, file: str) -> Path_:
+    """Remove the key or list entry that ``--unset KEY`` names from ``data``; return its path."""
+    key = spec[len(UNSET_PREFIX) :].strip()
+    path = _split_key(key)
+    if not path:
+        raise SceneError(
+            file,
+            _at_set(spec),
+            key or "(--unset)",
+            "expected a key path of names and [index] parts joined by dots, e.g. lights[0]",
+        )
+    node: Any = data
+    for i, part in enumerate(path):
+        last = i == len(path) - 1
+        if isinstance(node, dict) and not isinstance(part, int) and part in node:
+            if last:
+                del node[part]
+                return path
+            node = node[part]
+        elif isinstance(node, list) and isinstance(part, int) and part < len(node):
+            if last:
+                del node[part]
+                return path
+            node = node[part]
+        else:
+            what = f"a list of {len(node)}" if isinstance(node, list) else "no such key"
+            raise SceneError(
+                file, _at_set(spec), format_key(path[: i + 1]), f"nothing to remove ({what} there)"
+            )
+    return path
+
+
+def _shift_lines(lines: dict[Path_, int], path: Path_) -> dict[Path_, int]:
+    """Line numbers after list entry ``path`` was removed: later entries move up by one."""
+    parent, index = path[:-1], path[-1]
+    out = {}
+    for p, line in lines.items():
+        if len(p) > len(parent) and p[: len(parent)] == parent and isinstance(p[len(parent)], int):
+            k = p[len(parent)]
+            if k == index:
+                continue
+            if k > index:
+                p = (*parent, k - 1, *p[len(parent) + 1 :])
+        out[p] = line
+    return out
+
+
 def apply_override(data: dict, spec: str, file: str) -> Path_:
-    """Apply one ``key.path=value`` (value parsed as YAML) to ``data`` in place; return the path."""
+    """Apply one ``key.path=value`` (value parsed as YAML) to ``data`` in place; return the path.
+
+    ``--unset KEY`` (:data:`UNSET_PREFIX`) removes a key or a list entry instead."""
+    if spec.startswith(UNSET_PREFIX):
+        return _apply_unset(data, spec, file)
     if "=" not in spec:
         raise SceneError(file, _at_set(spec), spec or "(--set)", "expected key.path=value")
     key, _, raw = spec.partition("=")
@@ -423,8 +484,17 @@ def scene_from_data(
             source, 1, "(scene)", f"expected a mapping of scene keys, got a {type(data).__name__}"
         )
     data = _unshared(data, source, lines or {})
+    lines = dict(lines or {})
     overridden: dict[Path_, str] = {}
     for spec in overrides:
+        if spec.startswith(UNSET_PREFIX):
+            path = apply_override(data, spec, source)
+            if isinstance(path[-1], int):  # the entries after it move up
+                lines = _shift_lines(lines, path)
+                overridden = _shift_lines(overridden, path)
+            else:
+                overridden[path] = spec  # a key now missing is the --unset's
+            continue
         key, _, _ = spec.partition("=")
         created = _created_prefixes(data, _split_key(key.strip())) if _split_key(key.strip()) else []
         path = apply_override(data, spec, source)
