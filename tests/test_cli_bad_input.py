@@ -921,6 +921,60 @@ FILE_CASES = [
         "camera.sensor.sensitivities",
         ["channel b is zero"],
     ),
+    (
+        "sensitivities-equal-channels",
+        CSV,
+        "s.csv",
+        ("wavelength_nm,r,g,b\n" + "".join(f"{w},1,1,1\n" for w in range(380, 781, 10))).encode(),
+        5,
+        "camera.sensor.sensitivities",
+        ["linearly dependent", "three independent responses", "colour-correction fit"],
+    ),
+    (
+        "sensitivities-r-one-spike-g-equals-b",
+        CSV,
+        "s.csv",
+        (
+            "wavelength_nm,r,g,b\n" + "".join(f"{w},{int(w == 500)},1,1\n" for w in range(380, 781, 10))
+        ).encode(),
+        5,
+        "camera.sensor.sensitivities",
+        ["linearly dependent"],
+    ),
+    (
+        "sensitivities-1e300",
+        CSV,
+        "s.csv",
+        (
+            "wavelength_nm,r,g,b\n" + "".join(f"{w},1e300,{w % 7},{w % 11}\n" for w in range(380, 781, 10))
+        ).encode(),
+        5,
+        "camera.sensor.sensitivities",
+        ["r = 1e+300 at 380 nm", "at most 1e+18"],
+    ),
+    (
+        "sensitivities-1e-300",
+        CSV,
+        "s.csv",
+        (
+            "wavelength_nm,r,g,b\n" + "".join(f"{w},1e-300,{w % 7},{w % 11}\n" for w in range(380, 781, 10))
+        ).encode(),
+        5,
+        "camera.sensor.sensitivities",
+        ["channel r peaks at 1e-300", "within a factor 1e+06"],
+    ),
+    (
+        "sensitivities-qe-1e-40",
+        CSV.replace("sensitivities: FILE}", "sensitivities: FILE, quantum_efficiency: 1e-40}"),
+        "s.csv",
+        (
+            "wavelength_nm,r,g,b\n"
+            + "".join(f"{w},{w % 5 + 1},{w % 7 + 1},{w % 11 + 1}\n" for w in range(380, 781, 10))
+        ).encode(),
+        5,
+        "camera.sensor.quantum_efficiency",
+        ["1e-40", "32-bit floats", "at least 1e-30"],
+    ),
     # Not a regular file: said as what it is, never "not found", and a FIFO is never opened.
     (
         "mesh-is-directory",

@@ -34,6 +34,18 @@ VARIANT_RE = re.compile(
 #: Wavelengths of the visible range (nm) and how much of it a sensitivity CSV must cover.
 VISIBLE_NM = (380.0, 780.0)
 MIN_VISIBLE_OVERLAP_NM = 200.0
+#: Smallest ratio of a sensitivity channel's peak to the strongest channel's (per unit power,
+#: over 380–780 nm): a channel a million times weaker than another carries no colour signal, and
+#: the film's normalisation to the strongest channel would take it towards float32's zero.
+MIN_CHANNEL_PEAK_RATIO = 1e-6
+#: Smallest ratio of the least to the largest singular value of the 3×N matrix of the
+#: peak-normalised channels over 380–780 nm: below it the channels are (nearly) linearly
+#: dependent and the ColorChecker colour-correction fit (a 3×3 solve) is singular.
+MIN_CHANNEL_INDEPENDENCE = 1e-3
+#: Smallest peak of a channel's film response η·λ (what Mitsuba's specfilm receives, in float32):
+#: Mitsuba builds a sampling distribution per channel and finds none below float32's smallest
+#: normal number (1.2·10⁻³⁸); 10⁻³⁰ leaves room for the products a render makes.
+MIN_FILM_RESPONSE = 1e-30
 #: Largest and smallest magnitude of a float32 (normal numbers).
 FLOAT32_MAX = float(np.finfo(np.float32).max)
 FLOAT32_TINY = float(np.finfo(np.float32).tiny)
@@ -499,6 +511,7 @@ def _check_sensitivities(scene: Scene, loc: _Locator, base_dir: Path) -> None:
                 f"unknown camera {shown(sensor.sensitivities)}; expected a CSV file (wavelength_nm, r, g, b) "
                 f"or one of: {', '.join(known)}",
             )
+        _check_film_response(sensor.sensitivities, scene, loc)
         return
     path = _referenced_file("sensitivity", sensor.sensitivities, key, loc, base_dir)
     from lenssim.pipeline.colour_correction import load_sensitivities_csv
@@ -525,6 +538,58 @@ def _check_sensitivities(scene: Scene, loc: _Locator, base_dir: Path) -> None:
                 f"bad sensitivity CSV {path.name}: channel {name} is zero over the visible range; "
                 "expected a response to visible light in every channel",
             )
+    if np.max(values) > MAX_MAGNITUDE:
+        k, c = np.unravel_index(int(np.argmax(values)), values.shape)
+        raise loc.error(
+            key,
+            f"bad sensitivity CSV {path.name}: {'rgb'[c]} = {values[k, c]:.3g} at {wl[k]:g} nm; expected "
+            f"values of at most {MAX_MAGNITUDE:.0e}, as every number in a scene (the colour fit's "
+            "float64 sums over wavelengths must stay finite)",
+        )
+    grid = np.arange(lo, hi + 0.5, 1.0)  # the visible part, every nm
+    curves = np.stack([np.interp(grid, wl, values[:, c]) for c in range(3)])
+    peaks = curves.max(axis=1)
+    weakest = int(np.argmin(peaks))
+    if peaks[weakest] < MIN_CHANNEL_PEAK_RATIO * peaks.max():
+        raise loc.error(
+            key,
+            f"bad sensitivity CSV {path.name}: channel {'rgb'[weakest]} peaks at {peaks[weakest]:.3g}, "
+            f"{peaks[weakest] / peaks.max():.3g} of the strongest channel's {peaks.max():.3g}; expected "
+            f"every channel's peak within a factor {1 / MIN_CHANNEL_PEAK_RATIO:.0e} of the others "
+            "(the film is normalised to the strongest channel, in 32-bit floats)",
+        )
+    sigma = np.linalg.svd(curves / peaks[:, None], compute_uv=False)
+    if sigma[-1] < MIN_CHANNEL_INDEPENDENCE * sigma[0]:
+        raise loc.error(
+            key,
+            f"bad sensitivity CSV {path.name}: the channels r, g, b are linearly dependent over "
+            f"{lo:g}–{hi:g} nm (singular values of the peak-normalised curves {sigma[-1] / sigma[0]:.2g} "
+            f"of the largest); expected three independent responses, the smallest singular value at least "
+            f"{MIN_CHANNEL_INDEPENDENCE:g} of the largest (the ColorChecker colour-correction fit solves a "
+            "3×3 system with them)",
+        )
+    _check_film_response(path, scene, loc)
+
+
+def _check_film_response(sensitivities, scene: Scene, loc: _Locator) -> None:
+    """Each channel of the spectral film (η·λ, as ``pipeline.chain.film_channel_curves`` gives
+    it Mitsuba) must peak at a float32 of at least :data:`MIN_FILM_RESPONSE`."""
+    from lenssim.pipeline.spectra import quantum_efficiency_curves, resolve_sensitivities
+
+    sensor = scene.camera.sensor
+    sens = resolve_sensitivities(sensitivities)
+    wl = np.asarray(sens.wavelengths, dtype=float)
+    film = (quantum_efficiency_curves(sens, wl, sensor.quantum_efficiency) * wl[:, None]).astype(np.float32)
+    peaks = film.max(axis=0)
+    if np.min(peaks) < MIN_FILM_RESPONSE:
+        c = int(np.argmin(peaks))
+        raise loc.error(
+            ("camera", "sensor", "quantum_efficiency"),
+            f"got {sensor.quantum_efficiency:g}, which makes the spectral film's channel {'rgb'[c]} peak at "
+            f"{float(peaks[c]):.3g} in 32-bit floats; expected a quantum efficiency that gives every "
+            f"channel a response of at least {MIN_FILM_RESPONSE:g} (Mitsuba finds no probability "
+            "mass below float32's smallest numbers)",
+        )
 
 
 # --- aperture ---------------------------------------------------------------------------------
