@@ -104,9 +104,11 @@ class ModelGlass:
     n(λ) = n_d + ν₁ ω + ν₂ ω², with Buchdahl's chromatic coordinate ω = Δλ/(1 + 2.5 Δλ), Δλ = λ − λ_d
     in µm. The two coefficients satisfy n_F − n_C = ν₁(ω_F − ω_C) + ν₂(ω_F² − ω_C²) = (n_d − 1)/V_d
     and ν₁ = b + m ν₂, the straight line that real glasses' coefficients follow (b = −0.064667,
-    m = −1.604048, fitted over the catalogues by the ``opticalglass`` package, whose
-    ``ModelGlass`` is the same model). So n(d) = n_d and the Abbe number is V_d exactly; the partial
-    dispersion is that of a "normal" glass.
+    m = −1.604048, the constants of the ``opticalglass`` package's ``Buchdahl2`` model). So n(d) = n_d
+    and the Abbe number is V_d exactly; the partial dispersion is that of a "normal" glass (N-BK7's
+    model is within 1e-3 of the real glass from 400 to 700 nm). opticalglass 1.1.1's own
+    ``ModelGlass`` solves the two conditions with the opposite sign in the denominator of ν₂ (its V_d
+    for (1.5168, 64.17) is 68.04), so lenssim solves them itself.
 
     References
     ----------

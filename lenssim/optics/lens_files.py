@@ -111,7 +111,7 @@ def surfaces_from_dicts(
                     semi_diameter_mm=row["semi_diameter_mm"],
                     material=mat,
                     conic=row.get("conic", 0.0) or 0.0,
-                    aspheric=tuple(row.get("aspheric", ()) or ()),
+                    aspheric=_coefficients(row.get("aspheric")),
                     stop=stop,
                 )
             )
@@ -125,6 +125,13 @@ def surfaces_from_dicts(
                 path=path,
             ) from None
     return tuple(out)
+
+
+def _coefficients(value: Any) -> Any:
+    """A YAML list of aspheric coefficients as a tuple (anything else goes to Surface's check)."""
+    if value is None:
+        return ()
+    return tuple(value) if isinstance(value, list | tuple) else value
 
 
 def _prescription(surfaces, *, name, source, image_distance_mm=None, path=None, line=None):

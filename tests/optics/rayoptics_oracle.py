@@ -1,0 +1,253 @@
+"""An independent oracle for real lens systems: rayoptics (M. J. Hayford's lens-design package).
+
+docs/physics.md, "Real lens systems" (and /work/shared/PHYSICS.md): lenssim's first-order data and
+real-ray trace are checked against rayoptics, which no one here wrote. This helper
+
+- builds a rayoptics ``OpticalModel`` from a ``LensPrescription`` (``build_model``), with every
+  medium's index taken from the prescription's own ``Material`` (so the oracle checks the optics,
+  not the glass data; the glass data is checked against Schott's catalogue values separately);
+- or opens a ``.zmx``/``.seq``/``.roa`` file with rayoptics' own reader (``open_file_model``);
+- returns rayoptics' paraxial first-order data (``first_order``) and traces single real rays
+  (``trace_real_ray``).
+
+Coordinates: millimetres, z along the axis with z = 0 at the first vertex, increasing toward the
+image; rays start in object space. rayoptics writes log files (``zmx_read_lens.log``,
+``cv_cmd_proc.log``) into the working directory, so every call runs inside a temporary directory.
+
+Tests only (rayoptics is in the ``test`` extra, not a runtime dependency).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+import warnings
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from lenssim.optics.prescription import REFERENCE_WAVELENGTH_NM, LensPrescription
+
+#: Object distance rayoptics uses for an object at infinity (its own convention, mm).
+OBJECT_AT_INFINITY_MM = 1.0e10
+
+
+@contextlib.contextmanager
+def _in_tmpdir() -> Iterator[None]:
+    """Run rayoptics in a throw-away working directory (it writes log files there)."""
+    old = os.getcwd()
+    with tempfile.TemporaryDirectory(prefix="rayoptics-") as tmp:
+        os.chdir(tmp)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                yield
+        finally:
+            os.chdir(old)
+
+
+def _medium(material):
+    """A rayoptics/opticalglass medium whose index is lenssim's ``Material.index`` (None: air)."""
+    from opticalglass.opticalmedium import OpticalMedium
+    from opticalglass.spectral_lines import get_wavelength
+
+    if material is None:
+        from opticalglass.opticalmedium import Air
+
+        return Air()
+
+    class LenssimMedium(OpticalMedium):
+        def __init__(self, mat):
+            self.mat = mat
+
+        def name(self) -> str:
+            return self.mat.name
+
+        def catalog_name(self) -> str:
+            return getattr(self.mat, "catalog", "lenssim")
+
+        def calc_rindex(self, wv_nm):
+            return self.mat.index(wv_nm)
+
+        def meas_rindex(self, wvl):
+            return float(self.mat.index(get_wavelength(wvl)))
+
+        def rindex(self, wvl):
+            return float(self.mat.index(get_wavelength(wvl)))
+
+        def transmission_data(self, thi=None):
+            return np.array([300.0, 2500.0]), np.array([1.0, 1.0])
+
+    return LenssimMedium(material)
+
+
+@dataclass(frozen=True)
+class FirstOrder:
+    """rayoptics' paraxial first-order data at one wavelength (mm).
+
+    ``enp_dist_mm``: entrance pupil from the first vertex; ``exp_dist_mm``: exit pupil from the last
+    vertex; both positive toward the image. ``bfl_mm``: last vertex to the rear focal point.
+    """
+
+    efl_mm: float
+    bfl_mm: float
+    ffl_mm: float
+    fno: float
+    enp_dist_mm: float
+    enp_diameter_mm: float
+    exp_dist_mm: float
+    exp_diameter_mm: float
+    wavelength_nm: float
+
+
+class Oracle:
+    """A rayoptics model of one lens, its first-order data and a real-ray tracer."""
+
+    def __init__(self, opm, n_surfaces: int) -> None:
+        self.opm = opm
+        self.n_surfaces = n_surfaces
+
+    @property
+    def seq_model(self):
+        return self.opm["seq_model"]
+
+    def first_order(self) -> FirstOrder:
+        fod = self.opm["analysis_results"]["parax_data"].fod
+        wvl = self.opm["optical_spec"]["wvls"].central_wvl
+        return FirstOrder(
+            efl_mm=float(fod.efl),
+            bfl_mm=float(fod.bfl),
+            ffl_mm=float(fod.ffl),
+            fno=float(fod.fno),
+            enp_dist_mm=float(fod.enp_dist),
+            enp_diameter_mm=2.0 * float(fod.enp_radius),
+            exp_dist_mm=float(fod.exp_dist),
+            exp_diameter_mm=2.0 * float(fod.exp_radius),
+            wavelength_nm=float(wvl),
+        )
+
+    def vertices_mm(self) -> np.ndarray:
+        """z of every lens surface's vertex (the first at 0)."""
+        gaps = self.seq_model.gaps[1 : self.n_surfaces]
+        return np.concatenate([[0.0], np.cumsum([g.thi for g in gaps])])
+
+    def trace_real_ray(self, start_mm, direction, wavelength_nm: float = REFERENCE_WAVELENGTH_NM):
+        """Trace one real ray with rayoptics; None if it misses a surface or is totally reflected.
+
+        Parameters
+        ----------
+        start_mm
+            (x, y, z) in object space, z < 0 (in front of the first vertex) or 0.
+        direction
+            (dx, dy, dz), normalised here; dz > 0.
+
+        Returns
+        -------
+        dict with ``points_mm`` (n_surfaces × 3, global coordinates: the intersection with every
+        lens surface, object side first), ``directions`` (n_surfaces × 3, after each surface), and
+        ``image_point_mm`` (on the image plane rayoptics' model ends with).
+
+        Clear apertures are not enforced (rayoptics' ``check_apertures`` is off): this is a geometry
+        oracle; a caller compares with its own aperture test separately.
+        """
+        from rayoptics.raytr import raytrace as rt
+        from rayoptics.raytr.traceerror import TraceError
+
+        p0 = np.asarray(start_mm, dtype=np.float64)
+        d0 = np.asarray(direction, dtype=np.float64)
+        d0 = d0 / np.linalg.norm(d0)
+        if p0[2] > 0.0:
+            raise ValueError("the ray must start in front of the first vertex (z <= 0)")
+        import rayoptics.optical.model_constants as mc
+
+        sm = self.seq_model
+        # The object interface is replaced by the plane z = start's z (its transform to the first
+        # surface a translation by −z): no 1e10 mm object distance to lose digits in.
+        path = [list(step) for step in sm.path(wl=wavelength_nm)]
+        path[0][mc.Tfrm] = (np.eye(3), np.array([0.0, 0.0, -float(p0[2])]))
+        with _in_tmpdir():
+            try:
+                ray, _opl, _wvl = rt.trace_raw(
+                    iter(path),
+                    np.array([p0[0], p0[1], 0.0]),
+                    d0,
+                    wavelength_nm,
+                    check_apertures=False,
+                    intersect_obj=False,
+                )
+            except TraceError:
+                return None
+        z = self.vertices_mm()
+        pts = np.array([ray[i][0] for i in range(1, self.n_surfaces + 1)], dtype=np.float64)
+        pts[:, 2] += z
+        dirs = np.array([ray[i][1] for i in range(1, self.n_surfaces + 1)], dtype=np.float64)
+        img = np.array(ray[self.n_surfaces + 1][0], dtype=np.float64)
+        img[2] += z[-1] + sm.gaps[self.n_surfaces].thi
+        return {"points_mm": pts, "directions": dirs, "image_point_mm": img}
+
+    def seidel(self):
+        """rayoptics' third-order (Seidel) sums per surface and in total (a pandas DataFrame)."""
+        from rayoptics.parax.thirdorder import compute_third_order
+
+        with _in_tmpdir():
+            return compute_third_order(self.opm)
+
+
+def build_model(
+    lens: LensPrescription,
+    *,
+    wavelength_nm: float = REFERENCE_WAVELENGTH_NM,
+    field_deg: float = 1.0,
+    image_distance_mm: float | None = None,
+) -> Oracle:
+    """A rayoptics model of ``lens`` for an object at infinity.
+
+    The entrance pupil is sized so that the marginal ray fills the stop's semi-diameter (rayoptics
+    takes the pupil as an input; lenssim takes the stop), the image plane is at the paraxial focus
+    unless ``image_distance_mm`` is given.
+    """
+    from rayoptics.elem.profiles import EvenPolynomial
+    from rayoptics.environment import FieldSpec, OpticalModel, PupilSpec, WvlSpec
+
+    with _in_tmpdir():
+        opm = OpticalModel()
+        opm.radius_mode = True
+        sm, osp = opm["seq_model"], opm["optical_spec"]
+        osp["pupil"] = PupilSpec(osp, key=["object", "epd"], value=1.0)
+        osp["fov"] = FieldSpec(
+            osp, key=["object", "angle"], value=field_deg, flds=[0.0, 1.0], is_relative=True
+        )
+        osp["wvls"] = WvlSpec([(wavelength_nm, 1.0)], ref_wl=0)
+        sm.gaps[0].thi = OBJECT_AT_INFINITY_MM
+        for s in lens.surfaces:
+            sm.add_surface([s.radius_mm, s.thickness_mm, _medium(s.material)], sd=s.semi_diameter_mm)
+            if s.conic or s.aspheric:
+                coefs = [0.0, *s.aspheric]
+                sm.ifcs[sm.cur_surface].profile = EvenPolynomial(r=s.radius_mm, cc=s.conic, coefs=coefs)
+        sm.stop_surface = lens.stop_index() + 1
+        opm.update_model()
+        # the marginal ray at EPD = 1 reaches the stop at height y1: scale the pupil to fill the stop
+        ax = opm["analysis_results"]["parax_data"].ax_ray
+        y_stop = abs(ax[sm.stop_surface][0])
+        osp["pupil"].value = lens.surfaces[lens.stop_index()].semi_diameter_mm / y_stop
+        opm.update_model()
+        fod = opm["analysis_results"]["parax_data"].fod
+        sm.gaps[-1].thi = float(fod.bfl) if image_distance_mm is None else float(image_distance_mm)
+        opm.update_model()
+    return Oracle(opm, len(lens.surfaces))
+
+
+def open_file_model(path: str | Path) -> Oracle:
+    """rayoptics' own reading of a lens file (``open_model``: .zmx, .seq, .roa)."""
+    from rayoptics.environment import open_model
+
+    path = Path(path).resolve()
+    with _in_tmpdir():
+        opm = open_model(str(path))
+        if isinstance(opm, tuple):
+            opm = opm[0]
+    n = len(opm["seq_model"].ifcs) - 2
+    return Oracle(opm, n)
