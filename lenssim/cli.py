@@ -295,6 +295,20 @@ def _print_info(info: dict) -> None:
     print(f"f-number            {_fmt(info['f_number'])}")
     print(f"focus distance      {_fmt(info['focus_distance_m'])} m")
     print(f"aperture diameter   {info['aperture_diameter_mm']:.5g} mm")
+    lens = info.get("lens")
+    if lens:
+        enp, exp = lens["entrance_pupil"], lens["exit_pupil"]
+        print(
+            f"lens                {lens['name']}: EFL {lens['efl_mm']:.5g} mm, BFL {lens['bfl_mm']:.5g} mm, "
+            f"f/{lens['f_number']:.4g} (working f/{lens['working_f_number']:.4g}), "
+            f"track {lens['total_track_mm']:.5g} mm, sensor {lens['sensor_distance_mm']:.5g} mm behind "
+            f"the last vertex (at {lens['reference_wavelength_nm']:g} nm)"
+        )
+        print(
+            f"pupils              entrance {enp['diameter_mm']:.5g} mm at {enp['position_mm']:.5g} mm "
+            f"(from the first vertex), exit {exp['diameter_mm']:.5g} mm at {exp['position_mm']:.5g} mm "
+            "(from the last)"
+        )
     print(
         f"hyperfocal distance {_fmt(info['hyperfocal_distance_m'])} m "
         f"(acceptable blur = 1 px = {info['coc_limit_mm'] * UM_PER_MM:.4g} um)"

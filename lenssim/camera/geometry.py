@@ -208,9 +208,14 @@ class CameraGeometry:
         return self.world_to_camera(points_world)[:, 2]
 
     def coc_px(self, depth_m: np.ndarray | float) -> np.ndarray:
-        """Blur-disc diameter in pixels of a point at ``depth_m`` (thin lens or finite pinhole)."""
+        """Blur-disc diameter in pixels of a point at ``depth_m`` (thin lens, finite pinhole, or a
+        real lens's paraxial blur)."""
         depth_m = np.asarray(depth_m, dtype=float)
-        if self.model == "thin_lens":
+        if self.model == "lens_system":
+            from lenssim.optics.lens_trace import paraxial_blur_diameter_mm
+
+            c_mm = paraxial_blur_diameter_mm(self.lens, depth_m * 1000.0)
+        elif self.model == "thin_lens":
             c_mm = analytic.circle_of_confusion_mm(
                 self.focal_length_mm, self.f_number, self.focus_distance_m, depth_m
             )

@@ -107,6 +107,9 @@ def camera_record(geom: CameraGeometry) -> dict:
         "fisheye": dict(zip(("k1", "k2", "k3", "k4"), geom.fisheye, strict=True)) if geom.fisheye else None,
         "view_width_m": geom.view_width_m,
         "reference_depth_m": geom.reference_depth_m if geom.model == "weak_perspective" else None,
+        # Model lens_system: paraxial first-order data at the reference wavelength, the sensor
+        # distance after focusing and the resolved prescription (lenssim/optics/lens_trace.py).
+        "lens": geom.lens.record(*geom.sensor_size_mm) if geom.lens is not None else None,
     }
 
 

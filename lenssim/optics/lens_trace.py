@@ -754,3 +754,26 @@ def film_irradiance_factor(
     cos4 = (d / length) ** 4
     cell = (2.0 * half / grid) ** 2
     return float(np.sum(np.where(alive, cos4, 0.0)) * cell / (d * d))
+
+
+def paraxial_blur_diameter_mm(cam: LensCamera, object_distance_mm) -> np.ndarray:
+    """Paraxial blur-disc diameter on the sensor of an axial point at a distance from the pupil.
+
+    Notes
+    -----
+    The marginal ray from the point (distance S from the entrance pupil) through the pupil's edge,
+    y₁ = (S − z_EP)·u₀ with u₀ = r_EP/S, traced paraxially; the blur diameter is twice its height
+    on the sensor, 2|y_k + v·u_k|. It is zero at the focus distance and, for a thin lens with its
+    stop at the lens, equals the thin-lens circle of confusion A·v·|1/S₁ − 1/S₂|
+    (``docs/physics.md``, Thin lens). Aberrations are not included (the render has them).
+
+    """
+    fo = cam.first_order
+    r_ep = 0.5 * fo.entrance_pupil_diameter_mm
+    s = np.atleast_1d(np.asarray(object_distance_mm, dtype=float))
+    out = np.empty_like(s)
+    for i, dist in enumerate(s):
+        u0 = r_ep / dist
+        ys, us = paraxial_trace(cam.surfaces, cam.indices, (dist - fo.entrance_pupil_position_mm) * u0, u0)
+        out[i] = 2.0 * abs(ys[-1] + cam.sensor_distance_mm * us[-1])
+    return out.reshape(np.shape(object_distance_mm))
