@@ -5,12 +5,14 @@ A lens's ``material`` (docs/physics.md, "Real lens systems") is one of
 - a glass name, ``"N-BK7"``, looked up in the manufacturers' catalogues that the ``opticalglass``
   package ships (Schott, Ohara, Hoya, CDGM, Hikari, Sumita: their own Excel files, read offline with
   pandas/openpyxl/xlrd), searched in that order; the index is the manufacturer's dispersion formula
-  with the catalogue's coefficients (Sellmeier for Schott, Ohara, Hoya, Hikari, Sumita, CDGM);
+  with the catalogue's coefficients (Sellmeier for Schott and Ohara; the Schott/Laurent power series
+  n² = A0 + A1λ² + A2λ⁻² + … for Hoya, CDGM, Sumita, with one more term for Hikari);
 - ``{catalog: Schott, glass: N-BK7}``: the same, in one catalogue;
 - a model glass ``{n_d: 1.5168, v_d: 64.17}`` (optionally ``name``): Buchdahl's quadratic model in
   his chromatic coordinate, through n_d with n_F − n_C = (n_d − 1)/V_d (see ``ModelGlass``);
 - a plain number n: no dispersion; 1 (or ``"air"``) is air, returned as None (``Surface.material``
-  None means air).
+  None means air);
+- a six-digit glass code ``"517642"`` (n_d = 1.517, V_d = 64.2, as patents write them): a model glass.
 
 Loading a catalogue takes 0.1–0.7 s (measured: Schott 0.07 s, Hoya 0.7 s; all six about 1.5 s after
 a 0.7 s import of ``opticalglass``), so catalogues are loaded lazily, one at a time, and cached.
@@ -52,6 +54,9 @@ CATALOGS: tuple[str, ...] = ("Schott", "Ohara", "Hoya", "CDGM", "Hikari", "Sumit
 #: Fraunhofer lines (nm): F (hydrogen, 486.1327), d (helium, 587.5618), C (hydrogen, 656.2725), the
 #: wavelengths of n_d and of V_d = (n_d − 1)/(n_F − n_C) in the glass catalogues.
 FRAUNHOFER_NM: dict[str, float] = {"F": 486.1327, "d": 587.5618, "C": 656.2725}
+
+#: The largest constant index accepted (germanium, about 4.0 in the infrared, with a margin).
+MAX_CONSTANT_INDEX = 4.5
 
 #: Number of suggestions for a misspelt glass name.
 SUGGESTIONS = 3
@@ -251,7 +256,8 @@ def material(spec: Any) -> Material | None:
     ----------
     spec
         A glass name; ``{catalog: ..., glass: ...}``; ``{n_d: ..., v_d: ...}`` (optional ``name``);
-        a number n ≥ 1 (1: air); ``"air"``, ``""`` or None: air; or a ``Material`` (returned as is).
+        a six-digit glass code (``"517642"``); a number n in [1, 4.5] (1: air); ``"air"``, ``""``
+        or None: air; or a ``Material`` (returned as is).
 
     Raises
     ------
@@ -275,13 +281,18 @@ def material(spec: Any) -> Material | None:
         raise LensError(f"expected a glass name, a number or a mapping, got {spec!r}")
     if isinstance(spec, int | float | np.number):
         n = float(spec)
-        if not math.isfinite(n) or n < 1.0:
-            raise LensError(f"a refractive index must be a finite number >= 1, got {spec!r}")
+        if not math.isfinite(n) or not 1.0 <= n <= MAX_CONSTANT_INDEX:
+            raise LensError(
+                f"a refractive index must be a number in [1, {MAX_CONSTANT_INDEX:g}], got {spec!r}"
+            )
         return None if n == 1.0 else ConstantIndex(n)
     if isinstance(spec, str):
         text = spec.strip()
         if text.upper() in ("", "AIR"):
             return None
+        if len(text) == 6 and text.isdigit():
+            # a six-digit glass code nnnvvv: n_d = 1.nnn, V_d = vv.v (as patents and Zemax write them)
+            return ModelGlass(1.0 + int(text[:3]) / 1000.0, int(text[3:]) / 10.0, name=text)
         try:
             return material(float(text))
         except ValueError:

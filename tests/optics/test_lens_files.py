@@ -114,7 +114,11 @@ def test_plain_numbers_and_air():
     assert material(None) is None and material("air") is None and material(1) is None
     assert material(1.7).index(450.0) == 1.7
     assert material("1.6").index(650.0) == 1.6
-    for bad in (0.9, float("nan"), True, {"n_d": 1.5}, {"n_d": 1.5, "v_d": -3}):
+    code = material("517642")  # six-digit glass code: n_d 1.517, V_d 64.2
+    assert float(code.index(FRAUNHOFER_NM["d"])) == pytest.approx(1.517) and abbe_number(
+        code
+    ) == pytest.approx(64.2)
+    for bad in (0.9, 517642, float("nan"), True, {"n_d": 1.5}, {"n_d": 1.5, "v_d": -3}):
         with pytest.raises(LensError):
             material(bad)
 
