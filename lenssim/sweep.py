@@ -283,15 +283,13 @@ def _run_steps(arg, overrides: list[list[str]], variant, jobs: int, dask: str | 
 
         client, close = dask_client(dask)
         try:
-            from distributed import as_completed
-
             chunks = _chunks(list(range(len(overrides))), len(overrides))
             futures = {
                 client.submit(render_steps, arg, [overrides[i] for i in c], variant, pure=False): c
                 for c in chunks
             }
-            for future in as_completed(futures):
-                yield from zip(futures[future], future.result(), strict=True)
+            for future, c in futures.items():  # in order: a step is reported when it is back
+                yield from zip(c, future.result(), strict=True)
         finally:
             close()
         return

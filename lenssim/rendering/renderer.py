@@ -366,6 +366,7 @@ def render(
     sensor: dict | None = None,
     reuse: SceneReuse | None = None,
     progress=None,
+    band: tuple[int, int, int] | None = None,
 ) -> RenderResult:
     """Render a loaded scene through the lenssim camera (or ``sensor``, a Mitsuba sensor dict).
 
@@ -381,6 +382,10 @@ def render(
         ``progress(done, total)`` after every pass (the command line draws it, ``lenssim/progress.py``).
     reuse : SceneReuse, optional
         Keeps the loaded Mitsuba scene between calls (sweeps, ``lenssim/sweep.py``).
+    band : (first_row, rows, index), optional
+        Render only this band of rows, through a film crop window, with the band's seed
+        (:func:`band_seed`) and no diffraction or sensor pipeline: one tile of
+        :func:`lenssim.tiles.render_tiled`, which stitches the bands and calls :func:`finish`.
     """
     settings = loaded.scene.render
     name = resolve_variant(variant or settings.variant)
@@ -402,28 +407,53 @@ def render(
             plan = motion.plan_time(loaded.scene, geom, bounding_points(d, loaded, list(plan.objects)))
         if plan.objects:
             slices = TimeSlices(plan, loaded)
+    seed = settings.seed
+    if band is not None:
+        if slices is not None:
+            raise ValueError("a scene with moving objects renders in time slices; it cannot be tiled")
+        first, rows, index = band
+        d["sensor"]["film"].update(
+            crop_offset_x=0, crop_offset_y=int(first), crop_width=w, crop_height=int(rows)
+        )
+        seed = band_seed(seed, index)
     t0 = time.perf_counter()
-    image = render_dict(d, passes, settings.seed, slices, reuse=reuse, progress=progress)
-    if cam.diffraction != "none" and sensor is None:
-        image = apply_camera_diffraction(image, geom, cam.diffraction)
-    seconds = time.perf_counter() - t0
-    sensor_result, pipeline_seconds = None, 0.0
-    if loaded.scene.pipeline is not None and sensor is None:
-        from lenssim.pipeline import chain
-
-        t1 = time.perf_counter()
-        sensor_result = chain.run(image, loaded, geom, spectral_film=film_curves is not None)
-        pipeline_seconds = time.perf_counter() - t1
-    return RenderResult(
+    image = render_dict(d, passes, seed, slices, reuse=reuse, progress=progress)
+    result = RenderResult(
         image=image,
         geometry=geom,
         variant=name,
         spp=settings.spp,
         seed=settings.seed,
         passes=passes,
-        render_seconds=seconds,
+        render_seconds=time.perf_counter() - t0,
         spectral_film=film_curves is not None,
-        sensor=sensor_result,
-        pipeline_seconds=pipeline_seconds,
         time=plan,
     )
+    if band is not None or sensor is not None:
+        return result
+    return finish(result, loaded)
+
+
+def band_seed(seed: int, index: int) -> int:
+    """The sampler seed of row band ``index`` of a tiled render: the scene's seed for band 0.
+
+    Mitsuba seeds a sample by its index in the film's crop window, so a band of rows draws other
+    numbers than the same rows of the whole film (``docs/sweeps.md``); distinct seeds keep the
+    bands' noise independent, and the first band draws the same samples as the untiled render's first rows."""
+    return seed if index == 0 else pass_seed(seed ^ 0x5BD1E995, index)
+
+
+def finish(result: RenderResult, loaded: LoadedScene) -> RenderResult:
+    """Diffraction and the sensor pipeline on a rendered irradiance image (in place)."""
+    geom, cam = result.geometry, loaded.scene.camera
+    t0 = time.perf_counter()
+    if cam.diffraction != "none":
+        result.image = apply_camera_diffraction(result.image, geom, cam.diffraction)
+    result.render_seconds += time.perf_counter() - t0
+    if loaded.scene.pipeline is not None:
+        from lenssim.pipeline import chain
+
+        t1 = time.perf_counter()
+        result.sensor = chain.run(result.image, loaded, geom, spectral_film=result.spectral_film)
+        result.pipeline_seconds = time.perf_counter() - t1
+    return result

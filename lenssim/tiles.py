@@ -1,0 +1,123 @@
+"""Large single renders split into row bands (film crop windows), run here, in worker processes or
+on a Dask cluster.
+
+A band is a crop window of whole rows: the camera plugin traces the rows of the window
+(``lenssim/camera/plugin.py`` reads the film's crop offset), each band with its own seed
+(:func:`lenssim.rendering.renderer.band_seed`), and the bands are stitched in row order before
+diffraction and the sensor pipeline run on the whole image. The result depends on the number of
+bands only, never on where they ran: locally, with ``jobs`` processes or on Dask it is bit for bit
+the same image. It is not bit for bit the untiled render's (beyond the first band): Mitsuba seeds
+each sample by its index inside the crop window, so a band draws other random numbers than the
+same rows of the whole film (``docs/sweeps.md``); it is the same estimator with other samples.
+
+No mitsuba or drjit here: the bands are rendered by :func:`lenssim.rendering.renderer.render`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+__all__ = ["dask_client", "plan_bands", "render_tiled"]
+
+
+def plan_bands(height: int, count: int) -> list[tuple[int, int]]:
+    """``count`` bands of near-equal height covering ``height`` rows: ``(first_row, rows)``.
+
+    Examples
+    --------
+    >>> plan_bands(10, 3)
+    [(0, 4), (4, 3), (7, 3)]
+    """
+    count = max(1, min(int(count), int(height)))
+    base, extra = divmod(int(height), count)
+    out, first = [], 0
+    for k in range(count):
+        rows = base + (1 if k < extra else 0)
+        out.append((first, rows))
+        first += rows
+    return out
+
+
+def dask_client(address):
+    """A ``distributed.Client`` for ``address`` (or the client given) and a function that closes
+    what this call opened."""
+    try:
+        from distributed import Client
+    except ImportError as exc:  # pragma: no cover - the dask extra is not installed
+        raise ImportError("--dask needs dask.distributed: pip install 'lenssim[dask]'") from exc
+    if isinstance(address, Client):
+        return address, lambda: None
+    client = Client(address, set_as_default=False)
+    return client, client.close
+
+
+def render_band(arg, band: tuple[int, int, int], variant: str | None = None) -> tuple[int, Any]:
+    """Render one band (first_row, rows, index) of the scene ``arg`` (see :mod:`lenssim.sweep`);
+    module-level so that a worker process or a Dask worker can run it."""
+    from lenssim.rendering import renderer
+    from lenssim.sweep import _load
+
+    loaded = _load(arg, [])
+    return band[0], renderer.render(loaded, variant=variant, band=band)
+
+
+def render_tiled(
+    scene,
+    bands: int,
+    *,
+    overrides=(),
+    variant: str | None = None,
+    jobs: int = 1,
+    dask: str | Any | None = None,
+):
+    """Render ``scene`` in ``bands`` row bands and stitch them into one RenderResult.
+
+    Parameters
+    ----------
+    scene
+        A scene file path, a :class:`~lenssim.scene.loader.LoadedScene` or a mapping.
+    bands
+        Number of row bands (at most the image height).
+    jobs, dask
+        Worker processes, or a Dask scheduler address (or a ``distributed.Client``).
+    """
+    from lenssim.rendering import renderer
+    from lenssim.sweep import _load, _scene_arg
+
+    arg = _scene_arg(scene, list(overrides))
+    loaded = _load(arg, [])
+    w, h = loaded.geometry().resolution
+    plan = [(first, rows, k) for k, (first, rows) in enumerate(plan_bands(h, bands))]
+    if dask is not None:
+        client, close = dask_client(dask)
+        try:
+            futures = [client.submit(render_band, arg, b, variant, pure=False) for b in plan]
+            parts = [f.result() for f in futures]
+        finally:
+            close()
+    elif jobs > 1 and len(plan) > 1:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        ctx = multiprocessing.get_context("spawn")  # drjit's threads do not survive a fork
+        with ProcessPoolExecutor(max_workers=min(jobs, len(plan)), mp_context=ctx) as pool:
+            parts = list(pool.map(render_band, [arg] * len(plan), plan, [variant] * len(plan)))
+    else:
+        parts = [render_band(arg, b, variant) for b in plan]
+    parts.sort(key=lambda p: p[0])
+    first = parts[0][1]
+    image = np.concatenate([p[1].image for p in parts], axis=0)
+    result = renderer.RenderResult(
+        image=image,
+        geometry=loaded.geometry(),
+        variant=first.variant,
+        spp=first.spp,
+        seed=first.seed,
+        passes=first.passes,
+        render_seconds=sum(p[1].render_seconds for p in parts),
+        spectral_film=first.spectral_film,
+        time=first.time,
+    )
+    return renderer.finish(result, loaded)
