@@ -33,10 +33,10 @@ FORMATS = ("png", "pdf", "svg")
 
 
 def _registry() -> dict[str, FigureSpec]:
-    from lenssim.figures import optics, projection, sensor
+    from lenssim.figures import motion, optics, projection, sensor
 
     specs: list[FigureSpec] = []
-    for module in (projection, optics, sensor):
+    for module in (projection, optics, sensor, motion):
         specs += module.FIGURES
     lens_system = "needs the lens_system camera (issue: lens systems), not in lenssim yet"
     aovs = "needs depth AOVs (render.aovs, issue 11 §3), not in lenssim yet"

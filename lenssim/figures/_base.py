@@ -127,27 +127,30 @@ class Context:
         """
         import lenssim
 
+        first = list(self.overrides) + list(overrides)
         if isinstance(scene, dict):
-            loaded = lenssim.scene_from_data(scene, overrides=self.overrides)
+            loaded = lenssim.scene_from_data(scene, overrides=first)
         else:
             path = Path(scene)
             if not path.exists() and (SCENES / path).exists():
                 path = SCENES / path
-            loaded = lenssim.load_scene(path, overrides=self.overrides)
+            loaded = lenssim.load_scene(path, overrides=first)
+        # The preview scale comes last, so that keys in pixels (intrinsics) set by the figure or
+        # the user are scaled with the resolution.
         width = self.quality.max_width_px
         extra = preview_overrides(loaded, None if width is None else max(width, min_width_px))
         if self.quality.spp is not None:
             extra.append(f"render.spp={min(self.quality.spp, loaded.scene.render.spp)}")
-        all_over = extra + list(overrides)
-        if all_over:
+        if extra:
             loaded = lenssim.scene_from_data(
                 loaded.scene.model_dump(mode="python", exclude_unset=True),
-                overrides=all_over,
+                overrides=extra,
                 source=loaded.source,
                 base_dir=loaded.base_dir,
                 name=loaded.name,
             )
-        self._applied[id(loaded)] = list(self.overrides) + all_over  # for the record
+        all_over = first + extra
+        self._applied[id(loaded)] = all_over  # for the record
         return loaded
 
     def render(self, scene, overrides=(), min_width_px: int = 0):

@@ -240,6 +240,138 @@ def perspective_vs_orthographic(ctx):
     return fig
 
 
+def _sphere_grid(loaded):
+    return np.array([o.center for o in loaded.scene.objects if o.type == "sphere"], float)
+
+
+def intrinsics(ctx):
+    """One scene through four K: square pixels centred, fx ≠ fy, off-centre principal point, skew."""
+    base = ctx.load(
+        "pinhole_projection.yaml", ["camera.pose.R=[[1,0,0],[0,1,0],[0,0,1]]", "camera.pose.t=[-0.2,0,0]"]
+    )
+    w, h = ctx.load("pinhole_projection.yaml", min_width_px=10**6).scene.camera.sensor.resolution
+    cx, cy = (w - 1) / 2, (h - 1) / 2
+    cases = [
+        ("fx = fy = 620 px, centred", dict(fx=620.0, fy=620.0, cx=cx, cy=cy, skew=0.0)),
+        ("fx = 620, fy = 450 px", dict(fx=620.0, fy=450.0, cx=cx, cy=cy, skew=0.0)),
+        ("(cx, cy) moved by (+90, −60) px", dict(fx=620.0, fy=620.0, cx=cx + 90, cy=cy - 60, skew=0.0)),
+        ("skew s = 150 px", dict(fx=620.0, fy=620.0, cx=cx, cy=cy, skew=150.0)),
+    ]
+    pose = ["camera.pose.R=[[1,0,0],[0,1,0],[0,0,1]]", "camera.pose.t=[-0.2,0,0]"]
+    renders = []
+    for title, k in cases:
+        over = pose + [f"camera.intrinsics.{key}={val}" for key, val in k.items()]
+        renders.append((title, ctx.render("pinhole_projection.yaml", over)))
+    pts = _sphere_grid(base)
+    scales = ctx.exposures([r.image for _, r in renders])
+    fig, axes = new_figure(2, 2, height_in=7.6)
+    for ax, (title, res), s in zip(axes.ravel(), renders, scales, strict=True):
+        g = res.geometry
+        show_image(ax, srgb(res.image, s), title, pixel_axes=False)
+        uv = g.project(pts)
+        ax.plot(*uv.T, "+", color=C["yellow"], ms=11, mew=2)
+        ax.plot(g.K[0, 2], g.K[1, 2], "x", color=C["orange"], ms=14, mew=3)
+        ww, hh = g.resolution
+        ax.set_xlim(-0.5, ww - 0.5)
+        ax.set_ylim(hh - 0.5, -0.5)
+    axes[0, 0].plot([], [], "+", color=C["yellow"], ms=11, mew=2, label="K·[R|t]·X of each sphere")
+    axes[0, 0].plot([], [], "x", color=C["orange"], ms=12, mew=3, label="principal point")
+    axes[0, 0].legend(loc="lower left", fontsize=11, framealpha=0.85)
+    fig.suptitle(
+        "Intrinsics K = [[fx, s, cx], [0, fy, cy], [0, 0, 1]] (pixels at the scene's full resolution)"
+    )
+    fig.tight_layout()
+    return fig
+
+
+def homography(ctx):
+    """A tilted target, the homography from its four rendered corners, the rectified view."""
+    from lenssim.calibration import homography_dlt
+    from lenssim.validation.projective import psnr_db, quad_corners, quad_mask, warp_homography
+
+    fronto_pose = "camera.pose={position: [0, 0, -1.0], look_at: [0, 0, 0], up: [0, -1, 0]}"
+    tilted = ctx.render("homography.yaml", min_width_px=160)
+    fronto = ctx.render("homography.yaml", [fronto_pose], min_width_px=160)
+    c_t, c_f = quad_corners(tilted.image), quad_corners(fronto.image)
+    H = homography_dlt(c_t, c_f)
+    shape = fronto.image.shape[:2]
+    rectified = warp_homography(tilted.image, H, shape)
+    inset = max(1.0, 4.0 * shape[1] / 640)
+    mask = quad_mask(shape, c_f, inset)
+    psnr = psnr_db(rectified, fronto.image, mask)
+    before = psnr_db(tilted.image, fronto.image, mask)
+    ctx.measured["psnr_db"] = {"rectified": psnr, "unrectified": before}
+    s = ctx.exposures([fronto.image])[0]
+    fig, axes = new_figure(1, 3, height_in=3.9)
+    show_image(axes[0, 0], srgb(tilted.image, s), f"tilted view (PSNR {before:.1f} dB)", pixel_axes=False)
+    loop = np.vstack([c_t, c_t[:1]])
+    axes[0, 0].plot(*loop.T, "o-", color=C["orange"], ms=7, lw=1.5, label="corners found")
+    axes[0, 0].legend(loc="lower left", fontsize=11)
+    show_image(axes[0, 1], srgb(rectified, s), f"rectified with H (PSNR {psnr:.1f} dB)", pixel_axes=False)
+    show_image(axes[0, 2], srgb(fronto.image, s), "fronto-parallel render (reference)", pixel_axes=False)
+    loop = np.vstack([c_f, c_f[:1]])
+    for ax in axes[0, 1:]:
+        ax.plot(*loop.T, "--", color=C["sky"], lw=1.2)
+    fig.suptitle(
+        "Homography from four corners (normalised DLT): PSNR inside the target against the reference"
+    )
+    fig.tight_layout()
+    return fig
+
+
+def focal_length_fov(ctx):
+    """Field of view against focal length (36 mm sensor, focus breathing), with renders."""
+    from lenssim.optics import analytic
+
+    focals = [24.0, 50.0, 135.0]
+    renders = [
+        (f, ctx.render("depth_of_field.yaml", [f"camera.focal_length_mm={f}", "camera.f_number=16"]))
+        for f in focals
+    ]
+    scales = ctx.exposures([r.image for _, r in renders])
+    fig = new_figure(1, 1, height_in=7.0)[0]
+    fig.clear()
+    gs = fig.add_gridspec(2, 3, height_ratios=[1, 1.2])
+    for j, ((f, res), s) in enumerate(zip(renders, scales, strict=True)):
+        ax = fig.add_subplot(gs[0, j])
+        fx, fy = res.geometry.fov_deg
+        show_image(ax, srgb(res.image, s), f"f = {f:g} mm: {fx:.1f}° × {fy:.1f}°", pixel_axes=False)
+    ax = fig.add_subplot(gs[1, :])
+    f = np.geomspace(10, 400, 300)
+    loaded = ctx.load("depth_of_field.yaml")
+    w_mm = loaded.scene.camera.sensor.width_mm
+    S = loaded.scene.camera.focus_distance_m
+    ax.semilogx(
+        f,
+        analytic.fov_deg(w_mm, f),
+        "--",
+        color=C["black"],
+        label=f"2·atan(w/2f), focus at ∞, w = {w_mm:g} mm",
+    )
+    ax.semilogx(
+        f[f < 0.5 * S * 1000],
+        analytic.fov_deg(w_mm, analytic.image_distance_mm(f[f < 0.5 * S * 1000], S)),
+        "-",
+        color=C["blue"],
+        label=f"2·atan(w/2v), focused at {S:g} m (focus breathing)",
+    )
+    ax.semilogx(
+        focals,
+        [r.geometry.fov_deg[0] for _, r in renders],
+        "o",
+        color=C["vermillion"],
+        ms=10,
+        label="the renders above",
+    )
+    ax.set_xlabel("focal length f (mm)")
+    ax.set_ylabel("horizontal field of view (°)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend()
+    fig.suptitle("Focal length and field of view")
+    fig.tight_layout()
+    return fig
+
+
 FIGURES = [
     FigureSpec(
         "pinhole-projection",
@@ -258,6 +390,18 @@ FIGURES = [
         series=True,
     ),
     FigureSpec("fisheye", "fisheye render with predicted image circle and edges; r(θ) mappings", fisheye),
+    FigureSpec(
+        "intrinsics",
+        "fx ≠ fy, principal point and skew on one scene, with K·[R|t] overlays",
+        intrinsics,
+        series=True,
+    ),
+    FigureSpec(
+        "homography", "a tilted target rectified with the homography from four corners, PSNR", homography
+    ),
+    FigureSpec(
+        "focal-length-fov", "field of view against focal length, with renders", focal_length_fov, series=True
+    ),
     FigureSpec(
         "perspective-vs-orthographic",
         "orthographic, weak perspective and pinhole of one scene",

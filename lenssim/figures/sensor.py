@@ -1,3 +1,161 @@
-"""Sensor figures (Bayer, noise, colour)."""
+"""Sensor figures: the Bayer pipeline and its demosaicers, photon transfer and ISO."""
 
-FIGURES: list = []
+from __future__ import annotations
+
+import numpy as np
+
+from lenssim.figures._base import OKABE_ITO as C
+from lenssim.figures._base import FigureSpec, new_figure, show_image, srgb
+
+
+def _zoom(ax, img8, box, parent_ax=None, colour=C["yellow"]):
+    """Show a crop ``box = (u0, v0, size)`` of an sRGB image; outline it on ``parent_ax``."""
+    from matplotlib.patches import Rectangle
+
+    u0, v0, n = box
+    ax.imshow(
+        img8[v0 : v0 + n, u0 : u0 + n],
+        interpolation="nearest",
+        extent=(u0 - 0.5, u0 + n - 0.5, v0 + n - 0.5, v0 - 0.5),
+    )
+    ax.set_xticks([])
+    ax.set_yticks([])
+    for side in ax.spines.values():
+        side.set_edgecolor(colour)
+        side.set_linewidth(2)
+    if parent_ax is not None:
+        parent_ax.add_patch(Rectangle((u0 - 0.5, v0 - 0.5), n, n, fill=False, ec=colour, lw=2))
+
+
+def bayer_pipeline(ctx):
+    """Full-colour irradiance → RGGB mosaic → bilinear, Malvar 2004, Menon 2007, with CPSNR and zooms."""
+    from lenssim.pipeline.cfa import cfa_colour_image, mosaic
+    from lenssim.pipeline.demosaic import cpsnr, demosaic
+
+    res = ctx.render("bayer_demosaic.yaml", ["camera.sensor.noise=false"])
+    pattern = res.geometry and "RGGB"
+    ref = np.asarray(res.image, float)
+    ref = ref / ref.max()  # the noise-free full-colour image, peak 1
+    raw = mosaic(ref, pattern)
+    methods = [("bilinear", "bilinear"), ("malvar2004", "Malvar 2004"), ("menon2007", "Menon 2007")]
+    outs = {m: np.clip(demosaic(raw, pattern, m), 0, None) for m, _ in methods}
+    scores = {m: float(cpsnr(ref, outs[m], peak=1.0)) for m, _ in methods}
+    ctx.measured["cpsnr_db"] = scores
+    h, w = raw.shape
+    n = max(8, w // 6)
+    box = (int(w * 0.42), int(h * 0.22), n)  # a detailed region (the astronaut's face and flag)
+    fig, axes = new_figure(2, 5, height_in=6.0)
+    panels = [("scene (full colour)", ref), ("RGGB mosaic", cfa_colour_image(raw, pattern))]
+    panels += [(f"{label}\nCPSNR {scores[m]:.1f} dB", outs[m]) for m, label in methods]
+    for j, (title, img) in enumerate(panels):
+        img8 = srgb(img, 1.0)
+        show_image(axes[0, j], img8, title, pixel_axes=False)
+        _zoom(axes[1, j], img8, box, axes[0, j])
+    fig.suptitle(
+        "Bayer pipeline: one RGGB sample per pixel, three demosaicers (noise off, 8 px border dropped)"
+    )
+    fig.tight_layout()
+    return fig
+
+
+def sensor_noise(ctx):
+    """Images across ISO at equal signal, and the photon-transfer curve of the scene's sensor."""
+    from lenssim.pipeline.chain import electrons_from_render
+    from lenssim.pipeline.chain import sensor_noise as noise_params
+    from lenssim.pipeline.noise import expected_dn, snr_emva1288
+    from lenssim.validation.photon_transfer import photon_transfer, simulate_pairs
+
+    base_iso, base_t = 3200.0, 0.0167
+    isos = [400.0, 1600.0, 6400.0]
+    # Electrons per pixel grow with the pixel's area: a preview resolution would change the
+    # noise (and clip), so this figure keeps the scene's own pixel pitch (except at the test
+    # quality, which checks the machinery only).
+    native = 0 if ctx.quality.name == "test" else 768
+    renders = [
+        (
+            iso,
+            ctx.render(
+                "sensor_noise.yaml",
+                [f"camera.sensor.iso={iso}", f"camera.exposure_s={base_t * base_iso / iso}"],
+                min_width_px=native,
+            ),
+        )
+        for iso in isos
+    ]
+    images = [r.sensor.srgb_linear for _, r in renders]
+    scales = ctx.exposures(images)
+    fig = new_figure(1, 1, height_in=7.4)[0]
+    fig.clear()
+    gs = fig.add_gridspec(2, 3, height_ratios=[1, 1.2])
+    for j, ((iso, res), s) in enumerate(zip(renders, scales, strict=True)):
+        ax = fig.add_subplot(gs[0, j])
+        t = res.sensor.info.get("exposure", {}).get("exposure_s", base_t * base_iso / iso)
+        show_image(
+            ax, srgb(res.sensor.srgb_linear, s), f"ISO {iso:g}, {1e3 * float(t):.1f} ms", pixel_axes=False
+        )
+    # Photon transfer of the same sensor: the electron rate of the render's brightest decile,
+    # flat-field pairs drawn by the sensor model the render went through.
+    iso, res = renders[1]
+    loaded = ctx.load("sensor_noise.yaml", [f"camera.sensor.iso={iso}"], min_width_px=native)
+    cam = loaded.scene.camera
+    params = noise_params(cam.sensor)
+    e = electrons_from_render(res.image, cam, res.geometry, res.spectral_film, exposure_s=1.0)[..., 1]
+    rate = float(np.percentile(e, 90))
+    t_sat = params.saturation_e / rate
+    exposures = np.geomspace(t_sat * 1e-4, t_sat * 1.5, 18 if ctx.quality.name != "test" else 8)
+    side = 64 if ctx.quality.name != "test" else 24
+    flats, darks = simulate_pairs(rate, exposures, (side, side), params, np.random.default_rng(0))
+    ptc = photon_transfer(flats, darks, exposures)
+    ctx.measured["photon_transfer"] = {
+        "gain_dn_per_e": float(ptc.gain_dn_per_e),
+        "true_gain_dn_per_e": float(params.gain_dn_per_e),
+        "read_noise_e": float(ptc.read_noise_e),
+    }
+    ax = fig.add_subplot(gs[1, :2])
+    mu_e = rate * exposures
+    # dark-subtracted: σ_y² − σ_y.dark² = K²·μ_e = K·(μ_y − μ_y.dark), the EMVA 1288 line of slope K
+    mean = expected_dn(mu_e, exposures, params) - expected_dn(0.0 * mu_e, exposures, params)
+    ok = mu_e < params.saturation_e
+    ax.loglog(
+        mean[ok],
+        params.gain_dn_per_e * mean[ok],
+        "-",
+        color=C["blue"],
+        label="EMVA 1288: K·(μ_y − μ_dark), K from ISO",
+    )
+    ax.loglog(
+        ptc.mean_dn,
+        ptc.variance_dn2,
+        "o",
+        color=C["vermillion"],
+        mfc="white",
+        mew=2,
+        label="½·var(A − B) − dark, simulated pairs",
+    )
+    ax.set_xlabel("mean signal μ_y − μ_dark (DN)")
+    ax.set_ylabel("σ_y² − σ_dark² (DN²)")
+    ax.set_title(
+        f"photon transfer at ISO {iso:g}: fitted K = {ptc.gain_dn_per_e:.4f} DN/e⁻ "
+        f"(model {params.gain_dn_per_e:.4f})"
+    )
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=12)
+    ax = fig.add_subplot(gs[1, 2])
+    ax.loglog(mu_e[ok], snr_emva1288(mu_e[ok], params, exposures[ok]), "-", color=C["blue"], label="EMVA SNR")
+    ax.loglog(mu_e[ok], np.sqrt(mu_e[ok]), ":", color=C["black"], label="shot limit √μ_e")
+    ax.set_xlabel("signal μ_e (e⁻)")
+    ax.set_ylabel("SNR")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=12)
+    pitch_um = res.geometry.pixel_pitch_mm[0] * 1000
+    fig.suptitle(f"Sensor noise: equal signal (exposure ∝ 1/ISO), pixel pitch {pitch_um:.1f} µm")
+    fig.tight_layout()
+    return fig
+
+
+FIGURES = [
+    FigureSpec("bayer-pipeline", "scene → RGGB mosaic → three demosaicers, zooms and CPSNR", bayer_pipeline),
+    FigureSpec(
+        "sensor-noise", "images across ISO at equal signal; photon transfer curve", sensor_noise, series=True
+    ),
+]
