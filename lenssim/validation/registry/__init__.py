@@ -33,11 +33,11 @@ MODULES = (
     "lenssim.validation.registry.exposure",
     "lenssim.validation.registry.crosscheck",
     "lenssim.validation.registry.diffraction",
+    "lenssim.validation.registry.bokeh",
 )
 
 #: Analytic-vs-render tests that are not yet in the registry (asserted only by tests/physics).
 NOT_YET_MIGRATED = {
-    "tests/physics/test_bokeh_blades.py": "bokeh of bladed apertures: area, corners, light, edge blur",
     "tests/physics/test_optical_vignetting.py": "optical vignetting and the cat's eye",
     "tests/physics/test_flat_field.py": "flat-field correction of a vignetted render",
     "tests/physics/test_sensor_chain.py": "CFA layout, electrons, photon transfer (EMVA 1288), exposure",
