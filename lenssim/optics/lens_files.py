@@ -77,7 +77,8 @@ def surfaces_from_dicts(
 ) -> tuple[Surface, ...]:
     """Surfaces from a list of dictionaries (the scene's inline ``surfaces``, or a ``.yaml`` file).
 
-    ``thickness_mm`` is required on every surface but the last (which has none: 0).
+    ``thickness_mm`` is required on every surface but the last, which has none (0): the sensor
+    distance is solved by focusing. A key given as None (YAML ``~``) counts as not given.
     """
     if not isinstance(rows, Sequence) or isinstance(rows, str | bytes) or not rows:
         raise LensError("expected a non-empty list of surfaces", key=key, path=path)
@@ -94,13 +95,21 @@ def surfaces_from_dicts(
             )
         last = i == len(rows) - 1
         for req in ("radius_mm", "semi_diameter_mm") + (() if last else ("thickness_mm",)):
-            if req not in row:
+            if row.get(req) is None:
                 raise LensError("missing", key=f"{k}.{req}", line=line, path=path)
+        if last and row.get("thickness_mm") not in (None, 0, 0.0):
+            raise LensError(
+                "the last surface has no thickness: the sensor distance comes from focusing "
+                "(camera.focus_distance_m) or camera.sensor_distance_mm",
+                key=f"{k}.thickness_mm",
+                line=line,
+                path=path,
+            )
         try:
             mat = material(row.get("material"))
         except LensError as err:
             raise err.with_context(key_prefix=f"{k}.material", line=line, path=path) from None
-        stop = row.get("stop", False)
+        stop = row.get("stop") or False
         if not isinstance(stop, bool):
             raise LensError(f"expected true or false, got {stop!r}", key=f"{k}.stop", line=line, path=path)
         try:

@@ -175,6 +175,7 @@ def test_inline_surfaces_and_their_errors():
     assert lens.surfaces[2].thickness_mm == 0.0
     cases = [
         ({k: v for k, v in rows[0].items() if k != "thickness_mm"}, "surfaces[0].thickness_mm"),
+        ({**rows[0], "thickness_mm": None}, "surfaces[0].thickness_mm"),
         ({**rows[0], "semi_diameter_mm": -1}, "surfaces[0].semi_diameter_mm"),
         ({**rows[0], "radius": 3}, "surfaces[0]"),
         ({**rows[0], "aspheric": "big"}, "surfaces[0].aspheric"),
@@ -187,6 +188,9 @@ def test_inline_surfaces_and_their_errors():
     with pytest.raises(LensError) as err:
         load_lens({"surfaces": [*rows[:2], {**rows[2], "material": "N-BK7"}]})
     assert "last surface must be air" in err.value.message
+    with pytest.raises(LensError) as err:
+        load_lens({"surfaces": [*rows[:2], {**rows[2], "thickness_mm": 40.0}]})
+    assert err.value.key == "surfaces[2].thickness_mm" and "sensor_distance_mm" in err.value.message
 
 
 # ---- lens files ------------------------------------------------------------------------------
