@@ -241,17 +241,19 @@ def _load(arg, step_overrides: list[str]) -> LoadedScene:
 _WORKER_REUSE = None
 
 
-def render_steps(arg, steps: list[list[str]], variant: str | None = None) -> list[tuple]:
+def render_steps(arg, steps: list[list[str]], variant: str | None = None, reuse=None) -> list[tuple]:
     """Render steps (their override lists) one after another on one kept Mitsuba scene.
 
     Runs in this process, a worker process or a Dask worker; returns per step (result, kernels,
-    seconds, whether the scene was loaded). Module-level, so that it pickles by name."""
+    seconds, whether the scene was loaded). Module-level, so that it pickles by name; a worker
+    keeps its scene between calls (``reuse`` None), a sweep in this process brings its own."""
     global _WORKER_REUSE
     from lenssim.rendering import renderer
 
-    if _WORKER_REUSE is None:
-        _WORKER_REUSE = renderer.SceneReuse()
-    reuse = _WORKER_REUSE
+    if reuse is None:
+        if _WORKER_REUSE is None:
+            _WORKER_REUSE = renderer.SceneReuse()
+        reuse = _WORKER_REUSE
     out = []
     for overrides in steps:
         loaded = _load(arg, overrides)
@@ -304,8 +306,11 @@ def _run_steps(arg, overrides: list[list[str]], variant, jobs: int, dask: str | 
             for future in as_completed(futures):
                 yield from zip(futures[future], future.result(), strict=True)
         return
+    from lenssim.rendering.renderer import SceneReuse
+
+    reuse = SceneReuse()
     for i, o in enumerate(overrides):
-        yield i, render_steps(arg, [o], variant)[0]
+        yield i, render_steps(arg, [o], variant, reuse)[0]
 
 
 def run(

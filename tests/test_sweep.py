@@ -1,0 +1,142 @@
+"""Sweeps (lenssim/sweep.py): the grid of --set values, one loaded scene and one compiled kernel
+for every step, bit-identical to fresh renders, and the sweep folder as one atomic output."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from lenssim import api, sweep
+from lenssim.cli import main
+from lenssim.scene.loader import SceneError
+
+SCENE = """\
+name: sw
+render: {spp: 2, seed: 3}
+camera:
+  model: thin_lens
+  sensor: {width_mm: 36.0, resolution: [32, 24]}
+  focal_length_mm: 50.0
+  f_number: 2.0
+  focus_distance_m: 2.0
+objects:
+  - {type: sphere, center: [0, 0, 2], radius: 0.3, reflectance: [0.7, 0.5, 0.3]}
+  - {type: rectangle, center: [0, 0, 4], size: [6, 6], normal: [0, 0, -1],
+     reflectance: {checkerboard: {squares: [8, 8], colors: [0.8, 0.1]}}}
+lights:
+  - {type: constant, radiance: 0.5}
+  - {type: point, position: [1, -1, 0], intensity: 2.0}
+"""
+
+
+@pytest.fixture
+def scene_file(tmp_path):
+    path = tmp_path / "sw.yaml"
+    path.write_text(SCENE)
+    return path
+
+
+def test_values_lists_linear_and_geometric_ranges():
+    # Linear: a + (b − a)·i/(n − 1); geometric: a·(b/a)^(i/(n − 1)); the last value is b exactly.
+    assert sweep.parse_axis("camera.f_number=1.4,2,2.8").values == [1.4, 2, 2.8]
+    assert sweep.parse_axis("k=0.5:4:8").values == pytest.approx([0.5 + 0.5 * i for i in range(8)])
+    log = sweep.parse_axis("k=log:1.4:16:7").values
+    assert log[-1] == 16.0 and log == pytest.approx([1.4 * (16 / 1.4) ** (i / 6) for i in range(7)])
+    # Commas inside brackets belong to one value (an RGB triple).
+    assert sweep.parse_axis("k=[1,0,0],[0,1,0]").values == [[1, 0, 0], [0, 1, 0]]
+
+
+@pytest.mark.parametrize(
+    ("spec", "words"),
+    [
+        ("camera.f_number=1:0:5", "START < STOP"),
+        ("camera.f_number=log:-1:2:3", "0 < START"),
+        ("camera.f_number=1:2:1", "2 <= COUNT"),
+        ("camera.f_number=1,,2", "empty value"),
+    ],
+)
+def test_bad_values_are_one_located_line(spec, words):
+    with pytest.raises(SceneError) as err:
+        sweep.parse_axis(spec, "s.yaml")
+    text = str(err.value)
+    print(text)
+    assert text.startswith(f"s.yaml:--set {spec}: camera.f_number: ") and words in text
+    assert "\n" not in text
+
+
+def test_grid_over_max_steps_is_refused_before_rendering(scene_file):
+    with pytest.raises(SceneError, match="expected at most 10000"):
+        sweep.run(scene_file, ["camera.f_number=1:2:101", "camera.focus_distance_m=1:3:100"])
+
+
+def test_sweep_step_is_bit_identical_to_a_fresh_render_and_compiles_nothing_new(scene_file, variant):
+    # One loaded scene and one kernel for the whole f-number sweep: after the first step no new
+    # kernel (by hash) is launched, and each step equals a fresh render of its parameters.
+    result = sweep.run(scene_file, {"camera.f_number": [1.4, 2.8, 5.6]}, variant=variant)
+    c = result.index["compiles"]
+    print(c)
+    assert c["scene_loads"] == 1 and c["new_kernels_per_step"][1:] == [0, 0]
+    fresh = api.render(scene_file, ["camera.f_number=2.8"], variant=variant)
+    assert np.array_equal(result.results[1].image, fresh.image)
+    # Exposure differences stay visible: one preview scale for every step.
+    assert result.png_scale is not None and result.index["png_exposure"]["mode"] == "shared"
+
+
+def test_focus_and_light_value_sweeps_keep_the_scene(scene_file, variant):
+    focus = sweep.run(scene_file, {"camera.focus_distance_m": [1.0, 3.0]}, variant=variant)
+    light = sweep.run(scene_file, {"lights[1].intensity": [1.0, 4.0]}, variant=variant)
+    assert focus.index["compiles"]["scene_loads"] == 1 and light.index["compiles"]["scene_loads"] == 1
+    fresh = api.render(scene_file, ["lights[1].intensity=4.0"], variant=variant)
+    assert np.array_equal(light.results[1].image, fresh.image)
+    # A point light's image scales with its intensity, exactly up to float rounding.
+    a, b = light.results[0].image, light.results[1].image
+    assert not np.array_equal(a, b)
+
+
+def test_structure_keys_reload_the_scene(scene_file, variant):
+    result = sweep.run(scene_file, {"camera.sensor.resolution": [[32, 24], [16, 12]]}, variant=variant)
+    assert result.index["compiles"]["scene_loads"] == 2
+    assert result.results[1].image.shape == (12, 16, 3)
+
+
+def test_cli_sweep_writes_steps_index_and_sheet_atomically(scene_file, tmp_path, capsys, variant):
+    out = tmp_path / "out"
+    argv = [
+        "sweep",
+        str(scene_file),
+        "--set",
+        "camera.f_number=2,4",
+        "--set",
+        "render.seed=1",
+        "-o",
+        str(out),
+    ]
+    assert main([*argv, "--variant", variant, "-q"]) == 0
+    index = json.loads((out / "index.json").read_text())
+    assert [s["name"] for s in index["steps"]] == ["000", "001"]
+    assert [s["params"] for s in index["steps"]] == [{"camera.f_number": 2}, {"camera.f_number": 4}]
+    assert (out / "sheet.png").is_file() and (out / "001" / "image.exr").is_file()
+    metas = [json.loads((out / n / "meta.json").read_text()) for n in ("000", "001")]
+    assert (
+        metas[0]["png_exposure"]["scale"]
+        == metas[1]["png_exposure"]["scale"]
+        == index["png_exposure"]["scale"]
+    )
+    # A file of the user's inside a step folder: the sweep folder is not replaced, nothing deleted.
+    (out / "001" / "notes.txt").write_text("mine")
+    capsys.readouterr()
+    assert main([*argv, "--variant", variant]) == 2
+    err = capsys.readouterr().err.strip()
+    print(err)
+    assert "notes.txt" in err and len(err.splitlines()) == 1
+    assert (out / "001" / "notes.txt").read_text() == "mine"
+
+
+def test_cli_bad_range_is_one_line_and_exit_2(scene_file, tmp_path, capsys):
+    out = tmp_path / "never"
+    assert main(["sweep", str(scene_file), "--set", "camera.f_number=log:-1:2:3", "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"{scene_file}:--set camera.f_number=log:-1:2:3: camera.f_number:")
+    assert not out.exists()
