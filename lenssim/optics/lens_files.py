@@ -3,15 +3,19 @@
 Every problem is a ``LensError`` carrying the file and its 1-based line (docs/contributing.md: bad
 input reads ``FILE:LINE: key: what was wrong``). Pure numpy and PyYAML.
 
-- **Zemax sequential** (``.zmx``, the text format of OpticStudio's lens files; UTF-8 or UTF-16 with
-  its byte-order mark): ``SURF n`` blocks with ``TYPE STANDARD`` or ``TYPE EVENASPH``, ``CURV c``
-  (1/mm; the radius is 1/c, 0 is flat), ``DISZ t`` (``INFINITY`` on the object surface), ``GLAS
-  NAME ...`` (the name only; the catalogue comes from lenssim's search order), ``DIAM sd`` (Zemax's
-  "semi-diameter" despite the name), ``CONI k``, ``PARM i a`` (EVENASPH: PARM 1 is the r² term,
-  PARM 2 the r⁴ term A4, PARM 3 A6, …), ``STOP``, ``PZUP`` pickups of DIAM (``PZUP from scale
-  offset`` solves the semi-diameter to another surface's), ``UNIT MM``. Surface 0 (the object) and
-  the image surface are dropped; the DISZ of the last lens surface is kept as
-  ``image_distance_mm``.
+- **Zemax sequential** (``.zmx``, the text format of OpticStudio's lens files; UTF-8, or UTF-16
+  with or without its byte-order mark): ``SURF n`` blocks with ``TYPE STANDARD`` or ``TYPE
+  EVENASPH``, ``CURV c`` (1/mm; the radius is 1/c, 0 is flat), ``DISZ t`` (``INFINITY`` on the
+  object surface), ``GLAS NAME ...`` (the name, looked up in lenssim's catalogue order; ``___BLANK``
+  with n_d, V_d on the record is a model glass; a six-digit code a model glass; ``MIRROR`` is
+  refused), ``DIAM sd`` (Zemax's "semi-diameter" despite the name), ``CONI k``, ``PARM i a``
+  (EVENASPH: PARM 1 is the r² term, PARM 2 the r⁴ term A4, PARM 3 A6, …), ``STOP``, ``UNIT`` (MM,
+  CM, IN, METER: converted to mm). Pickups are resolved from the surfaces they copy: CURV with solve
+  type 4 (``CURV c 4 from scale``), DIAM with solve type 2 (``DIAM sd 2 from``) and thickness
+  pickups ``PZUP from scale offset``. Other records (wavelengths, fields, tolerances, coatings, FLAP,
+  CLAP) are ignored. Surface 0 (the object) and the image surface are dropped (the object distance,
+  INFINITY or finite, is the scene's business: lenssim focuses the lens itself); the DISZ of the
+  last lens surface is kept as ``image_distance_mm``.
 - **pbrt** (``.dat``, pbrt-v3/v4 ``RealisticCamera``): one surface per row, ``radius thickness n
   aperture_diameter`` in mm, ``#`` comments; n is the index *after* the surface (0 or 1: air), the
   row with radius 0 is the aperture stop; radii in the same sign convention as Zemax (pbrt's rows
@@ -521,13 +525,6 @@ def read_zmx(raw: bytes, path: Path) -> LensPrescription:
         raise LensError(
             "STOP on the object or image surface",
             line=(surfs[0] if surfs[0].stop else surfs[-1]).line,
-            path=path,
-        )
-    if surfs[0].disz is not None and surfs[0].disz != float("inf"):
-        raise LensError(
-            f"the object surface is at DISZ {surfs[0].disz:g}; only objects at INFINITY are supported "
-            "(lenssim focuses the lens itself)",
-            line=surfs[0].lines.get("DISZ", surfs[0].line),
             path=path,
         )
     source = " ".join(notes).strip() or str(path)
