@@ -21,6 +21,7 @@ during the exposure").
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from lenssim.optics import analytic
 
@@ -159,3 +160,39 @@ def test_propeller_blade_angle_grows_by_omega_readout_over_h_per_row(render_scen
         f"propeller: blade angle rate {rate:.5f} rad/row vs Ω·readout/H = {expected:.5f} ({len(rows)} rows)"
     )
     assert abs(rate / expected - 1.0) < SLOPE_TOLERANCE
+
+
+def test_meta_json_and_exr_record_the_shutter_motion_and_slices(tmp_path, variant):
+    """meta.json → time: exposure and frame intervals, shutter, motion, slices; the EXR agrees."""
+    import json
+
+    from lenssim.cli import main
+    from lenssim.io.exr import read_exr
+
+    scene = tmp_path / "rs.yaml"
+    scene.write_text(
+        "render: {spp: 2, integrator: direct, time_slices: 6}\n"
+        "camera: {model: pinhole, focal_length_mm: 20, exposure_s: 0.002,\n"
+        "  sensor: {width_mm: 3.2, resolution: [32, 16]},\n"
+        "  shutter: {type: rolling, readout_s: 0.016, direction: bottom_to_top},\n"
+        "  motion: {angular_velocity_deg_s: [0, 90, 0]}}\n"
+        "objects:\n"
+        "  - {type: sphere, center: [0, 0, 2], radius: 0.1, emission: 1, motion: {velocity_m_s: [1, 0, 0]}}\n"
+    )
+    out = tmp_path / "out"
+    assert main(["render", str(scene), "-o", str(out), "--variant", variant, "-q"]) == 0
+    time = json.loads((out / "meta.json").read_text())["time"]
+    print(time)
+    assert time["exposure_interval_s"] == [0.0, 0.002]
+    assert time["frame_interval_s"] == [0.0, pytest.approx(15 / 16 * 0.016 + 0.002)]
+    assert time["shutter"] | {"row_interval": None} == {
+        "type": "rolling",
+        "readout_s": 0.016,
+        "direction": "bottom_to_top",
+        "row_interval": None,
+    }
+    assert time["camera_motion"]["angular_velocity_deg_s"] == pytest.approx([0.0, 90.0, 0.0])
+    assert time["object_motion"]["0"]["velocity_m_s"] == [1.0, 0.0, 0.0]
+    assert time["time_slices"] == 6 and time["time_slices_rule"] == "given"
+    _, header = read_exr(out / "image.exr")
+    assert header["lenssim:shutter"] == "rolling" and header["lenssim:time_slices"] == 6
