@@ -34,11 +34,11 @@ MODULES = (
     "lenssim.validation.registry.crosscheck",
     "lenssim.validation.registry.diffraction",
     "lenssim.validation.registry.bokeh",
+    "lenssim.validation.registry.optical_vignetting",
 )
 
 #: Analytic-vs-render tests that are not yet in the registry (asserted only by tests/physics).
 NOT_YET_MIGRATED = {
-    "tests/physics/test_optical_vignetting.py": "optical vignetting and the cat's eye",
     "tests/physics/test_flat_field.py": "flat-field correction of a vignetted render",
     "tests/physics/test_sensor_chain.py": "CFA layout, electrons, photon transfer (EMVA 1288), exposure",
     "tests/physics/test_colorchecker.py": "rendered ColorChecker ΔE2000, white balance, adaptation",
