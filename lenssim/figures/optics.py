@@ -326,7 +326,7 @@ def _falloff(ctx, data, title, stops_key=True):
     ax.set_xlabel("field angle along the centre row (°)")
     ax.set_ylabel("irradiance E (W/m², L = 1)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=12, loc="lower center")
+    ax.legend(fontsize=12, loc="best")
     fig.suptitle(title)
     fig.tight_layout()
     return fig, res, (u_c, prof)
@@ -337,11 +337,10 @@ def natural_vignetting(ctx):
     fig, res, _ = _falloff(
         ctx,
         "natural_vignetting.yaml",
-        "Natural vignetting, 24 mm f/1.4: faster than cos⁴ is slower — the exact formula",
+        "Natural vignetting, 24 mm f/1.4: the render follows the exact disc formula, not cos⁴",
     )
     g = res.geometry
     fig.axes[1].set_title(f"f/{g.f_number:g}, v = {g.image_distance_mm:.2f} mm")
-    fig.suptitle("Natural vignetting, 24 mm f/1.4: the render follows the exact disc formula, not cos⁴")
     return fig
 
 

@@ -1,0 +1,113 @@
+#!/usr/bin/env python3
+"""Make the figure gallery: every available figure at draft quality into docs/images/figures/,
+and docs/figures.md listing them with the command that makes each (and the unavailable ones
+with the reason).
+
+Usage: ``.venv/bin/python tools/make_gallery.py [NAME ...]`` (default: every available figure).
+
+The committed PNGs are kept under 150 KB: drawn at 80 dpi (1024 px wide), then reduced to a
+256-colour palette if still larger; the command stays in the PNG's text chunk and the full
+record (command, resolved scenes) in the sidecar JSON beside it.
+"""
+
+from __future__ import annotations
+
+import io
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+MAX_BYTES = 145_000
+OUT = ROOT / "docs" / "images" / "figures"
+DOC = ROOT / "docs" / "figures.md"
+
+
+def _small_png(data: bytes) -> bytes:
+    from PIL import Image, PngImagePlugin
+
+    if len(data) < MAX_BYTES:
+        return data
+    img = Image.open(io.BytesIO(data))
+    info = PngImagePlugin.PngInfo()
+    for k, v in img.text.items():
+        info.add_text(k, v)
+    for colours in (256, 128, 64, 32):
+        small = img.convert("RGB").quantize(
+            colors=colours, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE
+        )
+        buf = io.BytesIO()
+        small.save(buf, format="PNG", pnginfo=info, optimize=True)
+        if buf.tell() < MAX_BYTES:
+            break
+    return buf.getvalue()
+
+
+def main(names: list[str]) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from lenssim import figures
+    from lenssim.io.atomic import atomic_write_bytes, atomic_write_text
+
+    names = names or figures.available()
+    timings = {}
+    for name in names:
+        t0 = time.perf_counter()
+        fig = figures.make(name, quality="draft")
+        path, _ = figures.save(fig, OUT / f"{name}.png")
+        plt.close(fig)
+        atomic_write_bytes(path, _small_png(path.read_bytes()))
+        timings[name] = time.perf_counter() - t0
+        print(f"{name}: {timings[name]:.1f} s, {path.stat().st_size / 1000:.0f} kB", flush=True)
+
+    lines = [
+        "# Figure gallery",
+        "",
+        "Every figure `lenssim figure` makes, at draft quality (renders at most 256 px wide, 16 spp;",
+        "`--quality final` renders at the scenes' own resolution and spp and writes 1920 px wide).",
+        "Each prediction drawn comes from `lenssim.optics.analytic` (or `lenssim.geometry`,",
+        "`lenssim.calibration`, the camera's own projection), each measured point from",
+        "`lenssim.validation` on the render shown. Each PNG carries its command in the text chunk",
+        "`lenssim:command`; the sidecar JSON beside it holds the command and every rendered scene,",
+        "resolved with its overrides. Regenerate with `.venv/bin/python tools/make_gallery.py`.",
+        "",
+        "```sh",
+        "lenssim figure --list                        # every figure, available or why not",
+        "lenssim figure aperture-sweep -o figures/    # → figures/aperture-sweep.png + .json",
+        "lenssim figure aperture-sweep --quality final --format pdf --png-exposure shared",
+        "lenssim figure --all -o figures/",
+        "```",
+        "",
+        'From Python: `fig = lenssim.figures.make("aperture-sweep")` returns the matplotlib Figure;',
+        '`lenssim.figures.save(fig, "a.svg")` writes it (deterministic bytes) and its sidecar.',
+        "",
+    ]
+    for name, spec in figures.FIGURES.items():
+        if spec.func is None:
+            continue
+        lines += [
+            f"## {name}",
+            "",
+            f"{spec.summary}.",
+            "",
+            f"```sh\nlenssim figure {name}\n```",
+            "",
+            f"![{name}](images/figures/{name}.png)",
+            "",
+        ]
+    lines += ["## Not available yet", "", "| figure | why |", "|---|---|"]
+    for name, spec in figures.FIGURES.items():
+        if spec.func is None:
+            lines.append(f"| `{name}` ({spec.summary}) | {spec.unavailable} |")
+    atomic_write_text(DOC, "\n".join(lines) + "\n")
+    print(f"{DOC.relative_to(ROOT)}: {len(figures.available())} figures")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
