@@ -196,3 +196,49 @@ def test_meta_json_and_exr_record_the_shutter_motion_and_slices(tmp_path, varian
     assert time["time_slices"] == 6 and time["time_slices_rule"] == "given"
     _, header = read_exr(out / "image.exr")
     assert header["lenssim:shutter"] == "rolling" and header["lenssim:time_slices"] == 6
+
+
+def test_motion_across_the_rows_stretches_or_squeezes_the_image_by_the_readout_speed(render_scene):
+    """A disk moving down the image at s px/s, read by rows moving at H/readout rows/s: the rolling
+    line meets its top and bottom at t = y/(H/readout ∓ s), so its image is taller by
+    1/(1 − s·readout/H) read top to bottom (the shutter chases it) and shorter, 1/(1 + s·readout/H),
+    bottom to top; widths are unchanged, so the frame's total scales the same way (a global
+    shutter's is the disk's own). Exposure 0.5 ms (0.1 px of motion). Tolerance STRETCH_TOLERANCE
+    = 1 %: the rows sample the stretched disk's area by the midpoint rule (< 0.3 % for ~30 rows)
+    and the total's Monte Carlo noise is ≈ 0.1 %."""
+    stretch_tolerance = 0.01
+    h, readout, speed_m_s, depth = 64, 0.1, 2.0, 2.0
+    s_px = FX * speed_m_s / depth  # 200 px/s down the image (world +y is image down)
+
+    def total(shutter, y0):
+        scene = {
+            "render": {"spp": 64, "seed": 7, "integrator": "direct"},
+            "camera": {
+                "model": "pinhole",
+                "focal_length_mm": 20.0,
+                "exposure_s": 0.0005,
+                "sensor": {"width_mm": 6.4, "resolution": [h, h]},
+                "radiometry": "radiance",
+                "shutter": shutter,
+            },
+            "objects": [
+                {
+                    "type": "disk",
+                    "center": [0.0, y0, depth],
+                    "radius": 0.1,
+                    "normal": [0, 0, -1.0],
+                    "emission": 1.0,
+                    "motion": {"velocity_m_s": [0.0, speed_m_s, 0.0]},
+                }
+            ],
+        }
+        return float(render_scene(scene).image[..., 0].sum())
+
+    ref = total({"type": "global"}, 0.0)
+    for direction, y0, expected in (
+        ("top_to_bottom", -0.12, 1.0 / (1.0 - s_px * readout / h)),
+        ("bottom_to_top", 0.0, 1.0 / (1.0 + s_px * readout / h)),
+    ):
+        got = total({"type": "rolling", "readout_s": readout, "direction": direction}, y0) / ref
+        print(f"rolling {direction}: area ratio {got:.4f}, expected {expected:.4f}")
+        assert abs(got / expected - 1.0) < stretch_tolerance
