@@ -777,3 +777,55 @@ def paraxial_blur_diameter_mm(cam: LensCamera, object_distance_mm) -> np.ndarray
         ys, us = paraxial_trace(cam.surfaces, cam.indices, (dist - fo.entrance_pupil_position_mm) * u0, u0)
         out[i] = 2.0 * abs(ys[-1] + cam.sensor_distance_mm * us[-1])
     return out.reshape(np.shape(object_distance_mm))
+
+
+def spot_diagram_mm(cam: LensCamera, source_mm, indices=None, grid: int = 201, margin: float = 1.5):
+    """Where the rays from a point source land on the sensor: an exact spot diagram.
+
+    Parameters
+    ----------
+    cam : LensCamera
+    source_mm : sequence of 3 float
+        The point source in the lens frame (mm; far in front: z ≪ 0).
+    indices : sequence of float, optional
+        Index after each surface (default: at the reference wavelength).
+    grid : int
+        Rays per side of a square grid on the entrance-pupil plane, ``margin`` × the paraxial
+        pupil's radius (oblique beams pass beside the paraxial pupil: pupil aberration).
+
+    Returns
+    -------
+    x, y : ndarray
+        Sensor-plane intersections (lens frame, mm) of the rays that pass every clear aperture;
+        each carries the same power (a distant source fills the pupil plane uniformly).
+    """
+    idx = cam.indices if indices is None else indices
+    fo = cam.first_order
+    half = margin * 0.5 * fo.entrance_pupil_diameter_mm
+    g = (np.arange(grid) + 0.5) / grid * 2.0 * half - half
+    gx, gy = (a.ravel() for a in np.meshgrid(g, g, indexing="xy"))
+    sx, sy, sz = (float(v) for v in source_mm)
+    vx, vy, vz = gx - sx, gy - sy, np.full_like(gx, fo.entrance_pupil_position_mm - sz)
+    norm = np.sqrt(vx * vx + vy * vy + vz * vz)
+    # Start the rays on a plane just before the first vertex (exact: they are straight in air).
+    z0 = (
+        min(cam.surfaces[0].z_mm, fo.entrance_pupil_position_mm)
+        - 1.0
+        - max(s.semi_diameter_mm for s in cam.surfaces)
+    )
+    t = (z0 - sz) / (vz / norm)
+    px, py = sx + t * vx / norm, sy + t * vy / norm
+    x, y, z, dx, dy, dz, alive = trace_real(
+        NUMPY_OPS,
+        cam.surfaces,
+        idx,
+        px,
+        py,
+        np.full_like(gx, z0),
+        vx / norm,
+        vy / norm,
+        vz / norm,
+        np.ones(gx.shape, dtype=bool),
+    )
+    t = (cam.sensor_z_mm - z) / dz
+    return (x + t * dx)[alive], (y + t * dy)[alive]
