@@ -188,6 +188,35 @@ class Oracle:
         img[2] += z[-1] + sm.gaps[self.n_surfaces].thi
         return {"points_mm": pts, "directions": dirs, "image_point_mm": img}
 
+    def chief_ray_image_height_mm(self, field_deg: float) -> float:
+        """Height on the model's image plane (the paraxial focus, unless ``build_model`` was told
+        otherwise) of the real chief ray of a far object ``field_deg`` off axis, aimed by rayoptics
+        through the centre of the stop (``aim_chief_ray``), at the model's wavelength. Positive for a
+        ray travelling toward +y in object space."""
+        from rayoptics.raytr import trace
+
+        osp = self.opm["optical_spec"]
+        fov = osp["fov"]
+        old = fov.value
+        with _in_tmpdir():
+            try:
+                fov.value = float(field_deg)
+                self.opm.update_model()
+                fld = fov.fields[-1]
+                wvl = osp["wvls"].central_wvl
+                fld.aim_info = trace.aim_chief_ray(self.opm, fld, wvl)
+                cr, _seg = trace.trace_chief_ray(self.opm, fld, wvl, 0.0)
+                return float(cr.ray[-1][0][1])
+            finally:
+                fov.value = old
+                self.opm.update_model()
+
+    def distortion_percent(self, field_deg: float) -> float:
+        """Real chief-ray distortion: 100 (y_real − f tan θ)/(f tan θ), y_real from
+        ``chief_ray_image_height_mm`` and f the paraxial EFL (negative: barrel)."""
+        ideal = self.first_order().efl_mm * np.tan(np.radians(field_deg))
+        return 100.0 * (self.chief_ray_image_height_mm(field_deg) - ideal) / ideal
+
     def seidel(self):
         """rayoptics' third-order (Seidel) sums per surface and in total (a pandas DataFrame)."""
         from rayoptics.parax.thirdorder import compute_third_order

@@ -469,3 +469,32 @@ def test_oracle_traces_shipped_lens_and_reports_seidel_spherical():
     seidel = oracle.seidel()
     print(f"Seidel sums in {time.perf_counter() - t0:.2f} s:\n{seidel.loc['sum']}")
     assert np.isfinite(seidel.loc["sum", "S-I"])
+
+
+def test_oracle_chief_ray_distortion_agrees_with_its_own_aimed_real_ray():
+    """The oracle's chief-ray distortion (rayoptics aims the ray at the stop centre) against a ray
+    aimed here with the oracle's single-ray trace (secant search on the start height until the ray
+    crosses the stop surface on the axis): image heights within 1e-6 mm; the Nakamura wide-angle
+    shows barrel distortion (negative), as a retrofocus wide-angle does."""
+    ro = _oracle()
+    lens = load_lens("wide_angle_22mm")
+    oracle = ro.build_model(lens)
+    stop = lens.stop_index()
+    theta = np.radians(30.0)
+    d = np.array([0.0, np.sin(theta), np.cos(theta)])
+
+    def stop_height(y0):
+        return oracle.trace_real_ray([0.0, y0, -5.0], d)["points_mm"][stop][1]
+
+    y_a, y_b = -8.0, -4.0
+    for _ in range(30):
+        h_a, h_b = stop_height(y_a), stop_height(y_b)
+        if abs(h_b) < 1e-12:
+            break
+        y_a, y_b = y_b, y_b - h_b * (y_b - y_a) / (h_b - h_a)
+    mine = oracle.trace_real_ray([0.0, y_b, -5.0], d)["image_point_mm"][1]
+    theirs = oracle.chief_ray_image_height_mm(30.0)
+    dist = oracle.distortion_percent(30.0)
+    print(f"30 deg chief ray: aimed here {mine:.9f} mm, rayoptics {theirs:.9f} mm; distortion {dist:.3f} %")
+    assert abs(mine - theirs) < 1e-6
+    assert dist < 0.0
