@@ -35,12 +35,12 @@ MODULES = (
     "lenssim.validation.registry.diffraction",
     "lenssim.validation.registry.bokeh",
     "lenssim.validation.registry.optical_vignetting",
+    "lenssim.validation.registry.sensor",
 )
 
 #: Analytic-vs-render tests that are not yet in the registry (asserted only by tests/physics).
 NOT_YET_MIGRATED = {
     "tests/physics/test_flat_field.py": "flat-field correction of a vignetted render",
-    "tests/physics/test_sensor_chain.py": "CFA layout, electrons, photon transfer (EMVA 1288), exposure",
     "tests/physics/test_colorchecker.py": "rendered ColorChecker ΔE2000, white balance, adaptation",
     "tests/physics/test_demosaic_render.py": "demosaicing CPSNR on a rendered photograph",
     "tests/physics/test_distortion.py": "lens distortion vs cv2.projectPoints (being written)",
