@@ -54,6 +54,10 @@ def run_checks(render, quick: bool = False, only=None, progress=None, on_result=
     names = select(only)
     results = []
     for name in names:
+        if quick and registry.CHECKS[name].full_only and not only:
+            if progress is not None:
+                progress.update(f"{name} skipped (full run only)")
+            continue
         result = registry.run_check(name, render, quick, catch=True)
         results.append(result)
         if progress is not None:
@@ -115,6 +119,11 @@ def report_data(results, *, quick: bool, seconds: float, variant: str, versions:
         "date_utc": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         "checks": checks,
         "not_in_registry": dict(registry.NOT_YET_MIGRATED),
+        "skipped": {
+            name: check.quick
+            for name, check in registry.CHECKS.items()
+            if quick and check.full_only and name not in {c["name"] for c in checks}
+        },
     }
 
 
@@ -223,6 +232,10 @@ def markdown(data: dict) -> str:
                 f"- `{c['name']}` ({c['test']}): {c['tolerance']}." + (f" Measured: {said}" if said else "")
             )
         lines.append("")
+    if data.get("skipped"):
+        lines += ["## Skipped by --quick (full run only)", ""]
+        lines += [f"- `{name}`: {why}" for name, why in data["skipped"].items()]
+        lines.append("")
     lines += [
         "## Not yet in the registry",
         "",
@@ -318,6 +331,10 @@ def html(data: dict) -> str:
                 + "</li>"
             )
         out.append("</ul>")
+    if data.get("skipped"):
+        out += ["<h2>Skipped by --quick (full run only)</h2><ul>"]
+        out += [f"<li><code>{e(name)}</code>: {e(why)}</li>" for name, why in data["skipped"].items()]
+        out += ["</ul>"]
     out += ["<h2>Not yet in the registry</h2><ul>"]
     out += [
         f"<li>{e(what)}: not yet in the registry (asserted only by <code>{e(path)}</code>)</li>"

@@ -155,6 +155,8 @@ class Check:
     test: str
     fn: Callable[[Render, bool], list[Record]] = field(repr=False)
     quick: str = "same settings as the full run"
+    full_only: bool = False
+    """True: ``--quick`` skips the check (``quick`` says why and what covers it meanwhile)."""
 
 
 @dataclass
@@ -185,6 +187,7 @@ def register(
     tolerance: str,
     test: str,
     quick: str = "same settings as the full run",
+    full_only: bool = False,
 ):
     """Decorator: register ``fn(render, quick) -> list[Record]`` as the check ``name``.
 
@@ -193,7 +196,7 @@ def register(
     """
 
     def deco(fn):
-        add(Check(name, area, quantity, formula, source, tolerance, test, fn, quick))
+        add(Check(name, area, quantity, formula, source, tolerance, test, fn, quick, full_only))
         return fn
 
     return deco

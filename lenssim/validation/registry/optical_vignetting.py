@@ -351,6 +351,13 @@ for _case, _xyz in CATS_EYE_POINTS.items():
             tolerance="3 % (issue 3); ~50 hits per bokeh pixel at 2048 spp",
             test=TEST,
             fn=partial(cats_eye, point_xyz=_xyz),
+            quick=(
+                "full run only: a 360×240 render at 2048 spp (~20 s on 2 cores); fewer spp would leave "
+                "under 3σ to the 3 % tolerance; --quick runs the 9.7° point"
+                if _case == "field-17deg"
+                else "same settings as the full run (2048 spp: the tolerance is 3σ-limited below that)"
+            ),
+            full_only=_case == "field-17deg",
         )
     )
 add(
@@ -363,5 +370,7 @@ add(
         tolerance="1 % or 4σ per block",
         test=TEST,
         fn=two_stops,
+        quick="full run only: three quadratures of the 96×64 field (~15 s); --quick runs the one-stop blocks",
+        full_only=True,
     )
 )
