@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import re
+import struct
 import subprocess
 import sys
 import textwrap
@@ -836,6 +837,17 @@ PLY_SHORT = (
     b"property float z\nelement face 10\nproperty list uchar int vertex_indices\nend_header\n"
 )
 MESH = "  - {type: mesh, file: FILE}\n"
+OBJ_TRI = b"v 0 0 0\nv 1 0 0\nv 0 1 0\n"
+PLY_TRI = struct.pack("<9f", 0, 0, 0, 1, 0, 0, 0, 1, 0)
+
+
+def _ply(fmt: str, faces: int) -> bytes:
+    return (
+        f"ply\nformat {fmt} 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+        f"element face {faces}\nproperty list uchar int vertex_indices\nend_header\n"
+    ).encode()
+
+
 TEXTURE = (
     "  - {type: rectangle, center: [0, 0, 4], size: [1, 1], normal: [0, 0, -1], reflectance: {image: FILE}}\n"
 )
@@ -974,6 +986,97 @@ FILE_CASES = [
         5,
         "camera.sensor.quantum_efficiency",
         ["1e-40", "32-bit floats", "at least 1e-30"],
+    ),
+    # Meshes that pass a looser check but crash Mitsuba's OBJ and PLY loaders.
+    (
+        "obj-negative-index",
+        GOOD + MESH,
+        "m.obj",
+        OBJ_TRI + b"f -1 -2 -3\n",
+        11,
+        "objects[1].file",
+        ["line 4", "negative (relative) index", "positive"],
+    ),
+    (
+        "obj-cr-only",
+        GOOD + MESH,
+        "m.obj",
+        OBJ_TRI.replace(b"\n", b"\r") + b"f 1 2 3\r",
+        11,
+        "objects[1].file",
+        ["CR-only", "LF only"],
+    ),
+    (
+        "obj-texcoord-beyond",
+        GOOD + MESH,
+        "m.obj",
+        OBJ_TRI + b"vt 0 0\nf 1/5 2/1 3/1\n",
+        11,
+        "objects[1].file",
+        ["texture coordinate 5 of 1"],
+    ),
+    (
+        "obj-normal-beyond",
+        GOOD + MESH,
+        "m.obj",
+        OBJ_TRI + b"vn 0 0 1\nf 1//7 2//1 3//1\n",
+        11,
+        "objects[1].file",
+        ["normal 7 of 1"],
+    ),
+    (
+        "ply-face-of-2",
+        GOOD + MESH,
+        "m.ply",
+        _ply("ascii", 1) + b"0 0 0\n1 0 0\n0 1 0\n2 0 1\n",
+        11,
+        "objects[1].file",
+        ["face 0 has 2 vertices", "triangles only"],
+    ),
+    (
+        "ply-quad",
+        GOOD + MESH,
+        "m.ply",
+        _ply("ascii", 1) + b"0 0 0\n1 0 0\n0 1 0\n4 0 1 2 0\n",
+        11,
+        "objects[1].file",
+        ["face 0 has 4 vertices"],
+    ),
+    (
+        "ply-nan-vertex",
+        GOOD + MESH,
+        "m.ply",
+        _ply("ascii", 1) + b"0 0 0\n1 0 nan\n0 1 0\n3 0 1 2\n",
+        11,
+        "objects[1].file",
+        ["vertex 1", "finite"],
+    ),
+    (
+        "ply-index-beyond",
+        GOOD + MESH,
+        "m.ply",
+        _ply("binary_little_endian", 1) + PLY_TRI + struct.pack("<B3i", 3, 0, 1, 9),
+        11,
+        "objects[1].file",
+        ["vertex 9 of 3"],
+    ),
+    (
+        "ply-binary-truncated-faces",
+        GOOD + MESH,
+        "m.ply",
+        _ply("binary_little_endian", 2) + PLY_TRI + struct.pack("<B3i", 3, 0, 1, 2) + b"\x03",
+        11,
+        "objects[1].file",
+        ["bytes of data", "ends in element face"],
+    ),
+    (
+        "ply-no-vertex-indices",
+        GOOD + MESH,
+        "m.ply",
+        _ply("ascii", 1).replace(b"vertex_indices", b"corners") + b"0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n",
+        11,
+        "objects[1].file",
+        ["vertex_indices"],
     ),
     # Not a regular file: said as what it is, never "not found", and a FIFO is never opened.
     (

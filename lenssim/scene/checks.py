@@ -861,13 +861,22 @@ class _MeshProblem(ValueError):
 
 
 def _obj_problem(path: Path) -> None:
-    """Wavefront OBJ: finite vertices, faces of ≥ 3 vertices that exist."""
-    n_vertices = n_faces = 0
-    largest = 0
-    with open(path, encoding="utf-8", errors="replace") as fh:
+    """Wavefront OBJ: finite vertices, faces of ≥ 3 vertices that exist, texture coordinates and
+    normals that exist; in the forms Mitsuba's OBJ loader reads (positive indices, lines ended
+    by LF or CRLF)."""
+    counts = {"v": 0, "vt": 0, "vn": 0}
+    largest = {"v": 0, "vt": 0, "vn": 0}
+    n_faces = 0
+    # newline="\n": Mitsuba ends lines at LF only, so a CR-only file is one long line to it.
+    with open(path, encoding="utf-8", errors="replace", newline="\n") as fh:
         for lineno, line in enumerate(fh, 1):
             tokens = line.split()  # OBJ separates by any whitespace: tabs and indents too
             keyword = tokens[0] if tokens else ""
+            if (keyword in counts or keyword == "f") and "\r" in line.rstrip("\n").rstrip("\r"):
+                raise _MeshProblem(
+                    f"line {lineno} holds a carriage return inside it (CR-only line endings?), and Mitsuba's "
+                    "OBJ loader ends lines at LF only (save it with LF or CRLF line endings)"
+                )
             if keyword == "v":
                 parts = tokens[1:4]
                 try:
@@ -878,25 +887,43 @@ def _obj_problem(path: Path) -> None:
                     ) from None
                 if len(xyz) != 3 or not all(math.isfinite(c) and abs(c) <= MAX_MAGNITUDE for c in xyz):
                     raise _MeshProblem(f"line {lineno}: vertex {line.strip()[:40]!r} is not 3 finite numbers")
-                n_vertices += 1
+                counts["v"] += 1
+            elif keyword in ("vt", "vn"):
+                counts[keyword] += 1
             elif keyword == "f":
-                refs = tokens[1:]
+                refs = [r.split("/") for r in tokens[1:]]
                 try:
-                    idx = [int(r.split("/")[0]) for r in refs]
+                    idx = [[int(x) if x else None for x in r[:3]] for r in refs]
                 except ValueError:
                     raise _MeshProblem(
                         f"line {lineno}: face {line.strip()[:40]!r} has non-integer indices"
                     ) from None
-                if len(idx) < 3 or 0 in idx or any(-j > n_vertices for j in idx if j < 0):
+                if len(idx) < 3 or any(r[0] is None for r in idx):
                     raise _MeshProblem(
                         f"line {lineno}: face {line.strip()[:40]!r} is not ≥ 3 valid vertex indices"
                     )
-                largest = max(largest, *idx)
+                for r in idx:
+                    for kind, j in zip(("v", "vt", "vn"), r, strict=False):
+                        if j is None:
+                            continue
+                        if j < 0:
+                            raise _MeshProblem(
+                                f"line {lineno}: face {line.strip()[:40]!r} has a negative (relative) index; "
+                                "Mitsuba's OBJ loader needs positive (absolute) indices"
+                            )
+                        if j == 0:
+                            raise _MeshProblem(
+                                f"line {lineno}: face {line.strip()[:40]!r} has an index 0 "
+                                "(OBJ counts from 1)"
+                            )
+                        largest[kind] = max(largest[kind], j)
                 n_faces += 1
-    if n_vertices < 3 or n_faces < 1:
-        raise _MeshProblem(f"{n_vertices} vertices and {n_faces} faces (is it an OBJ file?)")
-    if largest > n_vertices:
-        raise _MeshProblem(f"a face refers to vertex {largest} of {n_vertices}")
+    if counts["v"] < 3 or n_faces < 1:
+        raise _MeshProblem(f"{counts['v']} vertices and {n_faces} faces (is it an OBJ file?)")
+    names = {"v": "vertex", "vt": "texture coordinate", "vn": "normal"}
+    for kind, name in names.items():
+        if largest[kind] > counts[kind]:
+            raise _MeshProblem(f"a face refers to {name} {largest[kind]} of {counts[kind]}")
 
 
 _PLY_TYPES = {
@@ -915,6 +942,8 @@ def _ply_problem(path: Path) -> None:
     end = head.find(b"end_header")
     if end < 0:
         raise _MeshProblem("no end_header within its first 64 KiB")
+    if b"\r" in head[:end].replace(b"\r\n", b""):
+        raise _MeshProblem("its header has CR-only line endings (save it with LF or CRLF line endings)")
     header = head[:end].decode("ascii", errors="replace").splitlines()
     fmt, elements, current = None, {}, None
     for line in header[1:]:
@@ -934,26 +963,123 @@ def _ply_problem(path: Path) -> None:
         raise _MeshProblem("no vertex element of ≥ 3 vertices with x, y, z")
     if face is None or face["count"] < 1 or not any(p[0] == "list" for p in face["props"]):
         raise _MeshProblem("no face element with a list of vertex indices")
-    data_start = end + len(b"end_header")
-    size = path.stat().st_size
-    if fmt == "ascii":
-        with open(path, "rb") as fh:
-            fh.seek(data_start)
-            rows = sum(1 for line in fh if line.strip())
-        if rows < vertex["count"] + face["count"]:
-            raise _MeshProblem(f"{rows} data lines for {vertex['count']} vertices and {face['count']} faces")
-        return
-    stride = (
-        sum(_PLY_TYPES.get(p[0], 0) for p in vertex["props"])
-        if all(p[0] != "list" for p in vertex["props"])
-        else 0
-    )
-    face_min = face["count"] * 4  # at least a count byte and 3 one-byte indices per face
-    if size - data_start < vertex["count"] * stride + face_min:
+    lists = [p for p in face["props"] if p[0] == "list"]
+    if len(lists) != 1 or len(lists[0]) != 4 or lists[0][3] not in ("vertex_indices", "vertex_index"):
         raise _MeshProblem(
-            f"{size - data_start} bytes of data, fewer than {vertex['count']} vertices and {face['count']} "
-            "faces need"
+            "the face element needs one list property named vertex_indices (or vertex_index), which "
+            "Mitsuba's PLY loader reads"
         )
+    for name, el in elements.items():
+        for prop in el["props"]:
+            types = prop[1:3] if prop[0] == "list" else prop[:1]
+            if len(prop) < (4 if prop[0] == "list" else 2) or any(t not in _PLY_TYPES for t in types):
+                raise _MeshProblem(f"element {name}: property {' '.join(prop)!r} is not a PLY property")
+    data_start = end + len(b"end_header")
+    data_start = head.index(b"\n", data_start) + 1 if b"\n" in head[data_start:] else len(head)
+    if fmt == "ascii":
+        _ply_ascii_body(path, data_start, elements)
+    else:
+        _ply_binary_body(path, data_start, elements, "<" if fmt == "binary_little_endian" else ">")
+
+
+def _ply_ascii_body(path: Path, data_start: int, elements: dict) -> None:
+    """Each element's rows in order: finite x, y, z; triangle faces whose indices exist."""
+    nv, nf = elements["vertex"]["count"], elements["face"]["count"]
+    with open(path, "rb") as fh:
+        fh.seek(data_start)
+        rows = (line.split() for line in fh if line.strip())
+        for name, el in elements.items():
+            props = el["props"]
+            xyz = [i for i, p in enumerate(props) if p[0] != "list" and p[-1] in ("x", "y", "z")]
+            for k in range(el["count"]):
+                row = next(rows, None)
+                if row is None:
+                    raise _MeshProblem(
+                        f"the data ends inside element {name} ({k} of {el['count']} rows), for {nv} vertices "
+                        f"and {nf} faces"
+                    )
+                if name == "vertex" and all(p[0] != "list" for p in props):
+                    try:
+                        values = [float(row[i]) for i in xyz]
+                    except (ValueError, IndexError):
+                        raise _MeshProblem(f"vertex {k} is not {len(props)} numbers") from None
+                    if not all(math.isfinite(v) and abs(v) <= MAX_MAGNITUDE for v in values):
+                        raise _MeshProblem(f"vertex {k} is not 3 finite numbers")
+                elif name == "face":
+                    at = 0
+                    for p in props:
+                        if p[0] != "list":
+                            at += 1
+                            continue
+                        try:
+                            n = int(row[at])
+                            idx = [int(t) for t in row[at + 1 : at + 1 + n]]
+                        except (ValueError, IndexError):
+                            raise _MeshProblem(f"face {k} is not a count and integer indices") from None
+                        _ply_face(k, n, idx, nv)
+                        at += 1 + n
+
+
+def _ply_face(k: int, n: int, idx, nv: int) -> None:
+    if n != 3:
+        raise _MeshProblem(f"face {k} has {n} vertices; Mitsuba's PLY loader reads triangles only")
+    bad = [j for j in idx if not 0 <= j < nv]
+    if len(idx) != 3 or bad:
+        raise _MeshProblem(
+            f"face {k} refers to vertex {bad[0] if bad else '?'} of {nv} (indices 0 to {nv - 1})"
+        )
+
+
+_PLY_NUMPY = {
+    "char": "i1", "uchar": "u1", "int8": "i1", "uint8": "u1", "short": "i2", "ushort": "u2", "int16": "i2",
+    "uint16": "u2", "int": "i4", "uint": "u4", "int32": "i4", "uint32": "u4", "float": "f4", "float32": "f4",
+    "double": "f8", "float64": "f8",
+}  # fmt: skip
+
+
+def _ply_binary_body(path: Path, data_start: int, elements: dict, order: str) -> None:
+    """Each element as a numpy record array in order (faces read as triangles): enough bytes,
+    finite x, y, z, every face a triangle whose indices exist."""
+    nv = elements["vertex"]["count"]
+    size = path.stat().st_size
+    offset = data_start
+    with open(path, "rb") as fh:
+        for name, el in elements.items():
+            fields = []
+            for i, p in enumerate(el["props"]):
+                if p[0] == "list":
+                    if name != "face":
+                        return  # rows of unknown size: Mitsuba reads only vertex and face
+                    fields += [("n", order + _PLY_NUMPY[p[1]]), ("idx", order + _PLY_NUMPY[p[2]], (3,))]
+                else:
+                    fields.append((f"p{i}", order + _PLY_NUMPY[p[0]]))
+            dtype = np.dtype(fields)
+            need = el["count"] * dtype.itemsize
+            if size - offset < need:
+                raise _MeshProblem(
+                    f"{size - data_start} bytes of data, fewer than {nv} vertices and "
+                    f"{elements['face']['count']} faces (as triangles) need (the data ends in element {name})"
+                )
+            fh.seek(offset)
+            rows = np.frombuffer(fh.read(need), dtype=dtype)
+            offset += need
+            if name == "vertex":
+                for i, p in enumerate(el["props"]):
+                    if p[-1] in ("x", "y", "z"):
+                        v = rows[f"p{i}"].astype(float)
+                        bad = ~(np.isfinite(v) & (np.abs(v) <= MAX_MAGNITUDE))
+                        if bad.any():
+                            raise _MeshProblem(f"vertex {int(np.argmax(bad))} is not 3 finite numbers")
+            elif name == "face":
+                wrong = rows["n"] != 3
+                if wrong.any():
+                    k = int(np.argmax(wrong))
+                    _ply_face(k, int(rows["n"][k]), [], nv)
+                idx = rows["idx"].astype(np.int64)
+                bad = (idx < 0).any(axis=1) | (idx >= nv).any(axis=1)
+                if bad.any():
+                    k = int(np.argmax(bad))
+                    _ply_face(k, 3, idx[k].tolist(), nv)
 
 
 def _check_texture_file(name: str, key: Key, loc: _Locator, base_dir: Path) -> None:

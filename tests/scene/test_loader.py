@@ -100,7 +100,8 @@ def test_type_lists_come_from_the_schema_unions():
 
 def test_sensitivity_csv_is_resolved_against_the_scene_file(tmp_path, monkeypatch):
     (tmp_path / "sens.csv").write_text(
-        "wavelength_nm,r,g,b\n" + "".join(f"{w},1,1,1\n" for w in range(400, 701, 10))
+        "wavelength_nm,r,g,b\n"
+        + "".join(f"{w},{w >= 580:d},{500 <= w < 600:d},{w < 500:d}\n" for w in range(400, 701, 10))
     )
     p = tmp_path / "s.yaml"
     p.write_text(
