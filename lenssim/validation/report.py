@@ -38,8 +38,9 @@ def make_renderer(variant: str):
     from lenssim.api import render as _render
     from lenssim.scene.loader import scene_from_data
 
-    def render(data: dict, *overrides: str, sensor: dict | None = None):
-        return _render(scene_from_data(data, overrides=list(overrides)), variant=variant, sensor=sensor)
+    def render(data: dict, *overrides: str, sensor: dict | None = None, variant_override: str | None = None):
+        loaded = scene_from_data(data, overrides=list(overrides))
+        return _render(loaded, variant=variant_override or variant, sensor=sensor)
 
     return render
 

@@ -36,12 +36,12 @@ MODULES = (
     "lenssim.validation.registry.bokeh",
     "lenssim.validation.registry.optical_vignetting",
     "lenssim.validation.registry.sensor",
+    "lenssim.validation.registry.colorchecker",
 )
 
 #: Analytic-vs-render tests that are not yet in the registry (asserted only by tests/physics).
 NOT_YET_MIGRATED = {
     "tests/physics/test_flat_field.py": "flat-field correction of a vignetted render",
-    "tests/physics/test_colorchecker.py": "rendered ColorChecker ΔE2000, white balance, adaptation",
     "tests/physics/test_demosaic_render.py": "demosaicing CPSNR on a rendered photograph",
     "tests/physics/test_distortion.py": "lens distortion vs cv2.projectPoints (being written)",
     "tests/physics/test_fisheye.py": "fisheye projection and irradiance (being written)",
@@ -56,7 +56,8 @@ NOT_YET_MIGRATED = {
 }
 
 Render = Callable[..., object]
-"""``render(data: dict, *overrides: str, sensor: dict | None = None) -> RenderResult``."""
+"""``render(data: dict, *overrides: str, sensor=None, variant_override=None) -> RenderResult``
+(``variant_override``: a check that needs another variant than the run's, e.g. spectral)."""
 
 
 @dataclass
