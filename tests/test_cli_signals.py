@@ -213,7 +213,7 @@ def test_in_process_main_returns_130_on_interrupt_and_keeps_the_process(tmp_path
     instead of ending the interpreter with os._exit; only the console entry exits at once."""
     from lenssim import cli
 
-    def interrupted(api, loaded, variant):
+    def interrupted(api, loaded, variant, *progress):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(cli, "_render_in_thread", interrupted)
