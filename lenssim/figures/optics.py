@@ -487,6 +487,103 @@ def pinhole_size(ctx):
     return fig
 
 
+def pinhole_vs_lens(ctx):
+    """A 0.25 mm pinhole against a 50 mm f/2 lens of (nearly) the same view: light and sharpness."""
+    from lenssim.optics import analytic
+    from lenssim.validation.measure import block_means, luminance
+
+    hole = 0.25
+    lens = ctx.render("aperture_exposure.yaml", ["camera.f_number=2.0"])
+    v_lens = lens.geometry.image_distance_mm
+    pin = ctx.render(
+        "aperture_exposure.yaml",
+        [
+            "camera.model=pinhole",
+            f"camera.focal_length_mm={v_lens}",
+            f"camera.aperture_diameter_mm={hole}",
+            "camera.f_number=null",
+            "camera.focus_distance_m=null",
+        ],
+    )
+    renders = [("thin lens 50 mm f/2", lens), (f"pinhole d = {hole} mm at v = {v_lens:.1f} mm", pin)]
+    scales = ctx.exposures([r.image for _, r in renders])
+    meas, pred = [], []
+    for _, res in renders:
+        lum = luminance(res.image)
+        h, w = lum.shape
+        b = max(2, min(h, w) // 8)
+        meas.append(
+            float(block_means(lum[(h - b) // 2 : (h + b) // 2, (w - b) // 2 : (w + b) // 2], b)[0, 0])
+        )
+        g = res.geometry
+        pred.append(float(analytic.on_axis_irradiance(1.0, g.aperture_radius_mm, g.image_distance_mm)))
+    fig = new_figure(1, 1, height_in=5.0)[0]
+    fig.clear()
+    gs = fig.add_gridspec(1, 3, width_ratios=[1, 1, 0.8])
+    for j, ((title, res), s) in enumerate(zip(renders, scales, strict=True)):
+        show_image(fig.add_subplot(gs[0, j]), srgb(res.image, s), title, pixel_axes=False)
+    ax = fig.add_subplot(gs[0, 2])
+    x = np.arange(2)
+    ax.bar(x - 0.18, np.array(pred) / pred[0], 0.36, color=C["blue"], label="πL·sin²α (analytic)")
+    ax.bar(x + 0.18, np.array(meas) / meas[0], 0.36, color=C["orange"], label="render, centre block")
+    ax.set_yscale("log")
+    ax.set_xticks(x, ["lens f/2", f"pinhole {hole} mm"])
+    ax.set_ylabel("irradiance relative to the lens")
+    ax.legend(fontsize=12, loc="upper right")
+    ratio = pred[0] / pred[1]
+    ax.set_title(f"lens gathers {ratio:.0f}× more light")
+    ctx.measured["lens_over_pinhole"] = {"analytic": ratio, "render": meas[0] / meas[1]}
+    fig.suptitle("Pinhole against lens at one shared exposure: the hole is (v/d)² ≈ f/200, the lens f/2")
+    fig.tight_layout()
+    return fig
+
+
+def vignetting_correction(ctx):
+    """A barrel-vignetted uniform render divided by the camera's analytic relative illumination."""
+    from lenssim.pipeline.flatfield import correct, relative_illumination
+    from lenssim.validation.measure import luminance
+
+    data = _scene_data("optical_vignetting.yaml")
+    data["objects"] = [o for o in data["objects"] if o["type"] != "sphere"]
+    res = ctx.render(data)
+    g = res.geometry
+    flat = relative_illumination(g)
+    fixed = correct(res.image, flat)
+    lum, lum_fixed = luminance(res.image), luminance(fixed.image)
+    b = max(2, g.resolution[0] // 48)
+    before, v_c = _centre_band(lum, b)
+    after, _ = _centre_band(lum_fixed, b)
+    u_c = np.arange(len(before)) * b + (b - 1) / 2
+    s = ctx.exposures([res.image])[0]
+    fig, axes = new_figure(1, 3, height_in=4.4, width_ratios=[1, 1, 1.3])
+    show_image(axes[0, 0], srgb(res.image, s), "render (vignetted)", pixel_axes=False)
+    show_image(
+        axes[0, 1],
+        srgb(fixed.image, s * float(np.median(lum) / np.median(lum_fixed))),
+        "÷ relative illumination",
+        pixel_axes=False,
+    )
+    ax = axes[0, 2]
+    ax.plot(u_c, before / before.max(), "o", color=C["vermillion"], mfc="white", ms=6, label="before")
+    ax.plot(u_c, after / np.median(after), "s", color=C["blue"], ms=5, label="after flat-field")
+    ax.plot(
+        np.arange(g.resolution[0]),
+        flat[int(round(v_c))] / flat.max(),
+        "-",
+        color=C["green"],
+        label="analytic relative illumination",
+    )
+    ax.set_xlabel("u (px), centre row")
+    ax.set_ylabel("relative irradiance")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=12)
+    fig.suptitle(
+        "Vignetting correction: flat-field from the camera's own quadrature (aperture ∩ barrel stop)"
+    )
+    fig.tight_layout()
+    return fig
+
+
 FIGURES = [
     FigureSpec(
         "aperture-sweep",
@@ -533,5 +630,16 @@ FIGURES = [
         "geometric vs diffraction blur with Rayleigh's optimum, and renders",
         pinhole_size,
         series=True,
+    ),
+    FigureSpec(
+        "pinhole-vs-lens",
+        "light gathered by a pinhole and by a lens of the same view",
+        pinhole_vs_lens,
+        series=True,
+    ),
+    FigureSpec(
+        "vignetting-correction",
+        "flat-field correction of a vignetted render by the analytic map",
+        vignetting_correction,
     ),
 ]

@@ -372,6 +372,69 @@ def focal_length_fov(ctx):
     return fig
 
 
+def calibration(ctx):
+    """Zhang's calibration on rendered views: detected corners, true against estimated K and k1."""
+    from lenssim.calibration import calibrate_scene
+
+    q = ctx.quality.name
+    n_views = {"test": 5, "draft": 10}.get(q, 16)
+    loaded = ctx.load("calibration_checkerboard.yaml", min_width_px=320)
+    result = calibrate_scene(loaded, n_views=n_views, seed=0)
+    ctx.records.append(
+        {
+            "source": str(loaded.source),
+            "overrides": ctx._applied.get(id(loaded), []),
+            "views": n_views,
+            "scene": loaded.resolved(),
+        }
+    )
+    ctx.measured["calibration"] = {"errors": result.errors, "rms_px": result.rms_px}
+    shown = [i for i, c in enumerate(result.corners) if c is not None][:3]
+    fig = new_figure(1, 1, height_in=6.4)[0]
+    fig.clear()
+    gs = fig.add_gridspec(2, 3, height_ratios=[1, 0.9])
+    for j, i in enumerate(shown):
+        ax = fig.add_subplot(gs[0, j])
+        img = result.images[i]
+        show_image(ax, srgb(img, ctx.exposures([img])[0]), f"view {i + 1}", pixel_axes=False)
+        c = np.asarray(result.corners[i]).reshape(-1, 2)
+        ax.plot(c[:, 0], c[:, 1], "+", color=C["orange"], ms=7, mew=1.5)
+    ax = fig.add_subplot(gs[1, :2])
+    e = result.errors
+    names = ["fx", "fy"]
+    vals = [100 * e["fx_rel"], 100 * e["fy_rel"]]
+    ax.barh(names, vals, color=C["blue"])
+    ax.axvline(0, color=C["black"], lw=1)
+    ax.set_xlabel("estimated − true (% of the true focal length)")
+    lim = max(0.1, 1.3 * max(abs(v) for v in vals))
+    ax.set_xlim(-lim, lim)
+    ax2 = fig.add_subplot(gs[1, 2])
+    ax2.axis("off")
+    K, Kt = result.K, result.K_true
+    rows = [
+        ("fx", Kt[0, 0], K[0, 0]),
+        ("fy", Kt[1, 1], K[1, 1]),
+        ("cx", Kt[0, 2], K[0, 2]),
+        ("cy", Kt[1, 2], K[1, 2]),
+        ("k1", result.dist_true[0], result.dist[0]),
+    ]
+    table = ax2.table(
+        cellText=[[n, f"{t:.3f}", f"{m:.3f}"] for n, t, m in rows],
+        colLabels=["", "true", "estimated"],
+        loc="center",
+        cellLoc="right",
+    )
+    table.auto_set_font_size(False)
+    table.set_fontsize(13)
+    table.scale(1, 1.5)
+    ax2.set_title(f"RMS reprojection {result.rms_px:.3f} px", fontsize=13)
+    fig.suptitle(
+        f"Calibration (OpenCV calibrateCamera) on {n_views} rendered views: corners found, K recovered"
+    )
+    fig.tight_layout()
+    return fig
+
+
 FIGURES = [
     FigureSpec(
         "pinhole-projection",
@@ -408,4 +471,5 @@ FIGURES = [
         perspective_vs_orthographic,
         series=True,
     ),
+    FigureSpec("calibration", "detected corners on rendered views, true vs estimated K", calibration),
 ]

@@ -153,9 +153,143 @@ def sensor_noise(ctx):
     return fig
 
 
+def colour_spaces(ctx):
+    """A render split into RGB, HSV, YCbCr (BT.709) and CIE L*a*b* channels (colour-science)."""
+    import colour
+
+    res = ctx.render("bayer_demosaic.yaml", ["camera.sensor.noise=false"])
+    rgb = np.clip(res.sensor.srgb_linear * ctx.exposures([res.sensor.srgb_linear])[0], 0, 1)
+    encoded = colour.cctf_encoding(rgb, function="sRGB")
+    hsv = colour.RGB_to_HSV(encoded)
+    ycbcr = colour.RGB_to_YCbCr(
+        encoded, K=colour.WEIGHTS_YCBCR["ITU-R BT.709"], out_legal=False, out_int=False
+    )
+    lab = colour.XYZ_to_Lab(colour.sRGB_to_XYZ(encoded))
+    rows = [
+        ("sRGB", encoded, ["R", "G", "B"], [(0, 1)] * 3),
+        ("HSV", hsv, ["H (hue, turns)", "S", "V"], [(0, 1)] * 3),
+        ("YCbCr BT.709", ycbcr, ["Y′", "Cb", "Cr"], [(0, 1), (-0.5, 0.5), (-0.5, 0.5)]),
+        ("CIE L*a*b* (D65)", lab, ["L*", "a*", "b*"], [(0, 100), (-60, 60), (-60, 60)]),
+    ]
+    fig, axes = new_figure(4, 4, height_in=12.0)
+    for i, (space, img, names, ranges) in enumerate(rows):
+        show_image(axes[i, 0], srgb(rgb, 1.0), "render (sRGB)" if i == 0 else space, pixel_axes=False)
+        for j in range(3):
+            ax = axes[i, j + 1]
+            cmap = "twilight" if names[j].startswith("H ") else ("RdBu_r" if ranges[j][0] < 0 else "cividis")
+            im = ax.imshow(
+                img[..., j], cmap=cmap, vmin=ranges[j][0], vmax=ranges[j][1], interpolation="nearest"
+            )
+            ax.set_title(f"{space}: {names[j]}", fontsize=13)
+            ax.set_xticks([])
+            ax.set_yticks([])
+            fig.colorbar(im, ax=ax, fraction=0.046, pad=0.02)
+    fig.suptitle("Colour spaces of one render (conversions by colour-science)")
+    fig.tight_layout()
+    return fig
+
+
+def adc_quantisation(ctx):
+    """The same exposure through 4-, 6-, 8- and 12-bit ADCs: posterised shadows, and σ_q² = 1/12 DN²."""
+    from lenssim.pipeline.chain import sensor_noise as noise_params
+
+    bits = [4, 6, 8, 12]
+    renders = []
+    for b in bits:
+        # the gain keeps the full well at the ADC's top code, so only the step size changes
+        gain = (2**b - 1 - 64 * 2 ** (b - 12)) / 30000
+        over = [
+            "camera.sensor.noise=false",
+            f"camera.sensor.adc_bits={b}",
+            f"camera.sensor.gain_dn_per_e={gain}",
+            f"camera.sensor.black_level_dn={64 * 2 ** (b - 12)}",
+        ]
+        renders.append((b, ctx.render("bayer_demosaic.yaml", over)))
+    images = [r.sensor.srgb_linear for _, r in renders]
+    # the output is in DN, whose size differs by 2^bits: each image gets its own scale (auto)
+    scales = [
+        ctx.exposures([im])[0] if ctx.png_exposure == "shared" else e
+        for im, e in zip(images, ctx.exposures(images), strict=True)
+    ]
+    fig = new_figure(1, 1, height_in=7.0)[0]
+    fig.clear()
+    gs = fig.add_gridspec(2, 4, height_ratios=[1, 0.9])
+    for j, ((b, res), s) in enumerate(zip(renders, scales, strict=True)):
+        ax = fig.add_subplot(gs[0, j])
+        h, w = res.sensor.srgb_linear.shape[:2]
+        crop = res.sensor.srgb_linear[h // 2 :, : w // 2]  # the darker lower-left quarter
+        show_image(ax, srgb(crop, s), f"{b}-bit ADC (zoom)", pixel_axes=False)
+    ax = fig.add_subplot(gs[1, :])
+    mu_e = np.geomspace(1, 30000, 300)
+    for b, col in zip(bits, [C["vermillion"], C["orange"], C["green"], C["blue"]], strict=True):
+        cam = ctx.load(
+            "bayer_demosaic.yaml",
+            [
+                f"camera.sensor.adc_bits={b}",
+                f"camera.sensor.gain_dn_per_e={(2**b - 1 - 64 * 2 ** (b - 12)) / 30000}",
+                f"camera.sensor.black_level_dn={64 * 2 ** (b - 12)}",
+            ],
+        ).scene.camera
+        params = noise_params(cam.sensor)
+        sigma_q_e = np.sqrt(1 / 12) / params.gain_dn_per_e
+        ax.loglog(
+            mu_e,
+            np.sqrt(mu_e) / np.full_like(mu_e, sigma_q_e),
+            "-",
+            color=col,
+            label=f"{b} bit: step {1 / params.gain_dn_per_e:.0f} e⁻, σ_q = {sigma_q_e:.1f} e⁻",
+        )
+    ax.axhline(1, color=C["black"], ls=":", lw=1)
+    ax.set_xlabel("signal μ_e (e⁻)")
+    ax.set_ylabel("shot noise / quantisation noise")
+    ax.set_title("quantisation hides below the shot noise when √μ_e > σ_q = step/√12")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=12)
+    fig.suptitle("ADC quantisation (noise off in the images; the full well at the top code of each ADC)")
+    fig.tight_layout()
+    return fig
+
+
+def white_balance(ctx):
+    """A spectral ColorChecker under D65 and under tungsten (illuminant A), balanced for each."""
+    tungsten = ["lights[0].radiance.illuminant=A", "lights[1].irradiance.illuminant=A"]
+    cases = [
+        ("D65 light, D65 balance", [], "{method: illuminant, illuminant: D65}"),
+        ("tungsten light, D65 balance", tungsten, "{method: illuminant, illuminant: D65}"),
+        ("tungsten light, A balance", tungsten, "{method: illuminant, illuminant: A}"),
+        ("tungsten light, grey world", tungsten, "{method: gray_world}"),
+    ]
+    renders = [
+        (
+            t,
+            ctx.render(
+                "colorchecker.yaml", o + [f"pipeline.white_balance={wb}", "camera.sensor.noise=false"]
+            ),
+        )
+        for t, o, wb in cases
+    ]
+    fig, axes = new_figure(1, 4, height_in=3.6)
+    for ax, (title, res) in zip(axes[0], renders, strict=True):
+        img = res.sensor.srgb_linear
+        show_image(ax, srgb(img, ctx.exposures([img])[0]), title, pixel_axes=False)
+        gains = res.sensor.info.get("white_balance", {}).get("gains")
+        if gains is not None:
+            ax.set_xlabel("gains " + ", ".join(f"{g:.2f}" for g in np.ravel(gains)), fontsize=12)
+    fig.suptitle("White balance: the pipeline's gains for the named illuminant (spectral render, Nikon 5100)")
+    fig.tight_layout()
+    return fig
+
+
 FIGURES = [
     FigureSpec("bayer-pipeline", "scene → RGGB mosaic → three demosaicers, zooms and CPSNR", bayer_pipeline),
     FigureSpec(
         "sensor-noise", "images across ISO at equal signal; photon transfer curve", sensor_noise, series=True
     ),
+    FigureSpec("colour-spaces", "a render split into RGB, HSV, YCbCr and L*a*b* channels", colour_spaces),
+    FigureSpec(
+        "adc-quantisation",
+        "4- to 12-bit ADCs: posterised shadows; shot vs quantisation noise",
+        adc_quantisation,
+    ),
+    FigureSpec("white-balance", "D65 against tungsten light, balanced for each", white_balance),
 ]

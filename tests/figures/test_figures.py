@@ -46,8 +46,8 @@ def test_every_available_figure_builds_with_its_command_and_scenes(built):
         print(f"{name}: {record['seconds']:.2f} s, {len(record['renders'])} renders, {len(png)} bytes")
         assert text["lenssim:command"].startswith(f"lenssim figure {name} ")
         assert record["command"] == text["lenssim:command"]
-        for r in record["renders"]:
-            assert r["scene"]["camera"]["sensor"]["resolution"][0] <= max(QUALITIES["test"].max_width_px, 160)
+        for r in record["renders"]:  # a floor of 160-320 px where a measurement needs it
+            assert r["scene"]["camera"]["sensor"]["resolution"][0] <= max(QUALITIES["test"].max_width_px, 320)
 
 
 def test_same_figure_twice_gives_the_same_bytes_in_every_format(built, tmp_path):
