@@ -832,6 +832,27 @@ def _tiff_with_nan(path):
     Image.fromarray(a, mode="F").save(path)
 
 
+def _exr(path, truncate=False):
+    import numpy as np
+    import OpenEXR
+
+    rgb = np.full((8, 8, 3), 0.5, np.float32)
+    OpenEXR.File({"compression": OpenEXR.ZIP_COMPRESSION}, {"RGB": rgb}).write(str(path))
+    if truncate:
+        data = path.read_bytes()
+        path.write_bytes(data[: len(data) // 2])
+
+
+def _pfm(w: int, h: int, floats: int) -> bytes:
+    import struct as st
+
+    return f"PF\n{w} {h}\n-1.0\n".encode() + st.pack(f"<{floats}f", *([0.5] * floats))
+
+
+def _hdr(resolution: bytes, body: bytes) -> bytes:
+    return b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n" + resolution + body
+
+
 PLY_SHORT = (
     b"ply\nformat binary_little_endian 1.0\nelement vertex 100\nproperty float x\nproperty float y\n"
     b"property float z\nelement face 10\nproperty list uchar int vertex_indices\nend_header\n"
@@ -1078,6 +1099,70 @@ FILE_CASES = [
         "objects[1].file",
         ["vertex_indices"],
     ),
+    # Float textures are opened (OpenEXR) or parsed (HDR, PFM) while loading, not by Mitsuba.
+    (
+        "texture-exr-signature-garbage-body",
+        GOOD + TEXTURE,
+        "t.exr",
+        b"\x76\x2f\x31\x01" + b"\0" * 100,
+        11,
+        "objects[1].reflectance.image",
+        ["cannot read texture file 't.exr'", "valid EXR"],
+    ),
+    (
+        "texture-exr-truncated",
+        GOOD + TEXTURE,
+        "t.exr",
+        lambda p: _exr(p, truncate=True),
+        11,
+        "objects[1].reflectance.image",
+        ["cannot read texture file 't.exr'", "valid EXR"],
+    ),
+    (
+        "texture-pfm-short-body",
+        GOOD + TEXTURE,
+        "t.pfm",
+        _pfm(8, 8, 100),
+        11,
+        "objects[1].reflectance.image",
+        ["400 bytes of pixel data", "8×8 RGB needs 768"],
+    ),
+    (
+        "texture-pfm-nan",
+        GOOD + TEXTURE,
+        "t.pfm",
+        _pfm(1, 1, 3)[:-4] + struct.pack("<f", float("nan")),
+        11,
+        "objects[1].reflectance.image",
+        ["1 NaN or infinite"],
+    ),
+    (
+        "texture-hdr-no-resolution",
+        GOOD + TEXTURE,
+        "t.hdr",
+        _hdr(b"hello\n", b"\x80" * 256),
+        11,
+        "objects[1].reflectance.image",
+        ["no resolution line", "valid HDR"],
+    ),
+    (
+        "texture-hdr-huge",
+        GOOD + TEXTURE,
+        "t.hdr",
+        _hdr(b"-Y 100000 +X 100000\n", b"\x80" * 256),
+        11,
+        "objects[1].reflectance.image",
+        ["100000×100000 pixels", "2**26"],
+    ),
+    (
+        "texture-hdr-truncated",
+        GOOD + TEXTURE,
+        "t.hdr",
+        _hdr(b"-Y 8 +X 8\n", b"\x80" * 10),
+        11,
+        "objects[1].reflectance.image",
+        ["10 bytes of pixel data", "8×8"],
+    ),
     # Not a regular file: said as what it is, never "not found", and a FIFO is never opened.
     (
         "mesh-is-directory",
@@ -1138,6 +1223,22 @@ def test_referenced_files_are_opened_and_validated(tmp_path, capsys, case):
     test_bad_input_gives_one_located_message_and_exit_2(
         tmp_path, capsys, (name, text.replace("FILE", fname), line, key, words)
     )
+
+
+@pytest.mark.parametrize(
+    "fname, make",
+    [
+        ("t.exr", _exr),
+        ("t.pfm", lambda p: p.write_bytes(_pfm(8, 8, 192))),
+        ("t.hdr", lambda p: p.write_bytes(_hdr(b"-Y 8 +X 8\n", bytes([128, 128, 128, 129]) * 64))),
+    ],
+    ids=["exr", "pfm", "hdr"],
+)
+def test_valid_float_textures_are_accepted(tmp_path, capsys, fname, make):
+    make(tmp_path / fname)
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(GOOD + TEXTURE.replace("FILE", fname))
+    assert main(["info", str(scene)]) == 0, capsys.readouterr().err
 
 
 # (id, --set, key, words): the message is located at the --set, not at a scene line

@@ -9,6 +9,7 @@ The limits (see ``docs/scene-format.md``) are named constants here and in the sc
 
 from __future__ import annotations
 
+import contextlib
 import math
 import re
 from pathlib import Path
@@ -1091,6 +1092,16 @@ def _check_texture_file(name: str, key: Key, loc: _Locator, base_dir: Path) -> N
             head = fh.read(16)
         if not any(head.startswith(m) for m in MAGIC_TEXTURES[suffix]):
             raise loc.error(key, f"texture file {name!r} is not a {suffix[1:].upper()} image; {expected}")
+        try:
+            _FLOAT_READERS[suffix](path)
+        except _TooLarge as exc:
+            raise loc.error(key, f"texture file {name!r} {exc}") from None
+        except Exception as exc:  # OpenEXR and the parsers below raise many kinds
+            raise loc.error(
+                key,
+                f"cannot read texture file {name!r} ({_short(exc)}); "
+                f"expected a valid {suffix[1:].upper()} image",
+            ) from None
         return
     if suffix not in PILLOW_TEXTURES:
         raise loc.error(key, f"texture file {name!r} has suffix {suffix!r}; {expected}")
@@ -1127,6 +1138,108 @@ def _open_image(path: Path, load: bool) -> None:
         if load:
             with Image.open(path) as im:
                 im.load()
+
+
+def _finite_pixels(values: np.ndarray) -> None:
+    bad = ~np.isfinite(values)
+    if bad.any():
+        raise ValueError(f"{int(bad.sum())} NaN or infinite values; expected finite pixels")
+
+
+@contextlib.contextmanager
+def _c_stderr_silenced():
+    """File descriptor 2 pointed at /dev/null for the block (C libraries write to it directly)."""
+    import os
+    import sys
+
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
+def _read_exr_texture(path: Path) -> None:
+    """OpenEXR reads the header (its size bounded first), then every pixel (a truncated or
+    corrupt body fails here, not in Mitsuba's bitmap plugin)."""
+    import OpenEXR
+
+    with _c_stderr_silenced():  # the C library prints its own complaint before raising
+        header = OpenEXR.File(str(path), header_only=True).header()
+    (x0, y0), (x1, y1) = (tuple(int(v) for v in c) for c in header["dataWindow"])
+    w, h = x1 - x0 + 1, y1 - y0 + 1
+    if w < 1 or h < 1 or w * h > MAX_IMAGE_PIXELS:
+        raise _TooLarge(f"has {w}×{h} pixels; expected 1 to {MAX_IMAGE_PIXELS:,} (2**26)")
+    with _c_stderr_silenced():
+        channels = OpenEXR.File(str(path), separate_channels=True).channels()
+    if not channels:
+        raise ValueError("no channels")
+    for ch in channels.values():
+        _finite_pixels(np.asarray(ch.pixels, dtype=np.float32))
+
+
+def _read_hdr_texture(path: Path) -> None:
+    """Radiance RGBE: the header lines up to a blank line (with FORMAT=32-bit_rle_rgbe if given),
+    the resolution line ``-Y H +X W`` of a plausible size, and at least 4 bytes per scanline."""
+    size = path.stat().st_size
+    with open(path, "rb") as fh:
+        lines = []
+        while True:
+            line = fh.readline(4096)
+            if not line or len(lines) > 1000:
+                raise ValueError("the header does not end with a blank line")
+            if line.strip() == b"":
+                break
+            lines.append(line.strip())
+        fmt = [ln for ln in lines if ln.startswith(b"FORMAT=")]
+        if fmt and fmt[0] not in (b"FORMAT=32-bit_rle_rgbe", b"FORMAT=32-bit_rle_xyze"):
+            raise ValueError(f"{fmt[0].decode('ascii', 'replace')}, not 32-bit_rle_rgbe")
+        res = fh.readline(256).split()
+        if len(res) != 4 or res[0] not in (b"-Y", b"+Y") or res[2] not in (b"+X", b"-X"):
+            raise ValueError("no resolution line such as '-Y 512 +X 768' after the header")
+        try:
+            h, w = int(res[1]), int(res[3])
+        except ValueError:
+            raise ValueError("the resolution line's sizes are not integers") from None
+        if w < 1 or h < 1 or w * h > MAX_IMAGE_PIXELS:
+            raise _TooLarge(f"has {w}×{h} pixels; expected 1 to {MAX_IMAGE_PIXELS:,} (2**26)")
+        body = size - fh.tell()
+    if body < 4 * h or body > 4 * w * h + 4 * h + 4 * w * h // 128 + 64:
+        raise ValueError(f"{body} bytes of pixel data, implausible for {w}×{h} RGBE pixels")
+
+
+def _read_pfm_texture(path: Path) -> None:
+    """Portable float map: ``PF`` (RGB) or ``Pf`` (grey), ``W H``, a non-zero scale (its sign
+    the byte order), then exactly W·H·channels float32 values, all finite."""
+    with open(path, "rb") as fh:
+        kind = fh.readline(16).strip()
+        dims = fh.readline(64).split()
+        scale_line = fh.readline(64).strip()
+        start = fh.tell()
+        try:
+            w, h = int(dims[0]), int(dims[1])
+            scale = float(scale_line)
+        except (ValueError, IndexError):
+            raise ValueError("the header is not 'PF' or 'Pf', 'W H' and a scale, one per line") from None
+        if len(dims) != 2 or kind not in (b"PF", b"Pf") or scale == 0 or not math.isfinite(scale):
+            raise ValueError("the header is not 'PF' or 'Pf', 'W H' and a non-zero scale")
+        if w < 1 or h < 1 or w * h > MAX_IMAGE_PIXELS:
+            raise _TooLarge(f"has {w}×{h} pixels; expected 1 to {MAX_IMAGE_PIXELS:,} (2**26)")
+        n = w * h * (3 if kind == b"PF" else 1)
+        body = path.stat().st_size - start
+        if body != 4 * n:
+            raise ValueError(
+                f"{body} bytes of pixel data; {w}×{h} {'RGB' if n > w * h else 'grey'} needs {4 * n}"
+            )
+        fh.seek(start)
+        _finite_pixels(np.frombuffer(fh.read(4 * n), dtype="<f4" if scale < 0 else ">f4"))
+
+
+_FLOAT_READERS = {".exr": _read_exr_texture, ".hdr": _read_hdr_texture, ".pfm": _read_pfm_texture}
 
 
 # --- lights -----------------------------------------------------------------------------------
