@@ -37,12 +37,12 @@ MODULES = (
     "lenssim.validation.registry.optical_vignetting",
     "lenssim.validation.registry.sensor",
     "lenssim.validation.registry.colorchecker",
+    "lenssim.validation.registry.demosaic",
 )
 
 #: Analytic-vs-render tests that are not yet in the registry (asserted only by tests/physics).
 NOT_YET_MIGRATED = {
     "tests/physics/test_flat_field.py": "flat-field correction of a vignetted render",
-    "tests/physics/test_demosaic_render.py": "demosaicing CPSNR on a rendered photograph",
     "tests/physics/test_distortion.py": "lens distortion vs cv2.projectPoints (being written)",
     "tests/physics/test_fisheye.py": "fisheye projection and irradiance (being written)",
     "tests/physics/test_parallel_projection.py": "orthographic / weak perspective (being written)",
