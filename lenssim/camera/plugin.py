@@ -55,6 +55,7 @@ turned into Python floats.)
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from types import SimpleNamespace
@@ -130,6 +131,18 @@ def polygon_fan_m(aperture: Aperture) -> tuple[list[float], list[float]]:
         return [], []
     closed = np.vstack([v, v[:1]])
     return [float(x) for x in closed[:, 0]], [float(y) for y in closed[:, 1]]
+
+
+@functools.lru_cache(maxsize=16)
+def _exit_pupil_bounds_cached(surfaces, index_sets, sensor_z_mm, r_max):
+    return lens_trace.exit_pupil_bounds(surfaces, [list(x) for x in index_sets], sensor_z_mm, r_max)
+
+
+def _exit_pupil_bounds(surfaces, index_sets, sensor_z_mm, r_max):
+    """The exit-pupil bound table, traced once per lens, focus and film (a scene loaded again, a
+    film crop, reuses it: tracing it takes seconds)."""
+    key = tuple(tuple(float(n) for n in x) for x in index_sets)
+    return _exit_pupil_bounds_cached(tuple(surfaces), key, float(sensor_z_mm), float(r_max))
 
 
 def _lenssim_camera_class():
@@ -459,7 +472,7 @@ def _lenssim_camera_class():
                 index_sets = [[float(row[j]) for row in data["spectral_indices"]] for j in pick]
             else:
                 index_sets = rgb
-            bounds = lens_trace.exit_pupil_bounds(surfaces, index_sets, self._sensor_z_mm, r_max)
+            bounds = _exit_pupil_bounds(surfaces, index_sets, self._sensor_z_mm, r_max)
             self._bound_count = int(bounds.shape[0])
             self._bound_r_max = float(r_max)
             self._bounds = [mi.Float([float(x) for x in bounds[:, j]]) for j in range(4)]

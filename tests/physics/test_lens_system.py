@@ -124,3 +124,96 @@ def test_far_point_centroids_match_the_traced_spot_diagram(variant, field):
             f"traced ({eu:.3f}, {ev:.3f}) err {err:.3f} px"
         )
     assert worst < CENTROID_PX
+
+
+#: Distortion: rendered centroids vs rayoptics' real chief ray, in percentage points of the image
+#: height (the issue's 0.05 %). At f/11 coma is small, so a spot's centroid is its chief ray's
+#: point to ≲ 0.002 % (lenssim's spot diagrams against rayoptics). The source is a disc of
+#: 3 px radius (a point much smaller than a pixel has a pixel-quantised centroid): the oracle
+#: averages rayoptics' chief-ray heights r(θ) over the same disc of directions (the lens is
+#: rotationally symmetric; r(θ) interpolated quadratically from θ₀ and θ₀ ± α). The
+#: illumination gradient across the disc moves the centroid by ≲ 0.01 px (cos⁴ over ±3 px).
+DISTORTION_PERCENT = 0.05
+DISTORTION_SOURCE_PX = 3.0
+
+
+def _rayoptics_chief_height_mm(cam, field_deg: float, wavelength_nm: float) -> float:
+    """The real chief ray's height on the camera's sensor plane (rayoptics aims it through the
+    stop's centre) for a far point at field angle θ."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parents[1] / "optics"))
+    from rayoptics.raytr.trace import trace_base
+    from rayoptics_oracle import _in_tmpdir, build_model
+
+    oracle = build_model(
+        cam.prescription,
+        wavelength_nm=wavelength_nm,
+        field_deg=field_deg,
+        image_distance_mm=cam.sensor_distance_mm,
+    )
+    with _in_tmpdir():
+        fld = oracle.opm["optical_spec"]["fov"].fields[1]
+        ray = trace_base(oracle.opm, [0.0, 0.0], fld, wavelength_nm)[0]
+    return abs(float(ray[-1][0][1]))
+
+
+def _rayoptics_disc_centroid_mm(cam, theta0: float, alpha: float, wavelength_nm: float) -> float:
+    """x of the mean chief-ray image point over a uniform disc of directions (half-angle α, rad)
+    around the field angle θ₀ (rad) in the x–z plane."""
+    thetas = np.array([theta0 - alpha, theta0, theta0 + alpha])
+    heights = [_rayoptics_chief_height_mm(cam, math.degrees(t), wavelength_nm) for t in thetas]
+    poly = np.polyfit(thetas, heights, 2)
+    rng = np.random.default_rng(0)
+    n = 20000
+    rho, phi = np.tan(alpha) * np.sqrt(rng.uniform(size=n)), rng.uniform(0, 2 * np.pi, n)
+    a, b = rho * np.cos(phi), rho * np.sin(phi)
+    d = np.stack(
+        [math.sin(theta0) + a * math.cos(theta0), b, math.cos(theta0) - a * math.sin(theta0)], axis=1
+    )
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    theta = np.arccos(d[:, 2])
+    azimuth = np.arctan2(d[:, 1], d[:, 0])
+    return float(np.mean(np.polyval(poly, theta) * np.cos(azimuth)))
+
+
+def test_wide_angle_distortion_matches_rayoptics_chief_ray(variant):
+    """Wide-angle 22 mm at f/11 focused at infinity: percent distortion of far sources at 10°,
+    20° and 30° (rendered centroids against the paraxial height f·tan θ) within 0.05 percentage
+    points of rayoptics' real chief-ray distortion. (The pbrt-format lens has no dispersion: one
+    index per glass, so the three channels agree; the sum is measured.)"""
+    pytest.importorskip("rayoptics")
+    from lenssim.scene.loader import scene_from_data
+
+    angles = (10.0, 20.0, 30.0)
+    probe = scene_from_data(_scene("wide_angle_22mm", [], f_number=11.0)).geometry().lens
+    f = probe.first_order.efl_mm
+    alpha = DISTORTION_SOURCE_PX * PITCH_MM / f
+    objects = [
+        {
+            "type": "sphere",
+            "center": [FAR_M * math.sin(math.radians(a)), 0.0, FAR_M * math.cos(math.radians(a))],
+            "radius": FAR_M * math.sin(alpha),
+            "emission": 10.0,
+        }
+        for a in angles
+    ]
+    data = _scene("wide_angle_22mm", objects, f_number=11.0)
+    cam = scene_from_data(data).geometry().lens
+    box = 16
+    crops = []
+    for a in angles:
+        u = (W - 1) / 2 + f * math.tan(math.radians(a)) / PITCH_MM
+        crops.append((int(round(u)) - box // 2, int(round((H - 1) / 2)) - box // 2, box, box))
+    images, _ = _render_crops(data, crops, 1024, variant)
+    worst = 0.0
+    for a, (u0, v0, _, _), img in zip(angles, crops, images, strict=True):
+        mu, _mv = _centroid(img.sum(axis=2), u0, v0)
+        r_parax = f * math.tan(math.radians(a)) / PITCH_MM
+        rendered = 100.0 * ((mu - (W - 1) / 2) - r_parax) / r_parax
+        x_mm = _rayoptics_disc_centroid_mm(cam, math.radians(a), alpha, cam.reference_wavelength_nm)
+        oracle = 100.0 * (x_mm / PITCH_MM - r_parax) / r_parax
+        worst = max(worst, abs(rendered - oracle))
+        print(f"{a:4.0f}°: rendered {rendered:+.4f} %, rayoptics {oracle:+.4f} %")
+    assert worst < DISTORTION_PERCENT
