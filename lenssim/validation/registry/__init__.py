@@ -35,6 +35,7 @@ MODULES = (
     "lenssim.validation.registry.diffraction",
     "lenssim.validation.registry.bokeh",
     "lenssim.validation.registry.optical_vignetting",
+    "lenssim.validation.registry.flat_field",
     "lenssim.validation.registry.sensor",
     "lenssim.validation.registry.colorchecker",
     "lenssim.validation.registry.demosaic",
@@ -42,7 +43,6 @@ MODULES = (
 
 #: Analytic-vs-render tests that are not yet in the registry (asserted only by tests/physics).
 NOT_YET_MIGRATED = {
-    "tests/physics/test_flat_field.py": "flat-field correction of a vignetted render",
     "tests/physics/test_distortion.py": "lens distortion vs cv2.projectPoints (being written)",
     "tests/physics/test_fisheye.py": "fisheye projection and irradiance (being written)",
     "tests/physics/test_parallel_projection.py": "orthographic / weak perspective (being written)",
