@@ -1,9 +1,10 @@
 """Linear RGB images as OpenEXR files, with the render's metadata in the header.
 
 The image is the sensor's linear signal, kept at full float32 precision: three separate ``FLOAT``
-channels ``R``, ``G``, ``B``, ZIP compressed, scanline storage. Scalars, vectors and the intrinsic
-matrix go into typed header attributes (``lenssim:K`` as an ``m33d``), so that ``exrheader`` or any
-EXR viewer shows them without lenssim, and :func:`read_exr` gives them back as Python values.
+channels ``R``, ``G``, ``B``, ZIP compressed where that pays (else uncompressed), scanline storage.
+Scalars, vectors and the intrinsic matrix go into typed header attributes (``lenssim:K`` as an
+``m33d``), so that ``exrheader`` or any EXR viewer shows them without lenssim, and :func:`read_exr`
+gives them back as Python values.
 
 OpenEXR's Python binding (3.5) picks the attribute type from the Python type, with three traps this
 module designs out: a Python ``float`` becomes a 32-bit ``float`` attribute (``0.1`` comes back as
@@ -20,7 +21,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import OpenEXR
 
 from lenssim.io.atomic import atomic_write_bytes
 from lenssim.io.meta import to_jsonable
@@ -101,6 +101,8 @@ def _encode_attribute(value: Any) -> tuple[Any, bool]:
 
 def _decode_attribute(name: str, value: Any, json_names: set[str]) -> Any:
     """Turn one attribute value from ``OpenEXR.File.header()`` into a Python-native value."""
+    import OpenEXR
+
     if name in json_names and isinstance(value, str):
         return json.loads(value)
     if isinstance(value, bool | int | float | str):
@@ -124,6 +126,32 @@ def _decode_attribute(name: str, value: Any, json_names: set[str]) -> Any:
         return value.name
     # Attribute types lenssim never writes (chromaticities, timecode, ...): their text form.
     return str(value)
+
+
+#: Keep ZIP compression only where a sample block shrinks below this fraction of its raw size.
+ZIP_WORTH_IT = 0.9
+_ZIP_BLOCK_ROWS = 16  # OpenEXR's ZIP compresses blocks of 16 scanlines
+
+
+def _compression(OpenEXR, channels: dict[str, np.ndarray]):
+    """ZIP where it pays, else none (lossless either way).
+
+    A smooth render halves under ZIP (about 50 ns a pixel); sensor noise, a raw mosaic's or a
+    noisy irradiance image's, does not compress (ZIP saved 4-5 % of a 768×512 pipeline image's
+    4.7 MB in 120 ms, more than the pipeline's own output budget). One 16-row block from the middle
+    of the image is compressed to decide (``benchmarks/bench_sweep.py`` reports the write times).
+    """
+    height = next(iter(channels.values())).shape[0]
+    if height < 4 * _ZIP_BLOCK_ROWS:
+        return OpenEXR.ZIP_COMPRESSION
+    mid = height // 2 - height // 2 % _ZIP_BLOCK_ROWS
+    block = {k: np.ascontiguousarray(v[mid : mid + _ZIP_BLOCK_ROWS]) for k, v in channels.items()}
+    sizes = []
+    for c in (OpenEXR.ZIP_COMPRESSION, OpenEXR.NO_COMPRESSION):
+        buffer = io.BytesIO()
+        OpenEXR.File({"compression": c, "type": OpenEXR.scanlineimage}, block).write(buffer)
+        sizes.append(len(buffer.getvalue()))
+    return OpenEXR.ZIP_COMPRESSION if sizes[0] < ZIP_WORTH_IT * sizes[1] else OpenEXR.NO_COMPRESSION
 
 
 def write_exr(path: str | Path, rgb: np.ndarray, attributes: Mapping[str, Any] | None = None) -> None:
@@ -195,9 +223,13 @@ def write_exr(path: str | Path, rgb: np.ndarray, attributes: Mapping[str, Any] |
         raise ValueError(f"rgb must have shape (H, W, 3) or (H, W) with H, W >= 1, got {np.shape(rgb)}")
     if image.dtype.kind not in "biuf":
         raise TypeError(f"rgb must be real-valued, got dtype {image.dtype}")
+    import OpenEXR  # here: lenssim info and the loader never pay for it
 
+    # Contiguous native float32 copies: the binding reads the raw buffer and ignores strides.
+    names = ("Y",) if single else _CHANNELS
+    channels = {name: np.ascontiguousarray(image[:, :, i], dtype=np.float32) for i, name in enumerate(names)}
     header: dict[str, Any] = {
-        "compression": OpenEXR.ZIP_COMPRESSION,
+        "compression": _compression(OpenEXR, channels),
         "type": OpenEXR.scanlineimage,
     }
     json_names = []
@@ -215,9 +247,6 @@ def write_exr(path: str | Path, rgb: np.ndarray, attributes: Mapping[str, Any] |
     if json_names:
         header[JSON_ATTRIBUTES_KEY] = json_names
 
-    # Contiguous native float32 copies: the binding reads the raw buffer and ignores strides.
-    names = ("Y",) if single else _CHANNELS
-    channels = {name: np.ascontiguousarray(image[:, :, i], dtype=np.float32) for i, name in enumerate(names)}
     buffer = io.BytesIO()
     OpenEXR.File(header, channels).write(buffer)
     atomic_write_bytes(path, buffer.getvalue())
@@ -250,6 +279,8 @@ def read_exr(path: str | Path) -> tuple[np.ndarray, dict[str, Any]]:
     ValueError
         If the file lacks one of the ``R``, ``G``, ``B`` channels or has subsampled ones.
     """
+    import OpenEXR
+
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no EXR file at {path}")

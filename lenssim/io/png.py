@@ -11,7 +11,6 @@ import io
 from pathlib import Path
 
 import numpy as np
-from PIL import Image, PngImagePlugin
 
 from lenssim.io.atomic import atomic_write_bytes
 
@@ -33,6 +32,11 @@ EXPOSURE_SCALE_KEY = "lenssim:exposure_scale"
 EXPOSURE_RULE_KEY = "lenssim:exposure_rule"
 
 #: The automatic exposure rule, as written into the PNG (``{percentile}`` is filled in).
+#: zlib level of every PNG lenssim writes. Measured on 768×512 previews (benchmarks/bench_sweep.py
+#: notes): level 1 encodes 3-5× faster than Pillow's default 6 and gives files as small or smaller
+#: on rendered (noisy) images, whose filtered rows zlib's higher levels do not shrink further.
+PNG_COMPRESS_LEVEL = 1
+
 EXPOSURE_RULE = (
     "scale = 1 / P{percentile:g}(Y) over finite pixels, Y = 0.2126 R + 0.7152 G + 0.0722 B "
     "(max(Y) if that percentile <= 0, 1 if max(Y) <= 0)"
@@ -204,21 +208,19 @@ def write_png(
         rule = "explicit"
     scale = float(scale)
     pixels = to_srgb8(image, scale)
-
-    info = PngImagePlugin.PngInfo()
-    info.add_text(EXPOSURE_SCALE_KEY, repr(scale))
-    info.add_text(EXPOSURE_RULE_KEY, rule)
-    buffer = io.BytesIO()
-    Image.fromarray(pixels).save(buffer, format="PNG", pnginfo=info)
-    atomic_write_bytes(path, buffer.getvalue())
+    write_png_pixels(path, pixels, {EXPOSURE_SCALE_KEY: repr(scale), EXPOSURE_RULE_KEY: rule})
     return scale
 
 
 def write_png_pixels(path: str | Path, pixels: np.ndarray, text: dict[str, str] | None = None) -> None:
     """Write already-encoded 8-bit pixels (H×W×3 or H×W uint8) as a PNG, atomically."""
+    from PIL import Image, PngImagePlugin  # here: lenssim info and the loader never pay for Pillow
+
     info = PngImagePlugin.PngInfo()
     for key, value in (text or {}).items():
         info.add_text(key, value)
     buffer = io.BytesIO()
-    Image.fromarray(np.asarray(pixels, dtype=np.uint8)).save(buffer, format="PNG", pnginfo=info)
+    Image.fromarray(np.asarray(pixels, dtype=np.uint8)).save(
+        buffer, format="PNG", pnginfo=info, compress_level=PNG_COMPRESS_LEVEL
+    )
     atomic_write_bytes(path, buffer.getvalue())

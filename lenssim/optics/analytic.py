@@ -18,6 +18,11 @@ from numpy.typing import ArrayLike, NDArray
 from lenssim.optics.aperture import Aperture
 from lenssim.units import MM_PER_M, MM_PER_NM
 
+#: Wavelengths, in nm, at which the R, G and B channels of lenssim's RGB variants are diffracted:
+#: representative centres of the red, green and blue bands of an sRGB-like camera. (Here, not in
+#: :mod:`lenssim.optics.diffraction`, so that the sensor pipeline can use them without scipy.)
+RGB_WAVELENGTHS_NM: tuple[float, float, float] = (610.0, 540.0, 465.0)
+
 __all__ = [
     "vignetting_field_angles_deg",
     "polygon_contains",

@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import signal, special
 
+from lenssim.optics import analytic
 from lenssim.optics.analytic import airy_first_zero_radius_mm
 from lenssim.optics.aperture import Aperture
 from lenssim.units import MM_PER_NM
@@ -55,9 +56,8 @@ __all__ = [
     "psf_fresnel_pinhole",
 ]
 
-#: Wavelengths, in nm, at which the R, G and B channels of lenssim's RGB variants are diffracted:
-#: representative centres of the red, green and blue bands of an sRGB-like camera.
-RGB_WAVELENGTHS_NM: tuple[float, float, float] = (610.0, 540.0, 465.0)
+#: The R, G and B channels' wavelengths, nm (defined in :mod:`lenssim.optics.analytic`).
+RGB_WAVELENGTHS_NM = analytic.RGB_WAVELENGTHS_NM
 
 #: Default kernel half-width, in Airy first-zero radii 1.22 lambda v / d.
 RADIUS_FIRST_ZEROS = 8.0

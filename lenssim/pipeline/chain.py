@@ -37,8 +37,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-# The RGB stand-in's nominal channel wavelengths are the ones diffraction uses.
-from lenssim.optics.diffraction import RGB_WAVELENGTHS_NM
+# The RGB stand-in's nominal channel wavelengths are the ones diffraction uses (defined beside the
+# analytic formulas, so that the pipeline does not import scipy.signal through diffraction).
+from lenssim.optics.analytic import RGB_WAVELENGTHS_NM
 from lenssim.pipeline import cfa as cfa_mod
 from lenssim.pipeline import demosaic as demosaic_mod
 from lenssim.pipeline import electrons as electrons_mod
