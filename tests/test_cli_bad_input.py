@@ -550,6 +550,38 @@ def test_set_with_invalid_yaml_is_one_line(tmp_path, capsys):
     assert "not valid YAML" in err
 
 
+@pytest.mark.parametrize(
+    "spec, key",
+    [("render.spp=4\nseed: 3", "render.spp"), ("render.spp\r\nx=4", "render.spp\\r\\nx")],
+    ids=["newline-in-value", "crlf-in-key"],
+)
+def test_set_with_a_newline_is_one_line_with_it_escaped(tmp_path, capsys, spec, key):
+    code, err, scene, out = _run(tmp_path, GOOD, capsys, ["--set", spec])
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1, err
+    shown = spec.replace("\r", "\\r").replace("\n", "\\n")
+    assert lines[0].startswith(f"{scene}:--set {shown}: {key}: "), lines[0]
+    assert not out.exists()
+
+
+def test_yaml_12_ints(tmp_path):
+    from lenssim.scene.yaml_reader import read_yaml
+
+    values = {
+        "010": 10,
+        "0o17": 15,
+        "0x1F": 31,
+        "-3": -3,
+        "+3": 3,
+        "1:30": "1:30",
+        "1_0": "1_0",
+        "0b1": "0b1",
+    }
+    for text, expected in values.items():
+        assert read_yaml(f"a: {text}")[0]["a"] == expected, text
+    assert read_yaml("a: yes\nb: Off")[0] == {"a": True, "b": False}  # YAML 1.1 bools stay
+
+
 # --- issue 7 §3: every input checked before rendering ------------------------------------------
 
 LIGHT = "lights:\n  - {type: constant, radiance: 1.0}\n"
@@ -792,6 +824,31 @@ NUMBER_CASES = [
 ]
 
 YAML_CASES = [
+    # YAML 1.2 core numbers: YAML 1.1's sexagesimal and underscore forms are strings, refused.
+    ("sexagesimal-int", GOOD.replace("{spp: 4}", "{spp: 1:30}"), 2, "render.spp", ["'1:30'", "integer"]),
+    ("underscore-int", GOOD.replace("{spp: 4}", "{spp: 1_0}"), 2, "render.spp", ["'1_0'", "integer"]),
+    ("underscore-float", GOOD.replace("f_number: 2.0", "f_number: 1_0.5"), 7, "camera.f_number", ["'1_0.5'"]),
+    (
+        "sexagesimal-float",
+        GOOD.replace("f_number: 2.0", "f_number: 1:30.5"),
+        7,
+        "camera.f_number",
+        ["'1:30.5'"],
+    ),
+    (
+        "name-hidden",
+        GOOD.replace("name: bad", "name: .lenssim"),
+        1,
+        "name",
+        ["'.lenssim'", "not starting with '.'"],
+    ),
+    (
+        "unknown-key-separator",
+        GOOD.replace("  f_number: 2.0", "  fnumber: 2.0"),
+        7,
+        "camera.fnumber",
+        ["unknown key (did you mean `f_number`?); expected one of: "],
+    ),
     ("recursive-alias", GOOD + "extra: &a [1, *a]\n", 11, "extra[1]", ["recursive alias", "expected"]),
     ("recursive-alias-mapping", GOOD + "extra: &a {b: *a}\n", 11, "extra.b", ["recursive alias"]),
     ("nesting-3000", GOOD + "x: " + "[" * 3000 + "]" * 3000 + "\n", 11, "(yaml)", ["nested deeper", "100"]),

@@ -28,8 +28,16 @@ class SceneError(ValueError):
     """A scene problem located at ``file:line`` and a dotted key path."""
 
     def __init__(self, file: str, line: int | str, key: str, message: str):
+        # One line always: a newline or carriage return in a --set value, a key or a message is
+        # shown escaped, as \n and \r.
+        file, key, message = _one_line(str(file)), _one_line(str(key)), _one_line(str(message))
+        line = _one_line(line) if isinstance(line, str) else line
         self.file, self.line, self.key, self.message = file, line, key, message
         super().__init__(f"{file}:{line}: {key}: {message}")
+
+
+def _one_line(text: str) -> str:
+    return text.replace("\r", "\\r").replace("\n", "\\n")
 
 
 @dataclass
@@ -346,8 +354,8 @@ def _describe(err: dict, valid_keys: list[str]) -> str:
     if kind == "extra_forbidden":
         key = str(err["loc"][-1])
         close = difflib.get_close_matches(key, valid_keys, n=1, cutoff=0.6)
-        hint = f"; did you mean `{close[0]}`?" if close else ""
-        return f"unknown key{hint} Expected one of: {', '.join(valid_keys)}"
+        hint = f" (did you mean `{close[0]}`?)" if close else ""
+        return f"unknown key{hint}; expected one of: {', '.join(valid_keys)}"
     if kind == "missing":
         return "required key is missing"
     if kind == "union_tag_invalid":
@@ -510,12 +518,15 @@ def scene_from_data(
         resolved_name = scene.name
         if (
             not _NAME_RE.fullmatch(resolved_name)
-            or resolved_name in (".", "..")
+            or resolved_name.startswith(".")
             or len(resolved_name) > MAX_NAME_LENGTH
         ):
+            # A leading '.' would make a hidden folder, named like lenssim's own `.NAME.tmp-*`
+            # staging folders and `.lenssim` marker.
             raise loc.error(
                 ("name",),
                 f"got {shown(resolved_name)}; expected a folder name of letters, digits, '.', '_' or '-', "
+                "not starting with '.' (hidden folders are lenssim's own), "
                 f"at most {MAX_NAME_LENGTH} characters",
             )
     else:

@@ -13,8 +13,9 @@ a traceback:
 * a key given twice in one mapping (both lines are named);
 * integers too long for Python's int parser, tags other than YAML's own.
 
-Numbers follow YAML 1.2 as well as 1.1: ``1e-3``, ``1E5``, ``+1e3`` and ``-.5e-2`` are floats
-(PyYAML alone reads them as strings). Merge keys (``<<: *base``) work as in PyYAML.
+Numbers follow YAML 1.2's core schema: ``1e-3``, ``1E5``, ``+1e3`` and ``-.5e-2`` are floats
+(PyYAML alone reads them as strings); YAML 1.1's ``1:30`` (sexagesimal), ``1_0`` and ``0b1`` are
+strings, ``0o17`` and ``0x1F`` ints. Merge keys (``<<: *base``) work as in PyYAML.
 """
 
 from __future__ import annotations
@@ -37,11 +38,16 @@ Path_ = tuple[str | int, ...]
 
 _BaseLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
-# YAML 1.2's float forms that YAML 1.1 (PyYAML) leaves as strings: an exponent without a dot or
-# without a sign, a signed leading dot. Integers still match PyYAML's int resolver first.
+# YAML 1.2 core schema numbers, in place of PyYAML's YAML 1.1 ones: no sexagesimal `1:30` (90 in
+# YAML 1.1), no `1_0` (10), no `0b`, and `010` is ten, not octal eight; exponents without a dot or
+# a sign (`1e3`) and a signed leading dot (`-.5`) are floats. Everything else is a string, which
+# the schema then refuses where a number belongs.
+_INT_12 = re.compile(r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$")
 _FLOAT_12 = re.compile(
-    r"^[-+]?(?:(?:[0-9][0-9_]*\.[0-9_]*|\.[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)?|[0-9][0-9_]*[eE][-+]?[0-9]+)$"
+    r"^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$"
 )
+_INT = "tag:yaml.org,2002:int"
+_FLOAT = "tag:yaml.org,2002:float"
 
 _MAP = "tag:yaml.org,2002:map"
 _SEQ = "tag:yaml.org,2002:seq"
@@ -54,10 +60,31 @@ _SCALAR_TAGS = frozenset(f"tag:yaml.org,2002:{t}" for t in ("null", "bool", "int
 
 
 class _Loader(_BaseLoader):
-    """libyaml's parser with PyYAML's safe scalar types and YAML 1.2 floats."""
+    """libyaml's parser with PyYAML's safe scalar types and YAML 1.2 core ints and floats."""
 
 
-_Loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789."))
+# PyYAML keeps implicit resolvers per class, keyed by a scalar's first character: this class gets
+# its own lists without the YAML 1.1 int and float entries (bools, null and the rest kept), then
+# the YAML 1.2 ones, int before float ("10" matches both).
+_Loader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag not in (_INT, _FLOAT)]
+    for first, resolvers in _BaseLoader.yaml_implicit_resolvers.items()
+}
+_Loader.add_implicit_resolver(_INT, _INT_12, list("-+0123456789"))
+_Loader.add_implicit_resolver(_FLOAT, _FLOAT_12, list("-+0123456789."))
+
+
+def _construct_int_12(loader, node) -> int:
+    """A YAML 1.2 core int: decimal (leading zeros allowed), ``0o`` octal, ``0x`` hexadecimal."""
+    text = loader.construct_scalar(node)
+    if text.startswith("0o"):
+        return int(text[2:], 8)
+    if text.startswith("0x"):
+        return int(text[2:], 16)
+    return int(text, 10)
+
+
+_Loader.add_constructor(_INT, _construct_int_12)
 
 
 class YamlProblem(ValueError):

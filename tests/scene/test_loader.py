@@ -206,3 +206,10 @@ def test_custom_build_variant_names_pass_the_loader(variant):
     """Whether this Mitsuba build has a variant is asked when rendering; the loader refuses only
     what lenssim cannot render (monochrome) or what is no variant name at all."""
     scene_from_data(_pinhole(render={"variant": variant}))
+
+
+def test_a_name_argument_is_made_a_safe_folder_name_like_a_file_stem():
+    data = {"camera": {"model": "pinhole", "focal_length_mm": 20}}
+    assert scene_from_data(data, name="../x").name == "_x"
+    assert scene_from_data(data, name=".lenssim").name == "lenssim"
+    assert scene_from_data(data, name="..").name == "scene"

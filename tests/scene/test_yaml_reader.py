@@ -44,9 +44,21 @@ def test_yaml_12_floats(text, value):
 
 
 @pytest.mark.parametrize(
-    "text, value", [("10", 10), ("0x10", 16), ("09", "09"), ("'1e3'", "1e3"), ("e3", "e3")]
+    "text, value",
+    [
+        ("10", 10),
+        ("0x10", 16),
+        ("09", 9),  # YAML 1.2 core: decimal with a leading zero (YAML 1.1: a bad octal, a string)
+        ("010", 10),  # YAML 1.1: octal 8
+        ("0o10", 8),
+        ("1:30", "1:30"),  # YAML 1.1: sexagesimal 90
+        ("1_0", "1_0"),
+        ("1_0.5", "1_0.5"),
+        ("'1e3'", "1e3"),
+        ("e3", "e3"),
+    ],
 )
-def test_integers_and_strings_stay_as_pyyaml_reads_them(text, value):
+def test_integers_follow_yaml_12_core_and_the_rest_are_strings(text, value):
     assert read_yaml(f"a: {text}\n")[0]["a"] == value
 
 
