@@ -96,9 +96,21 @@ def cv2_project(world, rvec, t, K):
     return np.column_stack([K[0, 0] * xy[:, 0] + K[0, 1] * xy[:, 1] + K[0, 2], K[1, 1] * xy[:, 1] + K[1, 2]])
 
 
+_RENDERS: dict = {}
+
+
+def _rendered(render, case):
+    """The render of ``CASES[case]`` (once per ``render`` callable: the error-would-be-seen check
+    measures the same image against a wrong K)."""
+    key = (id(render), case)
+    if key not in _RENDERS:
+        _RENDERS[key] = render(projection_scene(*CASES[case])[1])
+    return _RENDERS[key]
+
+
 def centroids_vs_cv2(render, quick, *, fx, fy, cx, cy, skew):
-    world, scene = projection_scene(fx, fy, cx, cy, skew)
-    res = render(scene)
+    world, _ = projection_scene(fx, fy, cx, cy, skew)
+    res = _rendered(render, next(k for k, v in CASES.items() if v == (fx, fy, cx, cy, skew)))
     rvec, _, t = pose()
     K = np.array([[fx, skew, cx], [0, fy, cy], [0, 0, 1]])
     expected = cv2_project(world, rvec, t, K)
@@ -132,8 +144,8 @@ def centroids_vs_cv2(render, quick, *, fx, fy, cx, cy, skew):
 
 def error_would_be_seen(render, quick):
     """A half-pixel principal-point mistake must fail the 0.1 px check: the test can fail."""
-    world, scene = projection_scene(*CASES["fx!=fy,off-centre"])
-    res = render(scene)
+    world, _ = projection_scene(*CASES["fx!=fy,off-centre"])
+    res = _rendered(render, "fx!=fy,off-centre")
     rvec, _, t = pose()
     K_wrong = np.array([[820.0, 0, 337.8], [0, 760.0, 251.8], [0, 0, 1]])
     wrong = cv2_project(world, rvec, t, K_wrong)
