@@ -1,8 +1,8 @@
 """A sequential lens prescription: surfaces, their media, and the stop.
 
-The data side of real lens systems (docs/physics.md, "Real lens systems"; /work/shared/PHYSICS.md):
-what a lens *is* (radii, thicknesses, glasses, clear apertures, conics and even aspheres), with no
-ray tracing. The tracer (``lenssim.camera``) and the first-order calculations consume a
+The data side of real lens systems (docs/physics.md, "Real lens systems"): what a lens *is*
+(radii, thicknesses, glasses, clear apertures, conics and even aspheres), with no ray tracing. The
+tracer (``lenssim.optics.lens_trace``, the camera plugin) and the first-order calculations consume a
 ``LensPrescription``; the lens files (``lenssim.optics.lens_files``) and the glass catalogues
 (``lenssim.optics.glass``) produce one. Pure numpy: importable without mitsuba or drjit.
 

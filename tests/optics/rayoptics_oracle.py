@@ -1,7 +1,7 @@
 """An independent oracle for real lens systems: rayoptics (M. J. Hayford's lens-design package).
 
-docs/physics.md, "Real lens systems" (and /work/shared/PHYSICS.md): lenssim's first-order data and
-real-ray trace are checked against rayoptics, which no one here wrote. This helper
+docs/physics.md, "Real lens systems": lenssim's first-order data and real-ray trace are checked
+against rayoptics, which no one here wrote. This helper
 
 - builds a rayoptics ``OpticalModel`` from a ``LensPrescription`` (``build_model``), with every
   medium's index taken from the prescription's own ``Material`` (so the oracle checks the optics,

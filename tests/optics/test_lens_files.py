@@ -416,7 +416,7 @@ def test_oracle_first_order_of_a_singlet_is_the_lensmakers_equation():
 
 
 def _refract(d, normal, mu):
-    """Vector Snell (PHYSICS.md, "Real lens systems"): normal facing the incoming ray, mu = n1/n2."""
+    """Vector Snell (docs/physics.md, "Real lens systems"): normal facing the incoming ray, mu = n1/n2."""
     cos_i = -normal @ d
     k = 1 - mu**2 * (1 - cos_i**2)
     return mu * d + (mu * cos_i - np.sqrt(k)) * normal
