@@ -498,3 +498,16 @@ def test_oracle_chief_ray_distortion_agrees_with_its_own_aimed_real_ray():
     print(f"30 deg chief ray: aimed here {mine:.9f} mm, rayoptics {theirs:.9f} mm; distortion {dist:.3f} %")
     assert abs(mine - theirs) < 1e-6
     assert dist < 0.0
+
+
+def test_double_gauss_glasses_stand_in_for_the_patents_indices():
+    """The shipped Double Gauss keeps the published n_d of each element (Smith, Modern Lens Design,
+    p. 312, as transcribed: 1.670, 1.670, 1.699, 1.603, 1.658, 1.717) to within 0.0031, the largest
+    gap to the nearest Schott glass of the element's kind (N-LAK10 for 1.717)."""
+    lens = load_lens("double_gauss_50mm")
+    n = lens.indices(FRAUNHOFER_NM["d"])
+    glass = [i for i, s in enumerate(lens.surfaces) if s.material is not None]
+    published = [1.670, 1.670, 1.699, 1.603, 1.658, 1.717]
+    gaps = np.abs(n[glass] - published)
+    print("n_d substitutes minus published:", np.round(n[glass] - published, 5).tolist())
+    assert len(glass) == len(published) and gaps.max() < 0.0031
