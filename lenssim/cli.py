@@ -245,6 +245,11 @@ def _figure(args) -> int:
         if spec.func is None:
             print(f"lenssim figure: {args.name} is unavailable: {spec.unavailable}", file=sys.stderr)
             return EXIT_BAD_INPUT
+    bar = None
+    if len(names) > 1:
+        from lenssim.progress import Progress
+
+        bar = Progress(len(names), "figures", enabled=not args.quiet)
     for name in names:
         parts = ["lenssim", "figure", name, "--quality", args.quality, "--format", args.format]
         if args.png_exposure is not None:
@@ -264,8 +269,14 @@ def _figure(args) -> int:
         except SceneError as exc:
             print(str(exc), file=sys.stderr)
             return EXIT_BAD_INPUT
+        if bar is not None:
+            bar.update(name)
         if not args.quiet:
             print(f"{path}  ({fig.lenssim_record['seconds']:.1f} s; command and scenes in {sidecar.name})")
+        if getattr(args, "verbose", False) and fig.lenssim_record["measured"]:
+            print(f"  measured: {json.dumps(fig.lenssim_record['measured'])}")
+    if bar is not None:
+        bar.close()
     return 0
 
 
