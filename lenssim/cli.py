@@ -588,7 +588,7 @@ def _validate(args) -> int:
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.formatwarning = lambda msg, *a, **k: f"{msg}\n"
-        results = report.run_checks(render, args.quick, names, progress=bar, on_result=on_result)
+        results = report.run_checks(render, args.quick, args.only, progress=bar, on_result=on_result)
     bar.close()
     seconds = time.perf_counter() - t0
     argv = ["lenssim", "validate"] + (["--quick"] if args.quick else [])

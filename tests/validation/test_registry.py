@@ -85,3 +85,15 @@ def test_select_by_prefix():
         "exposure.centre[f/2.8]",
         "exposure.centre[f/8]",
     ]
+
+
+def test_quick_skips_full_run_only_checks_unless_named(monkeypatch):
+    ran = []
+    monkeypatch.setattr(registry, "run_check", lambda name, *a, **k: ran.append(name))
+    full_only = [n for n, c in registry.discover().items() if c.full_only]
+    assert full_only, "the expensive checks are marked full-run-only"
+    report.run_checks(None, quick=True)
+    assert not set(full_only) & set(ran) and len(ran) == len(registry.CHECKS) - len(full_only)
+    ran.clear()
+    report.run_checks(None, quick=True, only=[full_only[0]])
+    assert ran == [full_only[0]]
