@@ -59,9 +59,13 @@ def main(names: list[str]) -> int:
     for name in names:
         t0 = time.perf_counter()
         fig = figures.make(name, quality="draft")
-        path, _ = figures.save(fig, OUT / f"{name}.png")
+        path, _ = figures.save(fig, OUT / f"{name}.png")  # the PNG and its sidecar JSON
+        for dpi in (80, 64, 50):  # a busy figure (many noisy panels) is drawn smaller
+            data = _small_png(figures.figure_bytes(fig, "png", dpi=dpi))
+            if len(data) < MAX_BYTES:
+                break
         plt.close(fig)
-        atomic_write_bytes(path, _small_png(path.read_bytes()))
+        atomic_write_bytes(path, data)
         timings[name] = time.perf_counter() - t0
         print(f"{name}: {timings[name]:.1f} s, {path.stat().st_size / 1000:.0f} kB", flush=True)
 

@@ -371,7 +371,9 @@ def cats_eye(ctx):
     t = np.linspace(0, 2 * np.pi, 200)
     for ax, i in zip(axes[0], order, strict=True):
         u, v = np.round(uv[i]).astype(int)
-        crop = img[max(0, v - half) : v + half + 1, max(0, u - half) : u + half + 1]
+        # pad with black so that a highlight near the border keeps the crop centred on it
+        padded = np.pad(img, ((half, half), (half, half), (0, 0)))
+        crop = padded[v : v + 2 * half + 1, u : u + 2 * half + 1]
         ax.imshow(srgb(crop, scale), interpolation="nearest")
         ax.set_xticks([])
         ax.set_yticks([])

@@ -435,6 +435,86 @@ def calibration(ctx):
     return fig
 
 
+def _frustum_world(g, depth_m):
+    """Camera centre and the four image corners' rays out to ``depth_m`` (world, 5×3)."""
+    w, h = g.resolution
+    corners = np.array(
+        [[-0.5, -0.5, 1], [w - 0.5, -0.5, 1], [w - 0.5, h - 0.5, 1], [-0.5, h - 0.5, 1]], float
+    )
+    rays = corners @ np.linalg.inv(g.K).T  # camera frame, z = 1
+    pts_cam = rays * depth_m
+    return np.vstack([g.center_m, (pts_cam - g.t) @ g.R])  # X_w = Rᵀ(X_c − t)
+
+
+def _draw_camera(ax, g_view, g_other, colour, depth_m, label):
+    """The other camera's frustum and axes, projected by ``g_view`` (clipped to points in front)."""
+    f = _frustum_world(g_other, depth_m)
+    segs = [(0, 1), (0, 2), (0, 3), (0, 4), (1, 2), (2, 3), (3, 4), (4, 1)]
+    for a, b in segs:
+        pts = _polyline(f[a], f[b], 40)
+        pts = pts[_in_front(g_view, pts)]
+        if len(pts) > 1:
+            ax.plot(*g_view.project(pts).T, "-", color=colour, lw=1.8)
+    ax.plot([], [], "-", color=colour, label=label)
+    c = g_other.center_m
+    for axis, col, name in zip(g_other.R, (C["vermillion"], C["green"], C["blue"]), "xyz", strict=True):
+        pts = _polyline(c, c + 0.25 * axis, 2)
+        if np.all(_in_front(g_view, pts)):
+            uv = g_view.project(pts)
+            ax.annotate("", xy=uv[1], xytext=uv[0], arrowprops={"arrowstyle": "-|>", "color": col, "lw": 2.5})
+            ax.text(*uv[1], f" {name}", color=col, fontsize=12, fontweight="bold")
+
+
+def world_camera_frames(ctx):
+    """Two cameras of one scene: each view with the other's frustum and axes; a 3D sketch of both."""
+    # B stands to the side and looks between A and the spheres, wide enough (fx = 300 px) to see both
+    cam_b = [
+        "camera.pose={position: [2.8, -1.0, 2.6], look_at: [0.1, 0.0, 1.4], up: [0, -1, 0]}",
+        "camera.intrinsics={fx: 300.0, fy: 300.0, cx: 319.5, cy: 239.5, skew: 0.0}",
+    ]
+    res_a = ctx.render("pinhole_projection.yaml")
+    res_b = ctx.render("pinhole_projection.yaml", cam_b)
+    ga, gb = res_a.geometry, res_b.geometry
+    scales = ctx.exposures([res_a.image, res_b.image])
+    fig = new_figure(1, 1, height_in=4.6)[0]
+    fig.clear()
+    gs = fig.add_gridspec(1, 3, width_ratios=[1, 1, 0.9])
+    for j, (res, g, other, col, title, lab) in enumerate(
+        (
+            (res_a, ga, gb, C["sky"], "camera A (OpenCV R, t)", "camera B's frustum (1 m deep)"),
+            (res_b, gb, ga, C["orange"], "camera B (look-at pose)", "camera A's frustum (1 m deep)"),
+        )
+    ):
+        ax = fig.add_subplot(gs[0, j])
+        show_image(ax, srgb(res.image, scales[j]), title, pixel_axes=False)
+        _draw_camera(ax, g, other, col, 1.0, lab)
+        w, h = g.resolution
+        ax.set_xlim(-0.5, w - 0.5)
+        ax.set_ylim(h - 0.5, -0.5)
+        ax.legend(loc="lower left", fontsize=11, framealpha=0.85)
+    ax = fig.add_subplot(gs[0, 2], projection="3d")
+    loaded = ctx.load("pinhole_projection.yaml")
+    pts = _sphere_grid(loaded)
+    # plotted as (x, z, −y) so that world "up" (−y) is up in the sketch
+    ax.scatter(pts[:, 0], pts[:, 2], -pts[:, 1], s=8, color=C["black"])
+    for g, col, name in ((ga, C["orange"], "A"), (gb, C["sky"], "B")):
+        f = _frustum_world(g, 1.0)
+        for a, b in ((0, 1), (0, 2), (0, 3), (0, 4), (1, 2), (2, 3), (3, 4), (4, 1)):
+            ax.plot(*np.array([f[a], f[b]])[:, [0, 2, 1]].T * np.array([[1], [1], [-1]]), color=col, lw=1.5)
+        ax.text(f[0, 0], f[0, 2], -f[0, 1], f" {name}", color=col, fontsize=13, fontweight="bold")
+    for axis, col, name in zip(np.eye(3), (C["vermillion"], C["green"], C["blue"]), "xyz", strict=True):
+        e = 0.5 * axis
+        ax.plot([0, e[0]], [0, e[2]], [0, -e[1]], color=col, lw=2.5)
+        ax.text(e[0], e[2], -e[1], f"world {name}", color=col, fontsize=11)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("z (m)")
+    ax.set_zlabel("−y (m)")
+    ax.set_title("world frame, both cameras")
+    fig.suptitle("World and camera frames: X_cam = R·X_world + t; each camera drawn into the other's view")
+    fig.subplots_adjust(left=0.02, right=0.96, top=0.86, bottom=0.06, wspace=0.12)
+    return fig
+
+
 FIGURES = [
     FigureSpec(
         "pinhole-projection",
@@ -472,4 +552,10 @@ FIGURES = [
         series=True,
     ),
     FigureSpec("calibration", "detected corners on rendered views, true vs estimated K", calibration),
+    FigureSpec(
+        "world-camera-frames",
+        "a second camera's frustum and axes drawn into the scene",
+        world_camera_frames,
+        series=True,
+    ),
 ]
