@@ -52,6 +52,15 @@ def _parser() -> argparse.ArgumentParser:
     r = sub.add_parser("render", parents=[common], help="render the scene into an output folder")
     r.add_argument("-o", "--output", metavar="DIR", help="output folder (default: renders/<name>/)")
     r.add_argument("--variant", help="Mitsuba variant, overriding render.variant")
+    r.add_argument(
+        "--tiles",
+        type=int,
+        default=1,
+        metavar="N",
+        help="render in N row bands (film crop windows; docs/sweeps.md), with --jobs or --dask",
+    )
+    r.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes for --tiles")
+    r.add_argument("--dask", metavar="ADDRESS", help="render the --tiles bands on this Dask scheduler")
     i = sub.add_parser("info", parents=[common], help="print derived camera quantities; no rendering")
     i.add_argument("--json", action="store_true", help="print as JSON")
     c = sub.add_parser(
@@ -136,6 +145,28 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--list", action="store_true", help="list the registered checks and exit")
     v.add_argument("--variant", help="Mitsuba variant (default: llvm_ad_rgb, else the best available)")
     return p
+
+
+def _render_tiled(args, loaded):
+    """``lenssim render --tiles N [--jobs N | --dask ADDRESS]`` (:func:`lenssim.tiles.render_tiled`)."""
+    from lenssim import tiles
+    from lenssim.scene.loader import SceneError
+
+    if args.tiles < 1 or args.jobs < 1:
+        raise SceneError(
+            args.scene, 1, "--tiles", f"got --tiles {args.tiles} --jobs {args.jobs}; expected >= 1"
+        )
+    if args.dask is not None:
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise SceneError(
+                args.scene, 1, "--dask", "needs dask.distributed (pip install 'lenssim[dask]')"
+            ) from None
+    try:
+        return tiles.render_tiled(loaded, args.tiles, variant=args.variant, jobs=args.jobs, dask=args.dask)
+    except ValueError as exc:  # a scene that cannot be tiled (moving objects)
+        raise SceneError(args.scene, 1, "--tiles", str(exc)) from None
 
 
 def _unset(key: str) -> str:
@@ -693,7 +724,10 @@ def _main(args) -> int:
         from lenssim.rendering.variant import VariantError
 
         try:
-            result = _render_in_thread(api, loaded, args.variant, _render_progress(args))
+            if args.tiles > 1 or args.dask is not None:
+                result = _render_tiled(args, loaded)
+            else:
+                result = _render_in_thread(api, loaded, args.variant, _render_progress(args))
         except VariantError as exc:  # an explicit variant this Mitsuba does not have
             where = "--variant" if args.variant else "render.variant"
             print(f"{args.scene}:1: {where}: {exc}", file=sys.stderr)

@@ -14,6 +14,7 @@ No mitsuba or drjit here: a render result is read through its attributes only.
 from __future__ import annotations
 
 import errno
+import functools
 import platform
 import shutil
 from collections.abc import Callable
@@ -61,6 +62,12 @@ class OutputError(OutputDirError):
 
 def versions() -> dict[str, str]:
     """Versions of lenssim and of everything that shapes its numbers."""
+    return dict(_versions())
+
+
+@functools.cache
+def _versions() -> dict[str, str]:
+    # Once per process: each lookup scans the installed distributions (a sweep writes many records).
     out = {"python": platform.python_version()}
     for pkg in ("lenssim", "mitsuba", "drjit", "numpy", "colour-science", "OpenEXR", "pydantic"):
         try:

@@ -1,0 +1,185 @@
+"""Sweeps against their baselines, and the start-up cost of small commands (issue 11, §1 and §2).
+
+Sweeps (``scenes/depth_of_field.yaml`` at 384×256 × 16 spp, 6 steps each; ``docs/sweeps.md``):
+
+* ``f-number`` (camera.f_number 1.4 … 8), ``focus`` (camera.focus_distance_m 1 … 6) and ``light``
+  (lights[1].irradiance, the sun, 1 … 6);
+* ``sweep``: :func:`lenssim.sweep.run` in this process (steps only: no writing), with the kernels
+  it launched and compiled (``dr.kernel_history()``) and the new kernels per step;
+* ``shared``: the baseline of one compiled kernel: six renders of the first step's parameters on
+  one kept scene (the kernel is compiled once, before the timing). Target: sweep ≤ 1.1× shared;
+* ``reload``: six renders in this process as before the sweep machinery (a new Mitsuba scene
+  each, so the kernels of a new parameter value are compiled again);
+* ``processes``: six separate ``lenssim render`` processes, against one ``lenssim sweep``
+  process (which also writes every step's outputs, index.json and sheet.png). Target: ≤ 0.5×.
+
+Start-up (``--startup``): ``lenssim info``, a 64×48 × 1 spp ``lenssim render`` of the same scene
+against ``benchmarks/bare_mitsuba_tiny.py`` (target 1.3×), an empty Python; each the minimum wall
+and CPU (user + sys) time over ``--repeats`` runs.
+
+Every timing is the median (sweeps) or minimum (start-up) of ``--repeats`` runs after a warm-up;
+results go to benchmarks/results_sweep.json. Run: ``python benchmarks/bench_sweep.py [--startup]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENE = ROOT / "scenes" / "depth_of_field.yaml"
+LENSSIM = str(Path(sys.executable).with_name("lenssim"))
+BASE = ["camera.sensor.resolution=[384,256]", "render.spp=16"]
+SWEEPS = {
+    "f-number": ("camera.f_number", [1.4, 2.0, 2.8, 4.0, 5.6, 8.0]),
+    "focus": ("camera.focus_distance_m", [1.0, 1.5, 2.0, 3.0, 4.0, 6.0]),
+    "light": ("lights[1].irradiance", [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]),
+}
+
+
+def _median_time(fn, repeats: int):
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        value = fn()
+        out.append(time.perf_counter() - t0)
+    return statistics.median(out), value
+
+
+def bench_sweep(name: str, repeats: int, variant: str) -> dict:
+    from lenssim import api, sweep
+    from lenssim.rendering import renderer
+
+    key, values = SWEEPS[name]
+    loaded = api.load_scene(SCENE, [*BASE, f"{key}={values[0]}"])
+
+    # One compiled kernel: the first step's parameters, six times, on one kept scene.
+    reuse = renderer.SceneReuse()
+    renderer.render(loaded, variant=variant, reuse=reuse)  # compiles
+    shared, _ = _median_time(
+        lambda: [renderer.render(loaded, variant=variant, reuse=reuse) for _ in values], repeats
+    )
+
+    def run_sweep():
+        return sweep.run(SCENE, {key: values}, overrides=BASE, variant=variant)
+
+    run_sweep()  # warm-up (drjit's kernel cache)
+    seconds, result = _median_time(run_sweep, repeats)
+
+    def reload():
+        for v in values:
+            renderer.render(api.load_scene(SCENE, [*BASE, f"{key}={v}"]), variant=variant)
+
+    reload_s, _ = _median_time(reload, repeats)
+
+    with tempfile.TemporaryDirectory() as tmp:
+
+        def processes():
+            for i, v in enumerate(values):
+                cmd = [LENSSIM, "render", str(SCENE), "-q", "-o", f"{tmp}/r{i}", "--variant", variant]
+                subprocess.run(
+                    cmd + [a for b in BASE for a in ("--set", b)] + ["--set", f"{key}={v}"], check=True
+                )
+
+        def sweep_process():
+            cmd = [LENSSIM, "sweep", str(SCENE), "-q", "-o", f"{tmp}/s", "--variant", variant]
+            spec = f"{key}={','.join(str(v) for v in values)}"
+            subprocess.run(cmd + [a for b in BASE for a in ("--set", b)] + ["--set", spec], check=True)
+
+        processes_s, _ = _median_time(processes, repeats)
+        sweep_process_s, _ = _median_time(sweep_process, repeats)
+    c = result.index["compiles"]
+    return {
+        "key": key,
+        "values": values,
+        "sweep_s": seconds,
+        "shared_kernel_s": shared,
+        "reload_s": reload_s,
+        "processes_s": processes_s,
+        "sweep_process_s": sweep_process_s,
+        "sweep_over_shared": seconds / shared,
+        "reload_over_shared": reload_s / shared,
+        "sweep_process_over_processes": sweep_process_s / processes_s,
+        "compiles": c,
+    }
+
+
+def _cpu_run(cmd: list[str], repeats: int, env=None) -> dict:
+    walls, cpus = [], []
+    for _ in range(repeats):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env)
+        walls.append(time.perf_counter() - t0)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpus.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    return {"wall_s": min(walls), "cpu_s": min(cpus)}
+
+
+def bench_startup(repeats: int) -> dict:
+    with tempfile.TemporaryDirectory() as tmp:
+        tiny = ["--set", "camera.sensor.resolution=[64,48]", "--set", "render.spp=1"]
+        runs = {
+            "empty_python": [sys.executable, "-c", "pass"],
+            "info": [LENSSIM, "info", str(SCENE)],
+            "tiny_render": [LENSSIM, "render", str(SCENE), *tiny, "-o", f"{tmp}/tiny", "-q"],
+            "bare_mitsuba_tiny": [
+                sys.executable,
+                str(ROOT / "benchmarks" / "bare_mitsuba_tiny.py"),
+                f"{tmp}/b.exr",
+            ],
+        }
+        for cmd in runs.values():  # warm-up: bytecode and drjit's kernel cache
+            subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+        out = {name: _cpu_run(cmd, repeats) for name, cmd in runs.items()}
+    out["tiny_over_bare_wall"] = out["tiny_render"]["wall_s"] / out["bare_mitsuba_tiny"]["wall_s"]
+    out["tiny_over_bare_cpu"] = out["tiny_render"]["cpu_s"] / out["bare_mitsuba_tiny"]["cpu_s"]
+    return out
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--variant", default="llvm_ad_rgb")
+    p.add_argument("--only", choices=sorted(SWEEPS), action="append")
+    p.add_argument("--startup", action="store_true", help="also (or with --no-sweeps, only) start-up")
+    p.add_argument("--no-sweeps", action="store_true")
+    p.add_argument("--out", default=str(ROOT / "benchmarks" / "results_sweep.json"))
+    args = p.parse_args()
+    results: dict = {"machine": {"cpus": os.cpu_count(), "loadavg": os.getloadavg()}}
+    if not args.no_sweeps:
+        for name in args.only or SWEEPS:
+            r = bench_sweep(name, args.repeats, args.variant)
+            results[name] = r
+            print(
+                f"{name:9s} sweep {r['sweep_s']:.2f} s = {r['sweep_over_shared']:.2f}x one shared kernel "
+                f"({r['shared_kernel_s']:.2f} s; reloading {r['reload_over_shared']:.2f}x); lenssim sweep "
+                f"{r['sweep_process_s']:.2f} s = {r['sweep_process_over_processes']:.2f}x six lenssim render "
+                f"({r['processes_s']:.2f} s); kernels {r['compiles']['distinct_kernels']} distinct, "
+                f"new per step {r['compiles']['new_kernels_per_step']}, "
+                f"scene loads {r['compiles']['scene_loads']}",
+                flush=True,
+            )
+    if args.startup or args.no_sweeps:
+        s = bench_startup(max(args.repeats, 5))
+        results["startup"] = s
+        for k in ("empty_python", "info", "tiny_render", "bare_mitsuba_tiny"):
+            print(f"{k:18s} wall {s[k]['wall_s']:.3f} s, cpu {s[k]['cpu_s']:.3f} s")
+        print(
+            f"tiny render / bare Mitsuba: wall {s['tiny_over_bare_wall']:.2f}x, "
+            f"cpu {s['tiny_over_bare_cpu']:.2f}x"
+        )
+    results["machine"]["loadavg_after"] = os.getloadavg()
+    Path(args.out).write_text(json.dumps(results, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
