@@ -53,6 +53,10 @@ NOT_YET_MIGRATED = {
     "tests/physics/test_rolling_shutter.py": "rolling shutter (being written)",
     "tests/physics/test_reciprocity.py": "reciprocity of aperture and exposure time (being written)",
     "tests/physics/test_lens_system.py": "real lens systems (being written)",
+    "tests/test_calibration.py": "calibrateCamera round trip, DLT + RQ from rendered centroids",
+    "tests/rendering/test_variant.py": "scalar_rgb and llvm_ad_spectral on axis: E = πL·sin²α",
+    "tests/scene/test_bsdf.py": "a conductor mirror reflects a uniform emitter unchanged",
+    "tests/test_outputs.py": "reproducibility: same scene and seed, bit-identical image.exr",
 }
 
 Render = Callable[..., object]
