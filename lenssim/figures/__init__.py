@@ -39,7 +39,7 @@ def _registry() -> dict[str, FigureSpec]:
     for module in (projection, optics, sensor, motion):
         specs += module.FIGURES
     lens_system = "needs the lens_system camera (issue: lens systems), not in lenssim yet"
-    aovs = "needs depth AOVs (render.aovs, issue 11 §3), not in lenssim yet"
+    aovs = "needs a per-pixel depth AOV (render.aovs, issue 11 §3) for its ground truth, not in lenssim yet"
     specs += [
         FigureSpec(
             "spherical-aberration",
@@ -49,7 +49,6 @@ def _registry() -> dict[str, FigureSpec]:
         ),
         FigureSpec("chromatic-aberration", "longitudinal and lateral colour of a singlet", None, lens_system),
         FigureSpec("achromat", "a cemented doublet against a singlet", None, lens_system),
-        FigureSpec("stereo-disparity", "disparity = f·B/Z from a stereo pair", None, aovs),
         FigureSpec("depth-from-focus", "depth from a focus stack", None, aovs),
     ]
     not_built = "not built yet (issue 11 §3): the scene and the analytic model exist, the figure does not"

@@ -515,6 +515,96 @@ def world_camera_frames(ctx):
     return fig
 
 
+def _stereo_scene(x_m, w, spp):
+    depths = [1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.5, 8.0]
+    xs = np.linspace(-0.5, 0.5, len(depths))
+    objects = [
+        {
+            "type": "sphere",
+            "center": [float(x * d / 2.0), float(0.09 * d * np.sin(2.1 * i)), d],
+            "radius": 0.015 * d,
+            "emission": 20.0,
+        }
+        for i, (x, d) in enumerate(zip(xs, depths, strict=True))
+    ]
+    objects.append(
+        {
+            "type": "rectangle",
+            "center": [0, 0, 12.0],
+            "size": [20, 12],
+            "normal": [0, 0, -1],
+            "reflectance": 0.25,
+        }
+    )
+    return (
+        {
+            "name": "stereo",
+            "render": {"spp": spp, "seed": 0, "integrator": "direct"},
+            "camera": {
+                "model": "pinhole",
+                "sensor": {"width_mm": 6.4, "resolution": [w, w * 2 // 3]},
+                "focal_length_mm": 4.0,
+                "pose": {"position": [x_m, 0, 0], "look_at": [x_m, 0, 1], "up": [0, -1, 0]},
+            },
+            "objects": objects,
+            "lights": [{"type": "constant", "radiance": 0.3}],
+        },
+        np.array([o["center"] for o in objects[:-1]]),
+        np.array(depths),
+    )
+
+
+def stereo_disparity(ctx):
+    """A rectified stereo pair: disparity of each light against f·B/Z (pinholes, baseline 10 cm)."""
+    from lenssim.validation.measure import blob_centroids
+
+    baseline = 0.10
+    w = {"test": 96, "draft": 320}.get(ctx.quality.name, 640)
+    spp = {"test": 4, "draft": 16}.get(ctx.quality.name, 64)
+    left_s, pts, depths = _stereo_scene(0.0, w, spp)
+    right_s, _, _ = _stereo_scene(baseline, w, spp)
+    left, right = ctx.render(left_s), ctx.render(right_s)
+    gl, gr = left.geometry, right.geometry
+    pl, pr = gl.project(pts), gr.project(pts)
+    win = max(2.0, 3 * 0.012 * gl.K[0, 0])
+    ml = blob_centroids(left.image, pl, window_px=win)
+    mr = blob_centroids(right.image, pr, window_px=win)
+    d_meas = ml[:, 0] - mr[:, 0]
+    ctx.measured["disparity_px"] = {f"{z:g}m": float(d) for z, d in zip(depths, d_meas, strict=True)}
+    fig = new_figure(1, 1, height_in=5.0)[0]
+    fig.clear()
+    gs = fig.add_gridspec(1, 2, width_ratios=[1, 1.1])
+    ax = fig.add_subplot(gs[0, 0])
+    s = ctx.exposures([left.image, right.image])[0]
+    a, b = srgb(left.image, s), srgb(right.image, s)
+    anaglyph = np.stack([a[..., 0], b[..., 1], b[..., 2]], -1)  # red: left eye, cyan: right eye
+    show_image(ax, anaglyph, "anaglyph: red = left, cyan = right", pixel_axes=True)
+    ax = fig.add_subplot(gs[0, 1])
+    z = np.linspace(1.2, 9, 200)
+    fx = gl.K[0, 0]
+    # the prediction along the depth axis: both cameras' own projections of points (0, 0, Z),
+    # which for a rectified pair is d = f·B/Z
+    axis_pts = np.stack([0 * z, 0 * z, z], -1)
+    ax.plot(
+        z,
+        gl.project(axis_pts)[:, 0] - gr.project(axis_pts)[:, 0],
+        "-",
+        color=C["blue"],
+        label=f"d = f·B/Z (f = {fx:.0f} px, B = {100 * baseline:g} cm)",
+    )
+    ax.plot(depths, pl[:, 0] - pr[:, 0], "+", color=C["black"], ms=12, mew=2, label="K[R|t] of both cameras")
+    ax.plot(
+        depths, d_meas, "o", color=C["vermillion"], mfc="white", mew=2, ms=9, label="centroids, left − right"
+    )
+    ax.set_xlabel("depth Z (m)")
+    ax.set_ylabel("disparity u_L − u_R (px)")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.suptitle("Stereo disparity of a rectified pair: depth from d = f·B/Z")
+    fig.tight_layout()
+    return fig
+
+
 FIGURES = [
     FigureSpec(
         "pinhole-projection",
@@ -556,6 +646,12 @@ FIGURES = [
         "world-camera-frames",
         "a second camera's frustum and axes drawn into the scene",
         world_camera_frames,
+        series=True,
+    ),
+    FigureSpec(
+        "stereo-disparity",
+        "a rectified pair's disparity against f·B/Z, measured on centroids",
+        stereo_disparity,
         series=True,
     ),
 ]
