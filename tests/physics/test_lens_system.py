@@ -388,3 +388,51 @@ def test_double_gauss_relative_illumination_matches_the_pupil_quadrature(variant
         )
     assert abs(rendered[0] / expected[0] - 1.0) < RI_REL  # the absolute scale too
     assert worst < RI_REL
+
+
+#: A very thin, weak lens against the thin_lens camera: blur RMS radius and total flux of a
+#: defocused point within the issue's 2 %. Noise at 1024 spp over the 48² crop: ≲ 0.5 % in the
+#: RMS radius and the flux (two seeds). Systematic differences: the 2 mm thick lens's principal
+#: planes sit ≈ 1 mm behind its stop (the thin lens has both at its centre), 0.03 % of S; its
+#: spherical aberration (marginal focus ≈ 0.16 mm short at f/32) against the 55 mm defocus of the
+#: image of the 2 m point: ≲ 0.3 % of the blur. (At f/16 and 3 m it is 2.7 %: the lens is real.)
+THIN_REL = 0.02
+
+
+def test_thin_weak_lens_reproduces_the_thin_lens_camera(variant):
+    """A biconvex n = 1.5 lens (R = ±400 mm, 2 mm thick, f ≈ 400 mm) with its stop at the lens,
+    at f/32 focused at 4 m: a small sphere at 2 m blurs as through the thin_lens camera with the
+    same EFL, f-number and focus (c = A·v·|1/S₁ − 1/S₂| ≈ 28 px), and delivers the same flux."""
+    from lenssim.scene.loader import scene_from_data
+
+    surfaces = [
+        {"radius_mm": 0.0, "thickness_mm": 0.0, "semi_diameter_mm": 30.0, "stop": True},
+        {"radius_mm": 400.0, "thickness_mm": 2.0, "material": 1.5, "semi_diameter_mm": 30.0},
+        {"radius_mm": -400.0, "semi_diameter_mm": 30.0},
+    ]
+    source = [{"type": "sphere", "center": [0.0, 0.0, 2.0], "radius": 0.001, "emission": 1e4}]
+    lens_data = _scene("x", source, lens={"surfaces": surfaces}, f_number=32.0, focus_distance_m=4.0)
+    cam = scene_from_data(lens_data).geometry().lens
+    thin_data = _scene("x", source)
+    thin_data["camera"] = {
+        "model": "thin_lens",
+        "focal_length_mm": cam.first_order.efl_mm,
+        "f_number": cam.first_order.f_number,
+        "focus_distance_m": 4.0,
+        "sensor": {"width_mm": SENSOR_MM, "resolution": [W, H]},
+        "pose": {"position": [0, 0, 0], "look_at": [0, 0, 1], "up": [0, -1, 0]},
+    }
+    box = 48
+    crop = [((W - box) // 2, (H - box) // 2, box, box)]
+    c = (W - 1) / 2 - crop[0][0], (H - 1) / 2 - crop[0][1]
+    (lens_img,), _ = _render_crops(lens_data, crop, 1024, variant)
+    (thin_img,), _ = _render_crops(thin_data, crop, 1024, variant)
+    lens_g, thin_g = lens_img.sum(axis=2), thin_img.sum(axis=2)
+    r_lens, r_thin = _rms_radius_px(lens_g, *c), _rms_radius_px(thin_g, *c)
+    flux_lens, flux_thin = float(lens_g.sum()), float(thin_g.sum())
+    print(
+        f"EFL {cam.first_order.efl_mm:.3f} mm, f/{cam.first_order.f_number:.3f}: blur RMS radius "
+        f"{r_lens:.3f} px vs thin lens {r_thin:.3f} px; flux ratio {flux_lens / flux_thin:.4f}"
+    )
+    assert abs(r_lens / r_thin - 1.0) < THIN_REL
+    assert abs(flux_lens / flux_thin - 1.0) < THIN_REL
