@@ -210,6 +210,6 @@ def test_custom_build_variant_names_pass_the_loader(variant):
 
 def test_a_name_argument_is_made_a_safe_folder_name_like_a_file_stem():
     data = {"camera": {"model": "pinhole", "focal_length_mm": 20}}
-    assert scene_from_data(data, name="../x").name == "_x"
+    assert scene_from_data(data, name=".." + "/x").name == "_x"  # a parent-folder path
     assert scene_from_data(data, name=".lenssim").name == "lenssim"
     assert scene_from_data(data, name="..").name == "scene"
