@@ -1,0 +1,95 @@
+"""Scene keys of camera model lens_system: errors located at the key or the lens file's line."""
+
+from __future__ import annotations
+
+import textwrap
+
+import pytest
+
+from lenssim.scene.loader import SceneError, load_scene
+
+SCENE = """\
+name: lens
+camera:
+  model: lens_system
+  lens:
+    surfaces:
+      - {{radius_mm: 25.8, thickness_mm: 5.3, material: {glass}, semi_diameter_mm: 12.7, stop: true}}
+      - {{radius_mm: 0, semi_diameter_mm: 12.7}}
+{extra}  sensor: {{width_mm: 12.0, resolution: [64, 48]}}
+objects: []
+lights: []
+"""
+
+
+def _write(tmp_path, text: str, name: str = "scene.yaml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def _error(path) -> SceneError:
+    with pytest.raises(SceneError) as info:
+        load_scene(path)
+    return info.value
+
+
+def test_a_valid_lens_scene_loads_and_focuses(tmp_path):
+    loaded = load_scene(_write(tmp_path, SCENE.format(glass="N-BK7", extra="")))
+    lens = loaded.geometry().lens
+    assert lens.sensor_distance_mm == pytest.approx(lens.first_order.bfl_mm)  # focus at infinity
+
+
+def test_a_misspelt_glass_is_reported_at_its_surface_line(tmp_path):
+    err = _error(_write(tmp_path, SCENE.format(glass="N-BK8", extra="")))
+    assert err.line == 6
+    assert err.key == "camera.lens.surfaces[0].material"
+    assert "N-BK7" in err.message  # the nearest names are suggested
+
+
+@pytest.mark.parametrize(
+    ("extra", "key"),
+    [
+        ("  focal_length_mm: 50\n", "camera.focal_length_mm"),
+        ("  focus_distance_m: 2\n  sensor_distance_mm: 50\n", "camera.sensor_distance_mm"),
+        ("  aperture: {blades: 6}\n", "camera.aperture"),
+    ],
+)
+def test_keys_the_prescription_sets_are_refused(tmp_path, extra, key):
+    err = _error(_write(tmp_path, SCENE.format(glass="N-BK7", extra=extra)))
+    assert err.key == key
+
+
+def test_lens_keys_belong_to_model_lens_system(tmp_path):
+    text = textwrap.dedent(
+        """\
+        name: t
+        camera:
+          model: thin_lens
+          focal_length_mm: 50
+          f_number: 2
+          focus_distance_m: 2
+          sensor_distance_mm: 52
+        objects: []
+        lights: []
+        """
+    )
+    assert _error(_write(tmp_path, text)).key == "camera.sensor_distance_mm"
+
+
+def test_an_error_in_a_lens_file_is_reported_at_the_files_line(tmp_path):
+    lens = tmp_path / "bad.yaml"
+    lens.write_text(
+        "name: bad\nsource: test\nsurfaces:\n"
+        "  - {radius_mm: 25.8, thickness_mm: 5.3, material: N-BK8, semi_diameter_mm: 12.7, stop: true}\n"
+        "  - {radius_mm: 0, semi_diameter_mm: 12.7}\n"
+    )
+    text = SCENE.replace(
+        "  lens:\n    surfaces:\n      - {{radius_mm: 25.8, thickness_mm: 5.3, material: {glass}, "
+        "semi_diameter_mm: 12.7, stop: true}}\n      - {{radius_mm: 0, semi_diameter_mm: 12.7}}\n",
+        "  lens: {{file: bad.yaml}}\n",
+    ).format(extra="")
+    err = _error(_write(tmp_path, text))
+    assert err.file.endswith("bad.yaml")
+    assert err.line == 4
+    assert err.key.startswith("camera.lens.file")
