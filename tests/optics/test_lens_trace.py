@@ -265,3 +265,62 @@ def test_focusing_puts_the_paraxial_image_on_the_sensor():
     assert abs(ys[-1] + us[-1] * cam.sensor_distance_mm) < 1e-9
     # and the thin-lens estimate, v ≈ f·S/(S − f) measured from the principal plane, is close
     assert cam.sensor_distance_mm > fo.bfl_mm
+
+
+def _axial_focus_shift_mm(cam: lt.LensCamera, h: float) -> float:
+    """Paraxial focus minus the axis crossing of the real ray entering parallel at height h."""
+    x, _y, z, dx, _dy, dz, alive = lt.trace_real(
+        lt.NUMPY_OPS,
+        cam.surfaces,
+        cam.indices,
+        np.array([h]),
+        np.zeros(1),
+        np.array([-10.0]),
+        np.zeros(1),
+        np.zeros(1),
+        np.ones(1),
+        np.ones(1, bool),
+    )
+    assert alive[0]
+    return cam.surfaces[-1].z_mm + cam.first_order.bfl_mm - float(z[0] - x[0] * dz[0] / dx[0])
+
+
+#: The issue's bound for the third-order spherical aberration against rayoptics' Seidel S_I.
+SEIDEL_REL = 0.10
+
+
+@pytest.mark.parametrize("convex_first", [True, False])
+def test_third_order_spherical_aberration_matches_rayoptics_seidel_sum(convex_first):
+    """Plano-convex singlet at f/2.8: the h² term of the traced longitudinal aberration
+    LA(h) = a h² + b h⁴ (least squares over h = 0.1 … 0.5 h_max), extrapolated to the marginal
+    ray, equals the third-order LA = S_I/(2 n′ u′²) from rayoptics' Seidel sum (Welford,
+    *Aberrations of Optical Systems*, §7.3; u′ = h_max/f), within 10 %."""
+    from lenssim.optics.glass import material
+    from lenssim.optics.prescription import LensPrescription, Surface
+
+    lens = load_lens("plano_convex_50mm")
+    if not convex_first:
+        s0, s1 = lens.surfaces
+        lens = LensPrescription(
+            surfaces=(
+                Surface(0.0, s0.thickness_mm, s0.semi_diameter_mm, material("N-BK7"), stop=True),
+                Surface(-s0.radius_mm, 0.0, s1.semi_diameter_mm),
+            ),
+            name="plano-convex, flat first",
+            source="plano_convex_50mm reversed",
+        )
+    cam = lt.lens_camera(lens, f_number=2.8)
+    h_max = 0.5 * cam.first_order.entrance_pupil_diameter_mm
+    hs = np.linspace(0.1, 0.5, 5) * h_max
+    la = np.array([_axial_focus_shift_mm(cam, h) for h in hs])
+    a, _b = np.linalg.lstsq(np.stack([hs**2, hs**4], axis=1), la, rcond=None)[0]
+    third_traced = a * h_max**2
+    s_i = float(build_model(cam.prescription).seidel().loc["sum", "S-I"])
+    u = h_max / cam.first_order.efl_mm
+    third_seidel = s_i / (2.0 * u * u)
+    real = _axial_focus_shift_mm(cam, h_max)
+    print(
+        f"{'convex' if convex_first else 'flat'} first: LA third-order traced {third_traced:.4f} mm, "
+        f"from S_I {third_seidel:.4f} mm, real marginal {real:.4f} mm"
+    )
+    assert abs(third_traced / third_seidel - 1.0) < SEIDEL_REL
