@@ -562,3 +562,51 @@ def _traced_chroma_rms_mm(cam, angle: float, h: float, wavelength_nm: float, n: 
     sx, sy = (x + t * dx)[alive], (y + t * dy)[alive]
     r2 = (sx - sx.mean()) ** 2 + (sy - sy.mean()) ** 2
     return float(np.sqrt(np.mean(r2) + CHROMA_PITCH_MM**2 / 6.0))
+
+
+def _axis_ratio(img: np.ndarray) -> float:
+    """√(λ_min/λ_max) of the image's second-moment matrix: 1 for a round spot."""
+    vs, us = np.mgrid[0 : img.shape[0], 0 : img.shape[1]]
+    s = img.sum()
+    mu, mv = (img * us).sum() / s, (img * vs).sum() / s
+    cuu = (img * (us - mu) ** 2).sum() / s
+    cvv = (img * (vs - mv) ** 2).sum() / s
+    cuv = (img * (us - mu) * (vs - mv)).sum() / s
+    ev = np.linalg.eigvalsh(np.array([[cuu, cuv], [cuv, cvv]]))
+    return float(math.sqrt(ev[0] / ev[1]))
+
+
+#: Cat's eye: the traced spot of a far point at 17° through the Double Gauss focused at 1 m has
+#: an axis ratio 0.63 at f/2 (its barrel clips the oblique beam) and 0.97 at f/5.6. The rendered
+#: ratios must show it (< 0.75, > 0.93) and agree with the trace within 0.05 (the 1 px source disc
+#: and pixel sampling round the spot slightly).
+CATS_EYE_TOL = 0.05
+
+
+def test_cats_eye_bokeh_at_full_aperture_vanishes_stopped_down(variant):
+    """Defocused far point near the frame's edge (17°), Double Gauss focused at 1 m: elongated
+    across the radius at f/2 (cat's eye), round at f/5.6."""
+    from lenssim.scene.loader import scene_from_data
+
+    a = math.radians(17.0)
+    src = [FAR_M * math.sin(a), 0.0, FAR_M * math.cos(a)]
+    obj = [{"type": "sphere", "center": src, "radius": FAR_M * 1e-3, "emission": 1e3}]
+    ratios = {}
+    for n_stop in (None, 5.6):
+        extra = {"focus_distance_m": 1.0} | ({"f_number": n_stop} if n_stop else {})
+        data = _scene("double_gauss_50mm", obj, **extra)
+        cam = scene_from_data(data).geometry().lens
+        x, y, z = (1000.0 * v for v in src)
+        sx, sy = lt.spot_diagram_mm(cam, (x, y, cam.entrance_pupil_z_mm - z), grid=151)
+        ev = np.linalg.eigvalsh(np.cov(np.stack([sx, sy])))
+        traced = float(np.sqrt(ev[0] / ev[1]))
+        u = (W - 1) / 2 - float(sx.mean()) / PITCH_MM
+        box = 48
+        crop = (int(round(u)) - box // 2, (H - box) // 2, box, box)
+        (img,), _ = _render_crops(data, [crop], 1024, variant)
+        rendered = _axis_ratio(img.sum(axis=2))
+        ratios[n_stop] = rendered
+        print(f"f/{cam.first_order.f_number:.2f}: axis ratio rendered {rendered:.3f}, traced {traced:.3f}")
+        assert abs(rendered - traced) < CATS_EYE_TOL
+    assert ratios[None] < 0.75
+    assert ratios[5.6] > 0.93
