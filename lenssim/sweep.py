@@ -241,7 +241,7 @@ def _load(arg, step_overrides: list[str]) -> LoadedScene:
 _WORKER_REUSE = None
 
 
-def render_steps(arg, steps: list[list[str]], variant: str | None = None, reuse=None) -> list[tuple]:
+def render_steps(arg, steps: list, variant: str | None = None, reuse=None) -> list[tuple]:
     """Render steps (their override lists) one after another on one kept Mitsuba scene.
 
     Runs in this process, a worker process or a Dask worker; returns per step (result, kernels,
@@ -255,8 +255,8 @@ def render_steps(arg, steps: list[list[str]], variant: str | None = None, reuse=
             _WORKER_REUSE = renderer.SceneReuse()
         reuse = _WORKER_REUSE
     out = []
-    for overrides in steps:
-        loaded = _load(arg, overrides)
+    for step in steps:  # override lists, or (in this process) the loaded scenes themselves
+        loaded = step if isinstance(step, LoadedScene) else _load(arg, step)
         renderer.count_kernels(start=True)
         loads = reuse.loads
         t0 = time.perf_counter()
@@ -278,7 +278,7 @@ def _chunks(items: list, n: int) -> list[list]:
     return out
 
 
-def _run_steps(arg, overrides: list[list[str]], variant, jobs: int, dask: str | Any | None):
+def _run_steps(arg, overrides: list[list[str]], variant, jobs: int, dask: str | Any | None, loaded=None):
     """Yield ``(index, (result, kernels, seconds, loaded))`` per step as the steps finish."""
     if dask is not None:
         from lenssim.tiles import dask_client
@@ -310,7 +310,7 @@ def _run_steps(arg, overrides: list[list[str]], variant, jobs: int, dask: str | 
 
     reuse = SceneReuse()
     for i, o in enumerate(overrides):
-        yield i, render_steps(arg, [o], variant, reuse)[0]
+        yield i, render_steps(arg, [o if loaded is None else loaded[i]], variant, reuse)[0]
 
 
 def run(
@@ -384,7 +384,7 @@ def run(
         probe_output_dir(target)  # refused before rendering (OutputDirError, one line)
     steps: list[SweepStep | None] = [None] * n
     for done, (i, (result, kernels, seconds, fresh)) in enumerate(
-        _run_steps(arg, step_overrides, variant, int(jobs), dask)
+        _run_steps(arg, step_overrides, variant, int(jobs), dask, loaded_steps)
     ):
         params = {a.key: a.values[j] for a, j in zip(swept, combos[i], strict=True)}
         step = SweepStep(

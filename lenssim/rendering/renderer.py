@@ -181,30 +181,30 @@ class SceneReuse:
     def forget(self) -> None:
         self.scene, self._leaves = None, None
 
-    def _changes(self, leaves: dict | None) -> dict | None:
-        """The traverse keys to set, or None when the scene must be loaded again."""
+    def _changes(self, leaves: dict | None) -> tuple[dict, object] | None:
+        """The traverse keys to set (and the scene's parameters), or None to load the scene again."""
         if self.scene is None or leaves is None or self._leaves is None or mi.variant() != self._variant:
             return None
         if leaves.keys() != self._leaves.keys():
             return None
         changed = {k: v for k, v in leaves.items() if v != self._leaves[k]}
         if not changed:
-            return {}
+            return {}, None
         params = mi.traverse(self.scene)
         if not all(k in params and isinstance(v, int | float | tuple) for k, v in changed.items()):
             return None
-        return changed
+        return changed, params
 
     def scene_for(self, scene_dict: dict):
         """The loaded scene for ``scene_dict``: the kept one with its values updated, or a new one."""
         leaves = _leaves(scene_dict)
-        changes = self._changes(leaves)
+        found = self._changes(leaves)
+        changes, params = found if found is not None else (None, None)
         if changes is None:
             self.scene = mi.load_dict(scene_dict)
             self._variant = mi.variant()
             self.loads += 1
         elif changes:
-            params = mi.traverse(self.scene)
             try:
                 for key, value in changes.items():
                     current = params[key]
