@@ -450,12 +450,12 @@ def pinhole_size(ctx):
     geo = analytic.pinhole_blur_diameter_mm(d, v_mm, z_m)
     dif = 2 * analytic.airy_first_zero_radius_mm(lam_nm, v_mm, d)
     best = float(analytic.rayleigh_pinhole_diameter_mm(v_mm, lam_nm))
-    holes = [0.5 * best, best, 3 * best]
+    holes = [0.5 * best, best, 2 * best]
     renders = [(h, ctx.render("pinhole_size.yaml", [f"camera.aperture_diameter_mm={h}"])) for h in holes]
     scales = ctx.exposures([r.image for _, r in renders])
-    fig = new_figure(1, 1, height_in=7.0)[0]
+    fig = new_figure(1, 1, height_in=10.5)[0]
     fig.clear()
-    gs = fig.add_gridspec(2, 3, height_ratios=[1.3, 1])
+    gs = fig.add_gridspec(3, 3, height_ratios=[1.3, 1, 1.1])
     ax = fig.add_subplot(gs[0, :])
     ax.loglog(d, geo * 1000, "--", color=C["blue"], label="geometric d·(z + v)/z")
     ax.loglog(d, dif * 1000, ":", color=C["vermillion"], label="Airy diameter 2.44·λv/d")
@@ -485,6 +485,53 @@ def pinhole_size(ctx):
     for j, ((h, res), s) in enumerate(zip(renders, scales, strict=True)):
         a = fig.add_subplot(gs[1, j])
         show_image(a, srgb(res.image, s), f"d = {h:.3f} mm (Fresnel diffraction)", pixel_axes=False)
+    # Point-spread images of an on-axis point at z, log display, with the two predicted sizes.
+    w = {"test": 40, "draft": 96}.get(ctx.quality.name, 192)
+    width_mm = 2.0
+    t = np.linspace(0, 2 * np.pi, 200)
+    for j, h in enumerate(holes):
+        psf_scene = {
+            "name": "pinhole_psf",
+            "render": {
+                "spp": {"test": 8, "draft": 64}.get(ctx.quality.name, 256),
+                "seed": 0,
+                "integrator": "direct",
+            },
+            "camera": {
+                "model": "pinhole",
+                "sensor": {"width_mm": width_mm, "resolution": [w, w]},
+                "focal_length_mm": v_mm,
+                "aperture_diameter_mm": h,
+                "diffraction": "fresnel",
+            },
+            "objects": [{"type": "sphere", "center": [0, 0, z_m], "radius": 0.0005, "emission": 1e6}],
+        }
+        res = ctx.render(psf_scene)
+        g = res.geometry
+        psf = res.image[..., 1] / res.image[..., 1].max()
+        a = fig.add_subplot(gs[2, j])
+        pitch = g.pixel_pitch_mm[0]
+        ext = np.array([-w / 2, w / 2]) * pitch * 1000
+        im = a.imshow(
+            np.log10(np.maximum(psf, 1e-4)),
+            cmap="cividis",
+            vmin=-3,
+            vmax=0,
+            extent=(ext[0], ext[1], ext[1], ext[0]),
+            interpolation="nearest",
+        )
+        r_geo = float(analytic.pinhole_blur_diameter_mm(h, v_mm, z_m)) / 2 * 1000
+        r_airy = float(analytic.airy_first_zero_radius_mm(lam_nm, v_mm, h)) * 1000
+        a.plot(r_geo * np.cos(t), r_geo * np.sin(t), "--", color=C["orange"], lw=1.5)
+        a.plot(r_airy * np.cos(t), r_airy * np.sin(t), ":", color=C["sky"], lw=2)
+        a.set_xlabel("x on the sensor (µm)")
+        if j == 0:
+            a.set_ylabel("y (µm)")
+            a.plot([], [], "--", color=C["orange"], label="geometric disc")
+            a.plot([], [], ":", color=C["sky"], label="Airy first dark ring")
+            a.legend(loc="lower left", fontsize=10, framealpha=0.8)
+        a.set_title(f"PSF, d = {h:.3f} mm (green)", fontsize=13)
+        fig.colorbar(im, ax=a, fraction=0.046, pad=0.02, label="log₁₀ E/E_max")
     fig.tight_layout()
     return fig
 
