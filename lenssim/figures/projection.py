@@ -197,7 +197,7 @@ def fisheye(ctx):
 
 
 def perspective_vs_orthographic(ctx):
-    """The same rails and cubes through orthographic, weak perspective and pinhole projection."""
+    """Orthographic, weak perspective and pinhole views of one scene, and a dolly zoom."""
     base = ctx.load("orthographic_vs_perspective.yaml")
     w = base.scene.camera.sensor.resolution[0]
     width_mm = base.scene.camera.sensor.width_mm
@@ -222,20 +222,59 @@ def perspective_vs_orthographic(ctx):
             ["camera.model=pinhole", "camera.view_width_m=null", f"camera.focal_length_mm={focal_mm}"],
         ),
     ]
+    # Dolly zoom: the pinhole moves along the line from the subject (the second cube) through its
+    # position, by k, with the focal length × k: the subject keeps its image size, the rest does not.
+    cam = base.scene.camera
+    subject = np.array([-0.8, 0.3, 3.5])
+    p0 = np.array(cam.pose.position, float)
+    look = list(cam.pose.look_at)
+    for k in (0.6, 2.0):
+        p = subject + k * (p0 - subject)
+        cases.append(
+            (
+                f"dolly zoom ×{k:g}: f = {focal_mm * k:.1f} mm",
+                [
+                    "camera.model=pinhole",
+                    "camera.view_width_m=null",
+                    f"camera.focal_length_mm={focal_mm * k}",
+                    f"camera.pose={{position: [{p[0]}, {p[1]}, {p[2]}], look_at: {look}, up: [0, -1, 0]}}",
+                ],
+            )
+        )
     renders = [(t, ctx.render("orthographic_vs_perspective.yaml", o)) for t, o in cases]
     scales = ctx.exposures([r.image for _, r in renders])
-    fig, axes = new_figure(1, 3, height_in=3.9)
-    for ax, (title, res), s in zip(axes[0], renders, scales, strict=True):
+    fig, axes = new_figure(2, 3, height_in=7.6)
+    panels = [axes[0, 0], axes[0, 1], axes[0, 2], axes[1, 0], axes[1, 2]]
+    order = [0, 1, 2, 3, 4]
+    axes[1, 1].set_visible(False)
+    # the unzoomed pinhole goes in the middle of the dolly row too
+    dolly_mid = fig.add_subplot(2, 3, 5)
+    panels_all = panels[:3] + [panels[3], dolly_mid, panels[4]]
+    items = [renders[i] for i in order[:3]] + [renders[3], renders[2], renders[4]]
+    item_scales = [scales[i] for i in order[:3]] + [scales[3], scales[2], scales[4]]
+    cube = subject + 0.2 * np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    for j, (ax, (title, res), s) in enumerate(zip(panels_all, items, item_scales, strict=True)):
         g = res.geometry
-        show_image(ax, srgb(res.image, s), title)
+        show_image(
+            ax,
+            srgb(res.image, s),
+            "dolly zoom ×1 (the pinhole above)" if j == 4 else title,
+            pixel_axes=j in (0, 3),
+        )
         for x in (0.3, 0.9):
             ax.plot(*g.project(_polyline([x, 0.47, 1.0], [x, 0.47, 9.0], 50)).T, "--", color=C["sky"], lw=1.5)
+        if j >= 3:
+            uv = g.project(cube)
+            ax.plot(*uv.T, "s", color=C["orange"], ms=4)
+            ctx.measured.setdefault("subject_width_px", {})[title] = float(np.ptp(uv[:, 0]))
         ww, hh = g.resolution
         ax.set_xlim(-0.5, ww - 0.5)
         ax.set_ylim(hh - 0.5, -0.5)
     axes[0, 0].plot([], [], "--", color=C["sky"], label="rails, model projection")
     axes[0, 0].legend(loc="lower left", fontsize=11, framealpha=0.85)
-    fig.suptitle("Parallel rails stay parallel without perspective division")
+    axes[1, 0].plot([], [], "s", color=C["orange"], ms=4, label="subject cube's corners, K[R|t]")
+    axes[1, 0].legend(loc="lower left", fontsize=11, framealpha=0.85)
+    fig.suptitle("Parallel rails stay parallel without perspective division; a dolly zoom keeps the subject")
     fig.tight_layout()
     return fig
 
@@ -637,7 +676,7 @@ FIGURES = [
     ),
     FigureSpec(
         "perspective-vs-orthographic",
-        "orthographic, weak perspective and pinhole of one scene",
+        "orthographic, weak perspective and pinhole of one scene; a dolly zoom",
         perspective_vs_orthographic,
         series=True,
     ),
