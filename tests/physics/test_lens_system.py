@@ -48,7 +48,7 @@ def _scene(lens_file: str, objects, **camera) -> dict:
     }
 
 
-def _render_crops(data: dict, crops, spp: int, variant: str) -> list[np.ndarray]:
+def _render_crops(data: dict, crops, spp: int, variant: str, seed: int = 1) -> list[np.ndarray]:
     """Render film crops (u0, v0, w, h) of a scene; each an (h, w, 3) irradiance array."""
     import mitsuba as mi
 
@@ -66,7 +66,7 @@ def _render_crops(data: dict, crops, spp: int, variant: str) -> list[np.ndarray]
         d["sensor"]["film"].update(
             {"crop_offset_x": int(u0), "crop_offset_y": int(v0), "crop_width": int(w), "crop_height": int(h)}
         )
-        img = np.asarray(mi.render(mi.load_dict(d), seed=1), dtype=np.float64)
+        img = np.asarray(mi.render(mi.load_dict(d), seed=seed), dtype=np.float64)
         out.append(img)
     return out, geom
 
@@ -610,3 +610,45 @@ def test_cats_eye_bokeh_at_full_aperture_vanishes_stopped_down(variant):
         assert abs(rendered - traced) < CATS_EYE_TOL
     assert ratios[None] < 0.75
     assert ratios[5.6] > 0.93
+
+
+#: Lateral colour: the F − C centroid separation of an off-axis far point against the trace,
+#: within the issue's 0.15 px (10 µm pixels here, so 1.5 µm). The source is a disc of 3 px radius
+#: (more camera rays hit it; its size moves the F and C centroids alike); the narrow-band
+#: renders' F − C shift scatters by ≈ 0.04 px at 8192 spp (seeds 1–3: −0.304, −0.330, −0.247 px).
+LATERAL_COLOUR_PX = 0.15
+
+
+def test_lateral_colour_of_the_double_gauss_matches_the_trace(variant):
+    """Double Gauss at f/2, a far point at 15° rendered twice (spectral variant) as a narrow F
+    band and as a narrow C band: the shift between the two centroids matches the difference of
+    the traced spot diagrams' centroids within 0.15 px (10 µm pixels)."""
+    from lenssim.scene.loader import scene_from_data
+
+    spectral = variant.replace("_rgb", "_spectral")
+    w_px, h_px = 3600, 2400
+    pitch = SENSOR_MM / w_px
+    a = math.radians(15.0)
+    src = [FAR_M * math.sin(a), 0.0, FAR_M * math.cos(a)]
+    centroids = {}
+    for name, wl in (("F", lt.WAVELENGTH_F_NM), ("C", lt.WAVELENGTH_C_NM)):
+        obj = [{"type": "sphere", "center": src, "radius": FAR_M * 6e-4, "emission": _band(wl)}]
+        data = _scene("double_gauss_50mm", obj)
+        data["camera"]["sensor"]["resolution"] = [w_px, h_px]
+        cam = scene_from_data(data).geometry().lens
+        x, y, z = (1000.0 * v for v in src)
+        sx, sy = lt.spot_diagram_mm(cam, (x, y, cam.entrance_pupil_z_mm - z), cam.indices_at(wl), grid=301)
+        u_t = (w_px - 1) / 2 - float(sx.mean()) / pitch
+        if "u0" not in centroids:
+            centroids["u0"] = int(round(u_t)) - 24
+        u0, v0, box = centroids["u0"], h_px // 2 - 24, 48
+        (img,), _ = _render_crops(data, [(u0, v0, box, box)], 8192, spectral)
+        mu, _mv = _centroid(img.sum(axis=2), u0, v0)
+        keep = (np.abs(((w_px - 1) / 2 - sx / pitch) - (u0 + box / 2 - 0.5)) < box / 2) & (
+            np.abs(sy / pitch) < box / 2
+        )
+        centroids[name] = (mu, (w_px - 1) / 2 - float(sx[keep].mean()) / pitch)
+    rendered = centroids["F"][0] - centroids["C"][0]
+    traced = centroids["F"][1] - centroids["C"][1]
+    print(f"F − C centroid shift at 15°: rendered {rendered:+.3f} px, traced {traced:+.3f} px (10 µm pixels)")
+    assert abs(rendered - traced) < LATERAL_COLOUR_PX
