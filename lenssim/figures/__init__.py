@@ -33,24 +33,13 @@ FORMATS = ("png", "pdf", "svg")
 
 
 def _registry() -> dict[str, FigureSpec]:
-    from lenssim.figures import motion, optics, projection, sensor
+    from lenssim.figures import lens, motion, optics, projection, sensor
 
     specs: list[FigureSpec] = []
-    for module in (projection, optics, sensor, motion):
+    for module in (projection, optics, sensor, motion, lens):
         specs += module.FIGURES
-    lens_system = "needs the lens_system camera (issue: lens systems), not in lenssim yet"
     aovs = "needs a per-pixel depth AOV (render.aovs, issue 11 §3) for its ground truth, not in lenssim yet"
-    specs += [
-        FigureSpec(
-            "spherical-aberration",
-            "ray fans and renders of a singlet's spherical aberration",
-            None,
-            lens_system,
-        ),
-        FigureSpec("chromatic-aberration", "longitudinal and lateral colour of a singlet", None, lens_system),
-        FigureSpec("achromat", "a cemented doublet against a singlet", None, lens_system),
-        FigureSpec("depth-from-focus", "depth from a focus stack", None, aovs),
-    ]
+    specs += [FigureSpec("depth-from-focus", "depth from a focus stack", None, aovs)]
     not_built = "not built yet (issue 11 §3): the scene and the analytic model exist, the figure does not"
     done = {s.name for s in specs}
     for name, summary in _NOT_BUILT:

@@ -139,7 +139,7 @@ class Context:
         # the user are scaled with the resolution.
         width = self.quality.max_width_px
         extra = preview_overrides(loaded, None if width is None else max(width, min_width_px))
-        if self.quality.spp is not None:
+        if self.quality.spp is not None and not any(o.startswith("render.spp=") for o in overrides):
             extra.append(f"render.spp={min(self.quality.spp, loaded.scene.render.spp)}")
         if extra:
             loaded = lenssim.scene_from_data(
