@@ -224,11 +224,12 @@ def test_wide_angle_distortion_matches_rayoptics_chief_ray(variant):
 #: at that plane the spot is the transverse spherical aberration (plus, for the R and B
 #: channels, the defocus of longitudinal colour). Bound 2 % (the issue's, for the longitudinal
 #: aberration, which the RMS radius is proportional to at a fixed zone). The far source is a disc
-#: of angular radius α (f·α = 1 px: a point is hit by too few camera rays); the traced rays come
-#: from the same disc of directions. Noise at 4096 spp: ≲ 1 % (two seeds).
+#: of angular radius α (f·α = 2 px: a point is hit by too few camera rays); the traced rays come
+#: from the same disc of directions. Noise at 4096 spp: ≈ 0.7 % (with f·α = 1 px it was 1.5 %,
+#: and seed 2 reached −2.1 %).
 SA_REL = 0.02
 SA_F_NUMBER = 2.8
-SA_SOURCE_ALPHA = 1e-3
+SA_SOURCE_ALPHA = 2e-3
 
 
 def _plano_convex(convex_first: bool) -> dict:
@@ -441,13 +442,16 @@ def test_thin_weak_lens_reproduces_the_thin_lens_camera(variant):
 
 
 #: Longitudinal colour, spectral variant: narrow-band far sources (6 nm boxes at the F and C
-#: lines) imaged at the d line's paraxial focus, f/11, 10 µm pixels. Each ray carries one
-#: wavelength, so the F spot is the defocus of f_F − f_d and the C spot of f_C − f_d (plus a
-#: little spherical aberration); rendered RMS radii against the trace at the band's centre within
-#: the issue's 2 % (the ±3 nm band spreads the focus by ±0.03 mm of ≈ 0.5 mm: ≲ 0.1 % in RMS).
+#: lines) imaged 0.8 mm in front of the F line's paraxial focus, f/8, 10 µm pixels. Each ray
+#: carries one wavelength, so the F spot is a 0.8 mm defocus and the C spot one of
+#: 0.8 mm + (f_C − f_F) (plus a little spherical aberration); rendered RMS radii against the trace
+#: at the band's centre within the issue's 2 % (the ±3 nm band spreads the focus by ±0.03 mm:
+#: ≲ 0.1 % in RMS). Both spots are ≳ 2.5 px RMS (a spot of about a pixel has a pixel-quantised
+#: RMS). Noise: a narrow band gets ~1 % of the wavelength samples, so 16384 spp and a source of
+#: 3 px radius (the traced rays come from the same disc).
 CHROMA_REL = 0.02
 CHROMA_PITCH_MM = 0.01
-CHROMA_ALPHA = 2e-4
+CHROMA_ALPHA = 6e-4
 
 
 def _band(wavelength_nm: float, half_nm: float = 3.0) -> dict:
@@ -464,10 +468,10 @@ def _band(wavelength_nm: float, half_nm: float = 3.0) -> dict:
 
 
 def test_longitudinal_colour_singlet_and_achromat(variant):
-    """Spectral renders of F and C far points at the d-line paraxial focus, f/11: the singlet's
+    """Spectral renders of F and C far points 0.8 mm in front of the F focus, f/8: the singlet's
     F and C spots match the trace within 2 % (its paraxial f_F − f_C ≈ −f/V_d, Hecht §6.3.2), and
     the crown–flint achromat's F and C foci coincide within its design residual (paraxial
-    |v_F − v_C|/f under a tenth of the singlet's), so its F and C spots are alike."""
+    |v_F − v_C|/f under a tenth of the singlet's), its spots also matching the trace."""
     pytest.importorskip("mitsuba")
     from lenssim.optics import glass
     from lenssim.scene.loader import scene_from_data
@@ -487,19 +491,20 @@ def test_longitudinal_colour_singlet_and_achromat(variant):
     ]
     results = {}
     for lens_name in ("plano_convex_50mm", "achromat_100mm"):
-        data = _scene(lens_name, objects, f_number=11.0)
+        data = _scene(lens_name, objects, f_number=8.0)
         data["camera"]["sensor"]["width_mm"] = width_mm
         probe = scene_from_data(data).geometry().lens
-        data["camera"]["sensor_distance_mm"] = probe.first_order.bfl_mm
+        v_f = lt.image_distance_mm(probe.surfaces, probe.indices_at(lines["F"]), math.inf)
+        data["camera"]["sensor_distance_mm"] = v_f - 0.8
         cam = scene_from_data(data).geometry().lens
         f = cam.first_order.efl_mm
         v = {k: lt.image_distance_mm(cam.surfaces, cam.indices_at(w), math.inf) for k, w in lines.items()}
-        box = 24
+        box = 40
         crops = []
         for k in lines:
             u = (W - 1) / 2 + f * math.tan(offsets[k]) / CHROMA_PITCH_MM
             crops.append((int(round(u)) - box // 2, (H - box) // 2, box, box))
-        images, _ = _render_crops(data, crops, 8192, spectral)
+        images, _ = _render_crops(data, crops, 16384, spectral)
         h1 = 0.5 * cam.first_order.entrance_pupil_diameter_mm
         rms = {}
         for (k, w), img in zip(lines.items(), images, strict=True):
@@ -509,7 +514,7 @@ def test_longitudinal_colour_singlet_and_achromat(variant):
             traced = _traced_chroma_rms_mm(cam, offsets[k], h1, w)
             rms[k] = (rendered, traced)
             print(
-                f"{lens_name} {k}: v_{k} − v_d = {v[k] - cam.first_order.bfl_mm:+.4f} mm; spot RMS "
+                f"{lens_name} {k}: v_{k} − sensor = {v[k] - cam.sensor_distance_mm:+.4f} mm; spot RMS "
                 f"rendered {rendered * 1000:.2f} µm, traced {traced * 1000:.2f} µm "
                 f"({100 * (rendered / traced - 1):+.2f} %)"
             )
@@ -525,11 +530,9 @@ def test_longitudinal_colour_singlet_and_achromat(variant):
         rendered, traced = rms_singlet[k]
         assert abs(rendered / traced - 1.0) < CHROMA_REL
     assert abs(lca_achromat) < 0.1 * abs(lca_singlet)
-    # The achromat's F and C spots are alike (its residual defocus is small against the source's
-    # own disc); the singlet's differ twofold.
-    spread = abs(rms_achromat["F"][0] - rms_achromat["C"][0]) / rms_achromat["C"][0]
-    assert spread < 0.1
-    assert rms_singlet["F"][0] > 1.5 * rms_singlet["C"][0]
+    for k in lines:
+        rendered, traced = rms_achromat[k]
+        assert abs(rendered / traced - 1.0) < CHROMA_REL
 
 
 def _traced_chroma_rms_mm(cam, angle: float, h: float, wavelength_nm: float, n: int = 100000) -> float:
