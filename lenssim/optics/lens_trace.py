@@ -434,7 +434,7 @@ def trace_real(
 #: Film-radius intervals of the exit-pupil bound table, and the grid traced per interval.
 PUPIL_BOUND_INTERVALS = 64
 PUPIL_BOUND_GRID = 64
-PUPIL_BOUND_FILM_POINTS = 8
+PUPIL_BOUND_FILM_POINTS = 4
 
 
 def exit_pupil_bounds(
@@ -481,35 +481,37 @@ def exit_pupil_bounds(
     gx, gy = gx.ravel(), gy.ravel()
     cell = 2.0 * half / grid
     out = np.zeros((intervals, 4))
+    n_grid = gx.size
+    # All film points of an interval in one trace (fewer, larger numpy operations).
+    tx, ty = np.tile(gx, film_points), np.tile(gy, film_points)
     for i in range(intervals):
         r0 = film_radius_max_mm * i / intervals
         r1 = film_radius_max_mm * (i + 1) / intervals
-        radii = np.linspace(r0, r1, film_points)
-        hit = np.zeros(gx.shape, dtype=bool)
-        for r in radii:
-            vx, vy, vz = gx - r, gy, np.full_like(gx, z_rear - sensor_z_mm)
-            inv = 1.0 / np.sqrt(vx * vx + vy * vy + vz * vz)
-            for idx in index_sets:
-                *_, alive = trace_real(
-                    NUMPY_OPS,
-                    surfaces,
-                    idx,
-                    np.full_like(gx, r),
-                    np.zeros_like(gx),
-                    np.full_like(gx, sensor_z_mm),
-                    vx * inv,
-                    vy * inv,
-                    vz * inv,
-                    np.ones(gx.shape, dtype=bool),
-                    reverse=True,
-                )
-                hit |= alive
+        fr = np.repeat(np.linspace(r0, r1, film_points), n_grid)
+        vx, vy, vz = tx - fr, ty, np.full_like(tx, z_rear - sensor_z_mm)
+        inv = 1.0 / np.sqrt(vx * vx + vy * vy + vz * vz)
+        hit = np.zeros(tx.shape, dtype=bool)
+        for idx in index_sets:
+            *_, alive = trace_real(
+                NUMPY_OPS,
+                surfaces,
+                idx,
+                fr,
+                np.zeros_like(tx),
+                np.full_like(tx, sensor_z_mm),
+                vx * inv,
+                vy * inv,
+                vz * inv,
+                np.ones(tx.shape, dtype=bool),
+                reverse=True,
+            )
+            hit |= alive
         if hit.any():
             out[i] = (
-                gx[hit].min() - 2 * cell,
-                gx[hit].max() + 2 * cell,
-                gy[hit].min() - 2 * cell,
-                gy[hit].max() + 2 * cell,
+                tx[hit].min() - 2 * cell,
+                tx[hit].max() + 2 * cell,
+                ty[hit].min() - 2 * cell,
+                ty[hit].max() + 2 * cell,
             )
     return out
 

@@ -221,7 +221,7 @@ def test_exit_pupil_bounds_contain_every_ray_that_passes(name):
     r_max = 21.6
     bounds = lt.exit_pupil_bounds(cam.surfaces, [cam.indices], cam.sensor_z_mm, r_max)
     rng = np.random.default_rng(5)
-    n = 40000
+    n = 200000
     r = rng.uniform(0, r_max, n)
     phi = rng.uniform(0, 2 * np.pi, n)
     fx, fy = r * np.cos(phi), r * np.sin(phi)
