@@ -17,7 +17,8 @@ Start-up (``--startup``): ``lenssim info``, a 64×48 × 1 spp ``lenssim render``
 against ``benchmarks/bare_mitsuba_tiny.py`` (target 1.3×), an empty Python; each the minimum wall
 and CPU (user + sys) time over ``--repeats`` runs.
 
-Every timing is the median (sweeps) or minimum (start-up) of ``--repeats`` runs after a warm-up;
+Every timing is the median (sweeps; the variants of one comparison interleaved) or minimum
+(start-up) of ``--repeats`` runs after a warm-up;
 results go to benchmarks/results_sweep.json. Run: ``python benchmarks/bench_sweep.py [--startup]``.
 """
 
@@ -45,15 +46,6 @@ SWEEPS = {
 }
 
 
-def _median_time(fn, repeats: int):
-    out = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        value = fn()
-        out.append(time.perf_counter() - t0)
-    return statistics.median(out), value
-
-
 def bench_sweep(name: str, repeats: int, variant: str) -> dict:
     from lenssim import api, sweep
     from lenssim.rendering import renderer
@@ -64,21 +56,28 @@ def bench_sweep(name: str, repeats: int, variant: str) -> dict:
     # One compiled kernel: the first step's parameters, six times, on one kept scene.
     reuse = renderer.SceneReuse()
     renderer.render(loaded, variant=variant, reuse=reuse)  # compiles
-    shared, _ = _median_time(
-        lambda: [renderer.render(loaded, variant=variant, reuse=reuse) for _ in values], repeats
-    )
+
+    def shared_kernel():
+        for _ in values:
+            renderer.render(loaded, variant=variant, reuse=reuse)
 
     def run_sweep():
         return sweep.run(SCENE, {key: values}, overrides=BASE, variant=variant)
-
-    run_sweep()  # warm-up (drjit's kernel cache)
-    seconds, result = _median_time(run_sweep, repeats)
 
     def reload():
         for v in values:
             renderer.render(api.load_scene(SCENE, [*BASE, f"{key}={v}"]), variant=variant)
 
-    reload_s, _ = _median_time(reload, repeats)
+    result = run_sweep()  # warm-up (drjit's kernel cache)
+    # Interleaved, so that the load of a shared machine drifts over all three alike.
+    times: dict[str, list[float]] = {"shared": [], "sweep": [], "reload": []}
+    for _ in range(repeats):
+        for name, fn in (("shared", shared_kernel), ("sweep", run_sweep), ("reload", reload)):
+            t0 = time.perf_counter()
+            out = fn()
+            times[name].append(time.perf_counter() - t0)
+            result = out if name == "sweep" else result
+    shared, seconds, reload_s = (statistics.median(times[k]) for k in ("shared", "sweep", "reload"))
 
     with tempfile.TemporaryDirectory() as tmp:
 
@@ -94,8 +93,14 @@ def bench_sweep(name: str, repeats: int, variant: str) -> dict:
             spec = f"{key}={','.join(str(v) for v in values)}"
             subprocess.run(cmd + [a for b in BASE for a in ("--set", b)] + ["--set", spec], check=True)
 
-        processes_s, _ = _median_time(processes, repeats)
-        sweep_process_s, _ = _median_time(sweep_process, repeats)
+        proc_times: dict[str, list[float]] = {"processes": [], "sweep": []}
+        for _ in range(repeats):
+            for name, fn in (("processes", processes), ("sweep", sweep_process)):
+                t0 = time.perf_counter()
+                fn()
+                proc_times[name].append(time.perf_counter() - t0)
+        processes_s = statistics.median(proc_times["processes"])
+        sweep_process_s = statistics.median(proc_times["sweep"])
     c = result.index["compiles"]
     return {
         "key": key,
