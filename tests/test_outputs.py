@@ -277,6 +277,12 @@ def test_passes_average_to_the_same_expectation(render_scene):
     assert many.image.mean() == pytest.approx(one.image.mean(), rel=2e-3)
 
 
+# Outputs tests with a sensor use a bright flat field (radiance 1 at 1 ms): it saturates on purpose,
+# so the chain's clipping warning is expected there, not a problem of the test.
+SATURATES = pytest.mark.filterwarnings(r"ignore:lenssim. .* clipped:UserWarning")
+
+
+@SATURATES
 def test_relative_sensitivity_csv_resolves_against_the_scene_file(tmp_path, monkeypatch, variant):
     """A CSV named relative to the scene file is found wherever the command runs from."""
     import colour
@@ -302,6 +308,7 @@ def test_relative_sensitivity_csv_resolves_against_the_scene_file(tmp_path, monk
     assert (tmp_path / "out" / "raw.exr").exists()
 
 
+@SATURATES
 def test_sensor_render_prints_its_saturation_counts(tmp_path, capsys, variant):
     """After a render with a sensor, one line gives the pixels clipped at full well and at the ADC."""
     scene = tmp_path / "s.yaml"
@@ -323,6 +330,7 @@ def test_sensor_render_prints_its_saturation_counts(tmp_path, capsys, variant):
     assert capsys.readouterr().out == ""
 
 
+@SATURATES
 def test_demosaiced_exr_says_the_white_balance_was_applied(tmp_path, variant):
     """demosaiced.exr is white-balanced camera RGB (gains applied to the mosaic before
     demosaicing): its header says so and carries the gains meta.json records."""
