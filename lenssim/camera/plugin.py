@@ -359,6 +359,10 @@ def _lenssim_camera_class():
             if self._radiometry == "irradiance":
                 r2 = dr.fma(wx, wx, dr.fma(wy, wy, vd * vd))
                 weight = self._irr_k / dr.square(r2)
+                if self._distortion:
+                    # The distorted film spreads the undistorted image's light over J times the
+                    # area (analytic.brown_conrady_area_scale): irradiance E_u / J.
+                    weight = weight / analytic.brown_conrady_area_scale(xn, yn, self._distortion)
             else:
                 weight = mi.Float(1.0)
             # Optical vignetting: a ray leaving the lens that misses a front stop carries nothing.

@@ -1528,6 +1528,55 @@ def distort_brown_conrady(xn, yn, coeffs):
     return xd, yd
 
 
+def brown_conrady_area_scale(xn, yn, coeffs):
+    """Area scale det(∂(x_d, y_d)/∂(x_n, y_n)) of the Brown–Conrady map at undistorted (x_n, y_n).
+
+    Parameters
+    ----------
+    xn, yn : array_like (numpy, Python float or drjit array)
+        Undistorted normalised coordinates.
+    coeffs : sequence of float
+        As for `distort_brown_conrady`.
+
+    Returns
+    -------
+    array_like
+        J = ∂x_d/∂x·∂y_d/∂y − (∂x_d/∂y)². A film area dA_d images the undistorted area dA_d / J,
+        so the irradiance on the distorted film is the undistorted one divided by J: barrel
+        distortion (J < 1 off axis) squeezes the image and brightens the edge, pincushion dims it.
+
+    Notes
+    -----
+    With s = r², ρ = N/D as in `distort_brown_conrady` and ρ' = dρ/ds = (N'D − ND')/D²
+    (N' = k1 + 2k2 s + 3k3 s², D' = k4 + 2k5 s + 3k6 s²):
+
+    ∂x_d/∂x = ρ + 2x²ρ' + 2p1 y + 6p2 x,  ∂y_d/∂y = ρ + 2y²ρ' + 6p1 y + 2p2 x,
+    ∂x_d/∂y = ∂y_d/∂x = 2xyρ' + 2p1 x + 2p2 y.
+
+    Arithmetic only: it runs on drjit arrays.
+
+    Examples
+    --------
+    Pure radial barrel k1 = −0.2 on the x axis at x = 0.5: ρ = 0.95, ρ' = −0.2, so
+    J = (ρ + 2x²ρ')·ρ = 0.85 × 0.95:
+
+    >>> round(float(brown_conrady_area_scale(0.5, 0.0, (-0.2, 0.0, 0.0, 0.0))), 6)
+    0.8075
+    """
+    k1, k2, p1, p2, k3, k4, k5, k6 = _coeffs8(coeffs)
+    s = xn * xn + yn * yn
+    num = 1.0 + s * (k1 + s * (k2 + s * k3))
+    den = 1.0 + s * (k4 + s * (k5 + s * k6))
+    dnum = k1 + s * (2.0 * k2 + s * 3.0 * k3)
+    dden = k4 + s * (2.0 * k5 + s * 3.0 * k6)
+    rho = num / den
+    drho = (dnum * den - num * dden) / (den * den)
+    a = rho + 2.0 * xn * xn * drho + 2.0 * p1 * yn + 6.0 * p2 * xn
+    d = rho + 2.0 * yn * yn * drho + 6.0 * p1 * yn + 2.0 * p2 * xn
+    b = 2.0 * xn * yn * drho + 2.0 * p1 * xn + 2.0 * p2 * yn
+    return a * d - b * b
+
+
 def undistort_brown_conrady(xd, yd, coeffs, iterations: int = UNDISTORT_ITERATIONS):
     """Invert `distort_brown_conrady` by OpenCV's fixed-point iteration.
 

@@ -257,3 +257,48 @@ def test_thin_lens_with_distortion_matches_cv2_projectPoints(render_scene):
         f"thin lens + barrel: centroid − cv2.projectPoints: max {err.max():.4f} px, mean {err.mean():.4f} px"
     )
     assert err.max() < TOLERANCE_PX
+
+
+@pytest.mark.parametrize("name", ["barrel", "pincushion"])
+def test_irradiance_under_a_uniform_sky_follows_the_area_change_of_the_distortion(render_scene, name):
+    """An ideal pinhole under a uniform sky of radiance 1: the undistorted image has relative
+    irradiance cos⁴θ; the distorted film spreads each area dA_u over J·dA_u
+    (analytic.brown_conrady_area_scale), so pixel (u, v) reads cos⁴θ(x_n)/J(x_n) with
+    x_n = undistort(K⁻¹(u, v)) (docs/physics.md, Lens distortion).
+
+    Tolerance 0.3 % per 8×8 block: the prediction is evaluated at pixel centres while a pixel
+    averages over its area (second-order error ≈ f''/24 per px², below 1e-4 here), and with a
+    box filter and a constant sky the only Monte Carlo noise is that sub-pixel position (≤ 0.1 %
+    per pixel at 16 spp, far less over a block). Without the area term the corners are off by
+    more than 5 %, which the last assertion pins."""
+    W_, H_ = 64, 48
+    fx = fy = 60.0
+    cx, cy = (W_ - 1) / 2, (H_ - 1) / 2
+    scene = {
+        "render": {"spp": 16, "integrator": "direct", "seed": 3},
+        "camera": {
+            "model": "pinhole",
+            "intrinsics": {"fx": fx, "fy": fy, "cx": cx, "cy": cy},
+            "sensor": {"width_mm": 6.4, "resolution": [W_, H_]},
+            "distortion": COEFFS[name],
+        },
+        "lights": [{"type": "constant", "radiance": 1.0}],
+    }
+    image = render_scene(scene).image.mean(axis=-1).astype(np.float64)
+    uu, vv = np.meshgrid(np.arange(W_, dtype=float), np.arange(H_, dtype=float))
+    xn, yn = analytic.undistort_brown_conrady((uu - cx) / fx, (vv - cy) / fy, _cv_dist(COEFFS[name]))
+    cos4 = 1.0 / (1.0 + xn * xn + yn * yn) ** 2
+    area = analytic.brown_conrady_area_scale(xn, yn, _cv_dist(COEFFS[name]))
+    predicted = cos4 / area
+
+    def blocks(a):
+        return a.reshape(H_ // 8, 8, W_ // 8, 8).mean(axis=(1, 3))
+
+    ratio = blocks(image) / blocks(predicted)
+    without_area = blocks(image) / blocks(cos4)
+    print(
+        f"{name}: rendered / (cos⁴θ / J) per 8×8 block: {ratio.min():.5f}–{ratio.max():.5f}; "
+        f"against cos⁴θ alone: {without_area.min():.4f}–{without_area.max():.4f}"
+    )
+    assert np.all(np.abs(ratio - 1.0) < 3e-3)
+    assert np.abs(without_area - 1.0).max() > 0.05
