@@ -267,7 +267,8 @@ def euler_from_rotation(R) -> tuple[float, float, float]:
     R = np.asarray(R, dtype=float)
     beta = float(np.arcsin(np.clip(-R[2, 0], -1.0, 1.0)))
     if np.hypot(R[0, 0], R[1, 0]) < 1e-12:  # gimbal lock
-        return float(np.arctan2(-R[1, 2], R[1, 1]) * np.sign(-R[2, 0])), beta, 0.0
+        # Row 1 of Ry(±π/2)·Rx(α) is (0, cos α, −sin α), whichever the sign of β.
+        return float(np.arctan2(-R[1, 2], R[1, 1])), beta, 0.0
     return float(np.arctan2(R[2, 1], R[2, 2])), beta, float(np.arctan2(R[1, 0], R[0, 0]))
 
 

@@ -89,8 +89,9 @@ def test_euler_angles_round_trip():
         a, b, c = rng.uniform(-np.pi, np.pi), rng.uniform(-1.5, 1.5), rng.uniform(-np.pi, np.pi)
         R = g.rotation_from_euler(a, b, c)
         assert np.allclose(g.rotation_from_euler(*g.euler_from_rotation(R)), R, atol=1e-12)
-    R = g.rotation_from_euler(0.4, np.pi / 2, 0.0)  # gimbal lock: still the same rotation
-    assert np.allclose(g.rotation_from_euler(*g.euler_from_rotation(R)), R, atol=1e-9)
+    for beta in (np.pi / 2, -np.pi / 2):  # gimbal lock, both signs: still the same rotation
+        R = g.rotation_from_euler(0.4, beta, 0.0)
+        assert np.allclose(g.rotation_from_euler(*g.euler_from_rotation(R)), R, atol=1e-9)
 
 
 def test_vanishing_point_of_the_optical_axis_is_the_principal_point_and_lies_on_the_horizon():

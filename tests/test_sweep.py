@@ -140,3 +140,33 @@ def test_cli_bad_range_is_one_line_and_exit_2(scene_file, tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err.startswith(f"{scene_file}:--set camera.f_number=log:-1:2:3: camera.f_number:")
     assert not out.exists()
+
+
+LENS_SCENE = """\
+name: swl
+render: {spp: 2, seed: 3}
+camera:
+  model: lens_system
+  lens: {file: plano_convex_50mm}
+  focus_distance_m: 2.0
+  sensor: {width_mm: 12.0, resolution: [16, 12]}
+objects:
+  - {type: sphere, center: [0, 0, 2], radius: 0.1, emission: 1.0}
+lights:
+  - {type: constant, radiance: 0.2}
+"""
+
+
+def test_a_lens_system_step_equals_a_fresh_render(tmp_path, variant):
+    """A lens_system camera precomputes its pupil table from K and the sensor at load time: a
+    sweep of the sensor width must reload (it kept the old image while meta.json recorded the new
+    field of view), and each step equals a fresh render."""
+    if variant.startswith("scalar"):
+        pytest.skip("lens_system renders in the vectorised variants only")
+    path = tmp_path / "swl.yaml"
+    path.write_text(LENS_SCENE)
+    result = sweep.run(path, {"camera.sensor.width_mm": [12.0, 6.0]}, variant=variant)
+    assert result.index["compiles"]["scene_loads"] == 2
+    fresh = api.render(path, ["camera.sensor.width_mm=6.0"], variant=variant)
+    assert np.array_equal(result.results[1].image, fresh.image)
+    assert not np.array_equal(result.results[0].image, result.results[1].image)

@@ -267,6 +267,10 @@ def _lenssim_camera_class():
                 self._values[name] = float(value[0])
                 dr.make_opaque(value)  # mi.traverse assigned a literal: keep it out of the kernel
             if changed:
+                if self._model == "lens_system":
+                    # The lens tables (pupil bounds per film radius, pitch) are built from K and
+                    # the sensor at load time and are not re-derived: any change reloads.
+                    raise ValueError("lenssim_camera: a lens_system camera is reloaded for any change")
                 if (self._values["aperture_radius_m"] > 0.0) != self._has_aperture or (
                     any(self._values[name] for name in DISTORTION_PROPS) != self._distortion_used
                 ):

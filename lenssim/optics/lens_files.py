@@ -368,7 +368,17 @@ def _num(text: str, lineno: int, path: Path, what: str) -> float:
         value = float(text)
     except ValueError:
         raise LensError(f"{what}: expected a number, got {text!r}", line=lineno, path=path) from None
+    if not math.isfinite(value):
+        raise LensError(f"{what}: expected a finite number, got {text!r}", line=lineno, path=path)
     return value
+
+
+def _surface_number(text: str, lineno: int, path: Path, what: str) -> int:
+    """A pickup's source surface: a whole, non-negative number (Zemax writes it as a float)."""
+    value = _num(text, lineno, path, what)
+    if value < 0 or value != int(value):
+        raise LensError(f"{what}: expected a surface number, got {text!r}", line=lineno, path=path)
+    return int(value)
 
 
 def read_zmx(raw: bytes, path: Path) -> LensPrescription:
@@ -426,12 +436,17 @@ def read_zmx(raw: bytes, path: Path) -> LensPrescription:
         elif cmd == "CURV":
             cur.curv = _num(args[0] if args else "", lineno, path, "CURV")
             if len(args) >= 4 and args[1] == "4":  # solve type 4: pickup from surface, with a scale
-                cur.curv_pickup = (int(float(args[2])), _num(args[3], lineno, path, "CURV pickup scale"))
+                cur.curv_pickup = (
+                    _surface_number(args[2], lineno, path, "CURV pickup surface"),
+                    _num(args[3], lineno, path, "CURV pickup scale"),
+                )
         elif cmd == "DISZ":
             value = args[0] if args else ""
             cur.disz = float("inf") if value.upper() == "INFINITY" else _num(value, lineno, path, "DISZ")
         elif cmd == "PZUP":  # thickness pickup: from surface, scale, offset
             vals = [_num(a, lineno, path, "PZUP") for a in args[:3]] + [0.0, 1.0, 0.0][len(args[:3]) :]
+            if vals[0] < 0 or vals[0] != int(vals[0]):
+                raise LensError(f"PZUP: expected a surface number, got {args[0]!r}", line=lineno, path=path)
             cur.disz_pickup = (int(vals[0]), vals[1], vals[2])
         elif cmd == "GLAS":
             if not args:
@@ -445,7 +460,7 @@ def read_zmx(raw: bytes, path: Path) -> LensPrescription:
         elif cmd == "DIAM":
             cur.diam = _num(args[0] if args else "", lineno, path, "DIAM")
             if len(args) >= 3 and args[1] == "2":  # solve type 2: pickup from surface args[2]
-                cur.diam_pickup = int(float(args[2]))
+                cur.diam_pickup = _surface_number(args[2], lineno, path, "DIAM pickup surface")
         elif cmd == "CONI":
             cur.conic = _num(args[0] if args else "", lineno, path, "CONI")
         elif cmd == "PARM":

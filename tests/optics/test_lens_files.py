@@ -511,3 +511,20 @@ def test_double_gauss_glasses_stand_in_for_the_patents_indices():
     gaps = np.abs(n[glass] - published)
     print("n_d substitutes minus published:", np.round(n[glass] - published, 5).tolist())
     assert len(glass) == len(published) and gaps.max() < 0.0031
+
+
+@pytest.mark.parametrize(
+    "line",
+    ["DIAM 0 2 abc", "DIAM 0 2 inf", "DIAM 0 2 -1", "CURV 0.01 4 abc 1", "CURV 0.01 4 2 nan", "CONI inf"],
+)
+def test_malformed_zmx_pickups_and_non_finite_numbers_are_lens_errors_at_their_line(tmp_path, line):
+    """A pickup's surface number that is not a whole number, or any inf/NaN, is a LensError at
+    its line (it escaped as ValueError/OverflowError, an 'internal error', before)."""
+    text = (LENS_DIR / "double_gauss_50mm.zmx").read_text().splitlines()
+    at = next(i for i, t in enumerate(text) if t.strip().startswith("DIAM"))
+    text.insert(at + 1, "  " + line)
+    p = tmp_path / "bad.zmx"
+    p.write_text("\n".join(text) + "\n")
+    with pytest.raises(LensError) as err:
+        load_lens(p)
+    assert err.value.line == at + 2
