@@ -253,7 +253,7 @@ def lens_props(geom: CameraGeometry) -> dict:
     """A lens_system camera's prescription for the plugin (JSON: surfaces, focus, index tables)."""
     if geom.lens is None:
         return {}
-    from lenssim.optics.diffraction import RGB_WAVELENGTHS_NM
+    from lenssim.optics.analytic import RGB_WAVELENGTHS_NM  # not diffraction: it imports scipy
 
     return {
         "lens_json": json.dumps(geom.lens.plugin_data(RGB_WAVELENGTHS_NM)),
