@@ -19,8 +19,17 @@ EXIT_INTERRUPTED = 130  # 128 + SIGINT
 EXIT_TERMINATED = 143  # 128 + SIGTERM
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: ``lenssim render: error: ...; see lenssim render --help``
+    (argparse's default prints the whole usage block first), exit status 2 as before."""
+
+    def error(self, message: str):
+        message = " ".join(message.split())
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}; see {self.prog} --help\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="lenssim",
         description="Physically based image formation: render a YAML scene through a physical camera.",
     )

@@ -1449,3 +1449,16 @@ def test_bad_bsdf_gives_one_located_message_and_exit_2(tmp_path, capsys, case):
     assert (m["file"], int(m["line"]), m["key"]) == (str(scene), line, key)
     assert all(w in m["msg"] for w in words), m["msg"]
     assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [["figure", "coc-vs-depth", "--format", "jpg"], ["rendr", "x.yaml"], ["render"], ["sweep", "--jobs", "x"]],
+)
+def test_command_line_mistakes_are_one_line_and_exit_2(argv, capsys):
+    """argparse's own errors (a bad choice, a missing argument) are one line too, not a usage block."""
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "error:" in err and "--help" in err
