@@ -354,6 +354,11 @@ def run(
     """
     file = str(scene) if isinstance(scene, str | os.PathLike) else getattr(scene, "source", "<dict>")
     parsed = _axes(axes, file)
+    seen: set[str] = set()
+    for a in parsed:  # a key given twice would silently replace the first axis
+        if a.key in seen:
+            raise SceneError(file, _at_set(a.spec), a.key, "given twice; give one --set per key")
+        seen.add(a.key)
     fixed = [a for a in parsed if len(a.values) == 1]
     swept = [a for a in parsed if len(a.values) > 1] or parsed[:1]
     n = math.prod(len(a.values) for a in swept) if swept else 1

@@ -142,6 +142,16 @@ def test_cli_bad_range_is_one_line_and_exit_2(scene_file, tmp_path, capsys):
     assert not out.exists()
 
 
+def test_cli_same_key_twice_is_refused_at_the_second_set(scene_file, tmp_path, capsys):
+    out = tmp_path / "never"
+    argv = ["sweep", str(scene_file), "--set", "camera.f_number=2,4", "--set", "camera.f_number=8,16"]
+    assert main([*argv, "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"{scene_file}:--set camera.f_number=8,16: camera.f_number: given twice")
+    assert "\n" not in err
+    assert not out.exists()
+
+
 LENS_SCENE = """\
 name: swl
 render: {spp: 2, seed: 3}
