@@ -255,6 +255,9 @@ def _figure(args) -> int:
     from lenssim import figures
     from lenssim.scene.loader import SceneError
 
+    if args.list and (args.all or args.name is not None):
+        print("lenssim figure: give one NAME, --all or --list", file=sys.stderr)
+        return EXIT_BAD_INPUT
     if args.list:
         width = max(len(n) for n in figures.FIGURES)
         for name, spec in figures.FIGURES.items():
@@ -285,6 +288,11 @@ def _figure(args) -> int:
         if spec.func is None:
             print(f"lenssim figure: {args.name} is unavailable: {spec.unavailable}", file=sys.stderr)
             return EXIT_BAD_INPUT
+    try:
+        figures.check_targets(names, args.output, args.format)
+    except figures.FigureOutputError as exc:
+        print(f"lenssim figure: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     bar = None
     if len(names) > 1:
         from lenssim.progress import Progress
@@ -308,6 +316,9 @@ def _figure(args) -> int:
             )
         except SceneError as exc:
             print(str(exc), file=sys.stderr)
+            return EXIT_BAD_INPUT
+        except figures.FigureOutputError as exc:
+            print(f"lenssim figure: {exc}", file=sys.stderr)
             return EXIT_BAD_INPUT
         if bar is not None:
             bar.update(name)

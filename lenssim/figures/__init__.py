@@ -27,7 +27,17 @@ from pathlib import Path
 
 from lenssim.figures._base import QUALITIES, Context, FigureSpec, parse_png_exposure
 
-__all__ = ["FIGURES", "FigureSpec", "available", "make", "nearest", "save", "write"]
+__all__ = [
+    "FIGURES",
+    "FigureOutputError",
+    "FigureSpec",
+    "available",
+    "check_targets",
+    "make",
+    "nearest",
+    "save",
+    "write",
+]
 
 FORMATS = ("png", "pdf", "svg")
 
@@ -219,10 +229,52 @@ def save(fig, path, fmt: str | None = None, dpi: int | None = None) -> tuple[Pat
     return path, sidecar
 
 
+class FigureOutputError(Exception):
+    """A figure's target file exists and was not written by lenssim (nothing is overwritten)."""
+
+
+def _ours(sidecar: Path, name: str) -> bool:
+    """Whether ``sidecar`` is the JSON lenssim wrote for figure ``name`` (its record)."""
+    try:
+        record = json.loads(sidecar.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
+        return False
+    return (
+        isinstance(record, dict)
+        and record.get("figure") == name
+        and isinstance(record.get("command"), str)
+        and isinstance(record.get("versions"), dict)
+        and isinstance(record.get("renders"), list)
+    )
+
+
+def check_targets(names, out_dir=".", fmt: str = "png") -> None:
+    """Refuse (:class:`FigureOutputError`) when a figure's image or sidecar exists but was not
+    written by lenssim: a target may be replaced only when absent, or when its ``<name>.json``
+    sidecar is lenssim's own record for that figure."""
+    out_dir = Path(out_dir)
+    for name in [names] if isinstance(names, str) else names:
+        image, sidecar = out_dir / f"{name}.{fmt}", out_dir / f"{name}.json"
+        for target in (image, sidecar):
+            if target.is_dir() or target.is_symlink():
+                raise FigureOutputError(f"-o: {target} is a folder or a link; nothing was written")
+        if not (image.exists() or sidecar.exists()) or _ours(sidecar, name):
+            continue
+        target = sidecar if sidecar.exists() else image
+        raise FigureOutputError(
+            f"-o: {target} exists and was not written by lenssim (no lenssim sidecar {sidecar.name}); "
+            "move it or choose another -o; nothing was written"
+        )
+
+
 def write(name: str, out_dir=".", fmt: str = "png", **kw) -> tuple[Path, Path, object]:
-    """:func:`make` then :func:`save` into ``out_dir/<name>.<fmt>``; returns (path, sidecar, fig)."""
+    """:func:`make` then :func:`save` into ``out_dir/<name>.<fmt>``; returns (path, sidecar, fig).
+
+    Refuses (:class:`FigureOutputError`, before rendering) to replace a file lenssim did not write.
+    """
     import matplotlib.pyplot as plt
 
+    check_targets(name, out_dir, fmt)
     fig = make(name, **kw)
     try:
         path, sidecar = save(fig, Path(out_dir) / f"{name}.{fmt}", fmt)

@@ -123,3 +123,37 @@ def test_figure_command_writes_the_figure_and_its_sidecar(tmp_path, capsys):
     assert main(["figure", "depth-of-field-chart", "-o", str(tmp_path), "--quality", "test", "-q"]) == 0
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == ["depth-of-field-chart.json", "depth-of-field-chart.png"]
+
+
+def test_figure_refuses_to_overwrite_files_lenssim_did_not_write(tmp_path, capsys):
+    """Attack D1: a user's DIR/<name>.png or .json is never replaced; lenssim's own are."""
+    name = "depth-of-field-chart"
+    for files in ({"png": b"my own figure"}, {"json": b"mine"}, {"png": b"x", "json": b'{"figure": 1}'}):
+        d = tmp_path / "-".join(files)
+        d.mkdir()
+        for ext, data in files.items():
+            (d / f"{name}.{ext}").write_bytes(data)
+        assert main(["figure", name, "-o", str(d), "--quality", "test", "-q"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "not written by lenssim" in err[0], err
+        assert {p.name: p.read_bytes() for p in d.iterdir()} == {f"{name}.{e}": b for e, b in files.items()}
+    # --all checks every target before making any figure
+    d = tmp_path / "all"
+    d.mkdir()
+    (d / f"{figures.available()[-1]}.png").write_bytes(b"mine")
+    assert main(["figure", "--all", "-o", str(d), "--quality", "test", "-q"]) == 2
+    assert [p.name for p in d.iterdir()] == [f"{figures.available()[-1]}.png"]
+    # lenssim's own output (sidecar carries its record) is replaced as before
+    d = tmp_path / "ours"
+    assert main(["figure", name, "-o", str(d), "--quality", "test", "-q"]) == 0
+    assert main(["figure", name, "-o", str(d), "--quality", "test", "-q", "--format", "svg"]) == 0
+    assert main(["figure", name, "-o", str(d), "--quality", "test", "-q"]) == 0
+    assert sorted(p.name for p in d.iterdir()) == [f"{name}.json", f"{name}.png", f"{name}.svg"]
+
+
+def test_list_with_all_or_a_name_is_refused(capsys):
+    """Attack W9: --list --all (or --list NAME) is an invalid combination, like NAME --all."""
+    for argv in (["figure", "--list", "--all"], ["figure", "--list", "aperture-sweep"]):
+        assert main(argv) == 2
+        err = capsys.readouterr()
+        assert err.out == "" and err.err.strip() == "lenssim figure: give one NAME, --all or --list"
