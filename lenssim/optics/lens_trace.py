@@ -218,6 +218,13 @@ def first_order(surfaces, indices, n0: float = 1.0) -> FirstOrder:
     ys_b, us_b = paraxial_trace(surfaces, indices, 0.0, 1.0, n0)
     k = len(surfaces) - 1
     n_img = float(indices[k])
+    if us_a[k] == 0.0:  # an afocal system: the ray from infinity leaves parallel to the axis
+        from lenssim.optics.prescription import LensError
+
+        raise LensError(
+            "the system has no optical power (infinite focal length: a ray from infinity leaves "
+            "parallel to the axis); expected an imaging lens with at least one curved surface"
+        )
     efl = -1.0 / us_a[k]  # image space in air: f' = −y₁/u'_k with y₁ = 1
     bfl = -ys_a[k] / us_a[k]
     s = stop_index(surfaces)

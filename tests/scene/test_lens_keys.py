@@ -93,3 +93,29 @@ def test_an_error_in_a_lens_file_is_reported_at_the_files_line(tmp_path):
     assert err.file.endswith("bad.yaml")
     assert err.line == 4
     assert err.key.startswith("camera.lens.file")
+
+
+INLINE = """\
+name: t
+camera:
+  model: lens_system
+  lens: {{surfaces: [{s0}, {s1}]}}
+  sensor: {{width_mm: 36.0, resolution: [32, 24]}}
+{extra}objects: []
+lights: []
+"""
+
+
+def _inline(tmp_path, s0, s1="{radius_mm: -50, semi_diameter_mm: 10}", extra="  focus_distance_m: 2.0\n"):
+    return _error(_write(tmp_path, INLINE.format(s0=s0, s1=s1, extra=extra)))
+
+
+def test_an_afocal_lens_is_refused_as_having_no_power(tmp_path):
+    """Two flat surfaces: the ray from infinity leaves parallel (was a ZeroDivisionError)."""
+    err = _inline(
+        tmp_path,
+        "{radius_mm: 0, thickness_mm: 5, semi_diameter_mm: 10, material: N-BK7, stop: true}",
+        "{radius_mm: 0, semi_diameter_mm: 10}",
+    )
+    assert (err.line, err.key) == (4, "camera.lens")
+    assert "no optical power (infinite focal length" in err.message and "expected" in err.message
