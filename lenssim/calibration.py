@@ -26,6 +26,7 @@ __all__ = [
     "CalibrationResult",
     "DEFAULT_TILT_DEG",
     "DEFAULT_VIEWS",
+    "MAX_VIEWS",
     "board_from_scene",
     "calibrate_scene",
     "decompose_projection_matrix",
@@ -41,6 +42,8 @@ __all__ = [
 
 #: Views rendered by ``lenssim calibrate`` (the issue asks for at least 15).
 DEFAULT_VIEWS = 16
+#: Most views ``lenssim calibrate`` renders (each is a full-size render; 10 000 would run for hours).
+MAX_VIEWS = 200
 #: Range of the angle between the board's normal and the direction to the camera, degrees. Zhang's
 #: method needs views that are not parallel to each other; near 0° the focal length is poorly
 #: constrained, beyond ~50° the far squares shrink and the corner detector loses accuracy.

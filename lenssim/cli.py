@@ -471,12 +471,19 @@ def _calibrate(args, loaded) -> int:
     where = f"{args.scene}:1"
     lo, hi = args.tilt_deg
     problem = None
+    from lenssim.calibration import MAX_VIEWS
+
     if args.views < 3:
         problem = f"--views: got {args.views}; expected at least 3 views (Zhang's method needs 3)"
+    elif args.views > MAX_VIEWS:
+        problem = f"--views: got {args.views}; expected at most {MAX_VIEWS} (each view is a full render)"
     elif not 0 <= lo <= hi < 80:
         problem = f"--tilt-deg: got {lo:g} {hi:g}; expected 0 <= MIN <= MAX < 80 degrees"
-    elif args.distance_m is not None and not 0 < args.distance_m[0] <= args.distance_m[1]:
-        problem = f"--distance-m: got {args.distance_m[0]:g} {args.distance_m[1]:g}; expected 0 < MIN <= MAX"
+    elif args.distance_m is not None and not (0 < args.distance_m[0] <= args.distance_m[1] < float("inf")):
+        problem = (
+            f"--distance-m: got {args.distance_m[0]:g} {args.distance_m[1]:g}; "
+            "expected finite 0 < MIN <= MAX metres"
+        )
     if problem:
         print(f"{where}: {problem}", file=sys.stderr)
         return EXIT_BAD_INPUT

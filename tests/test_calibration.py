@@ -228,6 +228,9 @@ def test_calibrate_command_writes_calibration_json_and_the_corner_figure(tmp_pat
         (["--views", "2"], "--views: got 2"),
         (["--tilt-deg", "50", "20"], "--tilt-deg"),
         (["--distance-m", "0", "1"], "--distance-m"),
+        (["--distance-m", "1", "inf"], "--distance-m: got 1 inf"),
+        (["--distance-m", "nan", "1"], "--distance-m: got nan 1"),
+        (["--views", "10000"], "--views: got 10000; expected at most 200"),
         (["--set", "objects[0].reflectance=0.5"], "no rectangle with a checkerboard"),
     ],
 )
