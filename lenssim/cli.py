@@ -815,7 +815,22 @@ def _quiet_interrupt_hooks() -> None:
     threading.excepthook = thread_hook
 
 
-def run() -> None:  # pragma: no cover - console entry
+def _interrupt_in_chain(exc: BaseException) -> KeyboardInterrupt | None:
+    """The KeyboardInterrupt (our _Terminated included) in ``exc``'s __cause__/__context__ chain.
+
+    A SIGINT or SIGTERM that lands inside a drjit custom op (Mitsuba's ``_RenderOp``) comes back
+    as a RuntimeError raised from the interrupt; it is the interrupt, not an internal error.
+    """
+    seen: set[int] = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return exc
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return None
+
+
+def run() -> None:  # console entry
     _quiet_interrupt_hooks()
     try:
         sys.exit(main(exit_process=True))
@@ -826,6 +841,11 @@ def run() -> None:  # pragma: no cover - console entry
     except BrokenPipeError:
         sys.exit(1)
     except Exception as exc:
+        interrupt = _interrupt_in_chain(exc)
+        if interrupt is not None:
+            message, code = _stop_message(interrupt, None, installed=False)
+            print(message, file=sys.stderr)
+            sys.exit(code)
         if os.environ.get("LENSSIM_DEBUG"):
             raise
         where = exc.__traceback__

@@ -208,6 +208,37 @@ def test_unexpected_error_is_one_line_without_traceback(monkeypatch, capsys):
     )
 
 
+@pytest.mark.parametrize("chained,code,word", [("cause", 143, "terminated"), ("context", 130, "interrupted")])
+def test_an_error_raised_from_an_interrupt_is_the_interrupt(
+    tmp_path, monkeypatch, capsys, chained, code, word
+):
+    """A SIGTERM/SIGINT inside drjit's custom op comes back as ``RuntimeError: drjit.custom(...)``
+    raised from our KeyboardInterrupt: it exits 143/130 with the stop message, not "internal error"."""
+    from lenssim import cli, sweep
+
+    def stopped(*args, **kwargs):
+        interrupt = cli._Terminated() if chained == "cause" else KeyboardInterrupt()
+        try:
+            raise interrupt
+        except KeyboardInterrupt as exc:
+            if chained == "cause":
+                raise RuntimeError("drjit.custom(<mitsuba.python.util._RenderOp>): error") from exc
+            raise RuntimeError("drjit.custom(<mitsuba.python.util._RenderOp>): error")  # noqa: B904
+
+    monkeypatch.setattr(sweep, "run", stopped)
+    monkeypatch.delenv("LENSSIM_DEBUG", raising=False)
+    monkeypatch.setattr(sys, "unraisablehook", sys.unraisablehook)  # run() installs its own
+    monkeypatch.setattr("threading.excepthook", __import__("threading").excepthook)
+    scene = tmp_path / "s.yaml"
+    scene.write_text(TINY.format(seed=0))
+    argv = ["lenssim", "sweep", str(scene), "-q", "--set", "camera.focal_length_mm=20,30"]
+    monkeypatch.setattr(sys, "argv", [*argv, "-o", str(tmp_path / "sw")])
+    with pytest.raises(SystemExit) as exit_info:
+        cli.run()
+    assert exit_info.value.code == code
+    assert capsys.readouterr().err.strip() == f"lenssim: {word}"
+
+
 def test_in_process_main_returns_130_on_interrupt_and_keeps_the_process(tmp_path, monkeypatch, capsys):
     """``cli.main`` called in-process (a notebook, a test) returns 130 on Ctrl-C during the render
     instead of ending the interpreter with os._exit; only the console entry exits at once."""
