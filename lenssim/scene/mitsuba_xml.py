@@ -433,7 +433,10 @@ def with_base_scene(scene: dict, loaded) -> dict:
     s = 1.0 / base.unit_m
     out: dict = {"type": "scene"}
     explicit_integrator = "integrator" in loaded.scene.render.model_fields_set
-    out["integrator"] = scene["integrator"] if explicit_integrator else xml.integrator()
+    # An XML without <integrator> gives None (a null plugin that crashes the render): use
+    # lenssim's render.integrator then, as Mitsuba itself falls back to its path integrator.
+    xml_integrator = None if explicit_integrator else xml.integrator()
+    out["integrator"] = scene["integrator"] if xml_integrator is None else xml_integrator
     if "sensor" in scene:
         out["sensor"] = sensor_in_scene_units(scene["sensor"], s)
     for i, shape in enumerate(xml.shapes()):

@@ -209,3 +209,34 @@ def test_yaml_point_light_in_a_millimetre_xml_gives_i_over_r_squared_in_metres(t
     expected = 0.5 * 3.0 / 1.0**2 / math.pi
     print(f"centre radiance {image[1, 1, 0]:.6f}, expected ρI/(πr²) = {expected:.6f}")
     np.testing.assert_allclose(image[1, 1], expected, rtol=POINT_LIGHT_TOL)
+
+
+#: The attack's x/sph.xml: a sensor, a sphere and an emitter, no <integrator>.
+NO_INTEGRATOR_XML = """<scene version="3.0.0">
+ <sensor type="perspective"><float name="fov" value="40"/>
+  <film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="6"/></film>
+ </sensor>
+ <shape type="sphere"><transform name="to_world"><translate z="3"/></transform></shape>
+ <emitter type="constant"/>
+</scene>
+"""
+
+
+@pytest.mark.parametrize("render", [{"spp": 4, "seed": 0}, {"spp": 4, "integrator": "direct"}])
+def test_an_xml_without_an_integrator_renders_with_the_yaml_or_default_integrator(
+    tmp_path, variant, render_scene, render
+):
+    """Attack C1: Mitsuba gives a null integrator for such an XML, and rendering it segfaulted;
+    lenssim's render.integrator (default or the YAML's) is used instead."""
+    from lenssim.rendering.renderer import set_variant
+    from lenssim.scene.to_mitsuba import integrator_dict, scene_dict
+
+    xml = tmp_path / "sph.xml"
+    xml.write_text(NO_INTEGRATOR_XML)
+    data = {"mitsuba_scene": {"file": str(xml)}, "render": render, "camera": {"match_scene_sensor": True}}
+    loaded = scene_from_data(data)
+    set_variant(variant)
+    d = scene_dict(loaded.geometry(), loaded, 4)
+    assert d["integrator"] == integrator_dict(loaded)
+    image = render_scene(data).image
+    assert image.shape[:2] == (6, 8) and np.isfinite(image).all() and image.max() > 0
