@@ -64,11 +64,10 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument(
         "--tiles",
         type=int,
-        default=1,
         metavar="N",
         help="render in N row bands (film crop windows; docs/sweeps.md), with --jobs or --dask",
     )
-    r.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes for --tiles")
+    r.add_argument("--jobs", type=int, metavar="N", help="worker processes for --tiles (default 1)")
     r.add_argument("--dask", metavar="ADDRESS", help="render the --tiles bands on this Dask scheduler")
     i = sub.add_parser("info", parents=[common], help="print derived camera quantities; no rendering")
     i.add_argument("--json", action="store_true", help="print as JSON")
@@ -161,10 +160,6 @@ def _render_tiled(args, loaded):
     from lenssim import tiles
     from lenssim.scene.loader import SceneError
 
-    if args.tiles < 1 or args.jobs < 1:
-        raise SceneError(
-            args.scene, 1, "--tiles", f"got --tiles {args.tiles} --jobs {args.jobs}; expected >= 1"
-        )
     if args.dask is not None:
         try:
             import distributed  # noqa: F401
@@ -173,9 +168,29 @@ def _render_tiled(args, loaded):
                 args.scene, 1, "--dask", "needs dask.distributed (pip install 'lenssim[dask]')"
             ) from None
     try:
-        return tiles.render_tiled(loaded, args.tiles, variant=args.variant, jobs=args.jobs, dask=args.dask)
+        return tiles.render_tiled(
+            loaded, args.tiles, variant=args.variant, jobs=args.jobs or 1, dask=args.dask
+        )
     except ValueError as exc:  # a scene that cannot be tiled (moving objects)
         raise SceneError(args.scene, 1, "--tiles", str(exc)) from None
+
+
+def _tiles_problem(args, loaded) -> str | None:
+    """What is wrong with ``render``'s --tiles, --jobs and --dask, or None (checked before rendering)."""
+    if args.tiles is None:
+        if args.jobs is not None:
+            return f"--jobs: got {args.jobs} without --tiles; it sets the worker processes of --tiles N"
+        if args.dask is not None:
+            return "--dask: given without --tiles; it renders the bands of --tiles N"
+        return None
+    if args.tiles < 1:
+        return f"--tiles: got {args.tiles}; expected at least 1"
+    rows = loaded.geometry().resolution[1]
+    if args.tiles > rows:
+        return f"--tiles: got {args.tiles}; expected at most {rows} (the image's rows)"
+    if args.jobs is not None and args.jobs < 1:
+        return f"--jobs: got {args.jobs}; expected at least 1"
+    return None
 
 
 def _unset(key: str) -> str:
@@ -739,6 +754,10 @@ def _main(args) -> int:
 
     from lenssim.io.atomic import OutputDirError, probe_output_dir
 
+    problem = _tiles_problem(args, loaded)
+    if problem:
+        print(f"{args.scene}:1: {problem}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     out = Path(args.output if args.output is not None else f"renders/{loaded.name}")
     try:
         probe_output_dir(out)  # refused before rendering, stale staging folders cleaned
@@ -751,7 +770,7 @@ def _main(args) -> int:
         from lenssim.rendering.variant import VariantError
 
         try:
-            if args.tiles > 1 or args.dask is not None:
+            if args.tiles is not None and (args.tiles > 1 or args.dask is not None):
                 result = _render_tiled(args, loaded)
             else:
                 result = _render_in_thread(api, loaded, args.variant, _render_progress(args))

@@ -28,6 +28,31 @@ def test_bands_cover_the_image_in_order():
     assert tiles.plan_bands(3, 10) == [(0, 1), (1, 1), (2, 1)]
 
 
+@pytest.mark.parametrize(
+    "args,words",
+    [
+        (["--tiles", "0"], "--tiles: got 0; expected at least 1"),
+        (["--tiles", "-3"], "--tiles: got -3; expected at least 1"),
+        (["--tiles", "100"], "--tiles: got 100; expected at most 18 (the image's rows)"),
+        (["--tiles", "2", "--jobs", "0"], "--jobs: got 0; expected at least 1"),
+        (["--jobs", "4"], "--jobs: got 4 without --tiles"),
+        (["--dask", "127.0.0.1:8786"], "--dask: given without --tiles"),
+    ],
+)
+def test_cli_bad_tiles_jobs_and_dask_are_one_line_exit_2(tmp_path, capsys, args, words):
+    import yaml
+
+    from lenssim.cli import main
+
+    scene = tmp_path / "s.yaml"
+    scene.write_text(yaml.safe_dump(SCENE))
+    out = tmp_path / "never"
+    assert main(["render", str(scene), "-q", "-o", str(out), *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"{scene}:1: ") and words in err and "\n" not in err, err
+    assert not out.exists()
+
+
 def test_tiled_render_and_sweep_are_bit_identical_locally_in_jobs_and_on_dask(variant):
     distributed = pytest.importorskip("distributed", reason="the dask extra is not installed")
     local = tiles.render_tiled(SCENE, 3, variant=variant)
