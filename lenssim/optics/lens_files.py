@@ -535,6 +535,8 @@ def read_zmx(raw: bytes, path: Path) -> LensPrescription:
                 )
             )
         except LensError as err:
+            if err.key == "semi_diameter_mm":  # at the DIAM record
+                where = dict(line=zs.lines.get("DIAM", zs.line), path=path)
             raise err.with_context(key_prefix=key, **where) from None
     if surfs[-1].stop or surfs[0].stop:
         raise LensError(

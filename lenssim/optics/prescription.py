@@ -164,6 +164,21 @@ class Surface:
             object.__setattr__(self, name, _finite(getattr(self, name), name))
         if self.semi_diameter_mm <= 0.0:
             raise LensError(f"must be > 0, got {self.semi_diameter_mm:g}", key="semi_diameter_mm")
+        c = 0.0 if self.radius_mm == 0.0 else 1.0 / self.radius_mm
+        if (1.0 + self.conic) * c * c * self.semi_diameter_mm**2 > 1.0:
+            # The sag's square root 1 − (1 + k)c²h² goes negative inside the clear aperture: a
+            # sphere of radius R (or a conic) has no surface farther than 1/(|c|·√(1 + k)) from the axis.
+            h_max = 1.0 / (abs(c) * math.sqrt(1.0 + self.conic))
+            raise LensError(
+                f"{self.semi_diameter_mm:g} mm is wider than the surface itself: a "
+                + (
+                    f"sphere of radius {abs(self.radius_mm):g} mm"
+                    if self.conic == 0.0
+                    else f"conic (R = {self.radius_mm:g} mm, k = {self.conic:g})"
+                )
+                + f" reaches only {h_max:.6g} mm from the axis; expected semi_diameter_mm <= {h_max:.6g}",
+                key="semi_diameter_mm",
+            )
         if self.thickness_mm < 0.0:
             raise LensError(
                 f"must be >= 0 (surfaces in order along the axis), got {self.thickness_mm:g}",

@@ -119,3 +119,44 @@ def test_an_afocal_lens_is_refused_as_having_no_power(tmp_path):
     )
     assert (err.line, err.key) == (4, "camera.lens")
     assert "no optical power (infinite focal length" in err.message and "expected" in err.message
+
+
+def test_a_surface_wider_than_its_sphere_is_refused_at_its_semi_diameter(tmp_path):
+    err = _inline(
+        tmp_path, "{radius_mm: 5, thickness_mm: 5, semi_diameter_mm: 10, material: N-BK7, stop: true}"
+    )
+    assert (err.line, err.key) == (4, "camera.lens.surfaces[0].semi_diameter_mm")
+    assert "sphere of radius 5 mm reaches only 5 mm" in err.message
+    assert "expected semi_diameter_mm <= 5" in err.message
+
+
+def test_a_conic_wider_than_its_square_root_allows_is_refused(tmp_path):
+    # 1 − (1 + k)c²h² < 0 at h = 8 for R = 10, k = 1 (an oblate ellipsoid: h ≤ 10/√2).
+    err = _inline(
+        tmp_path, "{radius_mm: 10, conic: 1, thickness_mm: 5, semi_diameter_mm: 8, material: N-BK7}"
+    )
+    assert err.key == "camera.lens.surfaces[0].semi_diameter_mm" and "7.07107" in err.message
+
+
+def test_a_zmx_surface_wider_than_its_sphere_is_refused_at_its_diam_line(tmp_path):
+    from pathlib import Path
+
+    from lenssim.lenses import __file__ as lenses_init
+
+    text = (Path(lenses_init).parent / "double_gauss_50mm.zmx").read_text().splitlines()
+    first = next(i for i, t in enumerate(text) if t.startswith("SURF 1"))
+    curv = next(i for i in range(first, len(text)) if text[i].strip().startswith("CURV"))
+    diam = next(i for i in range(first, len(text)) if text[i].strip().startswith("DIAM"))
+    text[curv] = '  CURV 2.0E-01 0 0 0 0 ""'  # R = 5 mm, with its semi-diameter of several mm more
+    zmx = tmp_path / "rsmall.zmx"
+    zmx.write_text("\n".join(text) + "\n")
+    extra = f"  lens: {{file: {zmx}}}\n  focus_distance_m: 2.0\n"
+    scene = (
+        SCENE.split("  lens:")[0]
+        + extra
+        + "  sensor: {width_mm: 36.0, resolution: [32, 24]}\nobjects: []\nlights: []\n"
+    )
+    err = _error(_write(tmp_path, scene))
+    assert (err.file, err.line) == (str(zmx), diam + 1)
+    assert err.key == "camera.lens.file.surfaces[0].semi_diameter_mm"
+    assert "sphere of radius 5 mm" in err.message
