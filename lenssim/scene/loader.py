@@ -510,6 +510,7 @@ def scene_from_data(
         for p in [path, *created]:
             overridden[p] = spec
     base = Path(base_dir)
+    _scene_sensor_source(data, base, _Locator(source, lines or {}, overridden, {}))
     derived = _scene_sensor_keys(data, base, source)
     loc = _Locator(source, lines or {}, overridden, derived)
     scene = _validate(data, loc, base)
@@ -540,6 +541,28 @@ def scene_from_data(
         locator=loc,
         derived={format_key(k): f"{f}:{n}" for k, (f, n) in derived.items()},
     )
+
+
+def _scene_sensor_source(data: dict, base_dir: Path, loc: _Locator) -> None:
+    """``camera.match_scene_sensor: true`` reads the camera from the XML, so a missing
+    ``mitsuba_scene`` or XML file is reported at its own key here, before the schema would
+    blame the camera keys the XML was to give (``camera.model: required key is missing``).
+    The same messages as :func:`lenssim.scene.checks.check_mitsuba_scene`."""
+    cam, xml = data.get("camera"), data.get("mitsuba_scene")
+    if not (isinstance(cam, dict) and cam.get("match_scene_sensor") is True):
+        return
+    if xml is None:
+        raise loc.error(
+            ("camera", "match_scene_sensor"),
+            "there is no mitsuba_scene to match; expected mitsuba_scene: {file: scene.xml} beside it",
+        )
+    if isinstance(xml, dict) and isinstance(xml.get("file"), str):
+        path = resolve_path(base_dir, xml["file"])
+        what = file_kind_problem(path)
+        if what is not None:
+            raise loc.error(
+                ("mitsuba_scene", "file"), f"{what} ({path}); expected a Mitsuba 3 XML scene file"
+            )
 
 
 def _scene_sensor_keys(data: dict, base_dir: Path, source: str) -> dict[Path_, tuple[str, int]]:

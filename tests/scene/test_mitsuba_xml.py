@@ -240,3 +240,21 @@ def test_an_xml_without_an_integrator_renders_with_the_yaml_or_default_integrato
     assert d["integrator"] == integrator_dict(loaded)
     image = render_scene(data).image
     assert image.shape[:2] == (6, 8) and np.isfinite(image).all() and image.max() > 0
+
+
+@pytest.mark.parametrize(
+    "section, key, words",
+    [
+        ("mitsuba_scene: {file: nope.xml}\n", "2: mitsuba_scene.file", "no such file"),
+        ("mitsuba_scene: {file: adir}\n", "2: mitsuba_scene.file", "is a directory"),
+        ("", "4: camera.match_scene_sensor", "there is no mitsuba_scene to match"),
+    ],
+)
+def test_match_scene_sensor_problems_name_their_keys_not_camera_model(tmp_path, section, key, words):
+    """Attack §4.1-2: with match_scene_sensor and no camera.model, a missing XML file (or a
+    folder) or a missing mitsuba_scene was reported as 'camera.model: required key is missing'."""
+    (tmp_path / "adir").mkdir()
+    scene = tmp_path / "scene.yaml"
+    scene.write_text("name: t\n" + section + "render: {spp: 4}\ncamera:\n  match_scene_sensor: true\n")
+    with pytest.raises(SceneError, match=rf"scene.yaml:{key}: {words}"):
+        load_scene(scene)
