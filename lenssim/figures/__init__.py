@@ -260,9 +260,13 @@ def check_targets(names, out_dir=".", fmt: str = "png") -> None:
                 raise FigureOutputError(f"-o: {target} is a folder or a link; nothing was written")
         if not (image.exists() or sidecar.exists()) or _ours(sidecar, name):
             continue
-        target = sidecar if sidecar.exists() else image
+        target, why = (
+            (sidecar, "not a lenssim figure record")
+            if sidecar.exists()
+            else (image, f"no lenssim sidecar {sidecar.name} beside it")
+        )
         raise FigureOutputError(
-            f"-o: {target} exists and was not written by lenssim (no lenssim sidecar {sidecar.name}); "
+            f"-o: {target} exists and was not written by lenssim ({why}); "
             "move it or choose another -o; nothing was written"
         )
 
