@@ -167,12 +167,18 @@ def _render_tiled(args, loaded):
             raise SceneError(
                 args.scene, 1, "--dask", "needs dask.distributed (pip install 'lenssim[dask]')"
             ) from None
+    client, close = None, lambda: None
+    if args.dask is not None:  # connected (5 s timeout) before anything renders
+        try:
+            client, close = tiles.dask_client(args.dask)
+        except tiles.DaskAddressError as exc:
+            raise SceneError(args.scene, 1, "--dask", str(exc)) from None
     try:
-        return tiles.render_tiled(
-            loaded, args.tiles, variant=args.variant, jobs=args.jobs or 1, dask=args.dask
-        )
+        return tiles.render_tiled(loaded, args.tiles, variant=args.variant, jobs=args.jobs or 1, dask=client)
     except ValueError as exc:  # a scene that cannot be tiled (moving objects)
         raise SceneError(args.scene, 1, "--tiles", str(exc)) from None
+    finally:
+        close()
 
 
 def _tiles_problem(args, loaded) -> str | None:
@@ -190,6 +196,19 @@ def _tiles_problem(args, loaded) -> str | None:
         return f"--tiles: got {args.tiles}; expected at most {rows} (the image's rows)"
     if args.jobs is not None and args.jobs < 1:
         return f"--jobs: got {args.jobs}; expected at least 1"
+    return _dask_problem(args.dask)
+
+
+def _dask_problem(address) -> str | None:
+    """A malformed --dask address (the form only; :func:`lenssim.tiles.dask_client` connects)."""
+    if address is None:
+        return None
+    from lenssim.tiles import DaskAddressError, dask_client_kwargs
+
+    try:
+        dask_client_kwargs(address)
+    except DaskAddressError as exc:
+        return f"--dask: {exc}"
     return None
 
 
@@ -216,6 +235,10 @@ def _sweep(args) -> int:
         except ImportError:
             print(f"{where}: --dask: needs dask.distributed (pip install 'lenssim[dask]')", file=sys.stderr)
             return EXIT_BAD_INPUT
+        problem = _dask_problem(args.dask)
+        if problem:
+            print(f"{where}: {problem}", file=sys.stderr)
+            return EXIT_BAD_INPUT
     unsets = [o for o in args.overrides if o.startswith(UNSET_PREFIX)]
     axes = [o for o in args.overrides if not o.startswith(UNSET_PREFIX)]
     if not axes:
@@ -231,6 +254,15 @@ def _sweep(args) -> int:
                 flush=True,
             )
 
+    client, close = None, lambda: None
+    if args.dask is not None:  # connected (5 s timeout) before anything renders
+        from lenssim.tiles import DaskAddressError, dask_client
+
+        try:
+            client, close = dask_client(args.dask)
+        except DaskAddressError as exc:
+            print(f"{where}: --dask: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
     try:
         result = sweep.run(
             args.scene,
@@ -240,7 +272,7 @@ def _sweep(args) -> int:
             png_exposure=args.png_exposure,
             variant=args.variant,
             jobs=args.jobs,
-            dask=args.dask,
+            dask=client,
             write=True,
             progress=progress,
         )
@@ -253,6 +285,8 @@ def _sweep(args) -> int:
     except OutputDirError as exc:
         print(f"{where}: -o: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    finally:
+        close()
     if not args.quiet:
         c = result.index["compiles"]
         print(

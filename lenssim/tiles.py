@@ -15,11 +15,27 @@ No mitsuba or drjit here: the bands are rendered by :func:`lenssim.rendering.ren
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["dask_client", "plan_bands", "render_tiled"]
+__all__ = [
+    "DASK_TIMEOUT_S",
+    "DaskAddressError",
+    "dask_client",
+    "dask_client_kwargs",
+    "plan_bands",
+    "render_tiled",
+]
+
+#: Seconds to wait for a Dask scheduler before giving up (distributed's own default is 30).
+DASK_TIMEOUT_S = 5.0
+_DASK_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
+
+
+class DaskAddressError(Exception):
+    """A malformed or unreachable ``--dask`` address; the message is one line."""
 
 
 def plan_bands(height: int, count: int) -> list[tuple[int, int]]:
@@ -40,16 +56,43 @@ def plan_bands(height: int, count: int) -> list[tuple[int, int]]:
     return out
 
 
-def dask_client(address):
+def dask_client_kwargs(address) -> dict:
+    """``Client`` keywords for a scheduler address: ``host:port``, ``SCHEME://host:port`` or the
+    path of an existing scheduler file. Raises DaskAddressError for anything else (no network)."""
+    text = str(address).strip()
+    expected = "expected HOST:PORT, SCHEME://HOST:PORT or an existing scheduler file"
+    if "://" not in text and text and Path(text).is_file():
+        return {"scheduler_file": text}
+    scheme, sep, rest = text.partition("://")
+    if not sep:
+        scheme, rest = "tcp", text
+    if scheme not in _DASK_SCHEMES:
+        raise DaskAddressError(f"got {text!r}; unknown scheme {scheme!r} (one of {', '.join(_DASK_SCHEMES)})")
+    if scheme == "inproc":
+        return {"address": text}
+    host, colon, port = rest.rpartition(":")
+    if not colon or not host.strip("[]") or not port.isdigit() or not 0 < int(port) < 65536:
+        raise DaskAddressError(f"got {text!r}; {expected}")
+    return {"address": text if sep else f"tcp://{text}"}
+
+
+def dask_client(address, timeout_s: float | None = None):
     """A ``distributed.Client`` for ``address`` (or the client given) and a function that closes
-    what this call opened."""
+    what this call opened. Raises DaskAddressError for a malformed address or a scheduler that
+    does not answer within ``timeout_s`` (default DASK_TIMEOUT_S)."""
     try:
         from distributed import Client
     except ImportError as exc:  # pragma: no cover - the dask extra is not installed
         raise ImportError("--dask needs dask.distributed: pip install 'lenssim[dask]'") from exc
     if isinstance(address, Client):
         return address, lambda: None
-    client = Client(address, set_as_default=False)
+    kwargs = dask_client_kwargs(address)
+    try:
+        client = Client(**kwargs, set_as_default=False, timeout=timeout_s or DASK_TIMEOUT_S)
+    except (OSError, ValueError, TimeoutError) as exc:
+        reason = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        where = kwargs.get("address", kwargs.get("scheduler_file"))
+        raise DaskAddressError(f"cannot reach {where} ({reason})") from None
     return client, client.close
 
 

@@ -53,6 +53,41 @@ def test_cli_bad_tiles_jobs_and_dask_are_one_line_exit_2(tmp_path, capsys, args,
     assert not out.exists()
 
 
+@pytest.mark.parametrize("command", ["render", "sweep"])
+@pytest.mark.parametrize(
+    "address,words",
+    [
+        ("notanaddress", "--dask: got 'notanaddress'; expected HOST:PORT"),
+        ("foo://h:1", "unknown scheme 'foo'"),
+        ("h:99999", "--dask: got 'h:99999'"),
+        ("127.0.0.1:1", "--dask: cannot reach tcp://127.0.0.1:1 ("),
+    ],
+)
+def test_cli_bad_or_unreachable_dask_is_one_line_exit_2(
+    tmp_path, capsys, monkeypatch, command, address, words
+):
+    pytest.importorskip("distributed", reason="the dask extra is not installed")
+    import gc
+    import time
+
+    import yaml
+
+    from lenssim.cli import main
+
+    monkeypatch.setattr(tiles, "DASK_TIMEOUT_S", 0.5)
+    scene = tmp_path / "s.yaml"
+    scene.write_text(yaml.safe_dump(SCENE))
+    out = tmp_path / "never"
+    more = ["--tiles", "2"] if command == "render" else ["--set", "camera.f_number=2,4"]
+    t0 = time.monotonic()
+    assert main([command, str(scene), "-q", "-o", str(out), "--dask", address, *more]) == 2
+    assert time.monotonic() - t0 < 10
+    gc.collect()  # a half-made Client must not print "Exception ignored in ... __del__"
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"{scene}:1: ") and words in err and "\n" not in err, err
+    assert not out.exists()
+
+
 def test_tiled_render_and_sweep_are_bit_identical_locally_in_jobs_and_on_dask(variant):
     distributed = pytest.importorskip("distributed", reason="the dask extra is not installed")
     local = tiles.render_tiled(SCENE, 3, variant=variant)
