@@ -330,12 +330,42 @@ def check_lens(scene: Scene, loc: _Locator, base_dir: Path) -> None:
             ("camera", "lens"),
             f"has no finite positive focal length (EFL {fo.efl_mm:.6g} mm); expected an imaging lens",
         )
+    if cam.f_number is not None:
+        _check_lens_f_number(lens, float(cam.f_number), loc)
     if not (lens.sensor_distance_mm > 0.0 and math.isfinite(lens.sensor_distance_mm)):
         key = ("camera", "sensor_distance_mm" if cam.sensor_distance_mm is not None else "focus_distance_m")
         raise loc.error(
             key,
             f"puts the sensor {lens.sensor_distance_mm:.6g} mm behind the last vertex; expected a real "
             "image behind the lens (focus beyond the front focal point)",
+        )
+
+
+def _check_lens_f_number(lens, n: float, loc: _Locator) -> None:
+    """The stop scaled to ``f_number`` must fit the lens (no wider than its largest clear aperture)
+    and give an exit pupil the renderer's pupil search can find (two cells of its grid over 1.5×
+    the rear semi-diameter): a smaller one is missed and the image is black."""
+    from lenssim.optics.lens_trace import PUPIL_BOUND_GRID
+
+    surfaces = lens.prescription.surfaces
+    s = lens.prescription.stop_index()
+    sd = surfaces[s].semi_diameter_mm
+    others = [x.semi_diameter_mm for i, x in enumerate(surfaces) if i != s]
+    if others and sd > max(others):
+        raise loc.error(
+            ("camera", "f_number"),
+            f"f/{n:g} needs a stop semi-diameter of {sd:.6g} mm, wider than the lens's largest clear "
+            f"aperture ({max(others):.6g} mm); expected f_number >= {n * sd / max(others):.4g}",
+        )
+    cell_mm = 2.0 * 1.5 * surfaces[-1].semi_diameter_mm / PUPIL_BOUND_GRID
+    d_exp = lens.first_order.exit_pupil_diameter_mm
+    if not d_exp >= 2.0 * cell_mm:
+        raise loc.error(
+            ("camera", "f_number"),
+            f"f/{n:g} gives an exit pupil of {d_exp:.3g} mm, smaller than two cells ({2 * cell_mm:.3g} mm) "
+            f"of the renderer's exit-pupil search grid ({PUPIL_BOUND_GRID} cells over 1.5× the rear "
+            f"semi-diameter), so no ray is found and the image is black; expected f_number <= "
+            f"{n * d_exp / (2.0 * cell_mm):.4g}",
         )
 
 

@@ -160,3 +160,35 @@ def test_a_zmx_surface_wider_than_its_sphere_is_refused_at_its_diam_line(tmp_pat
     assert (err.file, err.line) == (str(zmx), diam + 1)
     assert err.key == "camera.lens.file.surfaces[0].semi_diameter_mm"
     assert "sphere of radius 5 mm" in err.message
+
+
+DOUBLE_GAUSS = """\
+name: t
+camera:
+  model: lens_system
+  lens: {{file: double_gauss_50mm}}
+  sensor: {{width_mm: 36.0, resolution: [32, 24]}}
+  f_number: {n}
+objects: []
+lights: []
+"""
+
+
+@pytest.mark.parametrize(
+    ("n", "words"),
+    [
+        ("1e-9", ["wider than the lens's largest clear aperture (12.6 mm)", "expected f_number >= 1.37"]),
+        ("0.3", ["wider than the lens's largest clear aperture", "expected f_number >= 1.37"]),
+        ("1e9", ["smaller than two cells", "the image is black", "expected f_number <= 57.3"]),
+        ("100", ["smaller than two cells", "expected f_number <= 57.3"]),
+    ],
+)
+def test_an_f_number_the_lens_cannot_pass_or_the_renderer_cannot_find_is_refused(tmp_path, n, words):
+    err = _error(_write(tmp_path, DOUBLE_GAUSS.format(n=n)))
+    assert (err.line, err.key) == (6, "camera.f_number")
+    assert all(w in err.message for w in words), err.message
+
+
+@pytest.mark.parametrize("n", ["1.4", "2", "16", "50"])
+def test_f_numbers_inside_the_bounds_are_accepted(tmp_path, n):
+    load_scene(_write(tmp_path, DOUBLE_GAUSS.format(n=n)))
