@@ -297,6 +297,18 @@ CASES += [
         "camera.fisheye",
         ["folds over"],
     ),
+    (
+        "reference-depth-subnormal",
+        _camera(
+            "model: weak_perspective",
+            _SENSOR,
+            "intrinsics: {fx: 30.0, fy: 30.0, cx: 15.5, cy: 11.5}",
+            "reference_depth_m: 1e-308",
+        ),
+        7,
+        "camera.reference_depth_m",
+        ["not a positive finite 32-bit float", "expected a value of physically sensible size"],
+    ),
 ]
 
 MESSAGE = re.compile(r"^(?P<file>.+?):(?P<line>\d+|--set [^:]+): (?P<key>[^:]+): (?P<msg>.+)$")
@@ -1453,7 +1465,12 @@ def test_bad_bsdf_gives_one_located_message_and_exit_2(tmp_path, capsys, case):
 
 @pytest.mark.parametrize(
     "argv",
-    [["figure", "coc-vs-depth", "--format", "jpg"], ["rendr", "x.yaml"], ["render"], ["sweep", "--jobs", "x"]],
+    [
+        ["figure", "coc-vs-depth", "--format", "jpg"],
+        ["rendr", "x.yaml"],
+        ["render"],
+        ["sweep", "--jobs", "x"],
+    ],
 )
 def test_command_line_mistakes_are_one_line_and_exit_2(argv, capsys):
     """argparse's own errors (a bad choice, a missing argument) are one line too, not a usage block."""

@@ -762,6 +762,10 @@ def check_derived_camera(scene: Scene, loc: _Locator, base_dir: Path) -> None:
             (focal_key, "the image distance (m)", v_m, cam.model != "orthographic"),
             (aperture_key, "the aperture radius (m)", a_m, False),
         ]
+        if geom.reference_depth_m is not None:  # weak_perspective's Z₀ reaches the plugin in float32
+            values.append(
+                (("camera", "reference_depth_m"), "the reference depth (m)", geom.reference_depth_m, True)
+            )
         if geom.focus_distance_m is not None:
             values.append(
                 (("camera", "focus_distance_m"), "the focus distance (m)", geom.focus_distance_m, True)
