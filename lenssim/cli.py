@@ -401,6 +401,15 @@ def _print_info(info: dict) -> None:
         + "\n                    ".join("[" + ", ".join(f"{v:10.4f}" for v in row) + "]" for row in K)
     )
     print(f"fov                 {info['fov_deg']['x']:.4f} x {info['fov_deg']['y']:.4f} deg")
+    circle = info.get("fisheye_image_circle")
+    if circle:
+        edge = circle["theta_d_edge_rad"]
+        print(
+            f"image circle        r = {circle['radius_px'][0]:.4g} x {circle['radius_px'][1]:.4g} px "
+            f"(θ_d(90°) = {circle['theta_d_90deg_rad']:.4g}); the frame reaches θ_d = {edge[0]:.4g} x "
+            f"{edge[1]:.4g} at its edges, {circle['theta_d_corner_rad']:.4g} at the corner"
+            + (": film beyond the circle gets no light" if circle["frame_beyond_circle"] else "")
+        )
     print(f"focal length        {_fmt(info['focal_length_mm'])} mm")
     print(f"image distance      {info['image_distance_mm']:.5g} mm")
     print(f"f-number            {_fmt(info['f_number'])}")

@@ -77,6 +77,27 @@ def _versions() -> dict[str, str]:
     return out
 
 
+def fisheye_circle_record(geom: CameraGeometry) -> dict | None:
+    """A fisheye's image circle r = f·θ_d(90°) beside the frame's reach (docs/scene-format.md):
+    ``fov_deg`` stops at 180°, film points beyond the circle get no light."""
+    if geom.model != "fisheye":
+        return None
+    from lenssim.optics import analytic
+
+    w, h = geom.resolution
+    fx, fy = float(geom.K[0, 0]), float(geom.K[1, 1])
+    circle = float(analytic.fisheye_distort_angle(np.pi / 2, geom.fisheye))
+    edge = (w / (2 * fx), h / (2 * fy))
+    corner = float(np.hypot(*edge))
+    return {
+        "theta_d_90deg_rad": circle,
+        "radius_px": [fx * circle, fy * circle],
+        "theta_d_edge_rad": list(edge),
+        "theta_d_corner_rad": corner,
+        "frame_beyond_circle": corner > circle,
+    }
+
+
 def camera_record(geom: CameraGeometry) -> dict:
     """The camera numbers recorded in ``meta.json`` and ``lenssim info``."""
     fov_x, fov_y = geom.fov_deg
@@ -93,6 +114,7 @@ def camera_record(geom: CameraGeometry) -> dict:
         "focal_length_mm": geom.focal_length_mm,
         "image_distance_mm": geom.image_distance_mm,
         "fov_deg": {"x": fov_x, "y": fov_y},
+        "fisheye_image_circle": fisheye_circle_record(geom),
         "f_number": geom.f_number,
         "focus_distance_m": geom.focus_distance_m,
         "aperture_diameter_mm": geom.aperture_diameter_mm,

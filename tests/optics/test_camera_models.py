@@ -59,3 +59,25 @@ def test_weak_perspective_equals_perspective_at_the_reference_depth():
     pts = np.array([[0.3, -0.2, 2.5], [-0.4, 0.1, 2.5]])
     persp = analytic.project_brown_conrady(pts, K)
     assert np.allclose(analytic.project_weak_perspective(pts, K, 2.5), persp, atol=1e-12)
+
+
+def test_a_fisheye_frame_beyond_its_image_circle_is_accepted_and_reported(tmp_path):
+    """fx 4 on a 32 px frame: the circle r = 4·π/2 px lies inside the frame (a circular fisheye
+    image; docs/scene-format.md: film beyond it gets no light). fov stays 180°, and the record
+    says how far the frame reaches (θ_d = 4 at the edge midpoints, 5 at the corner)."""
+    from lenssim.io.outputs import camera_record
+    from lenssim.scene.loader import load_scene
+
+    scene = tmp_path / "fish.yaml"
+    scene.write_text(
+        "name: fish\ncamera:\n  model: fisheye\n  sensor: {width_mm: 6.4, resolution: [32, 24]}\n"
+        "  intrinsics: {fx: 4.0, fy: 4.0, cx: 15.5, cy: 11.5}\nobjects: []\nlights: []\n"
+    )
+    record = camera_record(load_scene(scene).geometry())
+    assert np.allclose([record["fov_deg"]["x"], record["fov_deg"]["y"]], 180.0)
+    circle = record["fisheye_image_circle"]
+    assert np.allclose(circle["radius_px"], 2 * np.pi)
+    assert np.allclose(circle["theta_d_edge_rad"], [4.0, 3.0]) and np.isclose(
+        circle["theta_d_corner_rad"], 5.0
+    )
+    assert circle["frame_beyond_circle"] is True
