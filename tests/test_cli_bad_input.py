@@ -1448,6 +1448,46 @@ BSDF_CASES = [
         "objects[0].bsdf",
         ["Mitsuba refuses it", "Unobtainium"],
     ),
+    # Values Mitsuba accepts but that have no physical meaning (it renders negative or unbounded
+    # pixels from them): albedos and weights outside [0, 1], negative roughness, an IOR of 0.
+    (
+        "bsdf-negative-reflectance",
+        GOOD.replace("emission: 1.0}", "emission: 1.0,\n     bsdf: {type: diffuse, reflectance: -5}}"),
+        11,
+        "objects[0].bsdf.reflectance",
+        ["got -5", "in [0, 1]"],
+    ),
+    (
+        "bsdf-reflectance-above-one",
+        GOOD.replace(
+            "emission: 1.0}",
+            "emission: 1.0,\n     bsdf: {type: plastic, diffuse_reflectance: [0.5, 1.0e+30, 0]}}",
+        ),
+        11,
+        "objects[0].bsdf.diffuse_reflectance",
+        ["in [0, 1]"],
+    ),
+    (
+        "bsdf-negative-roughness",
+        GOOD.replace("emission: 1.0}", "emission: 1.0,\n     bsdf: {type: roughconductor, alpha: -1}}"),
+        11,
+        "objects[0].bsdf.alpha",
+        ["≥ 0"],
+    ),
+    (
+        "bsdf-metallic-above-one",
+        GOOD.replace("emission: 1.0}", "emission: 1.0,\n     bsdf: {type: principled, metallic: 2.0}}"),
+        11,
+        "objects[0].bsdf.metallic",
+        ["in [0, 1]"],
+    ),
+    (
+        "bsdf-zero-ior",
+        GOOD.replace("emission: 1.0}", "emission: 1.0,\n     bsdf: {type: dielectric, int_ior: 0}}"),
+        11,
+        "objects[0].bsdf.int_ior",
+        ["index of refraction"],
+    ),
 ]
 
 

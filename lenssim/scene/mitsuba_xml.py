@@ -489,6 +489,32 @@ def _value_problem(value: Any) -> str | None:
     return f"got {type(value).__name__}; expected a number, [r, g, b], a string, a boolean or {{type: ...}}"
 
 
+#: Physical ranges of BSDF parameters, by name (numbers and each [r, g, b] component): albedos
+#: and weights in [0, 1], roughness and extinction non-negative, indices of refraction positive.
+#: Mitsuba itself accepts values outside them and renders negative or unbounded pixels.
+_UNIT_RANGE = (
+    "metallic", "specular", "spec_tint", "anisotropic", "sheen", "sheen_tint", "clearcoat",
+    "clearcoat_gloss", "spec_trans", "flatness", "opacity", "weight", "base_color",
+)  # fmt: skip
+
+
+def _range_problem(name: str, value: Any) -> str | None:
+    numbers = value if isinstance(value, list) else [value]
+    if not all(isinstance(c, int | float) and not isinstance(c, bool) for c in numbers):
+        return None  # a named material or IOR, a boolean, a nested plugin
+    if name.endswith(("reflectance", "transmittance")) or name in _UNIT_RANGE:
+        lo, hi, what = 0.0, 1.0, "in [0, 1] (an albedo or a weight)"
+    elif name in ("alpha", "alpha_u", "alpha_v", "roughness", "k"):
+        lo, hi, what = 0.0, math.inf, "≥ 0"
+    elif name in ("int_ior", "ext_ior", "eta"):
+        lo, hi, what = 1e-6, math.inf, "> 0 (an index of refraction)"
+    else:
+        return None
+    if all(lo <= c <= hi for c in numbers):
+        return None
+    return f"got {value!r}; expected {what}"
+
+
 def bsdf_names_problem(spec: dict, key: Key = ()) -> tuple[Key, str] | None:
     """The first parameter of ``spec`` (and of the BSDFs nested in it) that its Mitsuba plugin
     does not take, as (key path, message); None if every name is one of :data:`BSDF_PARAMETERS`.
@@ -517,7 +543,7 @@ def bsdf_names_problem(spec: dict, key: Key = ()) -> tuple[Key, str] | None:
                 if problem:
                     return problem
             continue
-        problem = _value_problem(value)
+        problem = _value_problem(value) or _range_problem(name, value)
         if problem:
             return key + (name,), problem
     return None
