@@ -606,15 +606,7 @@ def projection_matrix_dlt(points_world: np.ndarray, points_px: np.ndarray) -> np
     x = np.asarray(points_px, dtype=float)
     if X.shape[0] < 6 or X.shape[0] != x.shape[0]:
         raise ValueError(f"need N ≥ 6 matching 3D and 2D points, got {X.shape[0]} and {x.shape[0]}")
-    Xn, T3 = hartley_normalisation(X)
-    xn, T2 = hartley_normalisation(x)
-    Xh = np.c_[Xn, np.ones(len(Xn))]
-    zero = np.zeros_like(Xh)
-    A = np.empty((2 * len(Xh), 12))
-    A[0::2] = np.c_[Xh, zero, -xn[:, :1] * Xh]
-    A[1::2] = np.c_[zero, Xh, -xn[:, 1:2] * Xh]
-    _, _, vt = np.linalg.svd(A)
-    M = np.linalg.inv(T2) @ vt[-1].reshape(3, 4) @ T3
+    M = _normalised_dlt(X, x)
     M /= np.linalg.norm(M)
     if np.mean(np.c_[X, np.ones(len(X))] @ M[2]) < 0:
         M = -M
@@ -678,13 +670,20 @@ def homography_dlt(src_px: np.ndarray, dst_px: np.ndarray) -> np.ndarray:
     d = np.asarray(dst_px, dtype=float)
     if s.shape[0] < 4 or s.shape != d.shape:
         raise ValueError(f"need N ≥ 4 matching point pairs, got {s.shape[0]} and {d.shape[0]}")
-    sn, Ts = hartley_normalisation(s)
-    dn, Td = hartley_normalisation(d)
+    H = _normalised_dlt(s, d)
+    return H / H[2, 2]
+
+
+def _normalised_dlt(src: np.ndarray, dst_px: np.ndarray) -> np.ndarray:
+    """The 3×(D+1) matrix P with dst ~ P·src (src in D = 2 or 3 dimensions) by the DLT with
+    Hartley normalisation: each pair gives the rows ``[xᵀ, 0, −u' xᵀ]`` and ``[0, xᵀ, −v' xᵀ]``
+    of the normalised points, p is the smallest right singular vector, P = T_dst⁻¹ P̃ T_src."""
+    sn, Ts = hartley_normalisation(src)
+    dn, Td = hartley_normalisation(dst_px)
     xh = np.c_[sn, np.ones(len(sn))]
     zero = np.zeros_like(xh)
-    A = np.empty((2 * len(xh), 9))
+    A = np.empty((2 * len(xh), 3 * xh.shape[1]))
     A[0::2] = np.c_[xh, zero, -dn[:, :1] * xh]
     A[1::2] = np.c_[zero, xh, -dn[:, 1:2] * xh]
     _, _, vt = np.linalg.svd(A)
-    H = np.linalg.inv(Td) @ vt[-1].reshape(3, 3) @ Ts
-    return H / H[2, 2]
+    return np.linalg.inv(Td) @ vt[-1].reshape(3, xh.shape[1]) @ Ts
