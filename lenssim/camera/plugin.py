@@ -387,9 +387,7 @@ def _lenssim_camera_class():
             s = dr.select(theta_d > 0.0, sin_t / theta_d, 1.0)
             zero = mi.Float(0.0)
             if self._radiometry == "irradiance":
-                k1, k2, k3, k4 = self._fisheye
-                t2 = theta * theta
-                slope = 1.0 + t2 * (3.0 * k1 + t2 * (5.0 * k2 + t2 * (7.0 * k3 + t2 * 9.0 * k4)))
+                slope = analytic.fisheye_distort_slope(theta, self._fisheye)
                 # E/E(0) = cos θ sin θ / (θ_d θ_d'(θ)) (analytic.fisheye_relative_irradiance).
                 weight = dr.select(theta_d > 0.0, cos_t * sin_t / (theta_d * slope), 1.0)
             else:

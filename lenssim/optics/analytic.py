@@ -1681,8 +1681,11 @@ def fisheye_distort_angle(theta, k):
     return theta * (1.0 + t2 * (k1 + t2 * (k2 + t2 * (k3 + t2 * k4))))
 
 
-def fisheye_distort_slope(theta: ArrayLike, k) -> FloatArray:
+def fisheye_distort_slope(theta, k):
     """dθ_d/dθ = 1 + 3 k1 θ² + 5 k2 θ⁴ + 7 k3 θ⁶ + 9 k4 θ⁸ (the model folds where it is 0).
+
+    Arithmetic only: it runs on numpy and drjit arrays (the camera plugin and the inverse below
+    use it).
 
     Examples
     --------
@@ -1690,8 +1693,8 @@ def fisheye_distort_slope(theta: ArrayLike, k) -> FloatArray:
     1.3
     """
     k1, k2, k3, k4 = (float(c) for c in k)
-    t2 = _f(theta) ** 2
-    return _out(1.0 + t2 * (3 * k1 + t2 * (5 * k2 + t2 * (7 * k3 + t2 * 9 * k4))))
+    t2 = theta * theta
+    return 1.0 + t2 * (3.0 * k1 + t2 * (5.0 * k2 + t2 * (7.0 * k3 + t2 * 9.0 * k4)))
 
 
 def fisheye_undistort_angle(theta_d, k, iterations: int = FISHEYE_NEWTON_ITERATIONS):
@@ -1715,8 +1718,7 @@ def fisheye_undistort_angle(theta_d, k, iterations: int = FISHEYE_NEWTON_ITERATI
     for _ in range(int(iterations)):
         t2 = theta * theta
         f = theta * (1.0 + t2 * (k1 + t2 * (k2 + t2 * (k3 + t2 * k4)))) - theta_d
-        df = 1.0 + t2 * (3.0 * k1 + t2 * (5.0 * k2 + t2 * (7.0 * k3 + t2 * 9.0 * k4)))
-        theta = theta - f / df
+        theta = theta - f / fisheye_distort_slope(theta, k)
     return theta
 
 
