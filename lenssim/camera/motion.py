@@ -32,6 +32,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from lenssim.optics import analytic
+
 #: Largest step (pixels) a moving object may jump between two consecutive slices by default.
 MAX_SLICE_STEP_PX = 0.5
 #: Most slices the default rule picks (a longer path warns in the scene check's terms instead of
@@ -164,11 +166,10 @@ class Shutter:
     bottom_to_top: bool = False
 
     def row_start_s(self, row) -> np.ndarray:
-        """t_v of each row (0 for a global shutter)."""
-        v = np.asarray(row, dtype=float)
-        if self.bottom_to_top:
-            v = self.height_px - 1.0 - v
-        return v * (self.readout_s / self.height_px)
+        """t_v of each row (0 for a global shutter): analytic.rolling_shutter_row_start_s."""
+        return np.asarray(
+            analytic.rolling_shutter_row_start_s(row, self.readout_s, self.height_px, self.bottom_to_top)
+        )
 
     @property
     def frame_end_s(self) -> float:

@@ -1334,7 +1334,7 @@ def rolling_shutter_row_start_s(
     v, h = _f(row), _f(height_px)
     if bottom_to_top:
         v = h - 1.0 - v
-    return _out(v * _f(readout_s) / h)
+    return _out(v * (_f(readout_s) / h))
 
 
 def rolling_shutter_u_px(
