@@ -29,6 +29,7 @@ from dataclasses import asdict, dataclass, field
 #: The modules that define checks, in report order.
 MODULES = (
     "lenssim.validation.registry.projection",
+    "lenssim.validation.registry.distortion",
     "lenssim.validation.registry.depth_of_field",
     "lenssim.validation.registry.exposure",
     "lenssim.validation.registry.crosscheck",
@@ -43,7 +44,6 @@ MODULES = (
 
 #: Analytic-vs-render tests that are not yet in the registry (asserted only by tests/physics).
 NOT_YET_MIGRATED = {
-    "tests/physics/test_distortion.py": "lens distortion vs cv2.projectPoints (being written)",
     "tests/physics/test_fisheye.py": "fisheye projection and irradiance (being written)",
     "tests/physics/test_parallel_projection.py": "orthographic / weak perspective (being written)",
     "tests/physics/test_vanishing_points.py": "vanishing points and horizon (being written)",
