@@ -10,11 +10,20 @@ DEMO    ?= scenes/depth_of_field.yaml
 setup: $(STAMP) llvm
 
 # The venv and an editable install with the test extras; redone only when pyproject.toml changes.
-$(STAMP): pyproject.toml
+# opticalglass and rayoptics require PySide6 (Qt, ~675 MB) for GUIs that lenssim and its tests never
+# import, and pip cannot drop one dependency: they are installed with --no-deps, everything else
+# (including what their non-GUI modules import, listed in pyproject.toml) normally. A plain
+# `pip install .` works too, and then brings PySide6 along.
+NO_DEPS := opticalglass rayoptics
+$(STAMP): pyproject.toml tools/requirements.py
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) (Python 3.11+)"; exit 1; }
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test]'
+	$(PY) tools/requirements.py --extra test --exclude $(NO_DEPS) > $(VENV)/requirements.txt
+	$(PY) tools/requirements.py --extra test --only $(NO_DEPS) > $(VENV)/requirements-no-deps.txt
+	$(PY) -m pip install --quiet -r $(VENV)/requirements.txt
+	$(PY) -m pip install --quiet --no-deps -r $(VENV)/requirements-no-deps.txt
+	$(PY) -m pip install --quiet --no-deps -e .
 	touch $(STAMP)
 
 # drjit's llvm_ad_* variants need libLLVM >= 16 (Debian 12's 14/15 abort on `fminimum`).

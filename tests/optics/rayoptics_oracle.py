@@ -238,8 +238,10 @@ def build_model(
     takes the pupil as an input; lenssim takes the stop), the image plane is at the paraxial focus
     unless ``image_distance_mm`` is given.
     """
+    # not rayoptics.environment: that imports rayoptics' Qt GUI (PySide6, not installed by make setup)
     from rayoptics.elem.profiles import EvenPolynomial
-    from rayoptics.environment import FieldSpec, OpticalModel, PupilSpec, WvlSpec
+    from rayoptics.optical.opticalmodel import OpticalModel
+    from rayoptics.raytr.opticalspec import FieldSpec, PupilSpec, WvlSpec
 
     with _in_tmpdir():
         opm = OpticalModel()
@@ -270,12 +272,16 @@ def build_model(
 
 
 def open_file_model(path: str | Path) -> Oracle:
-    """rayoptics' own reading of a lens file (``open_model``: .zmx, .seq, .roa)."""
-    from rayoptics.environment import open_model
+    """rayoptics' own reading of a lens file (its ``open_model`` readers: .zmx, .seq, .roa)."""
+    # the readers rayoptics.gui.appcmds.open_model dispatches to, without appcmds (it imports Qt)
+    from rayoptics.codev import cmdproc
+    from rayoptics.gui.roafile import open_roa
+    from rayoptics.zemax import zmxread
 
     path = Path(path).resolve()
+    read = {".zmx": zmxread.read_lens_file, ".seq": cmdproc.read_lens, ".roa": open_roa}
     with _in_tmpdir():
-        opm = open_model(str(path))
+        opm = read[path.suffix.lower()](path)
         if isinstance(opm, tuple):
             opm = opm[0]
     n = len(opm["seq_model"].ifcs) - 2
