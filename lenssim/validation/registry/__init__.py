@@ -30,6 +30,8 @@ from dataclasses import asdict, dataclass, field
 MODULES = (
     "lenssim.validation.registry.projection",
     "lenssim.validation.registry.distortion",
+    "lenssim.validation.registry.fisheye",
+    "lenssim.validation.registry.parallel_projection",
     "lenssim.validation.registry.depth_of_field",
     "lenssim.validation.registry.exposure",
     "lenssim.validation.registry.crosscheck",
@@ -44,8 +46,6 @@ MODULES = (
 
 #: Analytic-vs-render tests that are not yet in the registry (asserted only by tests/physics).
 NOT_YET_MIGRATED = {
-    "tests/physics/test_fisheye.py": "fisheye projection and irradiance (being written)",
-    "tests/physics/test_parallel_projection.py": "orthographic / weak perspective (being written)",
     "tests/physics/test_vanishing_points.py": "vanishing points and horizon (being written)",
     "tests/physics/test_homography.py": "homography rectification (being written)",
     "tests/physics/test_xml_equivalence.py": "Mitsuba XML scenes vs Mitsuba's own render (being written)",
