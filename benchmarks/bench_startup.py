@@ -1,0 +1,169 @@
+"""Start-up cost of small commands, and the share of output writing (issue 11 §2, docs/sweeps.md).
+
+Processes (each run as a fresh process, all of them interleaved round by round so that the load
+of a shared machine falls on every side alike; the order rotates each round):
+
+* ``empty_python``: ``python -c pass``;
+* ``info``: ``lenssim info scenes/depth_of_field.yaml``;
+* ``tiny_render``: ``lenssim render scenes/depth_of_field.yaml`` at 64×48 × 1 spp, ``-q``, into a
+  fresh folder each run: it loads and validates the YAML scene, renders through the lenssim camera
+  plugin (llvm_ad_rgb) and writes ``image.exr``, ``image.png``, ``meta.json`` and the ``.lenssim``
+  marker atomically (fsync'd);
+* ``bare_mitsuba_tiny``: ``benchmarks/bare_mitsuba_tiny.py``: the same geometry, materials, lights,
+  integrator and resolution written as a Mitsuba dict by hand, Mitsuba's built-in ``thinlens``,
+  ``mi.render`` at 1 spp and one EXR written by ``mi.Bitmap.write`` (no PNG, no metadata, no fsync).
+
+Python's bytecode cache is on for every side (``PYTHONDONTWRITEBYTECODE`` removed, the cache in a
+temporary ``PYTHONPYCACHEPREFIX``) as it is for an installed lenssim; drjit's kernel cache
+(``~/.drjit``) is warm after the warm-up rounds. Reported: median and minimum wall and CPU
+(user + sys of the child) seconds, and the median of the per-round ratio tiny / bare.
+
+Output writing (``--writing``): in one process, a 768×512 pipeline scene
+(``scenes/sensor_noise.yaml`` at 4 spp) is rendered once; then the sensor pipeline
+(:func:`lenssim.pipeline.chain.run`) and :func:`lenssim.io.outputs.write_outputs` (five files and
+the marker) alternate ``--repeats`` times; reported: median CPU and wall of each and their ratio.
+
+Run: ``python benchmarks/bench_startup.py [--rounds 15] [--writing]``; results go to
+``benchmarks/results_startup.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENE = ROOT / "scenes" / "depth_of_field.yaml"
+LENSSIM = str(Path(sys.executable).with_name("lenssim"))
+
+
+def _commands(tmp: str) -> dict[str, list[str]]:
+    tiny = ["--set", "camera.sensor.resolution=[64,48]", "--set", "render.spp=1"]
+    return {
+        "empty_python": [sys.executable, "-c", "pass"],
+        "info": [LENSSIM, "info", str(SCENE)],
+        "tiny_render": [LENSSIM, "render", str(SCENE), *tiny, "-o", f"{tmp}/tiny{{n}}", "-q"],
+        "bare_mitsuba_tiny": [sys.executable, str(ROOT / "benchmarks" / "bare_mitsuba_tiny.py"), f"{tmp}/b{{n}}.exr"],
+    }
+
+
+def _run(cmd: list[str], n: int, env: dict) -> tuple[float, float]:
+    cmd = [c.replace("{n}", str(n)) for c in cmd]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env, cwd=ROOT)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
+
+
+def bench_processes(rounds: int, warmup: int = 2) -> dict:
+    """Interleaved process timings (see the module docstring)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        env["PYTHONPYCACHEPREFIX"] = f"{tmp}/pycache"
+        cmds = _commands(tmp)
+        names = list(cmds)
+        samples: dict[str, list[tuple[float, float]]] = {k: [] for k in names}
+        n = 0
+        for r in range(warmup + rounds):
+            order = names[r % len(names) :] + names[: r % len(names)]
+            for name in order:
+                n += 1
+                timing = _run(cmds[name], n, env)
+                if r >= warmup:
+                    samples[name].append(timing)
+    out: dict = {"rounds": rounds}
+    for name, s in samples.items():
+        walls, cpus = [w for w, _ in s], [c for _, c in s]
+        out[name] = {
+            "wall_median_s": statistics.median(walls),
+            "wall_min_s": min(walls),
+            "cpu_median_s": statistics.median(cpus),
+            "cpu_min_s": min(cpus),
+        }
+    tiny, bare = samples["tiny_render"], samples["bare_mitsuba_tiny"]
+    out["tiny_over_bare_wall_median_of_rounds"] = statistics.median(t[0] / b[0] for t, b in zip(tiny, bare))
+    out["tiny_over_bare_cpu_median_of_rounds"] = statistics.median(t[1] / b[1] for t, b in zip(tiny, bare))
+    out["tiny_over_bare_wall_min"] = out["tiny_render"]["wall_min_s"] / out["bare_mitsuba_tiny"]["wall_min_s"]
+    return out
+
+
+def bench_writing(repeats: int) -> dict:
+    """CPU and wall time of the sensor pipeline and of writing its outputs (in this process)."""
+    from lenssim.io.outputs import write_outputs
+    from lenssim.pipeline import chain
+    from lenssim.rendering.renderer import render
+    from lenssim.scene.loader import load_scene
+
+    loaded = load_scene(ROOT / "scenes" / "sensor_noise.yaml", ["render.spp=4"])
+    result = render(loaded)
+    irradiance = result.image
+    pipe, write = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(repeats + 1):
+            c0, w0 = time.process_time(), time.perf_counter()
+            result.sensor = chain.run(irradiance, loaded, result.geometry, spectral_film=result.spectral_film)
+            c1, w1 = time.process_time(), time.perf_counter()
+            write_outputs(result, loaded, Path(tmp) / f"out{i % 2}")
+            c2, w2 = time.process_time(), time.perf_counter()
+            if i:  # the first round imports Pillow and OpenEXR
+                pipe.append((c1 - c0, w1 - w0))
+                write.append((c2 - c1, w2 - w1))
+    med = lambda xs, k: statistics.median(x[k] for x in xs)  # noqa: E731
+    out = {
+        "scene": "scenes/sensor_noise.yaml (768x512, render.spp=4)",
+        "repeats": repeats,
+        "pipeline_cpu_s": med(pipe, 0),
+        "pipeline_wall_s": med(pipe, 1),
+        "writing_cpu_s": med(write, 0),
+        "writing_wall_s": med(write, 1),
+    }
+    out["writing_over_pipeline_cpu"] = out["writing_cpu_s"] / out["pipeline_cpu_s"]
+    out["writing_over_pipeline_wall"] = out["writing_wall_s"] / out["pipeline_wall_s"]
+    return out
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--rounds", type=int, default=15)
+    p.add_argument("--writing", action="store_true", help="also time the pipeline against its writing")
+    p.add_argument("--no-processes", action="store_true")
+    p.add_argument("--repeats", type=int, default=7, help="repeats of the writing measurement")
+    p.add_argument("--out", default=str(ROOT / "benchmarks" / "results_startup.json"))
+    args = p.parse_args()
+    results: dict = {"machine": {"cpus": os.cpu_count(), "loadavg_before": os.getloadavg()}}
+    if not args.no_processes:
+        s = bench_processes(args.rounds)
+        results["startup"] = s
+        for k in ("empty_python", "info", "tiny_render", "bare_mitsuba_tiny"):
+            print(
+                f"{k:18s} wall median {s[k]['wall_median_s']:.3f} s (min {s[k]['wall_min_s']:.3f}), "
+                f"cpu median {s[k]['cpu_median_s']:.3f} s (min {s[k]['cpu_min_s']:.3f})"
+            )
+        print(
+            f"tiny render / bare Mitsuba, median of {args.rounds} rounds: wall "
+            f"{s['tiny_over_bare_wall_median_of_rounds']:.2f}x, cpu {s['tiny_over_bare_cpu_median_of_rounds']:.2f}x"
+        )
+    if args.writing:
+        w = bench_writing(args.repeats)
+        results["writing"] = w
+        print(
+            f"pipeline cpu {w['pipeline_cpu_s']:.3f} s, writing cpu {w['writing_cpu_s']:.3f} s "
+            f"({100 * w['writing_over_pipeline_cpu']:.0f} %); wall {w['pipeline_wall_s']:.3f} / "
+            f"{w['writing_wall_s']:.3f} s ({100 * w['writing_over_pipeline_wall']:.0f} %)"
+        )
+    results["machine"]["loadavg_after"] = os.getloadavg()
+    Path(args.out).write_text(json.dumps(results, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
