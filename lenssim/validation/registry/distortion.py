@@ -338,7 +338,9 @@ def sky_irradiance(render, quick, *, name):
     ]
 
 
-CENTROID_TOL = "0.15 px (the issue's): second-order blob offset ≤ 0.003 px, centroid σ ≈ 0.05 px at 64 spp (3σ)"
+CENTROID_TOL = (
+    "0.15 px (the issue's): second-order blob offset ≤ 0.003 px, centroid σ ≈ 0.05 px at 64 spp (3σ)"
+)
 
 for _name in COEFFS:
     add(

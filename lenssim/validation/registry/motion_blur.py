@@ -266,7 +266,8 @@ def energy(render, quick):
         say(f"energy, {name}: static {ref.sum():.4f}, moving {img.sum():.4f}, σ {sigma:.4f}")
         records += [
             compare(
-                f"Σ E·T over the frame, {name} (vs static, ± {ENERGY_SIGMAS:g} σ = {ENERGY_SIGMAS * sigma:.3g})",
+                f"Σ E·T over the frame, {name} "
+                f"(vs static, ± {ENERGY_SIGMAS:g} σ = {ENERGY_SIGMAS * sigma:.3g})",
                 img.sum(),
                 analytic=ref.sum(),
                 tolerance=ENERGY_SIGMAS * sigma,

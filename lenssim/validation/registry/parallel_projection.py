@@ -101,7 +101,8 @@ def sphere_centroids(render, quick, *, model):
     persp = float(np.hypot(*(measured - formula_uv("pinhole", POINTS_CAM)).T).max())
     depths = ", ".join(f"{z:g}" for z in POINTS_CAM[:, 2])
     say(
-        f"{model}: centroid − formula at depths {depths} m: max {err.max():.4f} px, mean {err.mean():.4f} px; "
+        f"{model}: centroid − formula at depths {depths} m: max {err.max():.4f} px, "
+        f"mean {err.mean():.4f} px; "
         f"vs perspective {persp:.2f} px"
     )
     return [
