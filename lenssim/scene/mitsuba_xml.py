@@ -128,12 +128,25 @@ ROTATION_TOL = 1e-4
 Key = tuple[str | int, ...]
 
 
+#: The scene key that names the base XML file: a fault inside the XML is reported at this key (at
+#: the XML's own FILE:LINE); ``camera.match_scene_sensor`` only when that feature cannot use a
+#: sensor Mitsuba accepts.
+FILE_KEY = "mitsuba_scene.file"
+
+
 class XmlProblem(ValueError):
     """A problem inside a Mitsuba XML file, at ``file:line`` where Mitsuba's parser says."""
 
     def __init__(self, file: str, line: int, message: str):
         self.file, self.line, self.message = file, line, message
         super().__init__(f"{file}:{line}: {message}")
+
+
+def _file_error(problem: XmlProblem):
+    """A fault in the XML file itself as the scene error at :data:`FILE_KEY` (its FILE:LINE)."""
+    from lenssim.scene.loader import SceneError
+
+    return SceneError(problem.file, problem.line, FILE_KEY, problem.message)
 
 
 # --- Mitsuba, imported where needed -------------------------------------------------------------
@@ -157,23 +170,82 @@ def _mitsuba_for_checks():
             mi.set_variant(previous)
 
 
-_LOCATION_RE = re.compile(r"(?:loading|file) \"?(?P<file>[^\"]+?)\"? \(line (?P<line>\d+), col \d+\)")
-_FAILED_RE = re.compile(r"XML file \"(?P<file>[^\"]+)\" failed: (?P<msg>.*) \(line (?P<line>\d+), col \d+\)")
+#: Where Mitsuba's parser locates a problem: "[Error while|While] loading FILE (line N, col M): ..."
+#: (its XML reader), "At FILE (line N, col M): ..." (instantiating a plugin), pugixml's syntax errors
+#: "Parsing of XML file "FILE" failed: MESSAGE (line N, col M)". A problem inside an <include>d
+#: file is a chain of these, outermost first. "(previous was at FILE (line ...))" is no location.
+_LOCATION_RE = re.compile(
+    r"(?:(?:Error while|While) loading|\bAt) \"?(?P<file>[^\"\n]+?)\"? \(line (?P<line>\d+), col \d+\):?"
+    r"|Parsing of XML file \"(?P<pfile>[^\"]+)\" failed: (?P<pmsg>[^\n]*?) \(line (?P<pline>\d+), col \d+\)"
+)
+#: A problem with the whole document: "Error while loading XML file "FILE": MESSAGE" (no line).
+_DOCUMENT_RE = re.compile(r"Error while loading XML file \"(?P<file>[^\"]+)\":\s*")
+_SOURCE_TAG_RE = re.compile(r"\[[\w.]+:\d+\] ")  # Mitsuba's own source location, [parser.cpp:451]
+
+
+def _root_line(path: str) -> int:
+    """The line of the XML document's root element (xml.parsers.expat counts lines); 1 if the file
+    cannot be read or has none."""
+    from xml.parsers import expat
+
+    lines: list[int] = []
+    parser = expat.ParserCreate()
+
+    def start(name, attrs):
+        if not lines:
+            lines.append(parser.CurrentLineNumber)
+
+    parser.StartElementHandler = start
+    try:
+        with open(path, "rb") as fh:
+            parser.ParseFile(fh)
+    except (OSError, expat.ExpatError):
+        pass
+    return lines[0] if lines else 1
+
+
+def _reported_file(file: str, top: str) -> str:
+    """A file Mitsuba names, as the user can open it: the top XML file as the caller gave it (Mitsuba
+    may name it absolute), an included file relative to the top file's folder."""
+    p = Path(file)
+    if file == top or (p.is_absolute() and p == Path(top).resolve()):
+        return top
+    if not p.is_absolute() and (Path(top).parent / p).exists():
+        return str(Path(top).parent / p)
+    return file
 
 
 def _xml_problem(exc: Exception, default_file: str) -> XmlProblem:
-    """Mitsuba's parser message as an :class:`XmlProblem` at the file and line it names."""
-    text = str(exc)
-    text = re.sub(r"^\[[\w.]+:\d+\] ", "", text)  # Mitsuba's own source location
-    m = _FAILED_RE.search(text)
+    """Mitsuba's parser message as an :class:`XmlProblem` at the file and line it names.
+
+    The innermost location of the message is used (a problem inside an ``<include>``d file is
+    reported in that file, with the including element's place added); a problem with the whole
+    document (no version attribute, a bad version) is at the root element's line; a message
+    without any location at the root element of ``default_file``.
+    """
+    text = _SOURCE_TAG_RE.sub("", str(exc))
+    found = list(_LOCATION_RE.finditer(text))
+    if found:
+        last = found[-1]
+        if last["pfile"] is not None:
+            file, line = last["pfile"], int(last["pline"])
+            message = f"not valid XML: {last['pmsg']}"
+        else:
+            file, line = last["file"], int(last["line"])
+            message = text[last.end() :]
+        message = " ".join(message.split()).strip(" :")
+        file = _reported_file(file, default_file)
+        if len(found) > 1 and found[0]["file"] is not None:
+            outer = _reported_file(found[0]["file"], default_file)
+            if (outer, int(found[0]["line"])) != (file, line):
+                message += f" (in the file included at {outer}:{found[0]['line']})"
+        return XmlProblem(file, line, message)
+    m = _DOCUMENT_RE.search(text)
     if m:
-        return XmlProblem(m["file"], int(m["line"]), f"not valid XML: {m['msg']}")
-    m = _LOCATION_RE.search(text)
-    if m:
-        rest = (text[: m.start()] + text[m.end() :]).strip(" :\n")
-        rest = re.sub(r"^(Error while|While)\s*:?\s*", "", rest).strip(" :")
-        return XmlProblem(m["file"], int(m["line"]), " ".join(rest.split()))
-    return XmlProblem(default_file, 1, " ".join(text.split()))
+        file = _reported_file(m["file"], default_file)
+        message = " ".join(text[m.end() :].split())
+        return XmlProblem(file, _root_line(file), message)
+    return XmlProblem(default_file, _root_line(default_file), " ".join(text.split()))
 
 
 def _load_kwargs(parameters: dict) -> dict[str, str]:
@@ -207,10 +279,11 @@ def _first_sensor(path: str, parameters: dict):
             mp.transform_upgrade(config, state)
             mp.transform_resolve(config, state)
         except Exception as exc:
-            raise _xml_problem(exc, path) from None
+            # a fault of the XML file, not of match_scene_sensor: at the key naming the file
+            raise _file_error(_xml_problem(exc, path)) from None
         sensors = [n for n in state.nodes if n.type == mi.ObjectType.Sensor]
         if not sensors:
-            raise XmlProblem(path, 1, "has no <sensor> for camera.match_scene_sensor to match")
+            raise XmlProblem(path, _root_line(path), "has no <sensor> for camera.match_scene_sensor to match")
         node = sensors[0]
         where = mp.file_location(state, node)
         m = re.search(r"\(line (\d+)", where)
@@ -262,6 +335,15 @@ def sensor_camera_keys(
     where : (str, int)
         The XML file and the line of its ``<sensor>``, for messages and ``meta.json``.
 
+    Raises
+    ------
+    XmlProblem
+        A sensor match_scene_sensor cannot reproduce (the caller reports it at
+        ``camera.match_scene_sensor``), at the XML's FILE:LINE.
+    SceneError
+        A fault of the XML file itself (Mitsuba cannot parse or load it), at :data:`FILE_KEY` and
+        the XML's FILE:LINE.
+
     Notes
     -----
     Mitsuba's ``perspective`` maps the film's full width W to ``fov_x`` (``mi.parse_fov`` turns
@@ -277,6 +359,10 @@ def sensor_camera_keys(
     path = str(path)
     plugin, values, (width, height), file, line = _first_sensor(path, parameters)
     if plugin not in ("perspective", "thinlens"):
+        try:  # a plugin Mitsuba does not have, or any other fault of the file, first
+            check_base_scene(path, parameters)
+        except XmlProblem as exc:
+            raise _file_error(exc) from None
         raise XmlProblem(
             file, line, f"camera.match_scene_sensor reads a perspective or thinlens sensor; got {plugin!r}"
         )
@@ -426,10 +512,7 @@ def with_base_scene(scene: dict, loaded) -> dict:
     try:
         xml = mi.load_file(path, **_load_kwargs(base.parameters))
     except Exception as exc:
-        problem = _xml_problem(exc, path)
-        from lenssim.scene.loader import SceneError
-
-        raise SceneError(problem.file, problem.line, "mitsuba_scene.file", problem.message) from None
+        raise _file_error(_xml_problem(exc, path)) from None
     s = 1.0 / base.unit_m
     out: dict = {"type": "scene"}
     explicit_integrator = "integrator" in loaded.scene.render.model_fields_set

@@ -258,3 +258,56 @@ def test_match_scene_sensor_problems_name_their_keys_not_camera_model(tmp_path, 
     scene.write_text("name: t\n" + section + "render: {spp: 4}\ncamera:\n  match_scene_sensor: true\n")
     with pytest.raises(SceneError, match=rf"scene.yaml:{key}: {words}"):
         load_scene(scene)
+
+
+#: (id, how THINLENS_XML is broken, match_scene_sensor, file that is at fault, line, key, words).
+#: Review finding: every fault of the XML was keyed camera.match_scene_sensor when that feature was
+#: on, and Mitsuba's "At FILE (line N, col M)" messages (a plugin it cannot instantiate) sat at
+#: line 1. A fault of the file is at mitsuba_scene.file and its own line; camera.match_scene_sensor
+#: only when that feature cannot use a sensor Mitsuba accepts.
+_SHAPE = '<shape type="sphere"><float name="radius" value="abc"/></shape>\n</scene>'
+XML_FAULTS = [
+    ("bad-float-matching", ("</scene>", _SHAPE), True, "broken.xml", 12, "mitsuba_scene.file",
+     'could not parse floating point value "abc"'),
+    ("unknown-shape-plugin", ("</scene>", '<shape type="spheer"/>\n</scene>'), False, "broken.xml", 12,
+     "mitsuba_scene.file", 'Plugin "spheer" not found'),
+    ("unknown-shape-plugin-matching", ("</scene>", '<shape type="spheer"/>\n</scene>'), True, "broken.xml",
+     12, "mitsuba_scene.file", 'Plugin "spheer" not found'),
+    ("missing-mesh", ("</scene>", '<shape type="obj"><string name="filename" value="no.obj"/></shape>\n'
+     "</scene>"), False, "broken.xml", 12, "mitsuba_scene.file", '"no.obj": file not found'),
+    ("unknown-sensor-plugin-matching", ('type="thinlens"', 'type="thinlenz"'), True, "broken.xml", 2,
+     "mitsuba_scene.file", 'Plugin "thinlenz" not found'),
+    ("unclosed-tag-matching", ("</scene>", "<shape type='sphere'>\n</scene>"), True, "broken.xml", 13,
+     "mitsuba_scene.file", "not valid XML: Start-end tags mismatch"),
+    ("no-version-after-a-header", ('<scene version="3.0.0">', '<?xml version="1.0"?>\n<!-- c -->\n<scene>'),
+     True, "broken.xml", 3, "mitsuba_scene.file", "missing version attribute in root element"),
+    ("fault-in-an-included-file", ("</scene>", '<include filename="part.xml"/>\n</scene>'), False,
+     "part.xml", 3, "mitsuba_scene.file", "(in the file included at {xml}:12)"),
+    ("orthographic-sensor-matching", ('type="thinlens">', 'type="orthographic"><!--'), True, "broken.xml", 2,
+     "camera.match_scene_sensor", "reads a perspective or thinlens sensor; got 'orthographic'"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("case", XML_FAULTS, ids=[c[0] for c in XML_FAULTS])
+def test_xml_faults_name_the_xml_file_its_line_and_the_key_at_fault(tmp_path, capsys, case):
+    """`lenssim render`: one line FILE:LINE: key: message, exit 2, nothing written."""
+    from lenssim.cli import main
+
+    _, (old, new), matching, at_fault, line, key, words = case
+    xml = tmp_path / "broken.xml"
+    text = THINLENS_XML.replace(old, new)
+    if new.endswith("<!--"):  # its fov, aperture and focus distance commented out
+        text = text.replace('value="2000"/>', 'value="2000"/>-->')
+    xml.write_text(text)
+    (tmp_path / "part.xml").write_text(f'<scene version="3.0.0">\n\n{_SHAPE}\n')
+    camera = "{match_scene_sensor: true}" if matching else "{model: pinhole, focal_length_mm: 50}"
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(f"mitsuba_scene: {{file: broken.xml, unit_m: 0.001}}\ncamera: {camera}\n")
+    out = tmp_path / "out"
+    code = main(["render", str(scene), "-o", str(out)])
+    err = capsys.readouterr().err.strip()
+    print(err)
+    assert code == 2 and len(err.splitlines()) == 1 and "Traceback" not in err
+    assert err.startswith(f"{tmp_path / at_fault}:{line}: {key}: "), err
+    assert words.format(xml=xml) in err
+    assert not out.exists()
