@@ -79,7 +79,11 @@ Vec2 = Annotated[list[Finite], Field(min_length=2, max_length=2)]
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
+    # defer_build: a model's validator is built when it is first used, not at import. Every
+    # command imports this module and most use a fraction of its 36 models; building them all
+    # at import was a third of ``lenssim info`` (benchmarks/bench_startup.py). Defaults that are
+    # models are default factories for the same reason (an instance would build its class).
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, defer_build=True)
 
 
 class Spectral(_Model):
@@ -344,15 +348,15 @@ class Camera(_Model):
     model: Literal["pinhole", "thin_lens", "fisheye", "orthographic", "weak_perspective", "lens_system"]
     exposure_s: Annotated[PositiveFloat, Field(le=MAX_EXPOSURE_S)] | Literal["auto"] = 0.01
     """Exposure time (used by the sensor pipeline), or ``auto``: chosen by the pipeline."""
-    sensor: Sensor = Sensor()
+    sensor: Sensor = Field(default_factory=Sensor)
     focal_length_mm: PositiveFloat | None = None
     f_number: PositiveFloat | None = None
     focus_distance_m: PositiveFloat | None = None
     aperture_diameter_mm: NonNegFloat = 0.0
     intrinsics: Intrinsics | None = None
-    pose: Pose = Pose()
+    pose: Pose = Field(default_factory=Pose)
     radiometry: Literal["irradiance", "radiance"] = "irradiance"
-    aperture: Aperture = Aperture()
+    aperture: Aperture = Field(default_factory=Aperture)
     vignetting: list[Stop] = []
     """One stop or a list; a ray leaving the lens toward the scene that misses any carries nothing."""
     match_scene_sensor: bool = False
@@ -364,7 +368,7 @@ class Camera(_Model):
     objects, which replaces the geometric blur of the hole."""
     motion: CameraMotion | None = None
     """The camera's motion during the frame; the plugin moves each ray with its time."""
-    shutter: Shutter = Shutter()
+    shutter: Shutter = Field(default_factory=Shutter)
     """global: every row integrates over [0, exposure_s]; rolling: row v over
     [t_v, t_v + exposure_s], t_v = v · readout_s / H (v counted from the first row read)."""
     distortion: Distortion | None = None
@@ -516,7 +520,7 @@ class Mesh(_Object):
     type: Literal["mesh"]
     file: str
     """.obj or .ply, relative to the scene file."""
-    transform: Transform = Transform()
+    transform: Transform = Field(default_factory=Transform)
     face_normals: bool = False
 
 
@@ -590,7 +594,7 @@ class Pipeline(_Model):
     """After the render: electrons, CFA, noise, ADC, then processing to an sRGB image."""
 
     demosaic: Literal["bilinear", "malvar2004", "menon2007"] = "menon2007"
-    white_balance: WhiteBalance = WhiteBalance(method="illuminant")
+    white_balance: WhiteBalance = Field(default_factory=lambda: WhiteBalance(method="illuminant"))
     """{method: illuminant, illuminant: D65} | {method: gray_world} | {method: none} |
     {gains: [r, g, b]}; a bare string is the method."""
     color_correction: Literal["colorchecker", "none"] | ColourCorrection = "colorchecker"
@@ -628,7 +632,7 @@ class Scene(_Model):
     mitsuba_scene: MitsubaScene | None = None
     """Base scene: its shapes, emitters, media and (unless ``render.integrator`` is given)
     integrator are kept, ``objects`` and ``lights`` are added, its sensor is replaced."""
-    render: RenderSettings = RenderSettings()
+    render: RenderSettings = Field(default_factory=RenderSettings)
     camera: Camera
     objects: list[SceneObject] = []
     lights: list[SceneLight] = []
