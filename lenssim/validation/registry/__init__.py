@@ -37,6 +37,7 @@ MODULES = (
     "lenssim.validation.registry.depth_of_field",
     "lenssim.validation.registry.exposure",
     "lenssim.validation.registry.crosscheck",
+    "lenssim.validation.registry.xml_equivalence",
     "lenssim.validation.registry.diffraction",
     "lenssim.validation.registry.bokeh",
     "lenssim.validation.registry.optical_vignetting",
@@ -50,7 +51,6 @@ MODULES = (
 NOT_YET_MIGRATED = {
     "tests/physics/test_vanishing_points.py": "vanishing points and horizon (being written)",
     "tests/physics/test_homography.py": "homography rectification (being written)",
-    "tests/physics/test_xml_equivalence.py": "Mitsuba XML scenes vs Mitsuba's own render (being written)",
     "tests/physics/test_reciprocity.py": "reciprocity of aperture and exposure time (being written)",
     "tests/physics/test_lens_system.py": "real lens systems (being written)",
     "tests/test_calibration.py": "calibrateCamera round trip, DLT + RQ from rendered centroids",
