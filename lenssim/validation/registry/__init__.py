@@ -34,6 +34,7 @@ MODULES = (
     "lenssim.validation.registry.parallel_projection",
     "lenssim.validation.registry.motion_blur",
     "lenssim.validation.registry.rolling_shutter",
+    "lenssim.validation.registry.reciprocity",
     "lenssim.validation.registry.depth_of_field",
     "lenssim.validation.registry.exposure",
     "lenssim.validation.registry.crosscheck",
@@ -51,7 +52,6 @@ MODULES = (
 NOT_YET_MIGRATED = {
     "tests/physics/test_vanishing_points.py": "vanishing points and horizon (being written)",
     "tests/physics/test_homography.py": "homography rectification (being written)",
-    "tests/physics/test_reciprocity.py": "reciprocity of aperture and exposure time (being written)",
     "tests/physics/test_lens_system.py": "real lens systems (being written)",
     "tests/test_calibration.py": "calibrateCamera round trip, DLT + RQ from rendered centroids",
     "tests/rendering/test_variant.py": "scalar_rgb and llvm_ad_spectral on axis: E = πL·sin²α",
