@@ -1,16 +1,11 @@
 """Homography estimation and rectification on renders (docs/calibration.md, "Homographies").
 
-scenes/homography.yaml renders a planar target from 43° off its normal; the same scene with a
-fronto-parallel pose is the reference. The target's four corners are measured in both renders
-(edges fitted at half the frame's brightness, neighbouring edge lines intersected), H is
-estimated from the four pairs by the normalised DLT (lenssim.calibration.homography_dlt), and the
-tilted render warped by H (bilinear) is compared with the reference inside the target.
-
-Tolerances: PSNR ≥ 30 dB (the issue's). The texture's blobs are ≥ 25 texels wide, so bilinear
-resampling of the foreshortened view loses little; the corners are measured to ~0.05 px, which
-moves the warped texture by far less than a texel. The plane-induced homography from the true
-poses, H = K [r₁ r₂ t]_ref · (K [r₁ r₂ t]_tilted)⁻¹, must map the measured corners to within
-0.25 px (two corner measurements of ~0.05–0.1 px each, with margin).
+The check (the 43° view of scenes/homography.yaml warped by the normalised-DLT homography of its
+four measured corners matches the fronto-parallel render, PSNR ≥ 30 dB; the true-pose
+plane-induced homography maps the corners within 0.25 px; unrectified the views differ, < 20 dB)
+and the derivation of its tolerances are defined once, in
+``lenssim/validation/registry/homography.py``, and run both here and by ``lenssim validate``;
+this test asserts that every record passed and prints what was measured (``pytest -s``).
 """
 
 from __future__ import annotations
@@ -20,74 +15,22 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from lenssim import geometry
-from lenssim.calibration import homography_dlt
-from lenssim.scene.loader import load_scene
-from lenssim.validation.projective import (
-    psnr_db,
-    quad_corners,
-    quad_mask,
-    smooth_target_texture,
-    warp_homography,
-)
+from lenssim.validation.projective import smooth_target_texture
+from lenssim.validation.registry import assert_passed, run_check
+from lenssim.validation.registry.homography import CORNER_TOL_PX, PSNR_MIN_DB, UNRECTIFIED_MAX_DB
 
 ROOT = Path(__file__).resolve().parents[2]
-SCENE = str(ROOT / "scenes" / "homography.yaml")
-FRONTO = "camera.pose={position: [0, 0, -1.0], look_at: [0, 0, 0], up: [0, -1, 0]}"
-PSNR_MIN_DB = 30.0
-CORNER_TOL_PX = 0.25
-INSET_PX = 4.0  # "inside the target": the mask keeps 4 px from its black surround
-
-
-def plane_homography(geom, board_frame, center):
-    """H mapping board-plane coordinates (x, y, 1) to pixels: K [R f₁, R f₂, R c + t]."""
-    R, t = geom.R, geom.t
-    return geom.K @ np.column_stack([R @ board_frame[:, 0], R @ board_frame[:, 1], R @ center + t])
 
 
 def test_rectified_view_matches_the_fronto_parallel_render(render_scene):
-    from lenssim.scene.to_mitsuba import _frame
-
-    tilted_scene = load_scene(SCENE)
-    fronto_scene = load_scene(SCENE, [FRONTO])
-    data = [s.scene.model_dump(mode="python", exclude_unset=True) for s in (tilted_scene, fronto_scene)]
-    for d, s in zip(data, (tilted_scene, fronto_scene), strict=True):
-        d["objects"][0]["reflectance"]["image"] = str(s.resolve_path(s.scene.objects[0].reflectance.image))
-    tilted, fronto = (render_scene(d).image for d in data)
-
-    c_tilted, c_fronto = quad_corners(tilted), quad_corners(fronto)
-    H = homography_dlt(c_tilted, c_fronto)
-
-    obj = tilted_scene.scene.objects[0]
-    frame, center = _frame(obj.normal), np.asarray(obj.center, dtype=float)
-    H_true = plane_homography(fronto_scene.geometry(), frame, center) @ np.linalg.inv(
-        plane_homography(tilted_scene.geometry(), frame, center)
-    )
-    mapped = geometry.from_homogeneous(geometry.to_homogeneous(c_tilted) @ H_true.T)
-    corner_err = np.linalg.norm(mapped - c_fronto, axis=1)
-    w, h = obj.size
-    true_fronto = fronto_scene.geometry().project(
-        center + np.array([[-w, -h, 0], [w, -h, 0], [w, h, 0], [-w, h, 0]]) / 2 @ frame.T
-    )
-    nearest = max(np.linalg.norm(true_fronto - c, axis=1).min() for c in c_fronto)
-    print(
-        f"corners: fronto-parallel corners within {nearest:.4f} px of their projections; the "
-        f"true-pose homography maps the tilted corners onto them within {corner_err.max():.3f} px"
-    )
-
-    shape = fronto.shape[:2]
-    rectified = warp_homography(tilted, H, shape)
-    mask = quad_mask(shape, c_fronto, INSET_PX)
-    psnr = psnr_db(rectified, fronto, mask)
-    unrectified = psnr_db(tilted, fronto, mask)
-    print(
-        f"rectified vs fronto-parallel render: PSNR {psnr:.2f} dB over {mask.sum()} px "
-        f"(unrectified {unrectified:.1f} dB)"
-    )
-    assert corner_err.max() < CORNER_TOL_PX
-    assert nearest < CORNER_TOL_PX
-    assert psnr >= PSNR_MIN_DB
-    assert unrectified < 20  # the test can fail: without rectification the views differ
+    result = run_check("homography.rectification", render_scene)
+    assert [(r.kind, r.tolerance) for r in result.records] == [
+        ("above", PSNR_MIN_DB - 1e-12),
+        ("abs", CORNER_TOL_PX),
+        ("abs", CORNER_TOL_PX),
+        ("below", UNRECTIFIED_MAX_DB),
+    ]
+    assert_passed(result)
 
 
 def test_target_texture_is_the_generators_output():

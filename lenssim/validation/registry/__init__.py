@@ -35,6 +35,8 @@ MODULES = (
     "lenssim.validation.registry.motion_blur",
     "lenssim.validation.registry.rolling_shutter",
     "lenssim.validation.registry.reciprocity",
+    "lenssim.validation.registry.vanishing_points",
+    "lenssim.validation.registry.homography",
     "lenssim.validation.registry.depth_of_field",
     "lenssim.validation.registry.exposure",
     "lenssim.validation.registry.crosscheck",
@@ -50,8 +52,6 @@ MODULES = (
 
 #: Analytic-vs-render tests that are not yet in the registry (asserted only by tests/physics).
 NOT_YET_MIGRATED = {
-    "tests/physics/test_vanishing_points.py": "vanishing points and horizon (being written)",
-    "tests/physics/test_homography.py": "homography rectification (being written)",
     "tests/physics/test_lens_system.py": "real lens systems (being written)",
     "tests/test_calibration.py": "calibrateCamera round trip, DLT + RQ from rendered centroids",
     "tests/rendering/test_variant.py": "scalar_rgb and llvm_ad_spectral on axis: E = πL·sin²α",
