@@ -1,183 +1,91 @@
 """The calibration round trip (Zhang's method through OpenCV) and the DLT on rendered images.
 
-docs/calibration.md states the methods. The truth is the camera that rendered the views: its K
-(``CameraGeometry.K``) and its Brown–Conrady distortion (``camera.distortion``).
-
-Tolerances are the issue's: fx, fy within 0.5 %, cx, cy within 2 px, k1 within 5 %, RMS
-reprojection error below 0.2 px; for the DLT, K within 0.5 %, rotation within 0.1°, camera centre
-within 0.5 % of its distance. Their reason: an image corner is located to about 0.1 px (the
-antialiased edges of a 16-spp render, measured here at 0.06–0.09 px RMS against the true
-projection), and with ~750 corners over 16 views that constrains f to ~0.05 % and the principal
-point to ~0.3 px, an order below the tolerances; the DLT's 14 sphere centroids carry the
-≤ 0.02 px errors bounded in tests/physics/test_projection.py.
+docs/calibration.md states the methods. The render checks (detected corners vs their
+projections; cv2.calibrateCamera on 16 rendered views recovering fx, fy within 0.5 %, cx, cy
+within 2 px, k1 within 5 %, RMS reprojection below 0.2 px, without distortion, barrel and
+pincushion; the square grid's orderings; the DLT + RQ on rendered centroids recovering K within
+0.5 %, R within 0.1°, the centre within 0.5 %) and the derivations of their tolerances are
+defined once, in ``lenssim/validation/registry/calibration.py``, and run both here and by
+``lenssim validate``; these tests assert that every record passed and print what was measured
+(``pytest -s``). The noise-free DLT, the command and its bad-input handling stay here.
 """
 
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
 
-from lenssim import geometry
 from lenssim.calibration import (
     board_from_scene,
-    calibrate_scene,
     decompose_projection_matrix,
-    detect_corners,
     generate_poses,
-    order_like,
     projection_matrix_dlt,
-    render_view,
 )
-from lenssim.scene.loader import load_scene, scene_from_data
-from lenssim.validation.measure import blob_centroids
+from lenssim.scene.loader import load_scene
+from lenssim.validation.registry import assert_passed, run_check
+from lenssim.validation.registry.calibration import (
+    CORNER_MAX_TOL_PX,
+    CORNER_RMS_TOL_PX,
+    DLT_K,
+    FOCAL_REL_TOL,
+    K1_CASES,
+    K1_REL_TOL,
+    K1_ZERO_TOL,
+    K_REL_TOL,
+    PRINCIPAL_POINT_TOL_PX,
+    RMS_TOL_PX,
+    ROTATION_TOL_DEG,
+    SMALL,
+    dlt_scene,
+)
+from lenssim.validation.registry.calibration import SCENE as _SCENE
 
-SCENE = str(Path(__file__).resolve().parents[1] / "scenes" / "calibration_checkerboard.yaml")
-SMALL = [
-    "camera.sensor.resolution=[480, 360]",
-    "camera.intrinsics={fx: 450.0, fy: 450.0, cx: 243.0, cy: 177.5}",
-]
-VIEWS = 16
-
-FOCAL_REL_TOL = 0.005  # the issue's 0.5 %
-PRINCIPAL_POINT_TOL_PX = 2.0  # the issue's
-K1_REL_TOL = 0.05  # the issue's 5 %
-RMS_TOL_PX = 0.2  # the issue's
-# One corner's detection error: cornerSubPix on a 16-spp box-filtered render. Measured 0.06–0.09 px
-# RMS per view, at most 0.2 px; the bound leaves room for other seeds.
-CORNER_RMS_TOL_PX = 0.15
-CORNER_MAX_TOL_PX = 0.35
-
-
-def test_board_corners_are_where_the_camera_projects_them(variant):
-    """The board's inner corners, derived from the rectangle (width along +x, height along
-    normal × width, a colour change every size/squares), land on the detected corners: the
-    object points given to calibrateCamera are the rendered ones."""
-    loaded = load_scene(SCENE, SMALL)
-    board = board_from_scene(loaded)
-    geom = loaded.geometry()
-    assert board.pattern_size == (8, 6) and np.allclose(board.square_m, 0.04)
-    pose = generate_poses(board, geom, 1, seed=5)[0]
-    image = render_view(loaded, pose["R"], pose["t"], variant)
-    import dataclasses
-
-    predicted = dataclasses.replace(geom, R=pose["R"], t=pose["t"]).project(
-        board.to_world(board.object_points())
-    )
-    found = detect_corners(image, board.pattern_size)
-    assert found is not None
-    found = order_like(found, predicted, board.pattern_size)
-    err = np.linalg.norm(found - predicted, axis=1)
-    print(f"detected vs projected corners: RMS {np.sqrt(np.mean(err**2)):.3f} px, max {err.max():.3f} px")
-    assert np.sqrt(np.mean(err**2)) < CORNER_RMS_TOL_PX
-    assert err.max() < CORNER_MAX_TOL_PX
+SCENE = str(_SCENE)
 
 
-@pytest.mark.parametrize("k1", [0.0, -0.15, 0.12], ids=["no-distortion", "barrel", "pincushion"])
-def test_calibration_recovers_the_rendering_camera(variant, k1):
+def test_board_corners_are_where_the_camera_projects_them(render_scene):
+    result = run_check("calibration.board-corners", render_scene)
+    assert [r.tolerance for r in result.records[:2]] == [CORNER_RMS_TOL_PX, CORNER_MAX_TOL_PX]
+    assert_passed(result)
+
+
+@pytest.mark.parametrize("case", list(K1_CASES))
+def test_calibration_recovers_the_rendering_camera(render_scene, case):
     """cv2.calibrateCamera on 16 rendered views returns the K and k1 that rendered them."""
-    loaded = load_scene(SCENE, [*SMALL, f"camera.distortion={{k1: {k1}}}"])
-    r = calibrate_scene(loaded, n_views=VIEWS, seed=1, variant=variant)
-    e = r.errors
-    used = sum(v["used"] for v in r.views)
-    print(
-        f"k1={k1:+.2f}: fx {100 * e['fx_rel']:+.3f} %, fy {100 * e['fy_rel']:+.3f} %, "
-        f"cx {e['cx_px']:+.3f} px, cy {e['cy_px']:+.3f} px, k1 {r.dist[0]:+.5f} "
-        f"(true {k1:+.2f}), RMS {r.rms_px:.4f} px, {used}/{VIEWS} views"
-    )
-    assert used == VIEWS
-    assert abs(e["fx_rel"]) < FOCAL_REL_TOL and abs(e["fy_rel"]) < FOCAL_REL_TOL
-    assert abs(e["cx_px"]) < PRINCIPAL_POINT_TOL_PX and abs(e["cy_px"]) < PRINCIPAL_POINT_TOL_PX
-    if k1:
-        assert abs(e["k1_rel"]) < K1_REL_TOL
-    else:  # no distortion: the estimate's own k1 stays at the size a 0.1 px corner error allows
-        assert abs(r.dist[0]) < 0.01
-    assert r.rms_px < RMS_TOL_PX
-    assert all(v["reprojection_rms_px"] < RMS_TOL_PX for v in r.views)
+    result = run_check(f"calibration.round-trip[{case}]", render_scene)
+    k1_tol = K1_REL_TOL if K1_CASES[case] else K1_ZERO_TOL
+    assert [r.tolerance for r in result.records[:7]] == [
+        FOCAL_REL_TOL,
+        FOCAL_REL_TOL,
+        PRINCIPAL_POINT_TOL_PX,
+        PRINCIPAL_POINT_TOL_PX,
+        k1_tol,
+        RMS_TOL_PX,
+        RMS_TOL_PX,
+    ]
+    assert_passed(result)
 
 
-def test_calibration_with_a_square_corner_grid_resolves_the_quarter_turns(variant):
+def test_calibration_with_a_square_corner_grid_resolves_the_quarter_turns(render_scene):
     """A 7 × 7 board (6 × 6 corners) has four orderings; the views still agree with the truth."""
-    loaded = load_scene(
-        SCENE,
-        [
-            *SMALL,
-            "objects[0].size=[0.28, 0.28]",
-            "objects[0].reflectance={checkerboard: {squares: [7, 7], colors: [0.8, 0.05]}}",
-        ],
-    )
-    r = calibrate_scene(loaded, n_views=6, seed=2, variant=variant)
-    worst = max(v["detected_vs_true_max_px"] for v in r.views if v["used"])
-    print(f"square grid: worst detected-vs-true corner {worst:.3f} px, RMS {r.rms_px:.4f} px")
-    assert worst < CORNER_MAX_TOL_PX
+    result = run_check("calibration.square-grid", render_scene)
+    assert result.records[0].tolerance == CORNER_MAX_TOL_PX
+    assert_passed(result)
 
 
 # -------------------------------------------------------------------------------------------
 # DLT
 
-DLT_K = np.array([[620.0, 3.0, 331.5], [0.0, 600.0, 236.0], [0.0, 0.0, 1.0]])
-DLT_EULER = (0.12, -0.25, 0.08)  # α, β, γ of R = Rz(γ)Ry(β)Rx(α), radians
-DLT_CENTRE = np.array([-0.6, 0.35, -0.9])
-K_REL_TOL = 0.005  # the issue's 0.5 %, for each of fx, fy, cx, cy (skew: 0.5 % of fx)
-ROTATION_TOL_DEG = 0.1  # the issue's
-CENTRE_REL_TOL = 0.005  # the issue's: of the centre's distance from the points
-SPHERE_RADIUS_M = 0.01
-
-
-def dlt_scene():
-    """14 emissive spheres at the corners, edge midpoints and centre of a box, 2.2–3.8 m away."""
-    R = geometry.rotation_from_euler(*DLT_EULER)
-    t = -R @ DLT_CENTRE
-    cam = np.array(
-        [[x, y, z] for x in (-0.5, 0.5) for y in (-0.35, 0.35) for z in (2.2, 3.8)]
-        + [[0, 0, 3.0], [0.5, 0, 3.0], [-0.5, 0, 3.0], [0, 0.35, 3.0], [0, -0.35, 3.0], [0.25, -0.2, 2.6]]
-    )
-    world = (cam - t) @ R  # X_w = Rᵀ (X_c − t)
-    data = {
-        "render": {"spp": 128, "seed": 4, "integrator": "direct"},
-        "camera": {
-            "model": "pinhole",
-            "sensor": {"width_mm": 6.4, "resolution": [640, 480]},
-            "intrinsics": {"fx": 620.0, "fy": 600.0, "cx": 331.5, "cy": 236.0, "skew": 3.0},
-            "pose": {"R": R.tolist(), "t": t.tolist()},
-            "radiometry": "radiance",
-        },
-        "objects": [
-            {"type": "sphere", "center": p.tolist(), "radius": SPHERE_RADIUS_M, "emission": 1.0}
-            for p in world
-        ],
-    }
-    return world, R, t, data
-
 
 def test_dlt_recovers_K_R_and_the_centre_from_rendered_points(render_scene):
     """M from the normalised DLT on 14 measured centroids, RQ-decomposed: K, R, C of the camera."""
-    world, R, t, data = dlt_scene()
-    geom = scene_from_data(data).geometry()
-    assert np.allclose(geom.K, DLT_K)
-    image = render_scene(data).image
-    uv = blob_centroids(image, geom.project(world), window_px=8)
-    M = projection_matrix_dlt(world, uv)
-    K, R_est, t_est = decompose_projection_matrix(M)
-    C_est = -R_est.T @ t_est
-    k_err = np.abs(np.array([K[0, 0], K[1, 1], K[0, 2], K[1, 2]]) / DLT_K[[0, 1, 0, 1], [0, 1, 2, 2]] - 1)
-    skew_err = abs(K[0, 1] - DLT_K[0, 1]) / DLT_K[0, 0]
-    rot_err = geometry.rotation_angle_deg(R, R_est)
-    distance = np.linalg.norm(world.mean(axis=0) - DLT_CENTRE)
-    c_err = np.linalg.norm(C_est - DLT_CENTRE) / distance
-    residual = np.abs(geom.project(world) - uv).max()
-    print(
-        f"DLT: centroid vs projection max {residual:.3f} px; fx, fy, cx, cy errors "
-        f"{np.array2string(100 * k_err, precision=3)} %, skew {K[0, 1]:.2f} (true 3), "
-        f"rotation {rot_err:.4f} deg, centre {100 * c_err:.3f} % of {distance:.2f} m"
-    )
-    assert np.all(k_err < K_REL_TOL) and skew_err < K_REL_TOL
-    assert rot_err < ROTATION_TOL_DEG
-    assert c_err < CENTRE_REL_TOL
-    assert np.linalg.det(R_est) > 0 and K[0, 0] > 0 and K[1, 1] > 0
+    result = run_check("calibration.dlt", render_scene)
+    assert [r.tolerance for r in result.records[:4]] == [K_REL_TOL] * 4
+    assert result.records[5].tolerance == ROTATION_TOL_DEG
+    assert_passed(result)
 
 
 def test_dlt_is_exact_without_noise_and_degrades_gracefully_with_it():

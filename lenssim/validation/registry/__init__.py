@@ -37,6 +37,7 @@ MODULES = (
     "lenssim.validation.registry.reciprocity",
     "lenssim.validation.registry.vanishing_points",
     "lenssim.validation.registry.homography",
+    "lenssim.validation.registry.calibration",
     "lenssim.validation.registry.depth_of_field",
     "lenssim.validation.registry.exposure",
     "lenssim.validation.registry.crosscheck",
@@ -53,7 +54,6 @@ MODULES = (
 #: Analytic-vs-render tests that are not yet in the registry (asserted only by tests/physics).
 NOT_YET_MIGRATED = {
     "tests/physics/test_lens_system.py": "real lens systems (being written)",
-    "tests/test_calibration.py": "calibrateCamera round trip, DLT + RQ from rendered centroids",
     "tests/rendering/test_variant.py": "scalar_rgb and llvm_ad_spectral on axis: E = πL·sin²α",
     "tests/scene/test_bsdf.py": "a conductor mirror reflects a uniform emitter unchanged",
     "tests/test_outputs.py": "reproducibility: same scene and seed, bit-identical image.exr",
