@@ -196,6 +196,8 @@ def _tiles_problem(args, loaded) -> str | None:
         return f"--tiles: got {args.tiles}; expected at most {rows} (the image's rows)"
     if args.jobs is not None and args.jobs < 1:
         return f"--jobs: got {args.jobs}; expected at least 1"
+    if loaded.scene.render.aovs and (args.tiles > 1 or args.dask is not None):
+        return "--tiles: render.aovs (aovs.exr) is not written by a tiled render; render without --tiles"
     return _dask_problem(args.dask)
 
 
@@ -829,6 +831,12 @@ def _main(args) -> int:
             print(message, file=sys.stderr, flush=True)
             raise _StopNow(code) from None  # nothing was written; see main()
 
+        from lenssim.scene.checks import non_finite_render_problem
+
+        problem = non_finite_render_problem(result, loaded)  # NaN/inf pixels: the scene's, not -o's
+        if problem is not None:
+            print(str(problem), file=sys.stderr)
+            return EXIT_BAD_INPUT
         installed: list[Path] = []
         try:
             api.write_outputs(result, loaded, out, on_installed=installed.append)

@@ -13,6 +13,8 @@ ALLOWED = {
     "scene/to_mitsuba.py": "builds the Mitsuba scene dictionaries",
     "camera/plugin.py": "the Mitsuba sensor plugin",
     "rendering/renderer.py": "calls mi.render",
+    "rendering/aovs.py": "the lenssim_aov integrator (depth and normal AOVs)",
+    "rendering/rows.py": "renders a band of rows as the whole film does (tiles)",
     "rendering/variant.py": "probes drjit backends (imports inside functions)",
     "scene/mitsuba_xml.py": "reads XML scenes, checks BSDF plugins (imports inside functions)",
 }

@@ -58,6 +58,7 @@ MARKER_NAME = ".lenssim"
 OUTPUT_FILES = frozenset(
     {
         *("image.exr", "image.png", "meta.json", "raw.exr", "raw.png", "demosaiced.exr"),  # render
+        "aovs.exr",  # render with render.aovs
         *("calibration.json", "corners.png"),  # lenssim calibrate
         *("report.md", "report.html", "report.json"),  # lenssim validate
         *("index.json", "sheet.png"),  # lenssim sweep

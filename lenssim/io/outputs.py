@@ -248,6 +248,7 @@ def output_record(result: Any, loaded: LoadedScene, png_scale: float | None = No
             {"sensor": sensor.info, "pipeline_seconds": result.pipeline_seconds} if sensor is not None else {}
         ),
         "time": _time_record(result, loaded),
+        **({"aovs": _aov_record(result)} if getattr(result, "aovs", None) else {}),
         "scene_name": loaded.name,
         "source": loaded.source,
         "overrides": loaded.overrides,
@@ -255,6 +256,17 @@ def output_record(result: Any, loaded: LoadedScene, png_scale: float | None = No
         "scene": loaded.resolved(),
     }
     return record
+
+
+def _aov_record(result: Any) -> dict:
+    """What ``aovs.exr`` holds (``render.aovs``; :mod:`lenssim.rendering.aovs`)."""
+    return {
+        "file": "aovs.exr",
+        "channels": sorted(result.aovs),
+        "depth": "depth.Z_m: camera-frame z (m) of the hit point, mean over the pixel's hits; inf: no hit",
+        "normal": "normal.X/Y/Z: world-space shading normal, mean over the pixel's hits; 0: no hit",
+        "coverage": "fraction of the pixel's samples that hit a surface",
+    }
 
 
 def _time_record(result: Any, loaded: LoadedScene) -> dict:
@@ -448,6 +460,12 @@ def write_outputs(
                 write("image.png", lambda p: write_png(p, result.image, png_scale))
             else:
                 _write_sensor_outputs(write, sensor, record, header)
+            if getattr(result, "aovs", None):
+                from lenssim.io.aov_exr import write_aovs_exr
+
+                aov_units = "coverage: fraction; depth.Z_m: camera-frame z, m; normal.X/Y/Z: world, unit"
+                aov_header = {**header, "lenssim:units": aov_units}
+                write("aovs.exr", lambda p: write_aovs_exr(p, result.aovs, aov_header))
             write("meta.json", lambda p: write_meta_json(p, record))
     except OutputError:
         raise

@@ -38,6 +38,7 @@ import mitsuba as mi  # noqa: E402
 
 from lenssim.camera import motion, plugin  # noqa: E402
 from lenssim.camera.geometry import CameraGeometry  # noqa: E402
+from lenssim.rendering import rows as rows_mod  # noqa: E402
 from lenssim.scene import to_mitsuba  # noqa: E402
 from lenssim.scene.loader import LoadedScene  # noqa: E402
 
@@ -61,6 +62,8 @@ class RenderResult:
     pipeline_seconds: float = 0.0
     time: motion.TimePlan | None = None
     """The frame's shutter, motion and time slices (None for the cross-check sensors)."""
+    aovs: dict | None = None
+    """``render.aovs``: the ``aovs.exr`` channels by name (:mod:`lenssim.rendering.aovs`)."""
 
 
 def set_variant(name: str) -> None:
@@ -100,8 +103,12 @@ def render_dict(
     slices=None,
     reuse: SceneReuse | None = None,
     progress=None,
+    band_rows: tuple[int, int] | None = None,
 ) -> np.ndarray:
     """Render a Mitsuba scene dictionary pass by pass; returns the spp-weighted mean image.
+
+    ``band_rows`` (first_row, count) renders only those rows, bit for bit as the whole film renders
+    them (:func:`lenssim.rendering.rows.render_rows`; a JIT variant, the independent sampler).
 
     ``slices`` (a :class:`TimeSlices`) renders the passes once per time slice and sums the slices.
     ``progress(done, total)`` is called after every pass (``total``: passes × time slices).
@@ -123,7 +130,11 @@ def render_dict(
             if rows is None:  # no row's interval overlaps this slice
                 continue
         for i, spp_i in enumerate(passes):
-            img = mi.render(scene, spp=int(spp_i), seed=pass_seed(seed, k * len(passes) + i))
+            seed_i = pass_seed(seed, k * len(passes) + i)
+            if band_rows is None:
+                img = mi.render(scene, spp=int(spp_i), seed=seed_i)
+            else:
+                img = rows_mod.render_rows(scene, int(spp_i), seed_i, *band_rows)
             arr = np.array(img, dtype=np.float64)
             if acc is None:
                 acc = np.zeros((slices.height if slices is not None else arr.shape[0], *arr.shape[1:]))
@@ -408,16 +419,25 @@ def render(
         if plan.objects:
             slices = TimeSlices(plan, loaded)
     seed = settings.seed
+    band_rows = None
     if band is not None:
         if slices is not None:
             raise ValueError("a scene with moving objects renders in time slices; it cannot be tiled")
         first, rows, index = band
-        d["sensor"]["film"].update(
-            crop_offset_x=0, crop_offset_y=int(first), crop_width=w, crop_height=int(rows)
-        )
-        seed = band_seed(seed, index)
+        if rows_mod.exact_rows_reason(name, settings.sampler) is None:
+            band_rows = (int(first), int(rows))  # the whole film's samples (lenssim/rendering/rows.py)
+        else:
+            d["sensor"]["film"].update(
+                crop_offset_x=0, crop_offset_y=int(first), crop_width=w, crop_height=int(rows)
+            )
+            seed = band_seed(seed, index)
     t0 = time.perf_counter()
-    image = render_dict(d, passes, seed, slices, reuse=reuse, progress=progress)
+    image = render_dict(d, passes, seed, slices, reuse=reuse, progress=progress, band_rows=band_rows)
+    aov = None
+    if settings.aovs and sensor is None:
+        if band is not None:
+            raise ValueError("render.aovs is not written by a tiled render; render without --tiles")
+        aov = _render_aovs(d, passes, seed, plan if slices is not None else None, loaded, geom)
     result = RenderResult(
         image=image,
         geometry=geom,
@@ -428,10 +448,24 @@ def render(
         render_seconds=time.perf_counter() - t0,
         spectral_film=film_curves is not None,
         time=plan,
+        aovs=aov,
     )
     if band is not None or sensor is not None:
         return result
     return finish(result, loaded)
+
+
+def _render_aovs(d: dict, passes, seed: int, plan, loaded: LoadedScene, geom) -> dict:
+    """The AOV pass: the image's rays again, through ``lenssim_aov`` (:mod:`lenssim.rendering.aovs`)."""
+    from lenssim.rendering import aovs
+
+    aovs.register()
+    w, h = geom.resolution
+    film = to_mitsuba.film_dict(w, h, loaded.scene.render.filter)
+    slices = TimeSlices(plan, loaded) if plan is not None else None
+    raw = render_dict(aovs.aov_scene_dict(d, film), passes, seed, slices)
+    xml = loaded.scene.mitsuba_scene
+    return aovs.develop(raw, loaded.scene.render.aovs, geom, xml.unit_m if xml is not None else 1.0)
 
 
 def band_seed(seed: int, index: int) -> int:

@@ -143,6 +143,9 @@ class RenderSettings(_Model):
     integrator: Literal["path", "direct"] = "path"
     sampler: Literal["independent", "stratified", "multijitter", "orthogonal", "ldsampler"] = "independent"
     """Mitsuba sampler; independent (the default) is what the tests' noise estimates assume."""
+    aovs: list[Literal["depth", "normal"]] = []
+    """Extra outputs written to ``aovs.exr``: depth (camera-frame z in metres) and normal (world
+    space); each name at most once. See :mod:`lenssim.rendering.aovs`."""
     max_depth: Annotated[int, Field(ge=1, le=MAX_DEPTH)] = 8
     """Longest path (path integrator only)."""
     variant: str = "auto"
@@ -155,6 +158,14 @@ class RenderSettings(_Model):
     """Time slices for moving objects (each one a render at spp); auto: ceil(path / 0.5 px), the
     longest image path of a moving object over the frame, at most 256 (1 without object motion).
     See :mod:`lenssim.camera.motion`."""
+
+    @field_validator("aovs")
+    @classmethod
+    def _aovs_once(cls, v: list[str]) -> list[str]:
+        twice = sorted({a for a in v if v.count(a) > 1})
+        if twice:
+            raise ValueError(f"expected each AOV at most once, got {', '.join(twice)} twice")
+        return v
 
 
 #: ISO 100 corresponds to this conversion gain (DN per electron); ``iso`` scales it linearly.

@@ -1,0 +1,197 @@
+"""``render.aovs: [depth, normal]`` → ``aovs.exr``: depth and normals against the analytic plane,
+the image unchanged by the AOV pass, bad values refused in one line."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from lenssim.cli import main
+
+W, H, SPP = 48, 32, 16
+Z0_M = 2.0  # the plane crosses the optical axis here
+TILT_DEG = 30.0  # the plane's normal, turned about the camera's y axis
+FOCAL_MM, SENSOR_MM = 30.0, 36.0
+#: float32 ray–plane intersection: a few ulp of the hit distance (eps32 = 2⁻²³), 16 ulp of Z.
+F32_REL = 16 * 2.0**-23
+#: Monte Carlo tolerance of a pixel's mean over SPP uniform positions: 5 standard errors
+#: (σ_pixel = |dZ/du|/√12 for the box filter's uniform positions); with 1536 pixels the chance
+#: that any one exceeds it is about 1e-3.
+N_SIGMA = 5.0
+
+
+def _plane_scene(model="pinhole", tilt_deg=TILT_DEG, aovs=("depth", "normal"), **camera):
+    t = math.radians(tilt_deg)
+    return {
+        "name": "aov_plane",
+        "render": {"spp": SPP, "seed": 3, "integrator": "direct", "aovs": list(aovs)},
+        "camera": {
+            "model": model,
+            "sensor": {"width_mm": SENSOR_MM, "resolution": [W, H]},
+            "focal_length_mm": FOCAL_MM,
+            "pose": {"position": [0, 0, 0], "look_at": [0, 0, 1], "up": [0, -1, 0]},
+            **camera,
+        },
+        "objects": [
+            {
+                "type": "rectangle",
+                "center": [0, 0, Z0_M],
+                "size": [10, 10],
+                "normal": [math.sin(t), 0.0, -math.cos(t)],
+                "reflectance": {"checkerboard": {"squares": [20, 20], "colors": [0.8, 0.1]}},
+            }
+        ],
+        "lights": [{"type": "constant", "radiance": 1.0}],
+    }
+
+
+def _pixel_mean_z(K, tilt_deg):
+    """Mean over each pixel of the z of a plane through (0, 0, Z0) with normal (sin φ, 0, −cos φ).
+
+    A pinhole ray through pixel u has direction (x′, y′, 1), x′ = (u − cx)/fx (no skew); the plane
+    n·X = n·X0 gives Z(u) = Z0 / (1 − tan φ · x′), independent of v. Over the pixel's width
+    (u0 ± ½, the box filter's uniform samples) the mean is (Z0/b)·ln((a + b/2)/(a − b/2)) with
+    a = 1 − tan φ (u0 − cx)/fx, b = tan φ / fx. Returns (mean Z, dZ/du at the centre), W wide.
+    """
+    fx, cx = K[0, 0], K[0, 2]
+    tan = math.tan(math.radians(tilt_deg))
+    u0 = np.arange(W, dtype=float)
+    a, b = 1 - tan * (u0 - cx) / fx, tan / fx
+    mean = Z0_M / b * np.log((a + b / 2) / (a - b / 2))
+    slope = Z0_M * b / a**2
+    return mean, slope
+
+
+@pytest.fixture(scope="module")
+def pinhole(render_scene):
+    return render_scene(_plane_scene())
+
+
+def test_depth_aov_of_a_tilted_plane_is_its_pixel_mean_z(pinhole):
+    z = pinhole.aovs["depth.Z_m"].astype(float)
+    expect, slope = _pixel_mean_z(pinhole.geometry.K, TILT_DEG)
+    tol = N_SIGMA * np.abs(slope) / math.sqrt(12 * SPP) + F32_REL * expect
+    err = np.abs(z - expect[None, :])
+    print(
+        f"\ndepth.Z_m of a plane tilted {TILT_DEG}°: Z from {expect.min():.4f} to {expect.max():.4f} m, "
+        f"max |error| {err.max():.2e} m (tolerance ≤ {tol.max():.2e} m), "
+        f"max error/tolerance {np.max(err / tol[None, :]):.2f}"
+    )
+    assert np.all(pinhole.aovs["coverage"] == 1.0)
+    assert np.all(err <= tol[None, :])
+    # The distance along the ray, Z/cos θ = Z·|(x′, y′, 1)|, would fail this test: it differs from
+    # Z by far more than the tolerance over most of the frame.
+    K = pinhole.geometry.K
+    v, u = np.mgrid[0:H, 0:W].astype(float)
+    ray_len = np.sqrt(1 + ((u - K[0, 2]) / K[0, 0]) ** 2 + ((v - K[1, 2]) / K[1, 1]) ** 2)
+    assert np.median(np.abs(expect[None, :] * (ray_len - 1)) / tol[None, :]) > 10
+
+
+def test_normal_aov_is_the_planes_world_normal(pinhole):
+    t = math.radians(TILT_DEG)
+    n_expect = np.array([math.sin(t), 0.0, -math.cos(t)])
+    n = np.stack([pinhole.aovs[f"normal.{c}"] for c in "XYZ"], axis=-1).astype(float)
+    err = np.abs(n - n_expect).max()
+    print(f"\nnormal AOV: expected {n_expect.round(6).tolist()}, max |error| {err:.2e} (tolerance {F32_REL:.1e})")
+    assert err <= F32_REL
+
+
+def test_aovs_leave_the_image_bit_identical(render_scene, pinhole):
+    plain = render_scene(_plane_scene(aovs=()))
+    assert plain.aovs is None
+    same = np.array_equal(plain.image, pinhole.image)
+    print(f"\nimage with AOVs == image without: {same} (max |diff| {np.abs(plain.image - pinhole.image).max()})")
+    assert same
+
+
+def test_thin_lens_depth_is_z_whatever_point_of_the_lens_the_ray_leaves(render_scene):
+    """A fronto-parallel plane out of focus (f/2, focused at 1 m): every hit has z = Z0 exactly,
+    though the rays leave the aperture from different points (their lengths differ)."""
+    res = render_scene(_plane_scene("thin_lens", tilt_deg=0.0, f_number=2.0, focus_distance_m=1.0))
+    z = res.aovs["depth.Z_m"].astype(float)
+    err = np.abs(z - Z0_M).max()
+    print(f"\nthin lens f/2 focused at 1 m, plane at {Z0_M} m: max |depth.Z_m − Z0| = {err:.2e} m")
+    assert err <= F32_REL * Z0_M
+
+
+def test_moving_object_aovs_average_over_the_time_slices(render_scene):
+    """A sphere crossing part of the frame: coverage stays ≤ 1 (slices are not summed twice), the
+    static plane away from the sphere's path keeps z = Z0, and the path's pixels read nearer."""
+    data = _plane_scene(tilt_deg=0.0)
+    data["camera"]["exposure_s"] = 0.02
+    data["objects"].append(
+        {"type": "sphere", "center": [-0.3, 0.0, 1.0], "radius": 0.08, "motion": {"velocity_m_s": [30.0, 0, 0]}}
+    )
+    res = render_scene(data)
+    z, cov = res.aovs["depth.Z_m"].astype(float), res.aovs["coverage"]
+    far_rows = np.r_[0:4, H - 4 : H]  # the sphere (|y| ≤ 0.08 m at 1 m) never reaches these rows
+    err = np.abs(z[far_rows] - Z0_M).max()
+    print(
+        f"\nmoving sphere: {res.time.time_slices} slices, coverage max {cov.max()}, "
+        f"rows off the path |z − Z0| max {err:.2e} m, nearest mean z on the path {z.min():.3f} m"
+    )
+    assert res.time.time_slices > 1
+    assert cov.max() <= 1.0
+    assert err <= F32_REL * Z0_M
+    assert z.min() < 0.9 * Z0_M
+
+
+def test_render_writes_aovs_exr_and_records_it(tmp_path, capsys, variant):
+    import yaml
+
+    from lenssim.io.aov_exr import read_aovs_exr
+    from lenssim.io.atomic import OUTPUT_FILES
+    from lenssim.io.exr import read_exr
+
+    scene = tmp_path / "plane.yaml"
+    data = _plane_scene()
+    data["render"].update(spp=2, variant=variant)
+    scene.write_text(yaml.safe_dump(data))
+    assert main(["render", str(scene), "-o", str(tmp_path / "a")]) == 0
+    assert main(["render", str(scene), "-o", str(tmp_path / "b"), "--set", "render.aovs=[]"]) == 0
+    capsys.readouterr()
+    chans, _ = read_aovs_exr(tmp_path / "a" / "aovs.exr")
+    assert sorted(chans) == ["coverage", "depth.Z_m", "normal.X", "normal.Y", "normal.Z"]
+    assert chans["depth.Z_m"].shape == (H, W)
+    meta = json.loads((tmp_path / "a" / "meta.json").read_text())
+    assert meta["aovs"]["file"] == "aovs.exr" and "camera-frame z" in meta["aovs"]["depth"]
+    assert not (tmp_path / "b" / "aovs.exr").exists() and "aovs" not in json.loads(
+        (tmp_path / "b" / "meta.json").read_text()
+    )
+    assert np.array_equal(read_exr(tmp_path / "a" / "image.exr")[0], read_exr(tmp_path / "b" / "image.exr")[0])
+    assert "aovs.exr" in OUTPUT_FILES
+
+
+BAD = [
+    ("[albedo]", "render.aovs[0]", "input should be 'depth' or 'normal'"),
+    ("[depth, depth]", "render.aovs", "at most once, got depth twice"),
+    ("depth", "render.aovs", "valid list"),
+    ("{depth: 1}", "render.aovs", "valid list"),
+]
+
+
+@pytest.mark.parametrize("value,key,words", BAD, ids=[b[0] for b in BAD])
+def test_bad_aovs_value_is_one_line_exit_2(tmp_path, capsys, value, key, words):
+    scene = tmp_path / "s.yaml"
+    scene.write_text(f"name: s\nrender: {{aovs: {value}}}\n")
+    code = main(["render", str(scene), "-o", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip()
+    print(err)
+    assert code == 2
+    assert len(err.splitlines()) == 1
+    assert err.startswith(f"{scene}:2: {key}: ") and words in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_aovs_with_tiles_is_refused_before_rendering(tmp_path, capsys):
+    import yaml
+
+    scene = tmp_path / "s.yaml"
+    scene.write_text(yaml.safe_dump(_plane_scene()))
+    code = main(["render", str(scene), "-o", str(tmp_path / "out"), "--tiles", "2"])
+    err = capsys.readouterr().err.strip()
+    print(err)
+    assert code == 2 and len(err.splitlines()) == 1 and "render.aovs" in err
