@@ -11,7 +11,9 @@ and ``PCG32Sampler::seed`` (``src/render/sampler.cpp``):
    differently from the whole film's ``(pixel + ξ) / film_size``;
 3. the samples of a pixel are summed into the image block in lane order, in packets and in
    thread blocks that start at lane 0: a band whose first lane is elsewhere groups the partial sums
-   of a pixel differently (floating-point addition is not associative).
+   of a pixel differently (floating-point addition is not associative). Measured: a band of a
+   gaussian-filtered film at 3 spp, its lanes not aligned, differs; aligned to 16 lanes (this
+   machine's AVX-512 packets) or more, it does not.
 
 :func:`render_rows` is Mitsuba's JIT ``render`` / ``render_sample`` written out in Python with
 those three things taken from the whole film: the lanes carry their global sample index (the
