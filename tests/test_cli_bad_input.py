@@ -1519,3 +1519,101 @@ def test_command_line_mistakes_are_one_line_and_exit_2(argv, capsys):
     assert exit_info.value.code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "error:" in err and "--help" in err
+
+
+# --- a base XML's scene unit: float32 extents checked before rendering --------------------------
+# Review finding: `unit_m: 1e-15` rendered an image of NaN (the camera's area·v², in scene units,
+# overflowed float32) and was refused only after rendering, as an `-o` problem. The checks now move
+# the camera and the YAML world into scene units as the renderer does and refuse what 32-bit floats
+# cannot hold, at mitsuba_scene.unit_m (lenssim/scene/checks.py, check_scene_units).
+UNIT_XML = """<scene version="3.0.0">
+ <shape type="sphere"><float name="radius" value="100"/></shape>
+</scene>
+"""
+UNIT_SCENE = """\
+name: unit
+mitsuba_scene: {{file: s.xml, unit_m: {unit}}}
+render: {{spp: 4}}
+camera:
+  model: pinhole
+  focal_length_mm: 50.0
+  radiometry: {radiometry}
+  sensor: {{width_mm: 36.0, resolution: [8, 6]}}
+  pose: {{position: [0, 0, -1], look_at: [0, 0, 0]}}
+"""
+UNIT_CASES = [
+    # (id, unit_m, radiometry, extra YAML, words)
+    ("irradiance-weight-overflows", "1e-15", "irradiance", "", ["irradiance weight", "1e-15 m per scene"]),
+    ("image-distance-beyond-float32-squares", "1e-30", "radiance", "", ["the camera's image distance 5e+28"]),
+    ("camera-position-too-far", "1e-19", "radiance", "", ["the camera's position 1e+19"]),
+    (
+        "point-intensity-over-unit-squared",
+        "1e-6",
+        "radiance",
+        "lights:\n  - {type: point, position: [0, 0, -0.5], intensity: 1e10}\n",
+        ["lights[0]'s intensity 1e+22"],
+    ),
+    (
+        "yaml-sphere-scale-cannot-be-inverted",
+        "1e-13",
+        "radiance",
+        "objects:\n  - {type: sphere, center: [0, 0, 0], radius: 1.0}\n",
+        ["objects[0] a to_world scale of 1e+13", "cannot invert"],
+    ),
+]
+
+
+@pytest.mark.parametrize("case", UNIT_CASES, ids=[c[0] for c in UNIT_CASES])
+def test_scene_unit_that_overflows_float32_is_refused_before_rendering(tmp_path, capsys, monkeypatch, case):
+    import lenssim.api
+
+    _, unit, radiometry, extra, words = case
+    (tmp_path / "s.xml").write_text(UNIT_XML)
+    monkeypatch.setattr(lenssim.api, "render", lambda *a, **k: pytest.fail("rendered"))
+    text = UNIT_SCENE.format(unit=unit, radiometry=radiometry) + extra
+    code, err, scene, out = _run(tmp_path, text, capsys)
+    print(err.strip())
+    m = MESSAGE.match(err.strip())
+    assert code == 2 and m and err.strip().count("\n") == 0, err
+    assert (m["file"], int(m["line"]), m["key"]) == (str(scene), 2, "mitsuba_scene.unit_m")
+    assert all(w in m["msg"] for w in words), m["msg"]
+    assert not out.exists()
+
+
+def test_ordinary_scene_units_are_accepted(tmp_path):
+    """The check refuses only what float32 cannot hold: millimetres and kilometres load."""
+    from lenssim.scene.loader import load_scene
+
+    (tmp_path / "s.xml").write_text(UNIT_XML)
+    for unit in ("0.001", "1000"):
+        scene = tmp_path / "scene.yaml"
+        scene.write_text(UNIT_SCENE.format(unit=unit, radiometry="irradiance"))
+        assert load_scene(scene).scene.mitsuba_scene.unit_m == float(unit)
+
+
+def test_a_render_with_nan_pixels_says_so_names_suspects_and_writes_nothing(tmp_path, capsys, monkeypatch):
+    """If a render still holds NaN or inf (a combination no check foresaw), the message says that
+    the render produced them, which given values are the most extreme, and that nothing was
+    written; it is located at the first suspect, not reported as an `-o` problem."""
+    import types
+
+    import numpy as np
+
+    import lenssim.api
+
+    def nan_render(*args, **kwargs):  # what the renderer returns, with one NaN and one inf
+        image = np.full((24, 32, 3), 0.5, dtype=np.float32)
+        image[0, 0, 1], image[1, 2, 0] = np.nan, np.inf
+        return types.SimpleNamespace(image=image, sensor=None)
+
+    monkeypatch.setattr(lenssim.api, "render", nan_render)
+    text = GOOD.replace("emission: 1.0}", "emission: 3e8}")
+    code, err, scene, out = _run(tmp_path, text, capsys)
+    print(err.strip())
+    m = MESSAGE.match(err.strip())
+    assert code == 2 and m and err.strip().count("\n") == 0, err
+    assert (m["file"], int(m["line"]), m["key"]) == (str(scene), 10, "objects[0].emission")
+    assert "the render produced NaN or infinite pixels (2 of 2304 values of the image)" in m["msg"]
+    assert "suspect values (the scene's most extreme): objects[0].emission = 3e+08;" in m["msg"]
+    assert "nothing was written" in m["msg"] and ": -o:" not in err
+    assert not out.exists()

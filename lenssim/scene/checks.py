@@ -132,6 +132,7 @@ def check_scene(scene: Scene, loc: _Locator, base_dir: Path) -> None:
     check_spectra(scene, loc)
     check_pipeline(scene, loc)
     check_time(scene, loc)
+    check_scene_units(scene, loc, base_dir)
 
 
 # --- render -----------------------------------------------------------------------------------
@@ -803,9 +804,16 @@ def check_derived_camera(scene: Scene, loc: _Locator, base_dir: Path) -> None:
         _check_irradiance_weight(geom, v_m, a_m, (focal_key, aperture_key), loc)
 
 
-def _check_irradiance_weight(geom, v_m: float, a_m: float, keys: tuple[Key, Key], loc: _Locator) -> None:
+def _check_irradiance_weight(
+    geom, v_m: float, a_m: float, keys: tuple[Key, Key], loc: _Locator, s: float = 1.0, unit_key=None
+) -> None:
     """The plugin's per-ray weight area·v²/|p|⁴ for the image centre and corners, through the
-    aperture's centre and its rim, computed as the plugin does in float32."""
+    aperture's centre and its rim, computed as the plugin does in float32.
+
+    With a base XML the plugin receives lengths in scene units (``s`` per metre: ``v_m`` and
+    ``a_m`` are then given in scene units and the area is scaled by s²): the weight is the same,
+    its float32 intermediates area·v² and |p|⁴ are not, and a fault is the scene unit's
+    (``unit_key``)."""
     w, h = geom.resolution
     K = geom.K
     f32 = np.float32
@@ -818,7 +826,7 @@ def _check_irradiance_weight(geom, v_m: float, a_m: float, keys: tuple[Key, Key]
         rim = np.array([0.0, a_m], dtype=f32)[:, None]  # aperture point offset along x
         wx, wy = rim + xn * vd, yn * vd
         r2 = wx * wx + (wy * wy + vd * vd)
-        area = float(geom.aperture_area_mm2) / MM2_PER_M2
+        area = float(geom.aperture_area_mm2) / MM2_PER_M2 * s * s
         k = area * v_m * v_m if a_m > 0.0 else v_m**4
         weight = f32(k) / (r2 * r2)
     good = np.isfinite(weight) & (weight > 0) & (weight <= MAX_IRRADIANCE_WEIGHT)
@@ -827,6 +835,14 @@ def _check_irradiance_weight(geom, v_m: float, a_m: float, keys: tuple[Key, Key]
         # fault; too large, or bad only through the rim: the aperture.
         centre = weight[0]
         key = keys[0] if not np.all(np.isfinite(centre) & (centre > 0)) else keys[1]
+        if unit_key is not None:
+            raise loc.error(
+                unit_key,
+                f"{1.0 / s:.3g} m per scene unit gives the camera an irradiance weight area·v²/|p|⁴ of "
+                f"{float(np.min(weight)):.3g} to {float(np.max(weight)):.3g} in 32-bit floats (image "
+                f"distance {v_m:.3g}, aperture radius {a_m:.3g} scene units; its intermediates "
+                f"overflow or underflow); {_UNIT_EXPECTED}",
+            )
         raise loc.error(
             key,
             f"gives an irradiance weight area·v²/|p|⁴ of {float(np.min(weight)):.3g} to "
@@ -834,6 +850,100 @@ def _check_irradiance_weight(geom, v_m: float, a_m: float, keys: tuple[Key, Key]
             f"{a_m:.3g} m); expected a finite weight in (0, {MAX_IRRADIANCE_WEIGHT:g}] in 32-bit floats, "
             "from a lens of physically sensible size",
         )
+
+
+# --- the base XML's scene unit ----------------------------------------------------------------
+
+#: Largest coordinate or length, in the units the render runs in, that may reach Mitsuba: its
+#: ray-shape intersections square lengths in float32 (√FLOAT32_MAX ≈ 1.8·10¹⁹). It is the bound the
+#: schema puts on every value in metres (MAX_MAGNITUDE), where unit_m is 1.
+MAX_SCENE_COORD = MAX_MAGNITUDE
+_UNIT_EXPECTED = (
+    "expected the metres per unit of the XML's own lengths (0.001 for millimetres, 0.01 for "
+    "centimetres), so that the camera and the YAML objects stay of float32-representable size"
+)
+
+
+def _peak(value) -> float:
+    """Largest component of an emitted quantity (a float, [r, g, b] or a :class:`Spectral`)."""
+    if isinstance(value, list):
+        return max(float(c) for c in value)
+    if isinstance(value, int | float):
+        return float(value)
+    if getattr(value, "spectrum", None) is not None:
+        return value.scale * max(p[1] for p in value.spectrum)
+    return getattr(value, "scale", 1.0) * 2.0  # an illuminant (1 at 560 nm) or a patch (≤ 1)
+
+
+def check_scene_units(scene: Scene, loc: _Locator, base_dir: Path) -> None:
+    """With a base XML whose ``unit_m`` is not 1, what reaches Mitsuba in scene units (every
+    length ÷ unit_m, areas ÷ unit_m², a point intensity ÷ unit_m²; :mod:`lenssim.scene.mitsuba_xml`) must stay
+    finite in float32: the camera's lengths and irradiance weight, the YAML objects' positions and
+    to_world scales, the YAML point and spot lights. Every value was checked in metres already;
+    a fault found here is the scene unit's, reported at ``mitsuba_scene.unit_m``.
+
+    Without this, ``unit_m: 1e-15`` rendered an image of NaN (the camera's area·v² overflowed).
+    """
+    from lenssim.camera.geometry import geometry_from_scene
+
+    xml = scene.mitsuba_scene
+    if xml is None or xml.unit_m == 1.0:
+        return
+    s = 1.0 / xml.unit_m
+    key: Key = ("mitsuba_scene", "unit_m")
+
+    def check(what: str, value_m: float, factor: float, lo=1.0 / MAX_SCENE_COORD, hi=MAX_SCENE_COORD,
+              why="what Mitsuba's 32-bit floats hold and square"):  # fmt: skip
+        """|value_m·factor| in [lo, hi] (or 0 when value_m is 0), as a float32."""
+        with np.errstate(all="ignore"):
+            scaled = abs(float(np.float32(value_m * factor)))
+        if not (math.isfinite(scaled) and scaled <= hi and (value_m == 0.0 or scaled >= lo)):
+            raise loc.error(
+                key,
+                f"{xml.unit_m:.3g} m per scene unit makes {what} {value_m * factor:.3g} in scene units "
+                f"({value_m:.3g} in metres), outside {lo:.3g} to {hi:.3g} ({why}); {_UNIT_EXPECTED}",
+            )
+
+    cam = scene.camera
+    with np.errstate(all="ignore"):
+        geom = geometry_from_scene(cam, lambda p: resolve_path(base_dir, p))
+    v_m = geom.image_distance_mm / MM_PER_M
+    a_m = geom.aperture_radius_mm / MM_PER_M
+    area = (FLOAT32_TINY, FLOAT32_MAX)
+    check("the camera's image distance", v_m, s)
+    check("the camera's aperture radius", a_m, s)
+    check("the camera's aperture area", float(geom.aperture_area_mm2) / MM2_PER_M2, s * s, *area)
+    check("the camera's position", float(np.max(np.abs(geom.center_m))), s, 0.0)
+    depths = (("focus distance", geom.focus_distance_m), ("reference depth", geom.reference_depth_m))
+    for what, value in depths:
+        if value:
+            check(f"the camera's {what}", float(value), s)
+    for diameter_mm, distance_mm in geom.stops:
+        check("a vignetting stop's radius²", (diameter_mm / 2.0 / MM_PER_M) ** 2, s * s, *area)
+        check("a vignetting stop's distance", distance_mm / MM_PER_M, s)
+    if cam.radiometry == "irradiance" and cam.model in ("pinhole", "thin_lens"):
+        _check_irradiance_weight(geom, v_m * s, a_m * s, (key, key), loc, s=s, unit_key=key)
+    for i, obj in enumerate(scene.objects):
+        where = f"objects[{i}]"
+        centre = obj.transform.translate if obj.type == "mesh" else obj.center
+        check(f"{where}'s position", float(np.max(np.abs(centre))), s, 0.0)
+        factors = [f * s for f in _shape_scale_factors(obj)[0]]
+        det = float(np.prod(np.asarray(factors, dtype=np.float64)))
+        if not (FLOAT32_TINY <= det <= FLOAT32_MAX) or min(factors) < FLOAT32_TINY:
+            raise loc.error(
+                key,
+                f"{xml.unit_m:.3g} m per scene unit gives {where} a to_world scale of "
+                f"{', '.join(f'{f:.3g}' for f in factors)} in scene units (product {det:.3g}), which "
+                f"32-bit floats cannot invert; {_UNIT_EXPECTED}",
+            )
+    for i, light in enumerate(scene.lights):
+        if light.type in ("point", "spot"):
+            where = f"lights[{i}]"
+            check(f"{where}'s position", float(np.max(np.abs(light.position))), s, 0.0)
+            # I/unit_m² gives the same I/r² at r metres; it must stay a radiometric value lenssim's
+            # float32 film sums hold (every radiance ≤ MAX_MAGNITUDE, MAX_IRRADIANCE_WEIGHT above)
+            check(f"{where}'s intensity", _peak(light.intensity), s * s, 0.0, MAX_MAGNITUDE,
+                  "the radiometric values lenssim's float32 film sums hold")  # fmt: skip
 
 
 # --- objects ----------------------------------------------------------------------------------
@@ -1418,18 +1528,22 @@ def _nonzero(v, path: Key, loc: _Locator, what: str = "a non-zero vector") -> No
         )
 
 
+def _shape_scale_factors(obj) -> tuple[list[float], Key]:
+    """The three scale factors of a shape's to_world matrix (metres), and the key that sets them."""
+    if obj.type in ("sphere", "disk"):
+        return [obj.radius, obj.radius, obj.radius if obj.type == "sphere" else 1.0], ("radius",)
+    if obj.type == "rectangle":
+        return [obj.size[0] / 2, obj.size[1] / 2, 1.0], ("size",)
+    if obj.type == "cube":
+        return [s / 2 for s in obj.size], ("size",)
+    s = obj.transform.scale
+    return ([s] * 3 if isinstance(s, float | int) else list(s)), ("transform", "scale")
+
+
 def _check_shape_scale(obj, base: Key, loc: _Locator) -> None:
     """A shape's to_world matrix scales by its radius, half-sizes or mesh scale: Mitsuba inverts it
     in float32, so the product of the three factors must be a normal float32."""
-    if obj.type in ("sphere", "disk"):
-        factors, key_path = [obj.radius, obj.radius, obj.radius if obj.type == "sphere" else 1.0], ("radius",)
-    elif obj.type == "rectangle":
-        factors, key_path = [obj.size[0] / 2, obj.size[1] / 2, 1.0], ("size",)
-    elif obj.type == "cube":
-        factors, key_path = [s / 2 for s in obj.size], ("size",)
-    else:
-        s = obj.transform.scale
-        factors, key_path = ([s] * 3 if isinstance(s, float | int) else list(s)), ("transform", "scale")
+    factors, key_path = _shape_scale_factors(obj)
     key_path = base + key_path
     det = float(np.prod(np.asarray(factors, dtype=np.float64)))
     if not (FLOAT32_TINY <= det <= FLOAT32_MAX) or min(factors) < FLOAT32_TINY:
@@ -1443,3 +1557,85 @@ def _check_shape_scale(obj, base: Key, loc: _Locator) -> None:
 def _short(exc: BaseException) -> str:
     text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
     return text[:160]
+
+
+# --- after the render -------------------------------------------------------------------------
+
+#: A given value at least this many decades from 1 (|log10 |v|| ≥ 6: ≥ 10⁶ or ≤ 10⁻⁶) is named
+#: as a suspect when a render holds NaN or inf.
+SUSPECT_DECADES = 6.0
+
+
+def _numeric_leaves(value, path: Key = ()):
+    if isinstance(value, dict):
+        for k, v in value.items():
+            yield from _numeric_leaves(v, path + (k,))
+    elif isinstance(value, list | tuple):
+        for i, v in enumerate(value):
+            yield from _numeric_leaves(v, path + (i,))
+    elif isinstance(value, int | float) and not isinstance(value, bool):
+        yield path, float(value)
+
+
+def suspect_values(scene: Scene) -> list[tuple[Key, float]]:
+    """The scene values most likely to have driven a render to NaN or inf, most extreme first:
+    ``mitsuba_scene.unit_m`` when it is not 1, then every value the scene gives (not defaults) at
+    least :data:`SUSPECT_DECADES` decades from 1, at most three in all."""
+    from lenssim.scene.loader import format_key
+
+    given = scene.model_dump(exclude_unset=True)
+    found: dict[Key, float] = {}
+    if scene.mitsuba_scene is not None and scene.mitsuba_scene.unit_m != 1.0:
+        found[("mitsuba_scene", "unit_m")] = scene.mitsuba_scene.unit_m
+    extreme = [
+        # a list's entries ([r, g, b], a vector) are named by the list's key
+        (abs(math.log10(abs(v))), path[:-1] if path and isinstance(path[-1], int) else path, v)
+        for path, v in _numeric_leaves(given)
+        if v != 0.0 and abs(math.log10(abs(v))) >= SUSPECT_DECADES
+    ]
+    for _, path, v in sorted(extreme, key=lambda t: (-t[0], format_key(t[1]))):
+        found.setdefault(path, v)
+    return list(found.items())[:3]
+
+
+def non_finite_render_problem(result, loaded):
+    """The scene error to report when a render produced NaN or infinite pixels, or None.
+
+    Called on the render's result before anything is written: the scene checks keep every value
+    finite in 32-bit floats, yet a combination of extreme values can still overflow inside Mitsuba.
+    The error is located at the most suspect value (:func:`suspect_values`) and says that nothing
+    was written; it is a problem of the scene, not of the output folder.
+
+    Returns
+    -------
+    SceneError or None
+    """
+    from lenssim.scene.loader import format_key
+
+    arrays = {"image": getattr(result, "image", None)}
+    sensor = getattr(result, "sensor", None)
+    if sensor is not None:
+        arrays.update({f"sensor {n}": getattr(sensor, n, None) for n in ("raw_dn", "camera_rgb")})
+    bad = []
+    for name, values in arrays.items():
+        if values is None:
+            continue
+        values = np.asarray(values)
+        if np.issubdtype(values.dtype, np.number):
+            n = int(values.size - np.count_nonzero(np.isfinite(values)))
+            if n:
+                bad.append(f"{n} of {values.size} values of the {name}")
+    if not bad:
+        return None
+    suspects = suspect_values(loaded.scene)
+    if suspects:
+        named = ", ".join(f"{format_key(k)} = {v:.3g}" for k, v in suspects)
+        hint = f"suspect values (the scene's most extreme): {named}"
+    else:
+        hint = "no scene value is extreme (all within 1e-6 to 1e6); please report this scene"
+    key = suspects[0][0] if suspects else ("render",)
+    return loaded.error(
+        key,
+        f"the render produced NaN or infinite pixels ({'; '.join(bad)}); {hint}; "
+        "nothing was written; expected values of physically sensible size",
+    )
