@@ -15,6 +15,8 @@ import pytest
 
 from lenssim.optics import lens_trace as lt
 from lenssim.optics.diffraction import RGB_WAVELENGTHS_NM
+from lenssim.validation.registry import assert_passed, run_check
+from lenssim.validation.registry.lens_system import SA_ORIENTATIONS
 
 W, H = 720, 480
 SENSOR_MM = 36.0
@@ -219,130 +221,19 @@ def test_wide_angle_distortion_matches_rayoptics_chief_ray(variant):
     assert worst < DISTORTION_PERCENT
 
 
-#: Spherical aberration: the rendered spot of an axial far source at the paraxial focus (f/2.8,
-#: the reference wavelength's paraxial plane) against the traced spot, RMS radius per channel:
-#: at that plane the spot is the transverse spherical aberration (plus, for the R and B
-#: channels, the defocus of longitudinal colour). Bound 2 % (the issue's, for the longitudinal
-#: aberration, which the RMS radius is proportional to at a fixed zone). The far source is a disc
-#: of angular radius α (f·α = 2 px: a point is hit by too few camera rays); the traced rays come
-#: from the same disc of directions. Noise at 4096 spp: ≈ 0.7 % (with f·α = 1 px it was 1.5 %,
-#: and seed 2 reached −2.1 %).
-SA_REL = 0.02
-SA_F_NUMBER = 2.8
-SA_SOURCE_ALPHA = 2e-3
-
-
-def _plano_convex(convex_first: bool) -> dict:
-    glass = {"catalog": "Schott", "glass": "N-BK7"}
-    if convex_first:
-        return {"file": "plano_convex_50mm"}
-    return {
-        "surfaces": [
-            {
-                "radius_mm": 0.0,
-                "thickness_mm": 5.3,
-                "material": glass,
-                "semi_diameter_mm": 12.7,
-                "stop": True,
-            },
-            {"radius_mm": -25.8, "semi_diameter_mm": 12.7},
-        ]
-    }
-
-
-def _traced_zone_rms_mm(
-    cam, h0: float, h1: float, wavelength_nm: float, n: int = 200000, alpha: float = SA_SOURCE_ALPHA
-) -> float:
-    """RMS radius on the sensor of rays from a far disc source (angular radius SA_SOURCE_ALPHA,
-    uniform) entering at heights h0 … h1 (uniform in area), every clear aperture enforced."""
-    rng = np.random.default_rng(11)
-    r = np.sqrt(rng.uniform(h0 * h0, h1 * h1, n))
-    phi = rng.uniform(0, 2 * np.pi, n)
-    ones = np.ones(n)
-    tr = alpha * np.sqrt(rng.uniform(size=n))
-    tphi = rng.uniform(0, 2 * np.pi, n)
-    tx, ty = tr * np.cos(tphi), tr * np.sin(tphi)
-    norm = np.sqrt(1 + tx * tx + ty * ty)
-    x, y, z, dx, dy, dz, alive = lt.trace_real(
-        lt.NUMPY_OPS,
-        cam.surfaces,
-        cam.indices_at(wavelength_nm),
-        r * np.cos(phi),
-        r * np.sin(phi),
-        -10.0 * ones,
-        tx / norm,
-        ty / norm,
-        ones / norm,
-        np.ones(n, bool),
-    )
-    t = (cam.sensor_z_mm - z) / dz
-    sx, sy = (x + t * dx)[alive], (y + t * dy)[alive]
-    return float(np.sqrt(np.mean(sx * sx + sy * sy)))
+@pytest.mark.parametrize("orientation", list(SA_ORIENTATIONS))
+def test_spherical_aberration_marginal_vs_paraxial_focus_on_renders(render_scene, orientation):
+    """The plano-convex singlet both ways round: the paraxial − marginal-zone best-focus shift,
+    found by a best-focus search on renders (lenssim/validation/registry/lens_system.py:
+    spherical_focus_shift), within 2 % of the traced zones'; the flat-first case also asserts
+    that convex side first has the smaller aberration (Hecht, Optics §6.3.1)."""
+    assert_passed(run_check(f"lens_system.spherical[{orientation}]", render_scene))
 
 
 def _rms_radius_px(img: np.ndarray, cu: float, cv: float) -> float:
     vs, us = np.mgrid[0 : img.shape[0], 0 : img.shape[1]]
     r2 = (us - cu) ** 2 + (vs - cv) ** 2
     return float(np.sqrt((img * r2).sum() / img.sum()))
-
-
-def test_spherical_aberration_of_a_plano_convex_singlet(variant):
-    """The f = 50 mm N-BK7 plano-convex singlet at f/2.8, both ways round: the rendered spot at
-    the paraxial focus matches the traced spot's RMS radius within 2 %, and convex-side-first
-    has the smaller aberration (Hecht, Optics, §6.3.1: sharing the bending between both faces
-    minimises it). Prints the traced longitudinal aberration of the marginal ray."""
-    from lenssim.scene.loader import scene_from_data
-
-    box = 64
-    far = {"type": "sphere", "center": [0.0, 0.0, FAR_M], "radius": FAR_M * SA_SOURCE_ALPHA, "emission": 1e3}
-    spots = {}
-    for convex_first in (True, False):
-        lens = _plano_convex(convex_first)
-        probe = scene_from_data(_scene("x", [], lens=lens)).geometry().lens
-        v = probe.first_order.bfl_mm  # the paraxial focus at the reference wavelength
-        data = _scene("x", [far], lens=lens, f_number=SA_F_NUMBER, sensor_distance_mm=v)
-        u0, v0 = (W - box) // 2, (H - box) // 2
-        (img,), geom = _render_crops(data, [(u0, v0, box, box)], 4096, variant)
-        cam = geom.lens
-        h1 = 0.5 * cam.first_order.entrance_pupil_diameter_mm
-        la = _marginal_focus_shift_mm(cam, h1)
-        name = "convex" if convex_first else "flat"
-        print(f"{name} first: traced longitudinal SA of the f/2.8 marginal ray {la:.3f} mm")
-        c = (W - 1) / 2 - u0, (H - 1) / 2 - v0
-        for ch, wl in enumerate(RGB_WAVELENGTHS_NM):
-            rendered = _rms_radius_px(img[..., ch], *c) * PITCH_MM
-            # Measured from pixel centres, a position uniform in its pixel adds pitch²/12 per axis.
-            traced = math.sqrt(_traced_zone_rms_mm(cam, 0.0, h1, wl) ** 2 + PITCH_MM**2 / 6.0)
-            print(
-                f"{name} first, {wl:.0f} nm: spot RMS radius rendered {rendered:.4f} mm, traced "
-                f"{traced:.4f} mm ({100 * (rendered / traced - 1):+.2f} %)"
-            )
-            assert abs(rendered / traced - 1.0) < SA_REL
-            spots[(convex_first, ch)] = rendered
-        spots[convex_first] = la
-    assert spots[True] < 0.5 * spots[False]
-    for ch in range(3):
-        assert spots[(True, ch)] < spots[(False, ch)]
-
-
-def _marginal_focus_shift_mm(cam, h: float) -> float:
-    """Paraxial focus minus where the real ray entering parallel at height h crosses the axis."""
-    x, _y, z, dx, _dy, dz, alive = lt.trace_real(
-        lt.NUMPY_OPS,
-        cam.surfaces,
-        cam.indices,
-        np.array([h]),
-        np.zeros(1),
-        np.array([-10.0]),
-        np.zeros(1),
-        np.zeros(1),
-        np.ones(1),
-        np.ones(1, bool),
-    )
-    assert alive[0]
-    z_cross = float(z[0] - x[0] * dz[0] / dx[0])
-    z_parax = cam.surfaces[-1].z_mm + cam.first_order.bfl_mm
-    return z_parax - z_cross
 
 
 #: Relative illumination: rendered E(r)/E(0) of a uniform sky against the quadrature

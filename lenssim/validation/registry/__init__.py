@@ -49,11 +49,11 @@ MODULES = (
     "lenssim.validation.registry.sensor",
     "lenssim.validation.registry.colorchecker",
     "lenssim.validation.registry.demosaic",
+    "lenssim.validation.registry.lens_system",
 )
 
 #: Analytic-vs-render tests that are not yet in the registry (asserted only by tests/physics).
 NOT_YET_MIGRATED = {
-    "tests/physics/test_lens_system.py": "real lens systems (being written)",
     "tests/rendering/test_variant.py": "scalar_rgb and llvm_ad_spectral on axis: E = πL·sin²α",
     "tests/scene/test_bsdf.py": "a conductor mirror reflects a uniform emitter unchanged",
     "tests/test_outputs.py": "reproducibility: same scene and seed, bit-identical image.exr",
