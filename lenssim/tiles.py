@@ -1,14 +1,16 @@
-"""Large single renders split into row bands (film crop windows), run here, in worker processes or
+"""Large single renders split into row bands, run here, in worker processes or
 on a Dask cluster.
 
-A band is a crop window of whole rows: the camera plugin traces the rows of the window
-(``lenssim/camera/plugin.py`` reads the film's crop offset), each band with its own seed
-(:func:`lenssim.rendering.renderer.band_seed`), and the bands are stitched in row order before
-diffraction and the sensor pipeline run on the whole image. The result depends on the number of
-bands only, never on where they ran: locally, with ``jobs`` processes or on Dask it is bit for bit
-the same image. It is not bit for bit the untiled render's (beyond the first band): Mitsuba seeds
-each sample by its index inside the crop window, so a band draws other random numbers than the
-same rows of the whole film (``docs/sweeps.md``); it is the same estimator with other samples.
+A band is rendered by itself, bit for bit as the whole film renders its rows: its samples carry
+their index in the whole film (the sampler's seed, the pixel, the camera's film coordinate and the
+order in which a pixel's samples are summed are the untiled render's;
+:mod:`lenssim.rendering.rows`), and the bands are stitched in row order before diffraction and the
+sensor pipeline run on the whole image. So a tiled render is the untiled render, whatever the
+number of bands and wherever they ran (locally, with ``jobs`` processes or on Dask). This holds in
+the JIT variants with the independent sampler (the defaults); in a scalar variant or with another
+sampler a band is a film crop window with its own seed
+(:func:`lenssim.rendering.renderer.band_seed`): the same estimator with other samples, and the
+image then depends on the number of bands (``docs/sweeps.md``).
 
 No mitsuba or drjit here: the bands are rendered by :func:`lenssim.rendering.renderer.render`.
 """

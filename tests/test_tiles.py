@@ -1,5 +1,6 @@
-"""Sweeps and tiled renders in worker processes and on a Dask cluster (a 2-worker LocalCluster):
-the images are bit for bit those of the same work done in this process."""
+"""Tiled renders are the untiled render bit for bit, whatever the band count; sweeps and tiled
+renders in worker processes and on a Dask cluster (a 2-worker LocalCluster) are bit for bit the
+same work done in this process."""
 
 from __future__ import annotations
 
@@ -21,6 +22,92 @@ SCENE = {
     "objects": [{"type": "sphere", "center": [0, 0, 2], "radius": 0.3, "reflectance": [0.7, 0.5, 0.3]}],
     "lights": [{"type": "constant", "radiance": 0.5}],
 }
+
+
+PINHOLE = {"camera.model": "pinhole", "camera.f_number": None, "camera.focus_distance_m": None}
+#: Scenes whose tiled render must equal the untiled one: each camera model and time model, both
+#: integrators, a filter wider than a pixel, the spectral variant. Images of a few hundred pixels
+#: at 2-5 spp (non-powers of two exercise Mitsuba's coalesced, packet-wise accumulation) stay
+#: inside one of drjit's thread blocks, where the untiled render is itself deterministic.
+CASES = {
+    "thin_lens-path": ({}, None),
+    "thin_lens-path-2-passes": ({"render.max_samples_per_pass": 600}, None),
+    "thin_lens-path-5spp-gaussian": ({"render.spp": 5, "render.filter": "gaussian"}, None),
+    "pinhole-direct-3spp": ({**PINHOLE, "render.integrator": "direct", "render.spp": 3}, None),
+    "pinhole-rolling-shutter-moving-camera": (
+        {
+            **PINHOLE,
+            "camera.exposure_s": 0.002,
+            "camera.shutter": {"type": "rolling", "readout_s": 0.01},
+            "camera.motion": {"angular_velocity_deg_s": [0.0, 40.0, 0.0], "velocity_m_s": [0.3, 0.0, 0.0]},
+        },
+        None,
+    ),
+    "lens_system-spectral": (
+        {
+            "camera.model": "lens_system",
+            "camera.lens": {"file": "achromat_100mm"},
+            "camera.f_number": 8.0,
+            "camera.focus_distance_m": 3.0,
+            "camera.focal_length_mm": None,
+            "objects.0.center": [0, 0, 3.0],
+        },
+        "llvm_ad_spectral",
+    ),
+    "thin_lens-spectral-3spp": ({"render.spp": 3}, "llvm_ad_spectral"),
+}
+
+
+def _scene(changes: dict) -> dict:
+    import copy
+
+    data = copy.deepcopy(SCENE)
+    for key, value in changes.items():
+        *path, last = key.split(".")
+        node = data
+        for part in path:
+            node = node[int(part)] if isinstance(node, list) else node[part]
+        if value is None:
+            node.pop(last, None)
+        else:
+            node[last] = value
+    return data
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_tiled_render_is_the_untiled_render_bit_for_bit(case, variant):
+    from lenssim.api import render
+    from lenssim.scene.loader import scene_from_data
+
+    changes, case_variant = CASES[case]
+    data = _scene(changes)
+    name = case_variant or variant
+    whole = render(scene_from_data(data), variant=name).image
+    assert np.isfinite(whole).all() and whole.max() > 0
+    for bands in (1, 2, 3, 7):
+        tiled = tiles.render_tiled(data, bands, variant=name).image
+        differ = int(np.count_nonzero(np.any(tiled != whole, axis=-1)))
+        print(f"{case}: {bands} bands, {differ} of {whole.shape[0] * whole.shape[1]} pixels differ")
+        assert differ == 0
+
+
+def test_global_index_sampler_draws_the_independent_samplers_numbers(variant):
+    """With offset 0 it draws Mitsuba's ``independent`` numbers; with offset k, lane i draws
+    what lane k + i of the whole wavefront draws."""
+    from lenssim.rendering import renderer, rows
+
+    renderer.set_variant(variant)
+    import mitsuba as mi
+
+    builtin = mi.load_dict({"type": "independent", "seed": 11})
+    builtin.seed(7, 1000)
+    expected = np.array([np.array(builtin.next_1d()) for _ in range(3)])
+    mine = rows.sampler_class()(mi.Properties(), 11, 0)
+    mine.seed(7, 1000)
+    assert np.array_equal(np.array([np.array(mine.next_1d()) for _ in range(3)]), expected)
+    shifted = rows.sampler_class()(mi.Properties(), 11, 600)
+    shifted.seed(7, 400)
+    assert np.array_equal(np.array([np.array(shifted.next_1d()) for _ in range(3)]), expected[:, 600:])
 
 
 def test_bands_cover_the_image_in_order():
