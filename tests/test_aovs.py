@@ -95,7 +95,10 @@ def test_normal_aov_is_the_planes_world_normal(pinhole):
     n_expect = np.array([math.sin(t), 0.0, -math.cos(t)])
     n = np.stack([pinhole.aovs[f"normal.{c}"] for c in "XYZ"], axis=-1).astype(float)
     err = np.abs(n - n_expect).max()
-    print(f"\nnormal AOV: expected {n_expect.round(6).tolist()}, max |error| {err:.2e} (tolerance {F32_REL:.1e})")
+    print(
+        f"\nnormal AOV: expected {n_expect.round(6).tolist()}, "
+        f"max |error| {err:.2e} (tolerance {F32_REL:.1e})"
+    )
     assert err <= F32_REL
 
 
@@ -103,7 +106,9 @@ def test_aovs_leave_the_image_bit_identical(render_scene, pinhole):
     plain = render_scene(_plane_scene(aovs=()))
     assert plain.aovs is None
     same = np.array_equal(plain.image, pinhole.image)
-    print(f"\nimage with AOVs == image without: {same} (max |diff| {np.abs(plain.image - pinhole.image).max()})")
+    print(
+        f"\nimage with AOVs == image without: {same} (max |diff| {np.abs(plain.image - pinhole.image).max()})"
+    )
     assert same
 
 
@@ -123,7 +128,12 @@ def test_moving_object_aovs_average_over_the_time_slices(render_scene):
     data = _plane_scene(tilt_deg=0.0)
     data["camera"]["exposure_s"] = 0.02
     data["objects"].append(
-        {"type": "sphere", "center": [-0.3, 0.0, 1.0], "radius": 0.08, "motion": {"velocity_m_s": [30.0, 0, 0]}}
+        {
+            "type": "sphere",
+            "center": [-0.3, 0.0, 1.0],
+            "radius": 0.08,
+            "motion": {"velocity_m_s": [30.0, 0, 0]},
+        }
     )
     res = render_scene(data)
     z, cov = res.aovs["depth.Z_m"].astype(float), res.aovs["coverage"]
@@ -161,7 +171,9 @@ def test_render_writes_aovs_exr_and_records_it(tmp_path, capsys, variant):
     assert not (tmp_path / "b" / "aovs.exr").exists() and "aovs" not in json.loads(
         (tmp_path / "b" / "meta.json").read_text()
     )
-    assert np.array_equal(read_exr(tmp_path / "a" / "image.exr")[0], read_exr(tmp_path / "b" / "image.exr")[0])
+    assert np.array_equal(
+        read_exr(tmp_path / "a" / "image.exr")[0], read_exr(tmp_path / "b" / "image.exr")[0]
+    )
     assert "aovs.exr" in OUTPUT_FILES
 
 

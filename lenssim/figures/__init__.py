@@ -43,13 +43,11 @@ FORMATS = ("png", "pdf", "svg")
 
 
 def _registry() -> dict[str, FigureSpec]:
-    from lenssim.figures import lens, motion, optics, projection, sensor
+    from lenssim.figures import depth, lens, motion, optics, projection, sensor
 
     specs: list[FigureSpec] = []
-    for module in (projection, optics, sensor, motion, lens):
+    for module in (projection, optics, sensor, motion, lens, depth):
         specs += module.FIGURES
-    aovs = "needs a per-pixel depth AOV (render.aovs, issue 11 §3) for its ground truth, not in lenssim yet"
-    specs += [FigureSpec("depth-from-focus", "depth from a focus stack", None, aovs)]
     not_built = "not built yet (issue 11 §3): the scene and the analytic model exist, the figure does not"
     done = {s.name for s in specs}
     for name, summary in _NOT_BUILT:

@@ -17,7 +17,9 @@ from lenssim.io.atomic import atomic_write_bytes
 from lenssim.io.exr import JSON_ATTRIBUTES_KEY, _encode_attribute
 
 
-def write_aovs_exr(path: str | Path, channels: Mapping[str, np.ndarray], attributes: Mapping[str, Any] | None = None) -> None:
+def write_aovs_exr(
+    path: str | Path, channels: Mapping[str, np.ndarray], attributes: Mapping[str, Any] | None = None
+) -> None:
     """Write named H×W channels (float32, ZIP) and ``attributes`` to ``path`` atomically.
 
     Examples

@@ -29,10 +29,9 @@ the camera's pose at t = 0.
 
 from __future__ import annotations
 
-import numpy as np
-
 import drjit as dr
 import mitsuba as mi
+import numpy as np
 
 INTEGRATOR_NAME = "lenssim_aov"
 #: The integrator's AOV channels, in order.
