@@ -3,15 +3,15 @@
 # point becomes a bright core inside a wide halo: the outer zone of the lens focuses short of the
 # paraxial focus ("outer portions of the lens yield smaller focal lengths"). Turned round
 # (camera.lens.file: plano_convex_50mm, convex side first) the halo shrinks about fourfold
-# (tests/physics/test_lens_system.py::test_spherical_aberration_of_a_plano_convex_singlet).
+# (lenssim validate: lens_system.spherical[flat-first] and [convex-first]; tests/physics/test_lens_system.py).
 name: spherical_aberration
 render: {spp: 256, seed: 0, integrator: direct}
 camera:
   model: lens_system
   lens:
     surfaces:
-      - {radius_mm: 0, thickness_mm: 5.3, material: {catalog: Schott, glass: N-BK7}, semi_diameter_mm: 12.7, stop: true}
-      - {radius_mm: -25.8, semi_diameter_mm: 12.7}
+      - {radius_mm: 0, thickness_mm: 5.34, material: {catalog: Schott, glass: N-BK7}, semi_diameter_mm: 12.7, stop: true}
+      - {radius_mm: -25.75, semi_diameter_mm: 12.7}
   f_number: 2.0
   sensor: {width_mm: 12.0, resolution: [360, 240]}
   pose: {position: [0, 0, 0], look_at: [0, 0, 1], up: [0, -1, 0]}
