@@ -36,6 +36,10 @@ from lenssim.optics import analytic
 
 #: Largest step (pixels) a moving object may jump between two consecutive slices by default.
 MAX_SLICE_STEP_PX = 0.5
+#: A second pose turned within this of 180° from the first is refused: a half turn has two
+#: shortest paths (either way about its axis), and within rounding of one the way taken would be
+#: decided by float noise in the poses. ``docs/scene-format.md``, camera.motion.
+HALF_TURN_MARGIN_DEG = 1e-3
 #: Most slices the default rule picks (a longer path warns in the scene check's terms instead of
 #: rendering for minutes; ``render.time_slices`` may ask for more, up to the schema's bound).
 MAX_DEFAULT_TIME_SLICES = 256
@@ -61,6 +65,11 @@ def rotation_from_vector(rotvec: np.ndarray) -> np.ndarray:
 def vector_from_rotation(rot: np.ndarray) -> np.ndarray:
     """The rotation vector of R (inverse of :func:`rotation_from_vector`, angle in [0, π]).
 
+    A half turn (angle π) is the same rotation about k and about −k; of the two rotation vectors
+    ±π·k this returns the one whose first non-zero component (x, then y, then z; |k_i| > 1e-9)
+    is positive: a deterministic choice, not a direction of motion
+    (:func:`camera_motion_from_poses` refuses half turns).
+
     Examples
     --------
     >>> r = np.array([0.1, -0.2, 0.3])
@@ -77,7 +86,9 @@ def vector_from_rotation(rot: np.ndarray) -> np.ndarray:
     if s < 1e-9:  # θ = π: the axis from R + I = 2 k kᵀ
         m = (rot + np.eye(3)) / 2.0
         k = m[:, int(np.argmax(np.diag(m)))]
-        return th * k / np.linalg.norm(k)
+        k = k / np.linalg.norm(k)
+        first = next(c for c in k if abs(c) > 1e-9)  # |k| = 1: some component is ≥ 1/√3
+        return th * (k if first > 0 else -k)
     return th * axis / s
 
 
@@ -112,6 +123,18 @@ class Motion:
         return np.asarray(points_m, dtype=float) @ m[:3, :3].T + m[:3, 3]
 
 
+def turn_angle_deg(rot: np.ndarray) -> float:
+    """The angle (degrees, in [0, 180]) a rotation turns by, from its trace (cos θ = (tr R − 1)/2)
+    and its antisymmetric part (2 sin θ), so that it stays accurate near 0° and 180°.
+
+    >>> round(turn_angle_deg(rotation_from_vector(np.array([0.0, 0.0, 2.0]))), 12)
+    114.591559026165
+    """
+    rot = np.asarray(rot, dtype=float)
+    axis = np.array([rot[2, 1] - rot[1, 2], rot[0, 2] - rot[2, 0], rot[1, 0] - rot[0, 1]])
+    return math.degrees(math.atan2(float(np.linalg.norm(axis)) / 2.0, (float(np.trace(rot)) - 1.0) / 2.0))
+
+
 def camera_motion_from_poses(
     world_from_camera_0: np.ndarray,
     center_0_m: np.ndarray,
@@ -124,6 +147,12 @@ def camera_motion_from_poses(
     Rotation along the geodesic (about the fixed axis of R₁R₀ᵀ, at a constant rate), position
     linearly; the centre of rotation is the camera centre.
 
+    Raises
+    ------
+    ValueError
+        If R₁R₀ᵀ turns by 180° (within :data:`HALF_TURN_MARGIN_DEG`): its two geodesics, turning
+        either way about the axis, are equally short, so no motion is "the" one.
+
     Examples
     --------
     >>> r1 = rotation_from_vector(np.array([0.0, 0.2, 0.0]))
@@ -132,6 +161,12 @@ def camera_motion_from_poses(
     (array([0. , 0.4, 0. ]), array([2., 0., 0.]))
     """
     rel = np.asarray(world_from_camera_1) @ np.asarray(world_from_camera_0).T
+    turn = turn_angle_deg(rel)
+    if turn >= 180.0 - HALF_TURN_MARGIN_DEG:
+        raise ValueError(
+            f"the second pose is turned {turn:.7g}° from the first; a half turn has two equally short "
+            "paths (either way about its axis), so the motion is ambiguous"
+        )
     c0 = np.asarray(center_0_m, dtype=float)
     return Motion(
         velocity_m_s=(np.asarray(center_1_m, dtype=float) - c0) / t_end_s,

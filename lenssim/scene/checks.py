@@ -1460,6 +1460,30 @@ def check_time(scene: Scene, loc: _Locator) -> None:
                 f"got {m.to.up}, parallel to the view direction (or zero); expected the world "
                 "direction that appears up in the image",
             )
+        _check_half_turn(cam, loc)
+
+
+def _check_half_turn(cam, loc: _Locator) -> None:
+    """A second pose turned 180° from the first has two equally short turns to it: refused
+    (``motion.HALF_TURN_MARGIN_DEG``, ``docs/scene-format.md``, camera.motion)."""
+    from lenssim.camera.geometry import look_at_rotation
+    from lenssim.camera.motion import HALF_TURN_MARGIN_DEG, turn_angle_deg
+
+    p, to = cam.pose, cam.motion.to
+    try:
+        r0 = np.asarray(look_at_rotation(p.position, p.look_at, p.up))
+        r1 = np.asarray(look_at_rotation(to.position, to.look_at, to.up))
+    except (ValueError, ArithmeticError):
+        return  # a degenerate look-at is reported at its own key
+    turn = turn_angle_deg(r1.T @ r0)
+    if turn >= 180.0 - HALF_TURN_MARGIN_DEG:
+        raise loc.error(
+            ("camera", "motion", "to"),
+            f"turns the camera {turn:.7g}° from camera.pose, a half turn: the two shortest turns to it "
+            "(either way about its axis) are equally short, so the motion is ambiguous; expected a "
+            f"second pose turned less than {180.0 - HALF_TURN_MARGIN_DEG:g}°, or "
+            "camera.motion.angular_velocity_deg_s for an explicit turn",
+        )
 
 
 # --- spectra and the pipeline -----------------------------------------------------------------

@@ -123,3 +123,70 @@ def test_plan_second_pose_gives_the_rotation_between_the_two_look_ats():
     rot, c = motion.camera_pose_at(plan.camera, geom.R.T, geom.center_m, t_end)
     r1 = look_at_rotation(to["position"], to["look_at"], to["up"])
     assert np.abs(rot - np.asarray(r1).T).max() < 1e-9 and np.allclose(c, to["position"])
+
+
+# --- half turns (review finding: the "antipodal" second pose had an undocumented axis) -----------
+POSE = {"position": [0.0, 0.0, 0.0], "look_at": [0.0, 0.0, 1.0], "up": [0.0, -1.0, 0.0]}
+
+
+def test_a_half_turn_is_a_rotation_vector_with_its_largest_component_positive():
+    """At θ = π, R is the same about k and −k: the documented choice is the one whose first
+    non-zero component is positive (here always −π·k), and it still maps back to R."""
+    for k in ([-0.6, 0.8, 0.0], [0.0, 0.0, -1.0], [-1.0, -2.0, 2.0], [0.0, -1.0, 1.0]):
+        k = np.asarray(k) / np.linalg.norm(k)
+        half = motion.rotation_from_vector(np.pi * k)
+        r = motion.vector_from_rotation(half)
+        print(f"k = {k}, vector = {r}")
+        assert np.allclose(r, -np.pi * k, atol=1e-7)
+        assert np.abs(motion.rotation_from_vector(r) - half).max() < 1e-9
+
+
+def test_turn_angle_is_accurate_near_zero_and_half_turns():
+    """atan2(|antisym|/2, (tr R − 1)/2) loses no digits at either end (acos of the trace would
+    lose half of them): a turn 1e-9 rad short of π reads 180° − 5.73e-8°."""
+    axis = np.array([1.0, 2.0, -2.0]) / 3.0
+    for theta in (1e-9, 1.0, np.pi - 1e-9, np.pi):
+        deg = motion.turn_angle_deg(motion.rotation_from_vector(theta * axis))
+        print(f"θ = {theta!r} rad: {deg!r}°")
+        assert deg == pytest.approx(np.degrees(theta), abs=1e-12, rel=1e-9)
+
+
+@pytest.mark.parametrize(
+    "to, turn",
+    [
+        ({**POSE, "look_at": [0.0, 0.0, -1.0]}, "about y (looking back)"),
+        ({**POSE, "up": [0.0, 1.0, 0.0]}, "about the view axis (upside down)"),
+    ],
+)
+def test_a_second_pose_turned_180_degrees_is_refused_at_motion_to(to, turn):
+    """A half turn has two equally short paths (either way about its axis): no geodesic is
+    "the" one, so the scene is refused at camera.motion.to, and so is the API call."""
+    from lenssim.scene.loader import SceneError
+
+    with pytest.raises(SceneError) as err:
+        scene_from_data(_scene(pose=POSE, motion={"to": to}))
+    print(turn, "->", err.value)
+    assert err.value.key == "camera.motion.to"
+    assert "turns the camera 180° from camera.pose, a half turn" in err.value.message, err.value
+    assert "angular_velocity_deg_s" in err.value.message
+    r0 = look_at_rotation(POSE["position"], POSE["look_at"], POSE["up"]).T
+    r1 = look_at_rotation(to["position"], to["look_at"], to["up"]).T
+    with pytest.raises(ValueError, match="half turn has two equally short paths"):
+        motion.camera_motion_from_poses(r0, np.zeros(3), r1, np.zeros(3), 0.01)
+
+
+def test_a_turn_just_inside_the_margin_is_refused_and_just_outside_it_is_followed():
+    """HALF_TURN_MARGIN_DEG = 1e-3°: 179.9995° is refused; 179.99° is followed along its (unique)
+    geodesic, reaching the second pose with its midpoint 89.995° from both ends."""
+    r0 = np.eye(3)
+    y = np.array([0.0, 1.0, 0.0])
+    near = motion.rotation_from_vector(np.radians(179.9995) * y)
+    with pytest.raises(ValueError, match="turned 179.9995°"):
+        motion.camera_motion_from_poses(r0, np.zeros(3), near, np.zeros(3), 1.0)
+    r1 = motion.rotation_from_vector(np.radians(179.99) * y)
+    m = motion.camera_motion_from_poses(r0, np.zeros(3), r1, np.zeros(3), 1.0)
+    end, _ = motion.camera_pose_at(m, r0, np.zeros(3), 1.0)
+    mid, _ = motion.camera_pose_at(m, r0, np.zeros(3), 0.5)
+    assert np.abs(end - r1).max() < 1e-9
+    assert motion.turn_angle_deg(mid) == pytest.approx(89.995, abs=1e-9)
+    assert motion.turn_angle_deg(r1 @ mid.T) == pytest.approx(89.995, abs=1e-9)
