@@ -23,6 +23,7 @@ address of its scheduler); every way gives bit-identical images (the seeds are t
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import json
 import math
@@ -220,16 +221,44 @@ def _scene_arg(scene, overrides: Sequence[str]):
     from lenssim import api
 
     if isinstance(scene, str | os.PathLike):
-        return ("path", os.fspath(Path(scene).absolute()), list(overrides))
+        # the path as the user gave it (messages name it so, as `lenssim render` does) and the
+        # folder it is relative to, for a worker whose working directory differs (Dask)
+        return ("path", os.fspath(scene), list(overrides), os.getcwd())
     loaded = api._loaded(scene, list(overrides), "sweep")
     return ("data", api._raw(loaded), loaded.source, str(loaded.base_dir), loaded.name)
+
+
+@contextlib.contextmanager
+def _as_given(arg):
+    """Scene errors raised inside name the scene file (and the files beside it) as the user gave
+    them, not through the absolute path a worker in another working directory loads."""
+    try:
+        yield
+    except SceneError as exc:
+        if arg[0] != "path" or Path(arg[1]).is_absolute():
+            raise
+        absolute = os.path.join(arg[3], arg[1])
+        folder = os.path.dirname(absolute) + os.sep
+        file = exc.file
+        if file == absolute:
+            file = arg[1]
+        elif file.startswith(folder):
+            file = os.path.join(os.path.dirname(arg[1]), file[len(folder) :])
+        if file == exc.file:
+            raise
+        raise SceneError(file, exc.line, exc.key, exc.message) from None
 
 
 def _load(arg, step_overrides: list[str]) -> LoadedScene:
     from lenssim.scene import loader
 
     if arg[0] == "path":
-        return loader.load_scene(arg[1], [*arg[2], *step_overrides])
+        _, path, overrides, cwd = arg
+        if Path(path).is_absolute() or os.path.samefile(os.getcwd(), cwd):
+            return loader.load_scene(path, [*overrides, *step_overrides])
+        # another working directory: load through the absolute path, report the path as given
+        with _as_given(arg):
+            return loader.load_scene(os.path.join(cwd, path), [*overrides, *step_overrides])
     _, data, source, base_dir, name = arg
     import copy
 
@@ -260,7 +289,8 @@ def render_steps(arg, steps: list, variant: str | None = None, reuse=None) -> li
         renderer.count_kernels(start=True)
         loads = reuse.loads
         t0 = time.perf_counter()
-        result = renderer.render(loaded, variant=variant, reuse=reuse)
+        with _as_given(arg):  # a problem only the render reveals (a black image under gray_world)
+            result = renderer.render(loaded, variant=variant, reuse=reuse)
         seconds = time.perf_counter() - t0
         out.append((result, renderer.count_kernels(), seconds, reuse.loads > loads))
     return out
@@ -387,11 +417,18 @@ def run(
         name = loaded_steps[0].name
         target = Path(out_dir) if out_dir is not None else Path("renders") / f"{name}-sweep"
         probe_output_dir(target)  # refused before rendering (OutputDirError, one line)
+    from lenssim.scene.checks import non_finite_render_problem
+
     steps: list[SweepStep | None] = [None] * n
     for done, (i, (result, kernels, seconds, fresh)) in enumerate(
         _run_steps(arg, step_overrides, variant, int(jobs), dask, loaded_steps)
     ):
         params = {a.key: a.values[j] for a, j in zip(swept, combos[i], strict=True)}
+        problem = non_finite_render_problem(result, loaded_steps[i])
+        if problem is not None:  # NaN/inf pixels: the step's scene, not the sweep folder (-o)
+            step_set = " ".join(f"--set {o}" for o in step_overrides[i])
+            message = f"step {_step_name(i, n)} ({step_set}): {problem.message}"
+            raise SceneError(problem.file, problem.line, problem.key, message)
         step = SweepStep(
             _step_name(i, n), params, step_overrides[i], result, loaded_steps[i], kernels, seconds, fresh
         )

@@ -180,3 +180,75 @@ def test_a_lens_system_step_equals_a_fresh_render(tmp_path, variant):
     fresh = api.render(path, ["camera.sensor.width_mm=6.0"], variant=variant)
     assert np.array_equal(result.results[1].image, fresh.image)
     assert not np.array_equal(result.results[0].image, result.results[1].image)
+
+
+# Review finding: sweep errors named the scene file sometimes as typed, sometimes absolute (a
+# step's scene was loaded through its absolute path). Every message now names FILE as the user
+# typed it, as `lenssim render` does; where both commands refuse the same value the lines match.
+@pytest.mark.parametrize(
+    "sweep_args, render_args, prefix",
+    [
+        (["--set", "camera.f_number=0,2"], ["--set", "camera.f_number=0"], "sw.yaml:--set camera.f_number=0"),
+        (["--set", "camera.fnumber=1,2"], ["--set", "camera.fnumber=1"], "sw.yaml:--set camera.fnumber=1: "),
+        (["--set", "camera.f_number=log:-1:2:3"], None, "sw.yaml:--set camera.f_number=log:-1:2:3: "),
+        (["--set", "camera.f_number=2,4", "--png-exposure", "x"], None, "sw.yaml:1: --png-exposure: "),
+        (["--set", "camera.f_number=2,4", "--jobs", "0"], None, "sw.yaml:1: --jobs: "),
+        (["--unset", "camera.f_number"], None, "sw.yaml:1: --set: "),
+    ],
+)
+def test_sweep_errors_name_the_scene_file_as_typed_like_render(
+    scene_file, tmp_path, monkeypatch, capsys, sweep_args, render_args, prefix
+):
+    monkeypatch.chdir(tmp_path)
+    assert main(["sweep", "sw.yaml", *sweep_args, "-o", "never"]) == 2
+    err = capsys.readouterr().err.strip()
+    print(err)
+    assert err.startswith(prefix) and "\n" not in err and str(tmp_path) not in err, err
+    if render_args is not None:
+        assert main(["render", "sw.yaml", *render_args, "-o", "never"]) == 2
+        assert capsys.readouterr().err.strip() == err
+    assert not (tmp_path / "never").exists()
+
+
+def test_a_step_loaded_from_another_working_directory_is_named_as_typed(scene_file, tmp_path, monkeypatch):
+    """A Dask worker may run elsewhere: it loads through the absolute path, and its errors still
+    name the scene file (and the files beside it) as the user typed them."""
+    (tmp_path / "sub").mkdir()
+    monkeypatch.chdir(tmp_path)
+    arg = sweep._scene_arg("sw.yaml", [])
+    assert arg[1] == "sw.yaml" and arg[3] == str(tmp_path)
+    monkeypatch.chdir(tmp_path / "sub")
+    with pytest.raises(SceneError) as err:
+        sweep._load(arg, ["camera.f_number=0"])
+    print(err.value)
+    assert err.value.file == "sw.yaml" and err.value.key == "camera.f_number"
+    with pytest.raises(SceneError) as err:
+        sweep._load(arg, ["objects[1].reflectance={image: nope.png}"])
+    print(err.value)
+    assert err.value.file == "sw.yaml"
+    assert sweep._load(arg, ["camera.f_number=4"]).scene.camera.f_number == 4.0
+
+
+def test_a_step_rendering_nan_is_named_as_the_scene_s_problem_and_nothing_is_written(
+    scene_file, tmp_path, monkeypatch, capsys
+):
+    """As `lenssim render`: NaN/inf pixels are reported with the step and its suspect values,
+    not as a problem of the sweep folder (-o), and no folder is written."""
+    import types
+
+    from lenssim.rendering import renderer
+
+    def nan_render(loaded, **kwargs):
+        image = np.full((24, 32, 3), 0.25, dtype=np.float32)
+        image[3, 4, 2] = np.nan
+        return types.SimpleNamespace(image=image, sensor=None)
+
+    monkeypatch.setattr(renderer, "render", nan_render)
+    monkeypatch.chdir(tmp_path)
+    assert main(["sweep", "sw.yaml", "--set", "lights[1].intensity=2e7,4e7", "-o", "never"]) == 2
+    err = capsys.readouterr().err.strip()
+    print(err)
+    assert err.startswith("sw.yaml:--set lights[1].intensity=2e7: lights[1].intensity: step 000 (--set ")
+    assert "the render produced NaN or infinite pixels (1 of 2304 values of the image)" in err
+    assert "lights[1].intensity = 2e+07" in err and "nothing was written" in err and ": -o:" not in err
+    assert not (tmp_path / "never").exists()
