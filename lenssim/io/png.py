@@ -8,6 +8,7 @@ by one exposure factor, clipped, and sRGB-encoded. The factor follows one docume
 from __future__ import annotations
 
 import io
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -31,11 +32,19 @@ LUMINANCE_WEIGHTS = (0.2126, 0.7152, 0.0722)
 EXPOSURE_SCALE_KEY = "lenssim:exposure_scale"
 EXPOSURE_RULE_KEY = "lenssim:exposure_rule"
 
-#: The automatic exposure rule, as written into the PNG (``{percentile}`` is filled in).
-#: zlib level of every PNG lenssim writes. Measured on 768×512 previews (benchmarks/bench_sweep.py
-#: notes): level 1 encodes 3-5× faster than Pillow's default 6 and gives files as small or smaller
-#: on rendered (noisy) images, whose filtered rows zlib's higher levels do not shrink further.
+#: zlib level and strategy of every PNG lenssim writes. Measured on the 768×512 previews of
+#: scenes/sensor_noise.yaml (benchmarks/bench_startup.py, docs/sweeps.md): level 1 encodes 3-5×
+#: faster than Pillow's default 6 and gives files as small on rendered (noisy) images; zlib's
+#: run-length strategy (Z_RLE: matches of distance 1 only) is faster again, 45 → 28 ms for the
+#: processed image and 24 → 20 ms for the raw mosaic, and gives smaller files (1.025 → 1.017 MB,
+#: 518 → 494 kB): rendered rows, once PNG-filtered, have few longer repeats to find.
 PNG_COMPRESS_LEVEL = 1
+PNG_COMPRESS_TYPE = zlib.Z_RLE
+
+#: Images whose values are all whole numbers in [0, LUT_MAX_VALUE] (a raw mosaic in DN) are
+#: encoded through a table of their possible values (:func:`to_srgb8`): the same arithmetic on
+#: the same float64 numbers, once per value instead of once per pixel.
+LUT_MAX_VALUE = 2**16 - 1
 
 EXPOSURE_RULE = (
     "scale = 1 / P{percentile:g}(Y) over finite pixels, Y = 0.2126 R + 0.7152 G + 0.0722 B "
@@ -136,9 +145,34 @@ def to_srgb8(rgb: np.ndarray, scale: float | None = None) -> np.ndarray:
     image = _check_rgb(rgb)
     if scale is None:
         scale = preview_scale(image)
-    exposed = np.nan_to_num(image * float(scale), nan=0.0, posinf=1.0, neginf=0.0)
+    levels = _whole_number_levels(image)
+    if levels is not None:
+        # Each pixel's code is a function of its value alone: encode every possible value once
+        # (bit-identical, tests/io/test_png_fast_path.py) and look the pixels up.
+        table = _encode_srgb8(np.arange(levels, dtype=np.float64), float(scale))
+        return table[image.astype(np.intp)]
+    return _encode_srgb8(image, float(scale))
+
+
+def _encode_srgb8(image: np.ndarray, scale: float) -> np.ndarray:
+    exposed = np.nan_to_num(image * scale, nan=0.0, posinf=1.0, neginf=0.0)
     encoded = srgb_encode(np.clip(exposed, 0.0, 1.0))
     return np.round(255.0 * encoded).astype(np.uint8)
+
+
+def _whole_number_levels(image: np.ndarray) -> int | None:
+    """``max + 1`` when every value is a whole number in [0, LUT_MAX_VALUE] and the image is
+    larger than that table would be; else None. A rendered image fails on its first pixels."""
+    flat = image.reshape(-1)
+    head = flat[:256]
+    if flat.size < 4096 or not np.array_equal(head, np.floor(head)):
+        return None
+    top = float(flat.max()) if np.all(np.isfinite(head)) else np.inf
+    if not (np.isfinite(top) and 0.0 <= float(flat.min()) and top <= LUT_MAX_VALUE):
+        return None
+    if 4 * (int(top) + 1) > flat.size or not np.array_equal(flat, np.floor(flat)):
+        return None
+    return int(top) + 1
 
 
 def srgb_encode(x: np.ndarray) -> np.ndarray:
@@ -221,6 +255,6 @@ def write_png_pixels(path: str | Path, pixels: np.ndarray, text: dict[str, str] 
         info.add_text(key, value)
     buffer = io.BytesIO()
     Image.fromarray(np.asarray(pixels, dtype=np.uint8)).save(
-        buffer, format="PNG", pnginfo=info, compress_level=PNG_COMPRESS_LEVEL
+        buffer, format="PNG", pnginfo=info, compress_level=PNG_COMPRESS_LEVEL, compress_type=PNG_COMPRESS_TYPE
     )
     atomic_write_bytes(path, buffer.getvalue())
