@@ -332,19 +332,6 @@ def test_thin_weak_lens_reproduces_the_thin_lens_camera(variant):
     assert abs(flux_lens / flux_thin - 1.0) < THIN_REL
 
 
-#: Longitudinal colour, spectral variant: narrow-band far sources (6 nm boxes at the F and C
-#: lines) imaged 0.8 mm in front of the F line's paraxial focus, f/8, 10 µm pixels. Each ray
-#: carries one wavelength, so the F spot is a 0.8 mm defocus and the C spot one of
-#: 0.8 mm + (f_C − f_F) (plus a little spherical aberration); rendered RMS radii against the trace
-#: at the band's centre within the issue's 2 % (the ±3 nm band spreads the focus by ±0.03 mm:
-#: ≲ 0.1 % in RMS). Both spots are ≳ 2.5 px RMS (a spot of about a pixel has a pixel-quantised
-#: RMS). Noise: a narrow band gets ~1 % of the wavelength samples, so 16384 spp and a source of
-#: 3 px radius (the traced rays come from the same disc).
-CHROMA_REL = 0.02
-CHROMA_PITCH_MM = 0.01
-CHROMA_ALPHA = 6e-4
-
-
 def _band(wavelength_nm: float, half_nm: float = 3.0) -> dict:
     w = wavelength_nm
     return {
@@ -358,104 +345,12 @@ def _band(wavelength_nm: float, half_nm: float = 3.0) -> dict:
     }
 
 
-def test_longitudinal_colour_singlet_and_achromat(variant):
-    """Spectral renders of F and C far points 0.8 mm in front of the F focus, f/8: the singlet's
-    F and C spots match the trace within 2 % (its paraxial f_F − f_C ≈ −f/V_d, Hecht §6.3.2), and
-    the crown–flint achromat's F and C foci coincide within its design residual (paraxial
-    |v_F − v_C|/f under a tenth of the singlet's), its spots also matching the trace."""
-    pytest.importorskip("mitsuba")
-    from lenssim.optics import glass
-    from lenssim.scene.loader import scene_from_data
-
-    spectral = variant.replace("_rgb", "_spectral")
-    width_mm = CHROMA_PITCH_MM * W
-    lines = {"F": lt.WAVELENGTH_F_NM, "C": lt.WAVELENGTH_C_NM}
-    offsets = {"F": -0.004, "C": 0.004}  # rad: two sources beside the axis
-    objects = [
-        {
-            "type": "sphere",
-            "center": [FAR_M * offsets[k], 0.0, FAR_M],
-            "radius": FAR_M * CHROMA_ALPHA,
-            "emission": _band(w),
-        }
-        for k, w in lines.items()
-    ]
-    results = {}
-    for lens_name in ("plano_convex_50mm", "achromat_100mm"):
-        data = _scene(lens_name, objects, f_number=8.0)
-        data["camera"]["sensor"]["width_mm"] = width_mm
-        probe = scene_from_data(data).geometry().lens
-        v_f = lt.image_distance_mm(probe.surfaces, probe.indices_at(lines["F"]), math.inf)
-        data["camera"]["sensor_distance_mm"] = v_f - 0.8
-        cam = scene_from_data(data).geometry().lens
-        f = cam.first_order.efl_mm
-        v = {k: lt.image_distance_mm(cam.surfaces, cam.indices_at(w), math.inf) for k, w in lines.items()}
-        box = 40
-        crops = []
-        for k in lines:
-            u = (W - 1) / 2 + f * math.tan(offsets[k]) / CHROMA_PITCH_MM
-            crops.append((int(round(u)) - box // 2, (H - box) // 2, box, box))
-        images, _ = _render_crops(data, crops, 16384, spectral)
-        h1 = 0.5 * cam.first_order.entrance_pupil_diameter_mm
-        rms = {}
-        for (k, w), img in zip(lines.items(), images, strict=True):
-            g = img.sum(axis=2)
-            cu, cv = _centroid(g, 0, 0)
-            rendered = _rms_radius_px(g, cu, cv) * CHROMA_PITCH_MM
-            traced = _traced_chroma_rms_mm(cam, offsets[k], h1, w)
-            rms[k] = (rendered, traced)
-            print(
-                f"{lens_name} {k}: v_{k} − sensor = {v[k] - cam.sensor_distance_mm:+.4f} mm; spot RMS "
-                f"rendered {rendered * 1000:.2f} µm, traced {traced * 1000:.2f} µm "
-                f"({100 * (rendered / traced - 1):+.2f} %)"
-            )
-        results[lens_name] = ((v["F"] - v["C"]) / f, rms)
-    lca_singlet, rms_singlet = results["plano_convex_50mm"]
-    lca_achromat, rms_achromat = results["achromat_100mm"]
-    v_d = glass.abbe_number(glass.material({"catalog": "Schott", "glass": "N-BK7"}))
-    print(
-        f"(v_F − v_C)/f: singlet {lca_singlet:.5f} (thin-lens −1/V_d = {-1.0 / v_d:.5f}), "
-        f"achromat {lca_achromat:.5f}"
-    )
-    for k in lines:
-        rendered, traced = rms_singlet[k]
-        assert abs(rendered / traced - 1.0) < CHROMA_REL
-    assert abs(lca_achromat) < 0.1 * abs(lca_singlet)
-    for k in lines:
-        rendered, traced = rms_achromat[k]
-        assert abs(rendered / traced - 1.0) < CHROMA_REL
-
-
-def _traced_chroma_rms_mm(cam, angle: float, h: float, wavelength_nm: float, n: int = 100000) -> float:
-    """RMS radius about its centroid of the spot of a far disc source (CHROMA_ALPHA) at field
-    angle ``angle`` (x–z plane), rays over the whole entrance pupil, clear apertures enforced."""
-    rng = np.random.default_rng(13)
-    r = h * np.sqrt(rng.uniform(size=n))
-    phi = rng.uniform(0, 2 * np.pi, n)
-    tr = CHROMA_ALPHA * np.sqrt(rng.uniform(size=n))
-    tphi = rng.uniform(0, 2 * np.pi, n)
-    # Ray directions toward the lens: from the source at +angle toward −x (lens frame = camera x).
-    tx, ty = -math.tan(angle) + tr * np.cos(tphi), tr * np.sin(tphi)
-    norm = np.sqrt(1 + tx * tx + ty * ty)
-    z0 = -10.0
-    zp = cam.first_order.entrance_pupil_position_mm
-    px, py = r * np.cos(phi) - tx * (zp - z0), r * np.sin(phi) - ty * (zp - z0)
-    x, y, z, dx, dy, dz, alive = lt.trace_real(
-        lt.NUMPY_OPS,
-        cam.surfaces,
-        cam.indices_at(wavelength_nm),
-        px,
-        py,
-        np.full(n, z0),
-        tx / norm,
-        ty / norm,
-        1.0 / norm,
-        np.ones(n, bool),
-    )
-    t = (cam.sensor_z_mm - z) / dz
-    sx, sy = (x + t * dx)[alive], (y + t * dy)[alive]
-    r2 = (sx - sx.mean()) ** 2 + (sy - sy.mean()) ** 2
-    return float(np.sqrt(np.mean(r2) + CHROMA_PITCH_MM**2 / 6.0))
+def test_longitudinal_colour_singlet_and_achromat_best_focus_on_renders(render_scene):
+    """Spectral renders of a far point emitting narrow F, d and C bands (f/8): the singlet's
+    rendered best-focus differences v_F − v_d, v_C − v_d within 2 % of its paraxial longitudinal
+    colour; the achromat's v_F − v_C equal to its traced residual and under a tenth of f/V_d
+    (lenssim/validation/registry/lens_system.py: longitudinal_colour)."""
+    assert_passed(run_check("lens_system.longitudinal-colour", render_scene))
 
 
 def _axis_ratio(img: np.ndarray) -> float:

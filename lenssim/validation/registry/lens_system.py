@@ -389,3 +389,204 @@ for _o in SA_ORIENTATIONS:
             fn=partial(spherical_focus_shift, orientation=_o),
         )
     )
+
+
+# --------------------------------------------------------------------------------------------
+# Longitudinal colour: F, d and C best focus on spectral renders of a narrow-band far point
+
+CHROMA_LENSES = ("plano_convex_50mm", "achromat_100mm")
+CHROMA_LINES_NM = {"F": lt.WAVELENGTH_F_NM, "d": lt.WAVELENGTH_D_NM, "C": lt.WAVELENGTH_C_NM}
+#: Half-width of the narrow bands (nm): the source emits three 6 nm boxes; each render's sensor
+#: response (Mitsuba's ``srf``, which importance-samples the wavelengths) is one of them, so every
+#: camera ray carries a wavelength of that band. The trace samples the same box (7 wavelengths).
+CHROMA_HALF_BAND_NM = 3.0
+CHROMA_F_NUMBER = 8.0
+CHROMA_ALPHA = 1e-3
+CHROMA_SPP = 128
+#: Planes: from the first paraxial focus − margin to the last + margin (five, shared by the lines).
+CHROMA_PLANES = 5
+CHROMA_MARGIN_MM = 0.6
+#: The issue's 2 %, of the singlet's paraxial F − C focus difference (its longitudinal colour).
+CHROMA_REL = 0.02
+#: The achromat "brings F and C to a common focus": its |v_F − v_C| under a tenth of the
+#: longitudinal colour of a singlet of the same focal length in its crown (f/V_d, Hecht §6.3.2).
+ACHROMAT_FRACTION = 0.1
+
+
+def _band_spectrum(centres_nm, half_nm: float, value: float = 1.0) -> list:
+    pts = []
+    for w in sorted(centres_nm):
+        pts += [
+            [w - half_nm - 0.01, 0.0],
+            [w - half_nm, value],
+            [w + half_nm, value],
+            [w + half_nm + 0.01, 0.0],
+        ]
+    return pts
+
+
+def chroma_foci(render, lens_name: str, spp: int):
+    """Rendered and traced RMS best focus (sensor distance, mm) per line, their standard errors,
+    the paraxial image distances, and the EFL."""
+    from lenssim.rendering.renderer import set_variant
+    from lenssim.scene import to_mitsuba
+    from lenssim.scene.loader import scene_from_data
+
+    cam = lens_of(lens_scene(lens_name, [], f_number=CHROMA_F_NUMBER))
+    rear = cam.surfaces[-1].z_mm
+    parax = {
+        k: lt.image_distance_mm(cam.surfaces, cam.indices_at(w), math.inf) for k, w in CHROMA_LINES_NM.items()
+    }
+    h = 0.5 * cam.first_order.entrance_pupil_diameter_mm * 1.02
+    traced, rays = {}, {}
+    for k, w in CHROMA_LINES_NM.items():
+        parts = [
+            trace_bundle(cam, wl, h, CHROMA_ALPHA, n=40000, seed=20 + i)[0]
+            for i, wl in enumerate(np.linspace(w - CHROMA_HALF_BAND_NM, w + CHROMA_HALF_BAND_NM, 7))
+        ]
+        ray = tuple(np.concatenate([p[j] for p in parts]) for j in range(7))
+        rays[k] = ray
+        traced[k] = rms_focus_mm(ray, ray[6]) - rear
+    margin = CHROMA_MARGIN_MM
+    lo, hi = min(traced.values()) - margin, max(traced.values()) + margin
+    planes = list(np.linspace(lo, hi, CHROMA_PLANES))
+    r_max = max(_plane_radius_mm(rays[k], rays[k][6], rear + v) for k in rays for v in planes)
+    n_px = FOCUS_FILM_PX
+    pitch = 2.0 * r_max * FOCUS_FILM_MARGIN / n_px
+    src = [
+        {
+            "type": "sphere",
+            "center": [0.0, 0.0, FAR_M],
+            "radius": FAR_M * CHROMA_ALPHA,
+            "emission": {
+                "spectrum": _band_spectrum(CHROMA_LINES_NM.values(), CHROMA_HALF_BAND_NM),
+                "scale": 1e3,
+            },
+        }
+    ]
+    sums = {k: [] for k in CHROMA_LINES_NM}
+    for v in planes:
+        data = lens_scene(
+            lens_name,
+            src,
+            width_mm=pitch * n_px,
+            resolution=(n_px, n_px),
+            spp=spp,
+            f_number=CHROMA_F_NUMBER,
+            sensor_distance_mm=float(v),
+        )
+        loaded = scene_from_data(data)
+        geom = loaded.geometry()
+        set_variant(VARIANT_SPECTRAL)
+        for k, w in CHROMA_LINES_NM.items():
+            sensor = to_mitsuba.sensor_dict(geom, loaded, spp)
+            sensor["srf"] = {
+                "type": "spectrum",
+                "value": [tuple(p) for p in _band_spectrum([w], CHROMA_HALF_BAND_NM)],
+            }
+            img = np.asarray(
+                render(data, sensor=sensor, variant_override=VARIANT_SPECTRAL).image, dtype=np.float64
+            )
+            s, phi = second_moment_sum(img.sum(axis=2), pitch)
+            sums[k].append(s / phi)
+    rendered, stderr = {}, {}
+    for k in CHROMA_LINES_NM:
+        rendered[k], stderr[k] = parabola_vertex(planes, sums[k])
+    return rendered, stderr, traced, parax, cam.first_order.efl_mm, pitch
+
+
+def longitudinal_colour(render, quick):
+    """Singlet: rendered v_F − v_d and v_C − v_d against the paraxial values (the f/8 bundles'
+    spherical aberration shifts the three foci alike); achromat: rendered v_F − v_C against the
+    traced f/8 bundles (its residual with real rays: the paraxial residual plus spherochromatism),
+    and under a tenth of f/V_d."""
+    from lenssim.optics import glass
+
+    out = {}
+    for name in CHROMA_LENSES:
+        out[name] = chroma_foci(render, name, CHROMA_SPP)
+    rendered, se, traced, parax, _f, pitch = out["plano_convex_50mm"]
+    lc = abs(parax["F"] - parax["C"])
+    tol = CHROMA_REL * lc
+    records = []
+    for name, (r, e, t, p, _f, pitch) in out.items():
+        for k in CHROMA_LINES_NM:
+            say(
+                f"{name} {k}: best focus rendered {r[k]:.4f} ± {e[k]:.4f} mm, "
+                f"traced f/8 bundle {t[k]:.4f} mm, "
+                f"paraxial {p[k]:.4f} mm (pitch {1000 * pitch:.1f} µm)"
+            )
+    for k in ("F", "C"):
+        records.append(
+            compare(
+                f"singlet v_{k} − v_d (rendered best focus vs paraxial)",
+                rendered[k] - rendered["d"],
+                analytic=parax[k] - parax["d"],
+                tolerance=tol,
+                kind="abs",
+                unit="mm",
+            )
+        )
+    worst_se = max(math.hypot(se[k], se["d"]) for k in ("F", "C"))
+    records.append(
+        compare(
+            "singlet: standard error of v_F − v_d, v_C − v_d (< tolerance / 4)",
+            worst_se,
+            tolerance=tol / 4,
+            kind="below",
+            unit="mm",
+        )
+    )
+    r, e, t, p, f, _pitch = out["achromat_100mm"]
+    v_d = glass.abbe_number(glass.material({"catalog": "Schott", "glass": "N-BK7"}))
+    singlet_like = f / v_d
+    fc = r["F"] - r["C"]
+    say(
+        f"achromat v_F − v_C rendered {fc:+.4f} ± {math.hypot(e['F'], e['C']):.4f} mm, traced f/8 "
+        f"{t['F'] - t['C']:+.4f} mm, paraxial {p['F'] - p['C']:+.4f} mm (the difference: spherochromatism); "
+        f"singlet v_F − v_C rendered {rendered['F'] - rendered['C']:+.4f} mm, "
+        f"paraxial {parax['F'] - parax['C']:+.4f} mm; f/V_d(N-BK7) at 100 mm {singlet_like:.4f} mm"
+    )
+    records += [
+        compare(
+            "achromat v_F − v_C (rendered vs the traced f/8 bundles: its design residual with real rays)",
+            fc,
+            analytic=t["F"] - t["C"],
+            tolerance=tol,
+            kind="abs",
+            unit="mm",
+        ),
+        compare(
+            "achromat: standard error of v_F − v_C (< tolerance / 4)",
+            math.hypot(e["F"], e["C"]),
+            tolerance=tol / 4,
+            kind="below",
+            unit="mm",
+        ),
+        compare(
+            "achromat |v_F − v_C| / (f/V_d) (rendered, < 0.1: a common F and C focus)",
+            abs(fc) / singlet_like,
+            tolerance=ACHROMAT_FRACTION,
+            kind="below",
+            formula="thin achromat: f_F = f_C (Hecht §6.3.2)",
+        ),
+    ]
+    return records
+
+
+add(
+    Check(
+        name="lens_system.longitudinal-colour",
+        area=AREA,
+        quantity="F, d, C best focus of a far narrow-band point (spectral): singlet, achromat",
+        formula="parabola vertex of S(z)/Φ on renders at 5 planes vs the paraxial image distances",
+        source=SOURCE + "; Hecht, Optics §6.3.2",
+        tolerance=(
+            "2 % of the singlet's paraxial |v_F − v_C| (issue 9), for the singlet against the paraxial foci "
+            "and for the achromat against its traced f/8 bundles; achromat |v_F − v_C| < f/(10 V_d); "
+            "vertex standard errors < tolerance / 4"
+        ),
+        test=TEST,
+        fn=longitudinal_colour,
+    )
+)
