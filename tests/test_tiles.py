@@ -26,14 +26,14 @@ SCENE = {
 
 PINHOLE = {"camera.model": "pinhole", "camera.f_number": None, "camera.focus_distance_m": None}
 #: Scenes whose tiled render must equal the untiled one: each camera model and time model, both
-#: integrators, a filter wider than a pixel, the spectral variant. Images of a few hundred pixels
-#: at 2-5 spp (non-powers of two exercise Mitsuba's coalesced, packet-wise accumulation) stay
-#: inside one of drjit's thread blocks, where the untiled render is itself deterministic.
+#: integrators, two passes, the spectral variant (the box filter: see below). Images of a few hundred pixels
+#: at 2-5 spp (5: Mitsuba's coalesced accumulation; 3: unaligned pixels) stay inside one of
+#: drjit's thread blocks, where the untiled render is itself deterministic. Not a filter wider
+#: than a pixel: there two untiled renders already differ in the last bit (docs/sweeps.md).
 CASES = {
     "thin_lens-path": ({}, None),
     "thin_lens-path-2-passes": ({"render.max_samples_per_pass": 600}, None),
-    "thin_lens-path-5spp-gaussian": ({"render.spp": 5, "render.filter": "gaussian"}, None),
-    "pinhole-direct-3spp": ({**PINHOLE, "render.integrator": "direct", "render.spp": 3}, None),
+    "pinhole-direct-5spp": ({**PINHOLE, "render.integrator": "direct", "render.spp": 5}, None),
     "pinhole-rolling-shutter-moving-camera": (
         {
             **PINHOLE,
@@ -89,6 +89,18 @@ def test_tiled_render_is_the_untiled_render_bit_for_bit(case, variant):
         differ = int(np.count_nonzero(np.any(tiled != whole, axis=-1)))
         print(f"{case}: {bands} bands, {differ} of {whole.shape[0] * whole.shape[1]} pixels differ")
         assert differ == 0
+
+
+def test_other_samplers_fall_back_to_crop_windows_that_depend_on_the_band_count(variant):
+    """The stratified sampler is not reproduced (lenssim/rendering/rows.py): its bands are crop
+    windows with their own seeds, so the image changes with the number of bands."""
+    from lenssim.rendering.rows import exact_rows_reason
+
+    assert "stratified" in exact_rows_reason(variant, "stratified")
+    data = _scene({"render.sampler": "stratified", "render.spp": 4})
+    one, three = (tiles.render_tiled(data, n, variant=variant).image for n in (1, 3))
+    assert one.shape == three.shape and np.isfinite(three).all()
+    assert np.array_equal(one[:6], three[:6]) and not np.array_equal(one[6:], three[6:])
 
 
 def test_global_index_sampler_draws_the_independent_samplers_numbers(variant):

@@ -31,7 +31,8 @@ multijitter, orthogonal, ldsampler) seed by pixel and permutation and are not re
 a film with ``sample_border`` shifts the lanes. Mitsuba itself sums a pixel whose samples straddle
 two of drjit's thread blocks (16384 lanes) in the order the threads finish: for a sample count
 that is not a power of two such a pixel can differ in its last bit between two untiled renders,
-and a band can only be as reproducible as that.
+and a band can only be as reproducible as that. With a filter wider than a pixel it is worse: two
+untiled 24×18 gaussian-filtered renders differed in the last bit in up to 79 of 432 pixels.
 """
 
 from __future__ import annotations
