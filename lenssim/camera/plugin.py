@@ -70,7 +70,9 @@ from lenssim.units import MM2_PER_M2, MM_PER_M
 
 PLUGIN_NAME = "lenssim_camera"
 #: drjit's versions of the operations the real-ray step takes (lenssim/optics/lens_trace.py).
-_DRJIT_OPS = SimpleNamespace(sqrt=dr.sqrt, select=dr.select, maximum=dr.maximum)
+_DRJIT_OPS = SimpleNamespace(sqrt=dr.sqrt, select=dr.select, maximum=dr.maximum, copysign=dr.copysign)
+#: Mitsuba's default ray length (the largest float32), as a Python float.
+_RAY_MAXT = float(np.finfo(np.float32).max)
 
 #: Property names the plugin reads (all floats unless noted).
 _FLOAT_PROPS = (
@@ -133,16 +135,36 @@ def polygon_fan_m(aperture: Aperture) -> tuple[list[float], list[float]]:
     return [float(x) for x in closed[:, 0]], [float(y) for y in closed[:, 1]]
 
 
+#: Film-radius intervals of the exit-pupil table traced per drjit call (8 × 4 film points × 64²
+#: targets: 131 072 rays, a few MB of temporaries).
+_BOUND_CHUNK = 8
+
+
 @functools.lru_cache(maxsize=16)
-def _exit_pupil_bounds_cached(surfaces, index_sets, sensor_z_mm, r_max):
-    return lens_trace.exit_pupil_bounds(surfaces, [list(x) for x in index_sets], sensor_z_mm, r_max)
+def _exit_pupil_bounds_cached(surfaces, index_sets, sensor_z_mm, r_max, scalar):
+    backend = None
+    if not scalar:
+        # The JIT variant's own arrays: a million rays traced in parallel in a fraction of a
+        # second (numpy: seconds). The scalar variants keep numpy.
+        backend = SimpleNamespace(
+            ops=_DRJIT_OPS,
+            arange=lambda n: dr.arange(mi.UInt32, n),
+            to_float=mi.Float,
+            scalar=lambda x: dr.opaque(mi.UInt32 if isinstance(x, int) else mi.Float, x),
+            chunk=_BOUND_CHUNK,
+        )
+    return lens_trace.exit_pupil_bounds(
+        surfaces, [list(x) for x in index_sets], sensor_z_mm, r_max, backend=backend
+    )
 
 
-def _exit_pupil_bounds(surfaces, index_sets, sensor_z_mm, r_max):
+def _exit_pupil_bounds(surfaces, index_sets, sensor_z_mm, r_max, scalar=False):
     """The exit-pupil bound table, traced once per lens, focus and film (a scene loaded again, a
-    film crop, reuses it: tracing it takes seconds)."""
+    film crop, reuses it)."""
     key = tuple(tuple(float(n) for n in x) for x in index_sets)
-    return _exit_pupil_bounds_cached(tuple(surfaces), key, float(sensor_z_mm), float(r_max))
+    return _exit_pupil_bounds_cached(
+        tuple(surfaces), key, float(sensor_z_mm), float(r_max), bool(scalar) or mi.variant().startswith("scalar")
+    )
 
 
 def _lenssim_camera_class():
@@ -428,10 +450,10 @@ def _lenssim_camera_class():
 
         def _lens_setup(self, props) -> None:
             """A real lens (``lens_json``, :meth:`lenssim.optics.lens_trace.LensCamera.plugin_data`):
-            surfaces as Python floats, index tables as drjit arrays, and the exit-pupil bounds per
-            film radius traced once with numpy (pbrt-v4 ``RealisticCamera``)."""
-            if self._scalar:
-                raise ValueError("lenssim_camera: lens_system needs a JIT (llvm_ad_*) variant")
+            surfaces as Python floats, the index ratio μ of every surface per channel (RGB) or as a
+            table over wavelength (spectral), and the exit-pupil bounds per film radius traced
+            once (pbrt-v4 ``RealisticCamera``). Every variant, scalar ones included: in those the
+            tables are Python lists and the per-ray values Python floats."""
             data = json.loads(str(props.get("lens_json")))
             surfaces = tuple(
                 lens_trace.TraceSurface(
@@ -448,6 +470,7 @@ def _lenssim_camera_class():
             self._sensor_z_mm = float(data["sensor_z_mm"])
             self._ep_z_mm = float(data["entrance_pupil_z_mm"])
             self._rear_z_mm = surfaces[-1].z_mm
+            self._coating_losses = bool(props.get("coating_losses", False))
             # One lens millimetre in world units (metres; a base scene's units scale every *_m key).
             self._lens_world_scale = float(props.get("lens_unit_m", 1.0 / MM_PER_M))
             # The film: K's principal point and the pitch (fx = v/pitch for the pinhole distance v).
@@ -455,17 +478,24 @@ def _lenssim_camera_class():
             self._pitch_mm = (v_mm / float(props.get("fx")), v_mm / float(props.get("fy")))
             self._lens_c = (float(props.get("cx")), float(props.get("cy")))
             rgb = [[float(n) for n in row] for row in data["rgb_indices"]]
-            # Per surface: a Python float where the medium does not disperse (air), else the
-            # three channel indices (RGB) or a table over wavelength (spectral).
-            self._rgb_indices = [
-                rgb[0][i] if rgb[0][i] == rgb[1][i] == rgb[2][i] else (rgb[0][i], rgb[1][i], rgb[2][i])
+            # μ = n₁/n₂ of each surface for a ray from the film (reverse), precomputed in Python
+            # so that a ray pays no division for it: a Python float where it is the same for the
+            # three channels (1 between air and air), else the three channel values (RGB) or a
+            # table over wavelength (spectral), picked per ray.
+            per_channel = [lens_trace.surface_ratios(row, reverse=True) for row in rgb]
+            self._rgb_ratios = [
+                per_channel[0][i]
+                if per_channel[0][i] == per_channel[1][i] == per_channel[2][i]
+                else tuple(per_channel[c][i] for c in range(3))
                 for i in range(len(surfaces))
             ]
             lo, hi, step = (float(x) for x in data["spectral_grid_nm"])
-            self._spectral_grid = (lo, step, len(data["spectral_indices"][0]))
-            self._spectral_tables = [
-                float(row[0]) if min(row) == max(row) else mi.Float([float(n) for n in row])
-                for row in data["spectral_indices"]
+            table = np.asarray(data["spectral_indices"], dtype=float)  # (surfaces, wavelengths)
+            self._spectral_grid = (lo, step, int(table.shape[1]))
+            ratio_table = np.asarray(lens_trace.surface_ratios(list(table), reverse=True))
+            self._spectral_ratios = [
+                float(row[0]) if row.min() == row.max() else self._lens_table(row.tolist())
+                for row in ratio_table
             ]
             # Exit-pupil bounds for film radii up to the sensor's half diagonal (+1 pixel), traced
             # at the wavelengths the variant uses (their union).
@@ -473,41 +503,49 @@ def _lenssim_camera_class():
             r_max = 0.5 * math.hypot(w * self._pitch_mm[0], h * self._pitch_mm[1])
             r_max += math.hypot(*self._pitch_mm)
             if mi.is_spectral:
-                grid = np.arange(lo, hi + 0.5 * step, step)
-                pick = np.linspace(0, len(grid) - 1, 5).round().astype(int)
-                index_sets = [[float(row[j]) for row in data["spectral_indices"]] for j in pick]
+                pick = np.linspace(0, table.shape[1] - 1, 5).round().astype(int)
+                index_sets = [[float(x) for x in table[:, j]] for j in pick]
             else:
                 index_sets = rgb
-            bounds = _exit_pupil_bounds(surfaces, index_sets, self._sensor_z_mm, r_max)
+            bounds = _exit_pupil_bounds(surfaces, index_sets, self._sensor_z_mm, r_max, self._scalar)
             self._bound_count = int(bounds.shape[0])
-            self._bound_r_max = float(r_max)
-            self._bounds = [mi.Float([float(x) for x in bounds[:, j]]) for j in range(4)]
+            self._bound_scale = self._bound_count / float(r_max)
+            self._bounds = [self._lens_table([float(x) for x in bounds[:, j]]) for j in range(4)]
             # Radiance mode: divide by the on-axis E/L so that a uniform scene reads L at the centre.
-            ref = rgb[1] if not mi.is_spectral else index_sets[len(index_sets) // 2]
-            g0 = lens_trace.film_irradiance_factor(surfaces, ref, self._sensor_z_mm, 0.0)
-            self._lens_radiance_scale = 1.0 / g0 if g0 > 0.0 else 0.0
+            self._lens_radiance_scale = 1.0
+            if self._radiometry == "radiance":
+                ref = rgb[1] if not mi.is_spectral else index_sets[len(index_sets) // 2]
+                g0 = lens_trace.film_irradiance_factor(surfaces, ref, self._sensor_z_mm, 0.0)
+                self._lens_radiance_scale = 1.0 / g0 if g0 > 0.0 else 0.0
             self.m_needs_sample_3 = True
 
-        def _lens_indices(self, channel, wavelength):
-            """Index after each surface for each ray's one wavelength (RGB: its channel k)."""
+        def _lens_table(self, values):
+            """A per-ray lookup table: a drjit array (JIT variants) or a Python list (scalar)."""
+            return list(values) if self._scalar else mi.Float(values)
+
+        def _lens_gather(self, table, index):
+            return table[int(index)] if self._scalar else dr.gather(mi.Float, table, index)
+
+        def _lens_ratios(self, channel, wavelength):
+            """μ of each surface for each ray's one wavelength (RGB: its channel k)."""
             if mi.is_spectral:
                 lo, step, count = self._spectral_grid
                 t = dr.clip((wavelength - lo) * (1.0 / step), 0.0, count - 1.001)
                 i0 = mi.UInt32(dr.floor(t))
                 f = t - mi.Float(i0)
                 out = []
-                for tab in self._spectral_tables:
+                for tab in self._spectral_ratios:
                     if isinstance(tab, float):
                         out.append(tab)
                     else:
-                        out.append(dr.lerp(dr.gather(mi.Float, tab, i0), dr.gather(mi.Float, tab, i0 + 1), f))
+                        out.append(dr.lerp(self._lens_gather(tab, i0), self._lens_gather(tab, i0 + 1), f))
                 return out
             k = channel
             out = []
-            for n in self._rgb_indices:
-                if not isinstance(n, float):
-                    n = dr.select(k == 0.0, n[0], dr.select(k == 1.0, n[1], n[2]))
-                out.append(n)
+            for mu in self._rgb_ratios:
+                if not isinstance(mu, float):
+                    mu = dr.select(k == 0.0, mu[0], dr.select(k == 1.0, mu[1], mu[2]))
+                out.append(mu)
             return out
 
         def _lens_ray(self, sample1, position_sample, aperture_sample, active):
@@ -516,7 +554,8 @@ def _lenssim_camera_class():
             From the film point, a point uniform in the exit-pupil bound of its film radius
             (rotated to its azimuth) on the rear vertex plane; the ray is traced from the film
             through every surface to the object side; weight cos⁴θ·A_bound/d² (the measurement
-            equation, pbrt-v4 ``RealisticCamera::GenerateRay``), 0 for a blocked ray."""
+            equation, pbrt-v4 ``RealisticCamera::GenerateRay``), times the Fresnel transmittance
+            of every surface with ``coating_losses``; 0 for a blocked ray."""
             u = position_sample.x * self._crop[0] + (self._off[0] - 0.5)
             v = position_sample.y * self._crop[1] + (self._off[1] - 0.5)
             channel = None
@@ -535,38 +574,46 @@ def _lenssim_camera_class():
                 wavelengths, wav_weight = self.sample_wavelengths(
                     dr.zeros(mi.SurfaceInteraction3f), sample1, active
                 )
-                n = self._lens_indices(None, wavelengths[0])
+                ratios = self._lens_ratios(None, wavelengths[0])
             else:
                 wavelengths, wav_weight = [], None
-                n = self._lens_indices(channel, None)
+                ratios = self._lens_ratios(channel, None)
             # The exit-pupil bound of this film radius, rotated to the film point's azimuth.
-            r = dr.sqrt(dr.fma(xf, xf, yf * yf))
+            r2 = dr.fma(xf, xf, yf * yf)
+            inv_r = dr.rsqrt(dr.maximum(r2, 1e-30))
+            r = r2 * inv_r
             nb = self._bound_count
-            idx = mi.UInt32(dr.minimum(dr.floor(r * (nb / self._bound_r_max)), nb - 1))
-            x0, x1, y0, y1 = (dr.gather(mi.Float, b, idx) for b in self._bounds)
+            idx = mi.UInt32(dr.minimum(dr.floor(r * self._bound_scale), nb - 1))
+            x0, x1, y0, y1 = (self._lens_gather(b, idx) for b in self._bounds)
             bx = dr.lerp(x0, x1, aperture_sample.x)
             by = dr.lerp(y0, y1, aperture_sample.y)
             area = (x1 - x0) * (y1 - y0)
-            cos_p = dr.select(r > 0.0, xf / r, 1.0)
-            sin_p = dr.select(r > 0.0, yf / r, 0.0)
+            cos_p = dr.select(r2 > 0.0, xf * inv_r, 1.0)
+            sin_p = dr.select(r2 > 0.0, yf * inv_r, 0.0)
             rx, ry = cos_p * bx - sin_p * by, sin_p * bx + cos_p * by
-            wx, wy, wz = rx - xf, ry - yf, self._rear_z_mm - self._sensor_z_mm
+            wz = self._rear_z_mm - self._sensor_z_mm
+            wx, wy = rx - xf, ry - yf
             inv = dr.rsqrt(dr.fma(wx, wx, dr.fma(wy, wy, wz * wz)))
-            cos_t = -wz * inv
-            px, py, pz, dx, dy, dz, alive = lens_trace.trace_real(
+            traced = lens_trace.trace_real(
                 _DRJIT_OPS,
                 self._lens_surfaces,
-                n,
+                None,
                 xf,
                 yf,
-                dr.full(mi.Float, self._sensor_z_mm, dr.width(xf)),
+                self._sensor_z_mm,
                 wx * inv,
                 wy * inv,
                 wz * inv,
-                r >= 0.0,
+                True,
                 reverse=True,
+                ratios=ratios,
+                fresnel=self._coating_losses,
             )
-            weight = dr.square(dr.square(cos_t)) * area * (1.0 / (wz * wz))
+            px, py, pz, dx, dy, dz, alive = traced[:7]
+            # cos⁴θ·A/d² with cos θ = −d·inv (d = wz, the film-to-rear-plane distance): A·d²·inv⁴.
+            weight = dr.square(dr.square(inv)) * (area * (wz * wz))
+            if self._coating_losses:
+                weight = weight * traced[7]
             if self._radiometry == "radiance":
                 weight = weight * self._lens_radiance_scale
             weight = dr.select(alive, weight, 0.0)
@@ -582,8 +629,7 @@ def _lenssim_camera_class():
             if mi.is_spectral:
                 m = dr.size_v(mi.Spectrum)
                 first = wav_weight[0] * weight * float(m)
-                zero = dr.zeros(mi.Float, dr.width(first))
-                return mi.Spectrum(first, *([zero] * (m - 1)))
+                return mi.Spectrum(first, *([0.0] * (m - 1)))
             w3 = weight * 3.0
             return mi.Spectrum(
                 dr.select(channel == 0.0, w3, 0.0),
@@ -624,6 +670,13 @@ def _lenssim_camera_class():
             else:
                 wavelengths = []
                 spec = mi.Spectrum(weight)
+            if self._model == "lens_system":
+                # Snell's law keeps the traced direction a unit vector (no normalising). A ray the
+                # lens blocked (weight 0) gets no length: it hits nothing, so the integrator does
+                # not trace paths that carry nothing (pbrt skips such camera rays the same way);
+                # the other rays draw the same samples as before, so the image is unchanged.
+                maxt = dr.select(weight > 0.0, _RAY_MAXT, 0.0)
+                return mi.Ray3f(o, d, maxt, time, wavelengths), spec
             ray = mi.Ray3f(o, dr.normalize(d), time, wavelengths)
             return ray, spec
 

@@ -16,9 +16,10 @@ Two traces:
   totally internally reflected are dead.
 
 The real-ray step (:func:`real_surface_step`) takes an ``ops`` namespace (``sqrt``, ``select``,
-``maximum``) and otherwise plain arithmetic, so that numpy (:data:`NUMPY_OPS`: the tests, the
+``maximum``, ``copysign``) and otherwise plain arithmetic, so that numpy (:data:`NUMPY_OPS`: the tests, the
 exit-pupil bounds) and drjit (the camera plugin, ``lenssim/camera/plugin.py``) run one and the same
-code. Surface constants reach it as Python floats.
+code, in every Mitsuba variant (scalar variants pass Python floats through the same drjit
+functions). Surface constants reach it as Python floats.
 """
 
 from __future__ import annotations
@@ -29,9 +30,9 @@ from types import SimpleNamespace
 
 import numpy as np
 
-#: numpy's versions of the three operations the real-ray step needs (drjit: dr.sqrt, dr.select,
-#: dr.maximum).
-NUMPY_OPS = SimpleNamespace(sqrt=np.sqrt, select=np.where, maximum=np.maximum)
+#: numpy's versions of the four operations the real-ray step needs (drjit: dr.sqrt, dr.select,
+#: dr.maximum, dr.copysign).
+NUMPY_OPS = SimpleNamespace(sqrt=np.sqrt, select=np.where, maximum=np.maximum, copysign=np.copysign)
 
 #: Newton iterations for an even asphere, started from the base conic's exact intersection.
 #: Convergence is quadratic; with the shipped aspheres the residual |z − sag(ρ)| after 8 steps is
@@ -315,13 +316,56 @@ def _sag_and_slope(ops, rho, surf: TraceSurface):
     return z, dz, ok
 
 
-def real_surface_step(ops, px, py, pz, dx, dy, dz, alive, surf: TraceSurface, n1, n2):
+def _clear_rho_max(surf: TraceSurface) -> float:
+    """The largest ρ = x² + y² a live ray may hit: the clear aperture, and the base conic's domain
+    1 − (1 + k) c² ρ ≥ 0 (where its sag is defined), as one Python float."""
+    rho_max = surf.semi_diameter_mm * surf.semi_diameter_mm
+    q = (1.0 + surf.conic) * surf.curvature_per_mm * surf.curvature_per_mm
+    return min(rho_max, 1.0 / q) if q > 0.0 else rho_max
+
+
+def fresnel_transmittance(cos_i, cos_t, mu):
+    """Unpolarised Fresnel power transmittance T = 1 − (R_s + R_p)/2 at one surface.
+
+    Parameters
+    ----------
+    cos_i, cos_t : float or array_like
+        Cosines of the angles of incidence and refraction (≥ 0).
+    mu : float or array_like
+        n₁/n₂ along the ray's travel.
+
+    Returns
+    -------
+    float or array_like
+
+    Notes
+    -----
+    Fresnel's amplitude coefficients divided through by n₂ (Born & Wolf, *Principles of Optics*,
+    §1.5.2): r_s = (μ cos θᵢ − cos θₜ)/(μ cos θᵢ + cos θₜ), r_p = (cos θᵢ − μ cos θₜ)/(cos θᵢ +
+    μ cos θₜ); R = |r|², and an unpolarised ray transmits T = 1 − (R_s + R_p)/2 (no absorption).
+    T is the same for either direction of travel across the surface (Stokes' relations), so the
+    camera may apply it to rays traced from the film. At normal incidence
+    T = 1 − ((n₁ − n₂)/(n₁ + n₂))².
+
+    Examples
+    --------
+    >>> print(round(fresnel_transmittance(1.0, 1.0, 1.0 / 1.5), 6))  # air to glass, normal: 1 − 0.04
+    0.96
+    """
+    a, b = mu * cos_i, mu * cos_t
+    rs = (a - cos_t) / (a + cos_t)
+    rp = (cos_i - b) / (cos_i + b)
+    return 1.0 - 0.5 * (rs * rs + rp * rp)
+
+
+def real_surface_step(ops, px, py, pz, dx, dy, dz, alive, surf: TraceSurface, n1, n2, fresnel=False):
     """Intersect one surface exactly and refract: the ray's new point, direction and liveness.
 
     Parameters
     ----------
     ops : namespace
-        ``sqrt``, ``select`` and ``maximum`` for the array type (:data:`NUMPY_OPS`, or drjit's).
+        ``sqrt``, ``select``, ``maximum`` and ``copysign`` for the array type (:data:`NUMPY_OPS`,
+        or drjit's).
     px, py, pz : array_like
         Ray origin, lens frame (mm).
     dx, dy, dz : array_like
@@ -329,24 +373,32 @@ def real_surface_step(ops, px, py, pz, dx, dy, dz, alive, surf: TraceSurface, n1
     alive : array_like of bool
     surf : TraceSurface
     n1, n2 : float or array_like
-        Indices before and after the surface along the ray's travel.
+        Indices before and after the surface along the ray's travel. Only μ = n₁/n₂ enters
+        (pass ``n1=μ, n2=1.0`` to spare a per-ray division).
+    fresnel : bool
+        Also return the surface's unpolarised Fresnel transmittance (:func:`fresnel_transmittance`).
 
     Returns
     -------
-    px, py, pz, dx, dy, dz, alive
+    px, py, pz, dx, dy, dz, alive[, transmittance]
 
     Notes
     -----
     The ray is first moved to the vertex plane (t₀ = (z_v − p_z)/d_z). A conic
     c(x² + y² + (1 + k) z²) − 2z = 0 then gives A t² + B t + C = 0 with
-    A = c(dx² + dy² + (1 + k) dz²), B = 2(c(x dx + y dy) − dz), C = c(x² + y²); the root on the
-    vertex's sheet is t = C/q, q = −(B + sign(B)√(B² − 4AC))/2 (stable, finite as c → 0, and
-    the same point for either direction of travel). An even asphere refines it by Newton's method
-    on f(t) = z(t) − sag(ρ(t)), f′ = d_z − 2 sag′(ρ)(x dx + y dy)
-    (:data:`ASPHERE_NEWTON_ITERATIONS`). The normal is (−2x sag′, −2y sag′, 1), turned to face the
-    incoming ray; Snell in vector form (``docs/physics.md``): μ = n₁/n₂, cos θᵢ = −N·d,
-    κ = 1 − μ²(1 − cos²θᵢ), d′ = μ d + (μ cos θᵢ − √κ) N; κ < 0 is total internal reflection.
-    Dead rays keep finite numbers (square roots of clamped arguments).
+    A = c(dx² + dy² + (1 + k) dz²) (= c for a sphere: |d| = 1), B = 2(c(x dx + y dy) − dz),
+    C = c(x² + y²); the root on the vertex's sheet is t = C/q, q = −(B + sign(B)√(B² − 4AC))/2
+    (stable, finite as c → 0, and the same point for either direction of travel). An even asphere
+    refines it by Newton's method on f(t) = z(t) − sag(ρ(t)), f′ = d_z − 2 sag′(ρ)(x dx + y dy)
+    (:data:`ASPHERE_NEWTON_ITERATIONS`). The normal is the conic's gradient,
+    (−c x, −c y, 1 − c(1 + k) z), which for a sphere is already a unit vector on the surface
+    (its squared length is 1 + c(c(ρ + z²) − 2z) = 1), or (−2x sag′, −2y sag′, 1) normalised for
+    an asphere; (0, 0, 1) for a plane. Snell in vector form (``docs/physics.md``): μ = n₁/n₂,
+    cos θᵢ = −N·d, κ = 1 − μ²(1 − cos²θᵢ), d′ = μ d + (μ cos θᵢ − sign(cos θᵢ)√κ) N (the sign
+    turns N to face the incoming ray); κ < 0 is total internal reflection. The clear aperture and
+    the conic's domain are one comparison of ρ with a constant. Dead rays keep finite numbers
+    (square roots of clamped arguments). Where μ is the Python float 1 (air to air: the stop),
+    the direction is unchanged and no refraction is computed.
     """
     sel = ops.select
     t0 = (surf.z_mm - pz) / dz
@@ -354,16 +406,20 @@ def real_surface_step(ops, px, py, pz, dx, dy, dz, alive, surf: TraceSurface, n1
     y = py + t0 * dy
     c, k = surf.curvature_per_mm, surf.conic
     if c != 0.0:
-        a_q = c * (dx * dx + dy * dy + (1.0 + k) * dz * dz)
+        if k == 0.0:
+            a_q = c
+        else:
+            a_q = c * (dx * dx + dy * dy + (1.0 + k) * dz * dz)
         b_q = 2.0 * (c * (x * dx + y * dy) - dz)
         c_q = c * (x * x + y * y)
         disc = b_q * b_q - 4.0 * a_q * c_q
         alive = alive & (disc >= 0.0)
         root = ops.sqrt(ops.maximum(disc, 0.0))
-        q = -0.5 * (b_q + sel(b_q >= 0.0, root, -root))
-        t = sel(q != 0.0, c_q / sel(q != 0.0, q, 1.0), 0.0)
+        q = -0.5 * (b_q + ops.copysign(root, b_q))
+        nonzero = q != 0.0
+        t = sel(nonzero, c_q / sel(nonzero, q, 1.0), 0.0)
     else:
-        t = 0.0 * x
+        t = None
     if surf.aspheric:
         for _ in range(ASPHERE_NEWTON_ITERATIONS):
             xt, yt = x + t * dx, y + t * dy
@@ -371,30 +427,82 @@ def real_surface_step(ops, px, py, pz, dx, dy, dz, alive, surf: TraceSurface, n1
             f = t * dz - sag
             fp = dz - 2.0 * slope * (xt * dx + yt * dy)
             t = t - f / fp
-    x = x + t * dx
-    y = y + t * dy
-    z = surf.z_mm + t * dz
+    if t is None:  # a plane: the vertex plane is the surface
+        z = surf.z_mm
+    else:
+        x = x + t * dx
+        y = y + t * dy
+        zl = t * dz  # z − z_v
+        z = surf.z_mm + zl
     rho = x * x + y * y
-    _sag, slope, ok = _sag_and_slope(ops, rho, surf)
-    alive = alive & ok & (rho <= surf.semi_diameter_mm * surf.semi_diameter_mm)
-    # Surface normal, unit, facing the incoming ray.
-    nx, ny = -2.0 * slope * x, -2.0 * slope * y
-    inv = 1.0 / ops.sqrt(nx * nx + ny * ny + 1.0)
-    nx, ny, nz = nx * inv, ny * inv, inv
-    cos_i = -(nx * dx + ny * dy + nz * dz)
-    flip = cos_i < 0.0
-    nx, ny, nz = sel(flip, -nx, nx), sel(flip, -ny, ny), sel(flip, -nz, nz)
-    cos_i = sel(flip, -cos_i, cos_i)
-    mu = n1 / n2
+    alive = alive & (rho <= _clear_rho_max(surf))
+    mu = n1 if isinstance(n2, float) and n2 == 1.0 else n1 / n2
+    if isinstance(mu, float) and mu == 1.0:
+        # Air to air: no refraction, and nothing reflected.
+        out = (x, y, z, dx, dy, dz, alive)
+        return (*out, 1.0) if fresnel else out
+    # Surface normal (unit; either orientation: the sign in Snell's law below turns it).
+    if t is None:
+        nx = ny = 0.0
+        nz = 1.0
+        cos_i = -dz
+    else:
+        if surf.aspheric:
+            _sag, slope, _ok = _sag_and_slope(ops, rho, surf)
+            nx, ny = -2.0 * slope * x, -2.0 * slope * y
+            inv = 1.0 / ops.sqrt(nx * nx + ny * ny + 1.0)
+            nx, ny, nz = nx * inv, ny * inv, inv
+        elif k == 0.0:
+            nx, ny, nz = -c * x, -c * y, 1.0 - c * zl
+        else:
+            nx, ny, nz = -c * x, -c * y, 1.0 - (c * (1.0 + k)) * zl
+            inv = 1.0 / ops.sqrt(nx * nx + ny * ny + nz * nz)
+            nx, ny, nz = nx * inv, ny * inv, nz * inv
+        cos_i = -(nx * dx + ny * dy + nz * dz)
     kappa = 1.0 - mu * mu * (1.0 - cos_i * cos_i)
     alive = alive & (kappa >= 0.0)
-    g = mu * cos_i - ops.sqrt(ops.maximum(kappa, 0.0))
-    dx, dy, dz = mu * dx + g * nx, mu * dy + g * ny, mu * dz + g * nz
-    return x, y, z, dx, dy, dz, alive
+    cos_t = ops.sqrt(ops.maximum(kappa, 0.0))
+    g = mu * cos_i - ops.copysign(cos_t, cos_i)
+    if t is None:
+        dx, dy, dz = mu * dx, mu * dy, mu * dz + g
+    else:
+        dx, dy, dz = mu * dx + g * nx, mu * dy + g * ny, mu * dz + g * nz
+    out = (x, y, z, dx, dy, dz, alive)
+    if not fresnel:
+        return out
+    return (*out, fresnel_transmittance(ops.copysign(cos_i, 1.0), cos_t, mu))
+
+
+def surface_ratios(indices, reverse=False, n0=1.0):
+    """μ = n₁/n₂ at each surface along the direction of travel (surface order).
+
+    ``indices`` as for :func:`trace_real`: Python floats, or per-channel/per-ray values; a Python
+    float 1 where the media on both sides are the same (the stop in air).
+    """
+    out = []
+    for i, after in enumerate(indices):
+        before = n0 if i == 0 else indices[i - 1]
+        n1, n2 = (after, before) if reverse else (before, after)
+        out.append(n1 / n2)
+    return out
 
 
 def trace_real(
-    ops, surfaces, indices, px, py, pz, dx, dy, dz, alive=True, reverse=False, n0=1.0, record=None
+    ops,
+    surfaces,
+    indices,
+    px,
+    py,
+    pz,
+    dx,
+    dy,
+    dz,
+    alive=True,
+    reverse=False,
+    n0=1.0,
+    record=None,
+    ratios=None,
+    fresnel=False,
 ):
     """Trace real rays through every surface (object side first, or from the image side).
 
@@ -404,7 +512,8 @@ def trace_real(
         :data:`NUMPY_OPS` or drjit's (see :func:`real_surface_step`).
     surfaces : sequence of TraceSurface
     indices : sequence of (float or array_like)
-        Index after each surface (per ray where the wavelength differs between rays).
+        Index after each surface (per ray where the wavelength differs between rays). Ignored
+        where ``ratios`` is given.
     px, py, pz, dx, dy, dz : array_like
         Start point (mm, lens frame) and unit direction.
     alive : bool or array_like of bool
@@ -414,24 +523,39 @@ def trace_real(
         Object-space index.
     record : list, optional
         Receives (x, y, z) at every surface in the order traced.
+    ratios : sequence, optional
+        μ = n₁/n₂ per surface (surface order) for this direction of travel
+        (:func:`surface_ratios`); the camera precomputes them per channel, sparing a division
+        per ray and surface.
+    fresnel : bool
+        Also return the product of the surfaces' Fresnel transmittances.
 
     Returns
     -------
-    px, py, pz, dx, dy, dz, alive
+    px, py, pz, dx, dy, dz, alive[, transmittance]
         After the last surface traced.
     """
     m = len(surfaces)
+    if ratios is None:
+        ratios = surface_ratios(indices, reverse, n0)
     order = range(m - 1, -1, -1) if reverse else range(m)
+    trans = 1.0
     for i in order:
-        before = n0 if i == 0 else indices[i - 1]
-        after = indices[i]
-        n1, n2 = (after, before) if reverse else (before, after)
-        px, py, pz, dx, dy, dz, alive = real_surface_step(
-            ops, px, py, pz, dx, dy, dz, alive, surfaces[i], n1, n2
+        out = real_surface_step(
+            ops, px, py, pz, dx, dy, dz, alive, surfaces[i], ratios[i], 1.0, fresnel=fresnel
         )
+        px, py, pz, dx, dy, dz, alive = out[:7]
+        if fresnel:
+            trans = trans * out[7]
         if record is not None:
-            record.append((px, py, pz))
-    return px, py, pz, dx, dy, dz, alive
+            record.append((px, py, _like(pz, px)))
+    out = (px, py, _like(pz, px), dx, dy, dz, alive)
+    return (*out, trans) if fresnel else out
+
+
+def _like(z, x):
+    """A plane's z (a Python float inside the trace) as an array shaped like x."""
+    return z + 0.0 * x if isinstance(z, float) else z
 
 
 # --------------------------------------------------------------------------------------------
@@ -452,6 +576,7 @@ def exit_pupil_bounds(
     intervals: int = PUPIL_BOUND_INTERVALS,
     grid: int = PUPIL_BOUND_GRID,
     film_points: int = PUPIL_BOUND_FILM_POINTS,
+    backend=None,
 ) -> np.ndarray:
     """Bounding boxes, on the rear vertex plane, of the rays from the film that pass the lens.
 
@@ -464,6 +589,12 @@ def exit_pupil_bounds(
         The film plane's z (lens frame).
     film_radius_max_mm : float
         The largest film radius (half the sensor diagonal).
+    backend : namespace, optional
+        Where the rays are traced: ``ops`` (as :data:`NUMPY_OPS`), ``arange(n)`` (ray numbers
+        0 … n − 1 as unsigned integers), ``to_float`` (integers to floats), ``scalar(x)`` (a
+        per-call constant, float or int: drjit's opaque scalars, so that one compiled kernel
+        serves every chunk and wavelength) and ``chunk`` (intervals per call). The camera passes drjit's LLVM arrays,
+        which trace the table's million rays in parallel; default numpy, 4 intervals per call.
 
     Returns
     -------
@@ -478,49 +609,92 @@ def exit_pupil_bounds(
     element's square on its vertex plane, each ray traced to the object side; the box of the
     targets that pass, grown by two grid cells so that the sampled area contains every ray that
     can pass. The camera rotates a box to its film point's azimuth (the lens is rotationally
-    symmetric).
+    symmetric). Each ray is numbered (interval, film point, target row, target column) and built
+    from its number, so the backend needs no input arrays; backends differ only in the rounding
+    of a ray that grazes a clear aperture.
     """
+    if backend is None:
+        backend = SimpleNamespace(
+            ops=NUMPY_OPS,
+            arange=np.arange,
+            to_float=lambda a: a.astype(np.float64),
+            scalar=lambda x: x,
+            chunk=4,
+            compact=True,
+        )
+    ops = backend.ops
     rear = surfaces[-1]
-    z_rear = rear.z_mm
     half = 1.5 * min(rear.semi_diameter_mm, 1e6)
-    g = (np.arange(grid) + 0.5) / grid * 2.0 * half - half
-    gx, gy = np.meshgrid(g, g, indexing="xy")
-    gx, gy = gx.ravel(), gy.ravel()
     cell = 2.0 * half / grid
+    targets = (np.arange(grid) + 0.5) * cell - half
+    n_grid = grid * grid
+    per_interval = film_points * n_grid
+    dz_rear = rear.z_mm - sensor_z_mm
+    # μ per surface and wavelength; a ratio other than 1 is a per-call constant (one kernel).
+    ratio_sets = [
+        [mu if mu == 1.0 else backend.scalar(mu) for mu in surface_ratios(idx, reverse=True)]
+        for idx in index_sets
+    ]
     out = np.zeros((intervals, 4))
-    n_grid = gx.size
-    # All film points of an interval in one trace (fewer, larger numpy operations).
-    tx, ty = np.tile(gx, film_points), np.tile(gy, film_points)
-    for i in range(intervals):
-        r0 = film_radius_max_mm * i / intervals
-        r1 = film_radius_max_mm * (i + 1) / intervals
-        fr = np.repeat(np.linspace(r0, r1, film_points), n_grid)
-        vx, vy, vz = tx - fr, ty, np.full_like(tx, z_rear - sensor_z_mm)
-        inv = 1.0 / np.sqrt(vx * vx + vy * vy + vz * vz)
-        hit = np.zeros(tx.shape, dtype=bool)
-        for idx in index_sets:
+    chunk = int(backend.chunk)
+    for first in range(0, intervals, chunk):
+        count = min(chunk, intervals - first)
+        i = backend.arange(count * per_interval)
+        sample = i // n_grid  # film sample within the chunk (interval-major)
+        g = i - sample * n_grid
+        row = g // grid
+        col = g - row * grid
+        film = sample + backend.scalar(first * film_points)  # the film sample's number
+        interval = film // film_points
+        frac = backend.to_float(film - interval * film_points) * (1.0 / (film_points - 1))
+        fr = (backend.to_float(interval) + frac) * (film_radius_max_mm / intervals)
+        tx = (backend.to_float(col) + 0.5) * cell - half
+        ty = (backend.to_float(row) + 0.5) * cell - half
+        vx = tx - fr
+        inv = 1.0 / ops.sqrt(vx * vx + ty * ty + dz_rear * dz_rear)
+        hit = np.zeros(count * per_interval, dtype=bool)
+        for ratios in ratio_sets:
+            ray = (fr, 0.0, sensor_z_mm, vx * inv, ty * inv, dz_rear * inv)
+            if getattr(backend, "compact", False):
+                hit |= _passes_compacted(surfaces, ratios, ray)
+                continue
             *_, alive = trace_real(
-                NUMPY_OPS,
-                surfaces,
-                idx,
-                fr,
-                np.zeros_like(tx),
-                np.full_like(tx, sensor_z_mm),
-                vx * inv,
-                vy * inv,
-                vz * inv,
-                np.ones(tx.shape, dtype=bool),
-                reverse=True,
+                ops, surfaces, None, *ray, True, reverse=True, ratios=ratios
             )
-            hit |= alive
-        if hit.any():
-            out[i] = (
-                tx[hit].min() - 2 * cell,
-                tx[hit].max() + 2 * cell,
-                ty[hit].min() - 2 * cell,
-                ty[hit].max() + 2 * cell,
-            )
+            hit |= np.asarray(alive, dtype=bool)
+        # Per interval: which target columns (x) and rows (y) any of its film points reach.
+        passed = hit.reshape(count, film_points, grid, grid).any(axis=1)
+        cols, rows = passed.any(axis=1), passed.any(axis=2)
+        for j in range(count):
+            if cols[j].any():
+                cx, cy = np.flatnonzero(cols[j]), np.flatnonzero(rows[j])
+                out[first + j] = (
+                    targets[cx[0]] - 2 * cell,
+                    targets[cx[-1]] + 2 * cell,
+                    targets[cy[0]] - 2 * cell,
+                    targets[cy[-1]] + 2 * cell,
+                )
     return out
+
+
+
+def _passes_compacted(surfaces, ratios, ray) -> np.ndarray:
+    """Which numpy rays from the film pass every surface, dropping the dead after each surface
+    (about two thirds of the table's targets miss the rear element: numpy then traces a third)."""
+    px, py, pz, dx, dy, dz = (np.broadcast_to(np.asarray(a, dtype=np.float64), ray[0].shape) for a in ray)
+    keep = np.arange(px.size)
+    for i in range(len(surfaces) - 1, -1, -1):
+        px, py, pz, dx, dy, dz, alive = real_surface_step(
+            NUMPY_OPS, px, py, pz, dx, dy, dz, True, surfaces[i], ratios[i], 1.0
+        )
+        alive = np.broadcast_to(alive, keep.shape)
+        keep = keep[alive]
+        px, py, pz, dx, dy, dz = (
+            a[alive] if np.ndim(a) else a for a in (px, py, pz, dx, dy, dz)
+        )
+    hit = np.zeros(ray[0].shape, dtype=bool)
+    hit[keep] = True
+    return hit
 
 
 # --------------------------------------------------------------------------------------------
