@@ -14,9 +14,18 @@ A lens's ``material`` (docs/physics.md, "Real lens systems") is one of
   None means air);
 - a six-digit glass code ``"517642"`` (n_d = 1.517, V_d = 64.2, as patents write them): a model glass.
 
-Loading a catalogue takes 0.1–0.7 s (measured: Schott 0.07 s, Hoya 0.7 s; all six about 1.5 s after
-a 0.7 s import of ``opticalglass``), so catalogues are loaded lazily, one at a time, and cached.
-Pure numpy at import; ``opticalglass`` is imported only when a catalogue glass is asked for.
+The glass table. opticalglass reads the manufacturers' Excel files with pandas: importing it and
+reading the six catalogues takes seconds and about 80 MB of memory that a render would carry to
+its end. So the first catalogue glass asked for builds a glass table *from opticalglass*, in a
+child process (:func:`build_glass_table`): every glass's name, its catalogue's dispersion formula
+and its coefficients exactly as opticalglass reads them, each formula checked against
+opticalglass's own ``calc_rindex`` at seven wavelengths to 1e-12. It is kept in the user's cache
+folder (``$XDG_CACHE_HOME/lenssim``, default ``~/.cache/lenssim``), keyed by opticalglass's version
+and its catalogue files, so a new opticalglass or catalogue rebuilds it; later lookups read only
+the table (175 kB of JSON, milliseconds). No value is typed by hand. Where the table cannot be
+written, the catalogues are read in-process as before (lazily, one at a time, cached). A name
+that no catalogue has exactly is decoded by opticalglass (``decode_glass_name``), which imports it.
+Pure numpy at import.
 """
 
 from __future__ import annotations
@@ -29,6 +38,7 @@ import threading
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -167,6 +177,178 @@ def abbe_number(glass: Material) -> float:
     return (n_d - 1.0) / (n_f - n_c) if n_f != n_c else math.inf
 
 
+# --------------------------------------------------------------------------------------------
+# The glass table: the catalogues' names and dispersion coefficients, read from opticalglass once
+# --------------------------------------------------------------------------------------------
+
+#: The catalogues' dispersion formulas, by the opticalglass glass class that evaluates them
+#: (``calc_rindex`` of ``opticalglass.schott.SchottGlass`` etc.), λ in µm:
+#: ``sellmeier3``: n² = 1 + Σ_{j<3} B_j λ²/(λ² − C_j), coefficients (B1, B2, B3, C1, C2, C3);
+#: ``power6``: n² = A0 + A1 λ² + A2 λ⁻² + A3 λ⁻⁴ + A4 λ⁻⁶ + A5 λ⁻⁸;
+#: ``power9``: n² = A0 + A1 λ² + A2 λ⁴ + A3 λ⁻² + … + A8 λ⁻¹².
+#: The table builder checks every glass's formula against opticalglass's own ``calc_rindex``
+#: (:data:`TABLE_CHECK_WAVELENGTHS_NM`, to :data:`TABLE_CHECK_REL`) before writing it.
+GLASS_FORMULAS: dict[str, str] = {
+    "SchottGlass": "sellmeier3",
+    "OharaGlass": "sellmeier3",
+    "HoyaGlass": "power6",
+    "CDGMGlass": "power6",
+    "SumitaGlass": "power6",
+    "HikariGlass": "power9",
+}
+#: Where the table's formulas are checked against opticalglass (nm): 365 (i line) to 1014 (t).
+TABLE_CHECK_WAVELENGTHS_NM = (365.01, 435.83, 486.13, 587.56, 656.27, 852.11, 1013.98)
+#: Largest relative difference from opticalglass's index allowed in the table (float64 rounding).
+TABLE_CHECK_REL = 1e-12
+#: Bumped when the table's layout changes.
+TABLE_VERSION = 1
+
+
+def _formula_index(formula: str, coefs, wavelength_nm):
+    """The refractive index of one table formula (:data:`GLASS_FORMULAS`) at λ (nm)."""
+    wv = 0.001 * np.asarray(wavelength_nm, dtype=np.float64)
+    wv2 = wv * wv
+    c = coefs
+    if formula == "sellmeier3":
+        n2 = 1.0 + c[0] * wv2 / (wv2 - c[3]) + c[1] * wv2 / (wv2 - c[4]) + c[2] * wv2 / (wv2 - c[5])
+    elif formula == "power6":
+        m = 1.0 / wv2
+        n2 = c[0] + c[1] * wv2 + m * (c[2] + m * (c[3] + m * (c[4] + m * c[5])))
+    elif formula == "power9":
+        m = 1.0 / wv2
+        n2 = c[0] + wv2 * (c[1] + wv2 * c[2])
+        n2 = n2 + m * (c[3] + m * (c[4] + m * (c[5] + m * (c[6] + m * (c[7] + m * c[8])))))
+    else:  # pragma: no cover - the table holds only the formulas above
+        raise ValueError(f"unknown dispersion formula {formula!r}")
+    return _as_float_or_array(np.sqrt(n2))
+
+
+@dataclass(frozen=True)
+class _TableMedium:
+    """A catalogue glass evaluated from the glass table (same formula and coefficients as
+    opticalglass's medium; ``calc_rindex`` as opticalglass names it)."""
+
+    formula: str
+    coefs: tuple[float, ...]
+
+    def calc_rindex(self, wavelength_nm):
+        return _formula_index(self.formula, self.coefs, wavelength_nm)
+
+
+def _opticalglass_stamp() -> str | None:
+    """opticalglass's version and its catalogue files' sizes and times, without importing it
+    (None where it is not installed): the table is rebuilt when any of them changes."""
+    import importlib.metadata
+    import importlib.util
+
+    try:
+        version = importlib.metadata.version("opticalglass")
+        spec = importlib.util.find_spec("opticalglass")
+    except (importlib.metadata.PackageNotFoundError, ValueError):
+        return None
+    if spec is None or not spec.submodule_search_locations:
+        return None
+    data = Path(next(iter(spec.submodule_search_locations))) / "data"
+    files = sorted(p for p in data.glob("*.xls*") if not p.name.startswith("~"))
+    parts = [f"{p.name}:{p.stat().st_size}:{int(p.stat().st_mtime)}" for p in files]
+    return f"opticalglass {version}; " + "; ".join(parts)
+
+
+def _table_path(stamp: str) -> Path:
+    import hashlib
+    import os
+
+    base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "lenssim"
+    digest = hashlib.sha256(f"{TABLE_VERSION} {stamp}".encode()).hexdigest()[:16]
+    return base / f"glass-table-{digest}.json"
+
+
+def build_glass_table(path) -> None:
+    """Read every catalogue of :data:`CATALOGS` through opticalglass and write the glass table.
+
+    The table (JSON) holds, per catalogue, each glass's name, its dispersion formula
+    (:data:`GLASS_FORMULAS`) and its coefficients exactly as opticalglass reads them from the
+    manufacturer's file, and opticalglass's decoded-name lookup. Every glass's formula is checked
+    against opticalglass's ``calc_rindex`` first. Run in a child process by :func:`_table`, so
+    that pandas and the Excel readers never enter the rendering process.
+    """
+    import json
+    import os
+
+    stamp = _opticalglass_stamp()
+    table: dict[str, Any] = {"version": TABLE_VERSION, "stamp": stamp, "catalogs": {}}
+    wl = np.asarray(TABLE_CHECK_WAVELENGTHS_NM)
+    for cat in CATALOGS:
+        catalog = _catalog(cat)
+        glasses = {}
+        for name in catalog.get_glass_names():
+            name = str(name)
+            try:
+                medium = catalog.create_glass(name, cat)
+            except (ValueError, TypeError):  # a row without coefficients ("-" in the file)
+                glasses[name] = None
+                continue
+            formula = GLASS_FORMULAS[type(medium).__name__]
+            coefs = [float(x) for x in np.asarray(medium.coefs, dtype=np.float64).ravel()]
+            ref = np.asarray(medium.calc_rindex(wl), dtype=np.float64)
+            mine = np.asarray(_formula_index(formula, coefs, wl))
+            ok = np.isfinite(ref)
+            if np.any(np.abs(mine[ok] - ref[ok]) > TABLE_CHECK_REL * np.abs(ref[ok])):
+                raise ValueError(f"{cat} {name}: the table's {formula} formula differs from opticalglass")
+            glasses[name] = {"formula": formula, "coefs": coefs}
+        lookup = [[repr(k), str(v[0])] for k, v in catalog.glass_lookup.items()]
+        table["catalogs"][cat] = {"glasses": glasses, "lookup": lookup}
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".tmp{os.getpid()}")
+    tmp.write_text(json.dumps(table))
+    os.replace(tmp, path)
+
+
+@functools.cache
+def _table() -> dict | None:
+    """The glass table (built in a child process at first use and kept in the user's cache
+    folder), or None where it cannot be built: the catalogues are then read in this process."""
+    import json
+    import subprocess
+    import sys
+
+    stamp = _opticalglass_stamp()
+    if stamp is None:
+        return None
+    path = _table_path(stamp)
+    for attempt in range(2):
+        try:
+            table = json.loads(path.read_text())
+            if table.get("version") == TABLE_VERSION and table.get("stamp") == stamp:
+                return table
+        except (OSError, ValueError):
+            pass
+        if attempt == 1:
+            break
+        root = str(Path(__file__).resolve().parents[2])
+        code = (
+            "import sys; sys.path.insert(0, sys.argv[1]); "
+            "from lenssim.optics.glass import build_glass_table; build_glass_table(sys.argv[2])"
+        )
+        try:
+            subprocess.run(
+                [sys.executable, "-c", code, root, str(path)],
+                check=True,
+                capture_output=True,
+                timeout=300,
+            )
+        except (OSError, subprocess.SubprocessError) as err:
+            logging.getLogger(__name__).warning(
+                "lenssim: could not build the glass table at %s (%s); reading the catalogues "
+                "in this process",
+                path,
+                err,
+            )
+            return None
+    return None
+
+
 _LOCK = threading.Lock()
 
 
@@ -185,7 +367,10 @@ def _catalog(name: str) -> Any:
 
 @functools.cache
 def _names(catalog: str) -> dict[str, str]:
-    """Upper-case name → the catalogue's spelling."""
+    """Upper-case name → the catalogue's spelling (from the glass table where there is one)."""
+    table = _table()
+    if table is not None:
+        return {n.upper(): n for n in table["catalogs"][catalog]["glasses"]}
     return {str(n).upper(): str(n) for n in _catalog(catalog).get_glass_names()}
 
 
@@ -203,18 +388,38 @@ def _canonical_catalog(name: str) -> str:
 
 
 def _lookup(glass: str, catalog: str) -> str | None:
-    """The catalogue's spelling of ``glass``: exact (ignoring case), else opticalglass's decoded form
-    (prefix, group, number, suffix: tolerates e.g. "NBK7" for "N-BK7"), else None."""
-    exact = _names(catalog).get(glass.upper())
-    if exact is not None:
-        return exact
+    """The catalogue's spelling of ``glass``: exact (ignoring case), else None."""
+    return _names(catalog).get(glass.upper())
+
+
+def _lookup_decoded(glass: str, catalog: str) -> str | None:
+    """opticalglass's decoded form of ``glass`` (prefix, group, number, suffix: tolerates e.g.
+    "N BK7" for "N-BK7") in one catalogue, else None. Decoding needs opticalglass itself (and
+    pandas): it is tried only for a name that no catalogue searched has exactly."""
     from opticalglass.glass import decode_glass_name
 
     try:
-        hit = _catalog(catalog).glass_lookup.get(decode_glass_name(glass))
+        key = decode_glass_name(glass)
     except Exception:  # a name opticalglass cannot decode is simply not found
         return None
+    table = _table()
+    if table is not None:
+        return dict(table["catalogs"][catalog]["lookup"]).get(repr(key))
+    hit = _catalog(catalog).glass_lookup.get(key)
     return None if hit is None else str(hit[0])
+
+
+def _medium(name: str, catalog: str) -> Any:
+    """The glass's index function: from the glass table, or opticalglass's own medium."""
+    table = _table()
+    if table is not None:
+        entry = table["catalogs"][catalog]["glasses"][name]
+        if entry is None:
+            raise LensError(f"the {catalog} catalogue lists {name} without dispersion coefficients")
+        return _TableMedium(entry["formula"], tuple(entry["coefs"]))
+    import opticalglass.glassfactory as gf
+
+    return gf.create_glass(name, catalog)
 
 
 def _suggest(glass: str, catalogs: tuple[str, ...]) -> str:
@@ -239,12 +444,12 @@ def catalog_glass(glass: str, catalog: str | None = None) -> CatalogGlass:
     """
     glass = str(glass).strip()
     cats = CATALOGS if catalog is None else (_canonical_catalog(catalog),)
-    for c in cats:
-        hit = _lookup(glass, c)
-        if hit is not None:
-            import opticalglass.glassfactory as gf
-
-            return CatalogGlass(name=hit, catalog=c, medium=gf.create_glass(hit, c))
+    # An exact name in any catalogue first (the glass table alone), then opticalglass's decoding.
+    for find in (_lookup, _lookup_decoded):
+        for c in cats:
+            hit = find(glass, c)
+            if hit is not None:
+                return CatalogGlass(name=hit, catalog=c, medium=_medium(hit, c))
     where = "the catalogues " + ", ".join(cats) if catalog is None else f"the {cats[0]} catalogue"
     raise LensError(f"unknown glass {glass!r} in {where}{_suggest(glass, cats)}")
 
