@@ -72,3 +72,25 @@ def test_pipeline_chain_does_not_import_diffraction():
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert proc.stdout.split() == ["False", "False"], proc.stdout + proc.stderr
+
+
+def test_importing_the_schema_builds_no_validator_until_a_scene_is_read():
+    # Building all 36 models' pydantic validators at import was a third of `lenssim info`; they are
+    # built on first use (defer_build), and reading a scene builds the ones it needs.
+    code = (
+        "import inspect, json, pydantic\n"
+        "from lenssim.scene import schema\n"
+        "models = [m for _, m in inspect.getmembers(schema, inspect.isclass)\n"
+        "          if issubclass(m, pydantic.BaseModel) and m.__module__ == schema.__name__]\n"
+        "built = sorted(m.__name__ for m in models if m.__pydantic_complete__)\n"
+        "from lenssim.scene.loader import load_scene\n"
+        f"load_scene({str(SCENE)!r})\n"
+        "print(json.dumps([len(models), built, schema.Scene.__pydantic_complete__]))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    n_models, built_at_import, scene_built_after_load = json.loads(proc.stdout.strip().splitlines()[-1])
+    print(f"{n_models} models, built at import: {built_at_import}")
+    assert n_models > 30
+    assert built_at_import == []
+    assert scene_built_after_load
