@@ -188,6 +188,69 @@ class Oracle:
         img[2] += z[-1] + sm.gaps[self.n_surfaces].thi
         return {"points_mm": pts, "directions": dirs, "image_point_mm": img}
 
+    def set_clear_apertures(self, lens: LensPrescription) -> None:
+        """Give every lens surface the prescription's semi-diameter as its clear aperture
+        (``update_model`` replaces them with the apertures of the model's own field and pupil),
+        and the object and image planes none. Call after the last ``update_model``."""
+        ifcs = self.seq_model.ifcs
+        for ifc, s in zip(ifcs[1 : self.n_surfaces + 1], lens.surfaces, strict=True):
+            ifc.set_max_aperture(float(s.semi_diameter_mm))
+        for ifc in (ifcs[0], ifcs[-1]):
+            ifc.set_max_aperture(1.0e12)
+
+    def transmitted_beam_area_mm2(
+        self, field_deg: float, grid: int = 96, wavelength_nm: float = REFERENCE_WAVELENGTH_NM
+    ) -> float:
+        """Cross-section (perpendicular to the beam) of the parallel beam from a far point
+        ``field_deg`` off axis (in the y–z plane) that passes every clear aperture, traced ray by
+        ray with rayoptics' own tracer (``trace_raw`` with ``check_apertures=True``).
+
+        A square grid of ``grid`` × ``grid`` parallel rays, spaced over 1.3 × the entrance pupil's
+        radius (÷ cos θ along y, where the oblique beam is widest) around the chief ray's crossing
+        of the entrance-pupil plane, starts 20 mm in front of the first vertex; the area is the
+        number of rays that reach the image × the cell area perpendicular to the beam. Rays that
+        miss a surface or are totally reflected count as blocked. The clear apertures are the
+        model's (see :meth:`set_clear_apertures` for the prescription's own).
+        """
+        import rayoptics.optical.model_constants as mc
+        from rayoptics.raytr import raytrace as rt
+        from rayoptics.raytr.traceerror import TraceError
+
+        theta = np.radians(float(field_deg))
+        d0 = np.array([0.0, np.sin(theta), np.cos(theta)])
+        e1 = np.array([1.0, 0.0, 0.0])
+        e2 = np.array([0.0, np.cos(theta), -np.sin(theta)])
+        fo = self.first_order()
+        r_ep = 0.5 * fo.enp_diameter_mm
+        centre = np.array([0.0, 0.0, fo.enp_dist_mm])
+        half_x = 1.3 * r_ep
+        half_y = 1.3 * r_ep / max(np.cos(theta), 0.5)
+        us = (np.arange(grid) + 0.5) / grid * 2.0 - 1.0
+        z0 = -20.0
+        sm = self.seq_model
+        path = [list(step) for step in sm.path(wl=wavelength_nm)]
+        path[0][mc.Tfrm] = (np.eye(3), np.array([0.0, 0.0, -z0]))
+        passed = 0
+        with _in_tmpdir():
+            for a in us * half_x:
+                for b in us * half_y:
+                    p = centre + a * e1 + b * e2
+                    p = p - d0 * (p[2] - z0) / d0[2]
+                    try:
+                        rt.trace_raw(
+                            iter(path),
+                            np.array([p[0], p[1], 0.0]),
+                            d0,
+                            wavelength_nm,
+                            check_apertures=True,
+                            intersect_obj=False,
+                        )
+                    except TraceError:
+                        continue
+                    passed += 1
+        cell = (2.0 * half_x / grid) * (2.0 * half_y / grid)
+        return passed * cell
+
     def chief_ray_image_height_mm(self, field_deg: float) -> float:
         """Height on the model's image plane (the paraxial focus, unless ``build_model`` was told
         otherwise) of the real chief ray of a far object ``field_deg`` off axis, aimed by rayoptics

@@ -236,52 +236,11 @@ def _rms_radius_px(img: np.ndarray, cu: float, cv: float) -> float:
     return float(np.sqrt((img * r2).sum() / img.sum()))
 
 
-#: Relative illumination: rendered E(r)/E(0) of a uniform sky against the quadrature
-#: ∫ cos⁴θ dA/d² over the rear-plane points whose rays pass (lens_trace.film_irradiance_factor,
-#: 320² points). Noise: 8×8 px × 1024 spp = 6.5e4 rays per crop, of which ≳ 30 % pass:
-#: ≲ 0.5 % per crop; the bound is the issue's 2 %.
-RI_REL = 0.02
-
-
-def test_double_gauss_relative_illumination_matches_the_pupil_quadrature(variant):
-    """Double Gauss at f/2 focused at infinity under a uniform sky (L = 1): the image falls off
-    across the field by cos⁴ and the lens's own vignetting (the barrel clips oblique beams);
-    rendered E(r)/E(0) at 0, 6, 12, 16.5 mm from the axis within 2 % of the quadrature."""
-    data = _scene("double_gauss_50mm", [])
-    data["lights"] = [{"type": "constant", "radiance": 1.0}]
-    radii_mm = (0.0, 6.0, 12.0, 16.5)
-    box = 8
-    crops = []
-    for r in radii_mm:
-        u = (W - 1) / 2 + r / PITCH_MM
-        crops.append((int(round(u - box / 2 + 0.5)), H // 2 - box // 2, box, box))
-    images, geom = _render_crops(data, crops, 1024, variant)
-    cam = geom.lens
-    sets = [cam.indices_at(wl) for wl in RGB_WAVELENGTHS_NM]
-    rendered, expected = [], []
-    for (u0, _v0, w, _h), img in zip(crops, images, strict=True):
-        r_mm = (u0 + (w - 1) / 2 - (W - 1) / 2) * PITCH_MM
-        rendered.append(float(img.mean()))
-        expected.append(
-            float(
-                np.mean(
-                    [
-                        lt.film_irradiance_factor(cam.surfaces, n, cam.sensor_z_mm, r_mm, grid=320)
-                        for n in sets
-                    ]
-                )
-            )
-        )
-    worst = 0.0
-    for r, e, q in zip(radii_mm, rendered, expected, strict=True):
-        ratio_r, ratio_q = e / rendered[0], q / expected[0]
-        worst = max(worst, abs(ratio_r / ratio_q - 1.0))
-        print(
-            f"r = {r:5.1f} mm: E/L rendered {e:.5f}, quadrature {q:.5f}; "
-            f"relative {ratio_r:.4f} vs {ratio_q:.4f}"
-        )
-    assert abs(rendered[0] / expected[0] - 1.0) < RI_REL  # the absolute scale too
-    assert worst < RI_REL
+def test_double_gauss_relative_illumination_matches_rayoptics(render_scene):
+    """Double Gauss at f/2 under a uniform sky: rendered E(r)/E(0) at 0, 6, 12 and 16.5 mm (and
+    E(0) itself) within 2 % of rayoptics' real-ray pupil data, E/L = A⊥(θ)·sin θ/(y·dy/dθ)
+    (lenssim/validation/registry/lens_system.py: relative_illumination)."""
+    assert_passed(run_check("lens_system.relative-illumination", render_scene))
 
 
 #: A very thin, weak lens against the thin_lens camera: blur RMS radius and total flux of a

@@ -23,7 +23,9 @@ The vertex's standard error from the fit residuals is a record of its own (< tol
 from __future__ import annotations
 
 import math
+import sys
 from functools import partial
+from pathlib import Path
 
 import numpy as np
 
@@ -588,5 +590,150 @@ add(
         ),
         test=TEST,
         fn=longitudinal_colour,
+    )
+)
+
+
+# --------------------------------------------------------------------------------------------
+# rayoptics (the independent oracle), from tests/optics of a source checkout
+
+
+def rayoptics_oracle():
+    """The module ``tests/optics/rayoptics_oracle.py`` (rayoptics is a test extra: ``pip install
+    lenssim[test]`` in a source checkout)."""
+    here = Path(__file__).resolve().parents[3] / "tests" / "optics"
+    try:
+        import rayoptics  # noqa: F401
+    except ImportError as exc:
+        raise RuntimeError("this check needs rayoptics (the test extra: pip install -e '.[test]')") from exc
+    if not (here / "rayoptics_oracle.py").exists():
+        raise RuntimeError(f"this check needs a source checkout: {here / 'rayoptics_oracle.py'} is missing")
+    if str(here) not in sys.path:
+        sys.path.insert(0, str(here))
+    import rayoptics_oracle
+
+    return rayoptics_oracle
+
+
+# --------------------------------------------------------------------------------------------
+# Relative illumination of the Double Gauss against rayoptics' real-ray pupil data
+
+#: Film radii of the crops (mm from the axis, along +x); the crops are RI_BOX px square.
+RI_RADII_MM = (0.0, 6.0, 12.0, 16.5)
+RI_BOX = 16
+RI_SPP = 2048
+#: The issue's bound on E(r)/E(0) (and on E(0) itself) against the oracle.
+RI_REL = 0.02
+#: rayoptics' ray grid across the beam (per field): 64² rays, of which ~1900 inside the pupil; the
+#: area's quantisation error ≈ √(edge cells)·0.3/cells ≈ 0.2 %.
+RI_GRID = 64
+#: The render's green channel carries only 540 nm rays: the oracle is traced at 540 nm.
+RI_CHANNEL = 1
+
+
+def relative_illumination(render, quick):
+    """Double Gauss at f/2 focused at infinity under a uniform sky (L = 1): rendered E(r) against
+    E(y)/L = A⊥(θ)·sin θ / (y·dy/dθ), flux conservation between the sky's directions and the film
+    (a uniform sky's flux from the ring of directions [θ, θ + dθ] lands in the ring [y, y + dy]),
+    with A⊥(θ) the cross-section of the parallel beam that passes every clear aperture (rayoptics'
+    own real-ray trace of a 64² grid) and y(θ) rayoptics' real chief ray on the sensor plane; on
+    the axis E/L = A⊥(0)/(dy/dθ)². Independent of lenssim's tracer and of its film-side quadrature."""
+    from lenssim.optics.diffraction import RGB_WAVELENGTHS_NM
+    from lenssim.validation.measure import block_stderr
+
+    ro = rayoptics_oracle()
+    wl = float(RGB_WAVELENGTHS_NM[RI_CHANNEL])
+    w_px, h_px, width_mm = 720, 480, 36.0
+    pitch = width_mm / w_px
+    data = lens_scene("double_gauss_50mm", [], width_mm=width_mm, resolution=(w_px, h_px))
+    data["lights"] = [{"type": "constant", "radiance": 1.0}]
+    crops = []
+    for r in RI_RADII_MM:
+        u = (w_px - 1) / 2 + r / pitch
+        crops.append((int(round(u - RI_BOX / 2 + 0.5)), h_px // 2 - RI_BOX // 2, RI_BOX, RI_BOX))
+    images, geom = render_crops(render, data, crops, RI_SPP)
+    cam = geom.lens
+    oracle = ro.build_model(
+        cam.prescription, wavelength_nm=wl, field_deg=25.0, image_distance_mm=cam.sensor_distance_mm
+    )
+    oracle.set_clear_apertures(cam.prescription)
+
+    sign = math.copysign(1.0, oracle.chief_ray_image_height_mm(1.0))
+
+    def height(theta_deg: float) -> float:
+        return sign * oracle.chief_ray_image_height_mm(theta_deg)
+
+    d_deg = 0.25
+    slope0 = (height(d_deg) - height(-d_deg)) / (2.0 * math.radians(d_deg))
+    # Chief rays first: rayoptics' update_model (run by each chief-ray aim) resets the apertures.
+    fields, rendered, sigmas = [], [], []
+    for (u0, _v0, w, _h), img in zip(crops, images, strict=True):
+        r_mm = (u0 + (w - 1) / 2 - (w_px - 1) / 2) * pitch
+        g = img[..., RI_CHANNEL]
+        rendered.append(float(g.mean()))
+        sigmas.append(float(block_stderr(g, RI_BOX)[0, 0]) / float(g.mean()))
+        if r_mm < 0.5 * pitch:
+            fields.append((0.0, 0.0, slope0))
+            continue
+        # θ with y(θ) = r: secant steps from the paraxial guess
+        t0 = math.degrees(math.atan(r_mm / slope0))
+        t1 = 1.01 * t0
+        y0, y1 = height(t0) - r_mm, height(t1) - r_mm
+        for _ in range(8):
+            if abs(y1) < 1e-9 or y1 == y0:
+                break
+            t0, t1, y0 = t1, t1 - y1 * (t1 - t0) / (y1 - y0), y1
+            y1 = height(t1) - r_mm
+        dy = (height(t1 + d_deg) - height(t1 - d_deg)) / (2.0 * math.radians(d_deg))
+        fields.append((t1, r_mm, dy))
+    oracle.set_clear_apertures(cam.prescription)
+    expected = []
+    for t_deg, r_mm, dy in fields:
+        area = oracle.transmitted_beam_area_mm2(t_deg, RI_GRID, wl)
+        expected.append(area / dy**2 if r_mm == 0.0 else area * math.sin(math.radians(t_deg)) / (r_mm * dy))
+    records = []
+    for r, e, q, s in zip(RI_RADII_MM, rendered, expected, sigmas, strict=True):
+        say(
+            f"r = {r:5.1f} mm: E/L rendered {e:.5f} (σ {100 * s:.2f} %), rayoptics {q:.5f}; "
+            f"relative {e / rendered[0]:.4f} vs {q / expected[0]:.4f}"
+        )
+    records.append(
+        compare(
+            "E(0)/L on the axis (rendered vs A⊥(0)/(dy/dθ)²)",
+            rendered[0],
+            analytic=expected[0],
+            tolerance=RI_REL,
+        )
+    )
+    for r, e, q in zip(RI_RADII_MM[1:], rendered[1:], expected[1:], strict=True):
+        records.append(
+            compare(
+                f"relative illumination E(r)/E(0) at r = {r} mm",
+                e / rendered[0],
+                analytic=q / expected[0],
+                tolerance=RI_REL,
+            )
+        )
+    records.append(
+        compare(
+            "noise of a crop's mean (relative, < tolerance / 4)",
+            max(sigmas),
+            tolerance=RI_REL / 4,
+            kind="below",
+        )
+    )
+    return records
+
+
+add(
+    Check(
+        name="lens_system.relative-illumination",
+        area=AREA,
+        quantity="Double Gauss f/2: E(r)/E(0) across the field under a uniform sky, vs rayoptics",
+        formula="E/L = A⊥(θ)·sin θ/(y·dy/dθ), A⊥ from rayoptics' real-ray grid, y(θ) its real chief ray",
+        source=SOURCE + "; rayoptics (M. J. Hayford) trace_raw with check_apertures",
+        tolerance="2 % (issue 9); crop noise (pixel scatter / √256) < 0.5 %; grid quantisation ≈ 0.2 %",
+        test=TEST,
+        fn=relative_illumination,
     )
 )
