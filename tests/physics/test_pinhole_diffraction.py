@@ -33,4 +33,12 @@ def test_pinhole_size_sweep_is_sharpest_near_rayleighs_diameter(render_scene):
     image of a point; with ``diffraction: fresnel`` the closed form gives 1.72·√(vλ). Not every
     sharpness measure agrees: the 10–90 % edge width is smallest near 1.35·√(vλ)
     (tests/optics/test_diffraction.py)."""
-    assert_passed(run_check("diffraction.pinhole-size", render_scene))
+    full = run_check("diffraction.pinhole-size", render_scene)
+    assert_passed(full)
+    # --quick sweeps only the top three sizes: the same parabola, so the same estimate, checked
+    # against the same tolerances.
+    quick = run_check("diffraction.pinhole-size", render_scene, quick=True)
+    assert_passed(quick)
+    assert "worst of 3" in quick.records[3].quantity and "worst of 5" in full.records[3].quantity
+    assert quick.records[0].measured == full.records[0].measured
+    assert [r.tolerance for r in quick.records] == [r.tolerance for r in full.records]

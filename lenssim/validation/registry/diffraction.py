@@ -15,8 +15,11 @@ point, peak irradiance / total light. With ``diffraction: fresnel`` (the exact p
 near-field PSF of the hole) the concentration is 4·sin²(πN/2)/N in the Fresnel number
 N = d²/(4λv), largest at tan(πN/2) = πN: N = 0.742, d = 1.72·√(vλ), 9 % below Rayleigh's.
 Tolerance 15 % (issue 3) against Rayleigh, and 3 % against the closed form (5-point sweep,
-parabola through the top three). Quick runs keep these settings (the ring's position is set by
-the PSF, not by the 64 spp; the sweep's renders are 160×160 at 16 spp).
+parabola through the top three). Quick runs keep the ring's settings (its position is set by
+the PSF, not by the 64 spp) and sweep only the three sizes 0.8, 0.9, 1.0 × Rayleigh's: the optimum
+(0.905 ×) lies between them, so they are the top three the full sweep fits its parabola through
+and the quick estimate is the full run's, with the same tolerances; the full sweep's outer
+points (0.7, 1.1 ×) add the check that the optimum lies inside a wider sweep.
 """
 
 from __future__ import annotations
@@ -109,10 +112,15 @@ def sweep_scene(hole_mm: float) -> dict:
     }
 
 
+#: Pinhole diameters of the sweep, in units of Rayleigh's 1.9·√(vλ) (quick: the top three).
+FRACTIONS = (0.7, 0.8, 0.9, 1.0, 1.1)
+QUICK_FRACTIONS = (0.8, 0.9, 1.0)
+
+
 def pinhole_size_sweep(render, quick):
     lam_mm = 540e-6
     d_rayleigh = float(analytic.rayleigh_pinhole_diameter_mm(V_MM, 540.0))
-    fractions = np.array([0.7, 0.8, 0.9, 1.0, 1.1])
+    fractions = np.array(QUICK_FRACTIONS if quick else FRACTIONS)
     conc, totals = [], []
     for f in fractions:
         img = render(sweep_scene(f * d_rayleigh)).image[..., 1].astype(float)
@@ -126,7 +134,8 @@ def pinhole_size_sweep(render, quick):
     step = fractions[1] - fractions[0]
     best = (fractions[j] + 0.5 * step * (y0 - y2) / (y0 - 2 * y1 + y2)) * d_rayleigh
     closed_form = 2 * np.sqrt(0.742 * lam_mm * V_MM)
-    area_scaling = np.array(totals) / (fractions**2) / (totals[3] / fractions[3] ** 2)
+    ref = int(np.argmin(np.abs(fractions - 1.0)))  # Rayleigh's own diameter
+    area_scaling = np.array(totals) / (fractions**2) / (totals[ref] / fractions[ref] ** 2)
     say(
         f"sharpest pinhole {best:.4f} mm = {best / np.sqrt(lam_mm * V_MM):.3f}·√(vλ): "
         f"{100 * (best / d_rayleigh - 1):+.1f} % from Rayleigh's {d_rayleigh:.4f} mm, "
@@ -152,7 +161,7 @@ def pinhole_size_sweep(render, quick):
         ),
         compare("the optimum lies inside the sweep", float(inside), tolerance=0.5, kind="above"),
         compare(
-            "total light ∝ d², worst of 5",
+            f"total light ∝ d², worst of {len(fractions)}",
             np.abs(area_scaling - 1).max(),
             tolerance=0.01,
             kind="below",
@@ -183,5 +192,7 @@ add(
         tolerance="3 % against the closed form, 15 % against Rayleigh (issue 3); light ∝ d² within 1 %",
         test=TEST,
         fn=pinhole_size_sweep,
+        quick="the three sizes 0.8–1.0 × Rayleigh's (the top three the full sweep's parabola goes "
+        "through: the same estimate and tolerances); the full run sweeps 0.7–1.1 ×",
     )
 )
