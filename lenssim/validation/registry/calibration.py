@@ -15,8 +15,9 @@ centroids carry the ≤ 0.02 px errors bounded by the projection checks.
 given variant; the check learns the variant of the ``render`` callable from a 1×1 probe render
 (:func:`render_variant`), so that the views are rendered as every other check's are.
 
-Quick runs keep every case: the three round trips (16 views of 480×360 at 16 spp each) take a
-few seconds.
+Quick runs keep the settings but run one round trip of three (16 views of 480×360 at 16 spp
+each, ~3 s on 2 cores): the barrel case, the scene's own camera, where K and a non-zero k1 are
+both estimated; the round trips without distortion and with pincushion are full-run-only.
 """
 
 from __future__ import annotations
@@ -48,6 +49,8 @@ RMS_TOL_PX = 0.2  # the issue's
 CORNER_RMS_TOL_PX = 0.15
 CORNER_MAX_TOL_PX = 0.35
 K1_CASES = {"no-distortion": 0.0, "barrel": -0.15, "pincushion": 0.12}
+#: The round trip --quick runs (the scene's own k1); the other two are full-run-only.
+QUICK_CASE = "barrel"
 
 AREA = "Calibration"
 TEST = "tests/test_calibration.py"
@@ -330,6 +333,13 @@ for _case, _k1 in K1_CASES.items():
             "~750 corners at ~0.1 px constrain f to ~0.05 %",
             test=TEST,
             fn=partial(recovers_the_camera, k1=_k1),
+            quick=(
+                "same settings as the full run"
+                if _case == QUICK_CASE
+                else f"full run only (16 renders, ~3 s on 2 cores); --quick runs the {QUICK_CASE} "
+                "round trip, the scene's own camera"
+            ),
+            full_only=_case != QUICK_CASE,
         )
     )
 add(

@@ -19,8 +19,10 @@ and resolution) in radiance mode and in irradiance mode.
   fall-off) must fail.
 
 The z-scores are normalised by the renders' own noise, so the tolerance holds at any spp; quick
-runs keep 64 spp (96×96 renders, about 3 s for the area). Mitsuba's own render of the file is made
-in the variant the lenssim render just used (Mitsuba is imported only inside the check).
+runs keep 64 spp (96×96 renders) and leave out the thinlens variant of the file (the built-in
+cross-check compares lenssim's thin lens with Mitsuba's ``thinlens`` in every run). Mitsuba's
+own render of the file is made in the variant the lenssim render just used (Mitsuba is imported
+only inside the check).
 """
 
 from __future__ import annotations
@@ -188,6 +190,13 @@ for _sensor, _model in SENSORS.items():
             tolerance="|z| < 5 (chance failure ~1e-4 over 144 blocks), rms 0.6–1.6; a 1-px shift must fail",
             test=TEST,
             fn=partial(radiance_equals_mitsuba, sensor=_sensor),
+            quick=(
+                "same settings as the full run"
+                if _sensor == "perspective"
+                else "full run only; --quick runs the file's own perspective sensor (and "
+                "crosscheck[thin_lens-thinlens] compares the thin lens with Mitsuba's thinlens)"
+            ),
+            full_only=_sensor != "perspective",
         )
     )
 add(
