@@ -410,6 +410,7 @@ def lens_camera_from_scene(camera, resolve=lambda p: p):
         focus_distance_m=camera.focus_distance_m,
         sensor_distance_mm=camera.sensor_distance_mm,
         reference_wavelength_nm=camera.lens.reference_wavelength_nm,
+        coating_losses=camera.lens.coating_losses,
     )
 
 

@@ -470,7 +470,7 @@ def _lenssim_camera_class():
             self._sensor_z_mm = float(data["sensor_z_mm"])
             self._ep_z_mm = float(data["entrance_pupil_z_mm"])
             self._rear_z_mm = surfaces[-1].z_mm
-            self._coating_losses = bool(props.get("coating_losses", False))
+            self._coating_losses = bool(data.get("coating_losses", False))
             # One lens millimetre in world units (metres; a base scene's units scale every *_m key).
             self._lens_world_scale = float(props.get("lens_unit_m", 1.0 / MM_PER_M))
             # The film: K's principal point and the pitch (fx = v/pitch for the pinhole distance v).

@@ -732,6 +732,9 @@ class LensCamera:
     pinhole_distance_mm : float
         Image height on the sensor per unit object slope of the chief ray (the equivalent
         pinhole's distance, which sets K and the paraxial field of view).
+    coating_losses : bool
+        The camera weighs each ray by every surface's Fresnel transmittance
+        (:func:`fresnel_transmittance`; ``lens.coating_losses``).
     """
 
     prescription: object
@@ -743,6 +746,7 @@ class LensCamera:
     focus_distance_m: float | None
     working_f_number: float
     pinhole_distance_mm: float
+    coating_losses: bool = False
 
     @property
     def sensor_z_mm(self) -> float:
@@ -753,6 +757,19 @@ class LensCamera:
     def entrance_pupil_z_mm(self) -> float:
         """The entrance pupil's z in the lens frame: the camera centre."""
         return self.first_order.entrance_pupil_position_mm
+
+    def axial_transmittance(self, wavelength_nm: float | None = None) -> float:
+        """Fresnel transmittance of the on-axis ray through every surface (uncoated lens).
+
+        The ray along the axis meets each surface at normal incidence, so it is
+        ∏ᵢ (1 − ((nᵢ₋₁ − nᵢ)/(nᵢ₋₁ + nᵢ))²) over the surfaces (:func:`fresnel_transmittance`
+        at cos θ = 1), at the reference wavelength by default.
+        """
+        idx = self.indices if wavelength_nm is None else self.indices_at(wavelength_nm)
+        out = 1.0
+        for mu in surface_ratios(idx):
+            out *= float(fresnel_transmittance(1.0, 1.0, mu))
+        return out
 
     def indices_at(self, wavelength_nm: float) -> tuple[float, ...]:
         """Index after each surface at one wavelength (Python floats)."""
@@ -792,6 +809,8 @@ class LensCamera:
             "working_f_number": self.working_f_number,
             "field_of_view_deg": list(self.field_of_view_deg(width_mm, height_mm)),
             "total_track_mm": fo.total_track_mm,
+            "coating_losses": self.coating_losses,
+            "axial_transmittance": self.axial_transmittance() if self.coating_losses else 1.0,
             "surfaces": p.describe(self.reference_wavelength_nm),
         }
 
@@ -817,6 +836,7 @@ class LensCamera:
             "rgb_indices": [list(self.indices_at(w)) for w in rgb_wavelengths_nm],
             "spectral_grid_nm": [lo, hi, step],
             "spectral_indices": table.tolist(),
+            "coating_losses": self.coating_losses,
         }
 
 
@@ -826,6 +846,7 @@ def lens_camera(
     focus_distance_m: float | None = None,
     sensor_distance_mm: float | None = None,
     reference_wavelength_nm: float = WAVELENGTH_D_NM,
+    coating_losses: bool = False,
 ) -> LensCamera:
     """Scale the stop, focus, and compute the first-order data of a lens camera.
 
@@ -842,6 +863,8 @@ def lens_camera(
         Last vertex to sensor, set directly.
     reference_wavelength_nm : float
         Wavelength of the first-order data (d line).
+    coating_losses : bool
+        Fresnel transmission losses at every surface in the camera (``lens.coating_losses``).
     """
     from lenssim.units import MM_PER_M
 
@@ -881,6 +904,7 @@ def lens_camera(
         focus_distance_m=focus_m,
         working_f_number=working,
         pinhole_distance_mm=chief_ray_image_height_per_slope_mm(surfaces, idx, v),
+        coating_losses=bool(coating_losses),
     )
 
 

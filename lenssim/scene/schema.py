@@ -353,6 +353,9 @@ class Lens(_Model):
     """Inline: ``{radius_mm, thickness_mm, semi_diameter_mm, material, conic, aspheric, stop}``."""
     reference_wavelength_nm: Annotated[PositiveFloat, Field(ge=300.0, le=1100.0)] = 587.5618
     """Wavelength of the first-order data, the f-number and the focusing (the d line)."""
+    coating_losses: bool = False
+    """Multiply each ray's weight by the unpolarised Fresnel transmittance of every surface (an
+    uncoated lens); default: no reflection losses."""
 
 
 class Camera(_Model):
