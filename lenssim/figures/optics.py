@@ -441,6 +441,42 @@ def bokeh_shapes(ctx):
     return fig
 
 
+def _ee_diameter_px(img2d, fraction=0.5):
+    """Diameter (px) of the circle about the image's centroid holding ``fraction`` of its energy."""
+    from lenssim.validation.measure import blob_centroids, radial_coordinate_px
+
+    img = np.clip(np.asarray(img2d, dtype=np.float64), 0.0, None)
+    if not img.sum() > 0:  # no ray found the point (test quality: 40 px, few samples)
+        return float("nan")
+    h, w = img.shape
+    cu, cv = blob_centroids(img, [((w - 1) / 2, (h - 1) / 2)], window_px=min(h, w) / 2 - 1, background=0.0)[0]
+    r = radial_coordinate_px(img.shape, cu, cv).ravel()
+    order = np.argsort(r)
+    cum = np.cumsum(img.ravel()[order])
+    cum /= cum[-1]
+    return float(2 * np.interp(fraction, cum, r[order]))
+
+
+def _pinhole_psf_scene(ctx, h, v_mm, z_m):
+    w = {"test": 40, "draft": 96}.get(ctx.quality.name, 192)
+    return {
+        "name": "pinhole_psf",
+        "render": {
+            "spp": {"test": 32, "draft": 64}.get(ctx.quality.name, 256),
+            "seed": 0,
+            "integrator": "direct",
+        },
+        "camera": {
+            "model": "pinhole",
+            "sensor": {"width_mm": 2.0, "resolution": [w, w]},
+            "focal_length_mm": v_mm,
+            "aperture_diameter_mm": h,
+            "diffraction": "fresnel",
+        },
+        "objects": [{"type": "sphere", "center": [0, 0, z_m], "radius": 0.0005, "emission": 1e6}],
+    }
+
+
 def pinhole_size(ctx):
     """Geometric blur against diffraction as the pinhole grows, with Rayleigh's optimum and renders."""
     from lenssim.optics import analytic
@@ -477,9 +513,58 @@ def pinhole_size(ctx):
             color=C["orange"],
             ms=9,
         )
+    # Measured points: the 50 % encircled-energy diameter of a point's rendered image (steep in
+    # r, so robust to the PSF's cropped tails; the 84 % one sits on the Airy ring's flat dark
+    # ring), against the same measure of the exact Fresnel PSF of each hole
+    # (optics.diffraction.psf_fresnel_pinhole, cropped to the image as the render's is). Its limits:
+    # √0.5·d for a uniform disc, 1.029·λv/d for the Airy pattern.
+    from lenssim.optics.diffraction import RGB_WAVELENGTHS_NM, psf_fresnel_pinhole
+
+    lam_g = float(RGB_WAVELENGTHS_NM[1])
+    measured_holes = [0.35 * best, 0.5 * best, best, 2 * best, 3.5 * best]
+    psfs = {h: ctx.render(_pinhole_psf_scene(ctx, h, v_mm, z_m)) for h in measured_holes}
+    ee_meas, ee_pred = [], []
+    for h, res in psfs.items():
+        g = res.geometry
+        pitch_um = g.pixel_pitch_mm[0] * 1000
+        ee_meas.append(_ee_diameter_px(res.image[..., 1]) * pitch_um)
+        cap = res.image.shape[0] // 2  # the render's PSF is cropped to the image likewise
+        ker = psf_fresnel_pinhole(g.pixel_pitch_mm[0], g.image_distance_mm, h, lam_g, radius_px=cap)
+        ee_pred.append(_ee_diameter_px(ker) * pitch_um)
+    d_fine = np.geomspace(min(measured_holes), max(measured_holes), 14)
+    g0 = next(iter(psfs.values())).geometry
+    cap0 = next(iter(psfs.values())).image.shape[0] // 2
+    ee_fine = [
+        _ee_diameter_px(
+            psf_fresnel_pinhole(g0.pixel_pitch_mm[0], g0.image_distance_mm, h, lam_g, radius_px=cap0)
+        )
+        * g0.pixel_pitch_mm[0]
+        * 1000
+        for h in d_fine
+    ]
+    ax.loglog(d_fine, ee_fine, "-", color=C["sky"], lw=1.5, label="50 % energy diameter, exact Fresnel PSF")
+    ax.loglog(
+        measured_holes,
+        ee_meas,
+        "s",
+        color=C["purple"],
+        ms=9,
+        mfc="none",
+        mew=2,
+        label="50 % energy diameter, rendered",
+    )
+    err = np.array(ee_meas) / np.array(ee_pred) - 1
+    ctx.measured["pinhole_ee50_diameter_um"] = {
+        f"{h:.4f}mm": {"rendered": float(m), "fresnel_psf": float(q)}
+        for h, m, q in zip(measured_holes, ee_meas, ee_pred, strict=True)
+    }
+    ctx.measured["pinhole_ee50_max_relative_error"] = float(np.abs(err).max())
     ax.set_xlabel("pinhole diameter d (mm)")
     ax.set_ylabel("blur diameter (µm)")
-    ax.set_title(f"Pinhole size, v = {v_mm:g} mm, λ = {lam_nm:g} nm, object at {z_m:g} m")
+    ax.set_title(
+        f"Pinhole size, v = {v_mm:g} mm, λ = {lam_nm:g} nm, object at {z_m:g} m; "
+        f"rendered vs Fresnel within {100 * np.abs(err).max():.1f} %"
+    )
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=12)
     for j, ((h, res), s) in enumerate(zip(renders, scales, strict=True)):
@@ -487,26 +572,9 @@ def pinhole_size(ctx):
         show_image(a, srgb(res.image, s), f"d = {h:.3f} mm (Fresnel diffraction)", pixel_axes=False)
     # Point-spread images of an on-axis point at z, log display, with the two predicted sizes.
     w = {"test": 40, "draft": 96}.get(ctx.quality.name, 192)
-    width_mm = 2.0
     t = np.linspace(0, 2 * np.pi, 200)
     for j, h in enumerate(holes):
-        psf_scene = {
-            "name": "pinhole_psf",
-            "render": {
-                "spp": {"test": 8, "draft": 64}.get(ctx.quality.name, 256),
-                "seed": 0,
-                "integrator": "direct",
-            },
-            "camera": {
-                "model": "pinhole",
-                "sensor": {"width_mm": width_mm, "resolution": [w, w]},
-                "focal_length_mm": v_mm,
-                "aperture_diameter_mm": h,
-                "diffraction": "fresnel",
-            },
-            "objects": [{"type": "sphere", "center": [0, 0, z_m], "radius": 0.0005, "emission": 1e6}],
-        }
-        res = ctx.render(psf_scene)
+        res = psfs[h] if h in psfs else ctx.render(_pinhole_psf_scene(ctx, h, v_mm, z_m))
         g = res.geometry
         psf = res.image[..., 1] / res.image[..., 1].max()
         a = fig.add_subplot(gs[2, j])

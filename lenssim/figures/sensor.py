@@ -259,22 +259,83 @@ def white_balance(ctx):
         ("tungsten light, A balance", tungsten, "{method: illuminant, illuminant: A}"),
         ("tungsten light, grey world", tungsten, "{method: gray_world}"),
     ]
+    # A draft's larger pixels (same sensor, fewer pixels) collect (W/W′)² times the electrons
+    # each: the exposure is shortened by that factor so the chart does not clip at full well.
+    full = ctx.load("colorchecker.yaml", min_width_px=10**9)
+    w_full = full.scene.camera.sensor.resolution[0]
+    w_used = ctx.load("colorchecker.yaml").scene.camera.sensor.resolution[0]
+    exposure = f"camera.exposure_s={full.scene.camera.exposure_s * (w_used / w_full) ** 2!r}"
     renders = [
         (
             t,
             ctx.render(
-                "colorchecker.yaml", o + [f"pipeline.white_balance={wb}", "camera.sensor.noise=false"]
+                "colorchecker.yaml",
+                o + [f"pipeline.white_balance={wb}", "camera.sensor.noise=false", exposure],
             ),
         )
         for t, o, wb in cases
     ]
-    fig, axes = new_figure(1, 4, height_in=3.6)
-    for ax, (title, res) in zip(axes[0], renders, strict=True):
+    import colour
+
+    # Measured: the chromaticity xy of a grey patch (neutral 5) in each output, against the
+    # analytic white points of CIE D65 (what a balanced sRGB image's grey should read) and CIE A
+    # (what tungsten light looks like unbalanced), from colour-science.
+    whites = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]
+    xy_d65, xy_a = np.asarray(whites["D65"], float), np.asarray(whites["A"], float)
+    expect = [xy_d65, xy_a, xy_d65, xy_d65]
+    to_xyz = colour.RGB_COLOURSPACES["sRGB"].matrix_RGB_to_XYZ
+    loaded = ctx.load("colorchecker.yaml")
+    grey = next(
+        o
+        for o in loaded.scene.objects
+        if getattr(getattr(o, "reflectance", None), "colorchecker", None) == "neutral 5 (.70 D)"
+    )
+    fig = new_figure(1, 1, height_in=4.6)[0]
+    fig.clear()
+    gs = fig.add_gridspec(1, 5, width_ratios=[1, 1, 1, 1, 1.15])
+    measured = []
+    for j, (title, res) in enumerate(renders):
         img = res.sensor.srgb_linear
-        show_image(ax, srgb(img, ctx.exposures([img])[0]), title, pixel_axes=False)
+        ax = fig.add_subplot(gs[0, j])
+        show_image(ax, srgb(img, ctx.exposures([img])[0]), title.replace(", ", "\n"), pixel_axes=False)
+        u, v = res.geometry.project(np.asarray([grey.center], float))[0]
+        half = max(1, round(0.25 * grey.size[0] * res.geometry.K[0, 0] / grey.center[2]))  # half the patch
+        patch = img[
+            int(round(v)) - half : int(round(v)) + half + 1, int(round(u)) - half : int(round(u)) + half + 1
+        ]
+        xyz = patch.reshape(-1, 3).mean(axis=0) @ np.asarray(to_xyz).T
+        xy = xyz[:2] / xyz.sum()
+        measured.append(xy)
+        ax.plot(
+            [u - half, u + half, u + half, u - half, u - half],
+            [v - half, v - half, v + half, v + half, v - half],
+            "-",
+            color=C["yellow"],
+            lw=1.2,
+        )
         gains = res.sensor.info.get("white_balance", {}).get("gains")
+        d = float(np.hypot(*(xy - expect[j])))
+        label = f"grey xy ({xy[0]:.3f}, {xy[1]:.3f}), Δ{d:.3f}"
         if gains is not None:
-            ax.set_xlabel("gains " + ", ".join(f"{g:.2f}" for g in np.ravel(gains)), fontsize=12)
+            label = "gains " + ", ".join(f"{g:.2f}" for g in np.ravel(gains)) + "\n" + label
+        ax.set_xlabel(label, fontsize=11)
+        ctx.measured[title] = {
+            "grey_xy": [float(c) for c in xy],
+            "expected_xy": [float(c) for c in expect[j]],
+            "delta_xy": d,
+        }
+    ax = fig.add_subplot(gs[0, 4])
+    ax.plot(*xy_d65, "*", color=C["black"], ms=14, label="D65 white (CIE)")
+    ax.plot(*xy_a, "P", color=C["black"], ms=11, label="A white (CIE)")
+    for j, ((title, _), xy) in enumerate(zip(renders, measured, strict=True)):
+        ax.plot(*xy, "o", color=[C["blue"], C["vermillion"], C["green"], C["purple"]][j], ms=9, label=title)
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_title("grey patch chromaticity", fontsize=13)
+    ax.set_xlim(0.27, 0.49)
+    ax.set_ylim(0.30, 0.47)
+    ax.legend(fontsize=8, loc="lower right")
+    ax.grid(alpha=0.3)
     fig.suptitle("White balance: the pipeline's gains for the named illuminant (spectral render, Nikon 5100)")
     fig.tight_layout()
     return fig

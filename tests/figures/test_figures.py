@@ -105,16 +105,21 @@ def test_list_marks_unavailable_figures_with_their_reason(capsys):
     by_name = {line.split()[0]: line for line in lines}
     assert set(by_name) == set(figures.FIGURES)
     assert "[available]" in by_name["aperture-sweep"]
-    assert "unavailable: needs a per-pixel depth AOV" in by_name["depth-from-focus"]
+    assert "[available]" in by_name["depth-from-focus"]
     for name, spec in figures.FIGURES.items():
         assert (spec.func is None) == ("unavailable:" in by_name[name])
 
 
-def test_bad_figure_name_exits_2_with_one_line_naming_the_nearest(capsys, tmp_path):
+def test_bad_figure_name_exits_2_with_one_line_naming_the_nearest(capsys, tmp_path, monkeypatch):
     assert main(["figure", "aperture-swep", "-o", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "'aperture-sweep'" in err[0]
-    assert main(["figure", "depth-from-focus", "-o", str(tmp_path)]) == 2
+    # Every figure of the list exists now; an unavailable one is still refused.
+    assert len(figures.FIGURES) > 0
+    monkeypatch.setitem(
+        figures.FIGURES, "not-built", figures.FigureSpec("not-built", "a stand-in", None, "a reason")
+    )
+    assert main(["figure", "not-built", "-o", str(tmp_path)]) == 2
     assert "unavailable" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
 
