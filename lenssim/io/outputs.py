@@ -457,7 +457,10 @@ def write_outputs(
             write = _Writer(tmp, out, _needed_bytes(result))
             write("image.exr", lambda p: write_exr(p, result.image, header))
             if sensor is None:
-                write("image.png", lambda p: write_png(p, result.image, png_scale))
+                # The record's scale is the preview's (the automatic rule already applied there).
+                png = record["png_exposure"]
+                rule = None if png_scale is not None else png["png_rule"]
+                write("image.png", lambda p: write_png(p, result.image, png["scale"], rule=rule))
             else:
                 _write_sensor_outputs(write, sensor, record, header)
             if getattr(result, "aovs", None):

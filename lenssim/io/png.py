@@ -195,7 +195,12 @@ def srgb_encode(x: np.ndarray) -> np.ndarray:
 
 
 def write_png(
-    path: str | Path, rgb: np.ndarray, scale: float | None = None, *, percentile: float = 99.0
+    path: str | Path,
+    rgb: np.ndarray,
+    scale: float | None = None,
+    *,
+    percentile: float = 99.0,
+    rule: str | None = None,
 ) -> float:
     """Write an 8-bit sRGB preview PNG of a linear image, atomically.
 
@@ -209,6 +214,10 @@ def write_png(
         Exposure factor; ``None`` applies :func:`preview_scale` with ``percentile``.
     percentile
         Luminance percentile for the automatic exposure (ignored when ``scale`` is given).
+    rule
+        The rule recorded with a given ``scale`` (default ``"explicit"``): a caller that already
+        applied the automatic rule passes its scale and :data:`EXPOSURE_RULE` instead of having it
+        computed twice.
 
     Returns
     -------
@@ -238,7 +247,7 @@ def write_png(
     if scale is None:
         scale = preview_scale(image, percentile)
         rule = EXPOSURE_RULE.format(percentile=percentile)
-    else:
+    elif rule is None:
         rule = "explicit"
     scale = float(scale)
     pixels = to_srgb8(image, scale)
