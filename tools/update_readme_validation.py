@@ -9,7 +9,9 @@ Everything between ``<!-- validation:begin -->`` and ``<!-- validation:end -->``
 replaced by one table per area of the report: the check's quantity, formula and source, the
 headline measurement (the first record of each check) with its error, the tolerance, and the
 test that asserts the same definition. The line above the tables says which run produced them
-(quick or full, when, which variant). Exit status 2 when the markers or the report are missing.
+(quick or full, when, which variant); the lines below them name the checks a quick run left out
+(full run only) and the analytic-vs-render tests not yet in the registry. Exit status 2 when the
+markers or the report are missing.
 """
 
 from __future__ import annotations
@@ -69,6 +71,12 @@ def tables(data: dict) -> str:
                 f"{verdict} | `{c['name']}` (`{test}`) |"
             )
         out.append("")
+    if data.get("skipped"):
+        names = ", ".join(f"`{name}`" for name in data["skipped"])
+        out += [f"Not run by this quick run (full run only, see `report.md` for why): {names}.", ""]
+    if data.get("not_in_registry"):
+        listed = "; ".join(f"{_cell(what)} (`{path}`)" for path, what in data["not_in_registry"].items())
+        out += [f"Not yet in the registry, asserted only by their tests: {listed}.", ""]
     return "\n".join(out)
 
 

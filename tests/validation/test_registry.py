@@ -97,3 +97,83 @@ def test_quick_skips_full_run_only_checks_unless_named(monkeypatch):
     ran.clear()
     report.run_checks(None, quick=True, only=[full_only[0]])
     assert ran == [full_only[0]]
+
+
+def _readme_tool():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "update_readme_validation", ROOT / "tools" / "update_readme_validation.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_readme_tables_have_one_section_per_area_and_name_what_a_quick_run_left_out(tmp_path):
+    """tools/update_readme_validation.py: one table per area of the report (new areas included),
+    a failing check shows as FAIL, and the full-run-only checks a quick run skipped are named."""
+    tool = _readme_tool()
+    rec = registry.compare("x", 1.001, analytic=1.0, tolerance=0.01).to_dict()
+    checks = [
+        {
+            "name": n,
+            "area": a,
+            "quantity": "q",
+            "formula": "f",
+            "tolerance": "t",
+            "test": "tests/x.py",
+            "passed": ok,
+            "error": None,
+            "records": [dict(rec, passed=ok)],
+        }
+        for n, a, ok in (("a[1]", "Lens distortion", True), ("b", "Calibration", False))
+    ]
+    data = {
+        "quick": True,
+        "passed": False,
+        "n_checks": 2,
+        "n_failed": 1,
+        "seconds": 3.0,
+        "variant": "v",
+        "date_utc": "d",
+        "checks": checks,
+        "skipped": {"c[full]": "full run only: slow"},
+        "not_in_registry": {"tests/y.py": "a check"},
+    }
+    text = tool.tables(data)
+    assert "**Lens distortion**" in text and "**Calibration**" in text
+    assert "| **FAIL** | `b` (`x.py`) |" in text and "`a[1]` (`x.py`)" in text
+    assert "full run only" in text and "`c[full]`" in text and "(`tests/y.py`)" in text
+    readme = tmp_path / "README.md"
+    readme.write_text("top\n<!-- validation:begin -->\nold\n<!-- validation:end -->\nbottom\n")
+    report_json = tmp_path / "report.json"
+    report_json.write_text(json.dumps(data))
+    assert tool.main([str(report_json), "--readme", str(readme)]) == 0
+    new = readme.read_text()
+    assert new.startswith("top\n<!-- validation:begin -->\n") and new.endswith(
+        "<!-- validation:end -->\nbottom\n"
+    )
+    assert "old" not in new and "**Calibration**" in new
+    readme.write_text("no markers\n")
+    assert tool.main([str(report_json), "--readme", str(readme)]) == 2
+    assert readme.read_text() == "no markers\n"
+
+
+def test_the_registry_covers_every_migrated_area():
+    """The checks issue 11 moved out of their tests are registered under their tests' names."""
+    tests = {c.test for c in registry.discover().values()}
+    for name in (
+        "distortion",
+        "fisheye",
+        "parallel_projection",
+        "motion_blur",
+        "rolling_shutter",
+        "reciprocity",
+        "xml_equivalence",
+        "vanishing_points",
+        "homography",
+        "pinhole_diffraction",
+    ):
+        assert f"tests/physics/test_{name}.py" in tests, name
+    assert "tests/test_calibration.py" in tests
