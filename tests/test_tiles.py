@@ -26,14 +26,14 @@ SCENE = {
 
 PINHOLE = {"camera.model": "pinhole", "camera.f_number": None, "camera.focus_distance_m": None}
 #: Scenes whose tiled render must equal the untiled one: each camera model and time model, both
-#: integrators, two passes, the spectral variant (the box filter: see below). Images of a few hundred pixels
-#: at 2-5 spp (5: Mitsuba's coalesced accumulation; 3: unaligned pixels) stay inside one of
-#: drjit's thread blocks, where the untiled render is itself deterministic. Not a filter wider
-#: than a pixel: there two untiled renders already differ in the last bit (docs/sweeps.md).
+#: integrators, two passes, the spectral variant; images of a few hundred pixels. At 2 and 4 spp
+#: (4: Mitsuba's coalesced accumulation) a pixel's samples never fall in two threads' blocks of
+#: lanes, so the untiled render is deterministic. Not 3, 5, ... spp, nor a filter wider than a
+#: pixel: there two untiled renders can already differ in the last bit (docs/sweeps.md).
 CASES = {
     "thin_lens-path": ({}, None),
     "thin_lens-path-2-passes": ({"render.max_samples_per_pass": 600}, None),
-    "pinhole-direct-5spp": ({**PINHOLE, "render.integrator": "direct", "render.spp": 5}, None),
+    "pinhole-direct-4spp": ({**PINHOLE, "render.integrator": "direct", "render.spp": 4}, None),
     "pinhole-rolling-shutter-moving-camera": (
         {
             **PINHOLE,
@@ -54,7 +54,7 @@ CASES = {
         },
         "llvm_ad_spectral",
     ),
-    "thin_lens-spectral-3spp": ({"render.spp": 3}, "llvm_ad_spectral"),
+    "thin_lens-spectral-4spp": ({"render.spp": 4}, "llvm_ad_spectral"),
 }
 
 
