@@ -73,6 +73,10 @@ PLUGIN_NAME = "lenssim_camera"
 _DRJIT_OPS = SimpleNamespace(sqrt=dr.sqrt, select=dr.select, maximum=dr.maximum, copysign=dr.copysign)
 #: Mitsuba's default ray length (the largest float32), as a Python float.
 _RAY_MAXT = float(np.finfo(np.float32).max)
+#: The length of a lens_system camera ray that the lens blocked (weight 0): none, so it hits
+#: nothing and the integrator traces no path for it (a test sets it to _RAY_MAXT to show that
+#: the image does not change).
+_BLOCKED_RAY_MAXT = 0.0
 
 #: Property names the plugin reads (all floats unless noted).
 _FLOAT_PROPS = (
@@ -675,7 +679,7 @@ def _lenssim_camera_class():
                 # lens blocked (weight 0) gets no length: it hits nothing, so the integrator does
                 # not trace paths that carry nothing (pbrt skips such camera rays the same way);
                 # the other rays draw the same samples as before, so the image is unchanged.
-                maxt = dr.select(weight > 0.0, _RAY_MAXT, 0.0)
+                maxt = dr.select(weight > 0.0, _RAY_MAXT, _BLOCKED_RAY_MAXT)
                 return mi.Ray3f(o, d, maxt, time, wavelengths), spec
             ray = mi.Ray3f(o, dr.normalize(d), time, wavelengths)
             return ray, spec

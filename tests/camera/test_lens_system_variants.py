@@ -182,3 +182,19 @@ def test_scalar_rgb_render_agrees_with_llvm_within_monte_carlo_noise(variant):
         f"largest |t| of {tests} block means {np.abs(t).max():.2f} (bound {bound:.2f})"
     )
     assert np.abs(t).max() < bound
+
+
+def test_blocked_rays_of_zero_length_leave_the_image_unchanged(variant, monkeypatch):
+    """The camera gives a ray the lens blocked (weight 0) no length, so that the integrator traces
+    no path for it. The other rays draw the same samples either way (the wavefront's sampler
+    advances every lane alike), so the image must be bit-identical to one where blocked rays fly
+    as far as any other (and carry their zero weight into the scene)."""
+    from lenssim.api import render
+    from lenssim.camera import plugin
+
+    loaded = _loaded()
+    short = render(loaded, variant=variant).image
+    monkeypatch.setattr(plugin, "_BLOCKED_RAY_MAXT", plugin._RAY_MAXT)
+    long = render(loaded, variant=variant).image
+    print(f"largest difference {np.abs(short - long).max():.1e} (mean {short.mean():.4f})")
+    assert np.array_equal(short, long)
