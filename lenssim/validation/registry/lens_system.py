@@ -389,6 +389,11 @@ for _o in SA_ORIENTATIONS:
             tolerance="2 % (issue 9); vertex standard error from the fit residuals < 0.5 %",
             test=TEST,
             fn=partial(spherical_focus_shift, orientation=_o),
+            quick=(
+                "full run only: 16 renders at new sensor distances (a kernel each, ~8 s on 2 cores); "
+                "--quick keeps the Seidel check of the same singlet"
+            ),
+            full_only=True,
         )
     )
 
@@ -590,6 +595,8 @@ add(
         ),
         test=TEST,
         fn=longitudinal_colour,
+        quick=("full run only: 30 spectral renders at 10 sensor distances (~11 s on 2 cores)"),
+        full_only=True,
     )
 )
 
@@ -735,5 +742,558 @@ add(
         tolerance="2 % (issue 9); crop noise (pixel scatter / √256) < 0.5 %; grid quantisation ≈ 0.2 %",
         test=TEST,
         fn=relative_illumination,
+        quick=("full run only: rayoptics traces 4 × 64² rays one by one (~5 s on 2 cores)"),
+        full_only=True,
+    )
+)
+
+
+# --------------------------------------------------------------------------------------------
+# First-order data and third-order spherical aberration against rayoptics (no render)
+
+SHIPPED_LENSES = (
+    "achromat_100mm",
+    "cooke_triplet_50mm",
+    "double_gauss_50mm",
+    "plano_convex_50mm",
+    "telephoto_250mm",
+    "wide_angle_22mm",
+)
+#: The issue's bound for first-order data (0.05 %). Both codes trace the same paraxial equations in
+#: float64; rayoptics puts an object "at infinity" at 1e10 mm (pupil positions move ~1e-6 mm).
+FIRST_ORDER_REL = 5e-4
+#: rayoptics' own test file, a Zemax lens nobody here wrote, read by both readers.
+OUTSIDE_ZMX = "US00583336-2-scaled.zmx"
+
+
+def _first_order_records(fo, o, keys) -> list:
+    f = abs(o.efl_mm)
+    pairs = {
+        "efl_mm": (fo.efl_mm, o.efl_mm, abs(o.efl_mm)),
+        "bfl_mm": (fo.bfl_mm, o.bfl_mm, abs(o.bfl_mm)),
+        "entrance pupil position (÷ EFL)": (fo.entrance_pupil_position_mm, o.enp_dist_mm, f),
+        "entrance pupil diameter": (fo.entrance_pupil_diameter_mm, o.enp_diameter_mm, o.enp_diameter_mm),
+        "exit pupil position (÷ EFL)": (fo.exit_pupil_position_mm, o.exp_dist_mm, f),
+        "exit pupil diameter": (fo.exit_pupil_diameter_mm, o.exp_diameter_mm, o.exp_diameter_mm),
+    }
+    out = []
+    for k in keys:
+        ours, theirs, scale = pairs[k]
+        out.append(
+            compare(
+                f"{k}: (lenssim − rayoptics) / scale",
+                (ours - theirs) / scale,
+                analytic=0.0,
+                tolerance=FIRST_ORDER_REL,
+                kind="abs",
+                formula="paraxial first-order data (lens_trace.first_order) vs rayoptics' parax_data.fod",
+            )
+        )
+    return out
+
+
+def first_order_vs_rayoptics(render, quick, *, lens_name):
+    from lenssim.optics.prescription import load_lens
+
+    ro = rayoptics_oracle()
+    if lens_name == "outside-zmx":
+        import rayoptics
+
+        path = Path(rayoptics.__file__).parent / "zemax" / "tests" / OUTSIDE_ZMX
+        if not path.exists():
+            raise RuntimeError(f"rayoptics' {OUTSIDE_ZMX} is not installed ({path})")
+        fo = lt.lens_camera(load_lens({"file": str(path)})).first_order
+        o = ro.open_file_model(path).first_order()
+        keys = ("efl_mm", "bfl_mm", "entrance pupil position (÷ EFL)")
+    else:
+        lens = load_lens(lens_name)
+        fo = lt.lens_camera(lens).first_order
+        o = ro.build_model(lens).first_order()
+        keys = (
+            "efl_mm",
+            "bfl_mm",
+            "entrance pupil position (÷ EFL)",
+            "entrance pupil diameter",
+            "exit pupil position (÷ EFL)",
+            "exit pupil diameter",
+        )
+    records = _first_order_records(fo, o, keys)
+    say(
+        f"{lens_name}: EFL {fo.efl_mm:.4f} mm (rayoptics {o.efl_mm:.4f}); worst relative error "
+        f"{max(abs(r.measured) for r in records):.2e}"
+    )
+    return records
+
+
+for _name in (*SHIPPED_LENSES, "outside-zmx"):
+    add(
+        Check(
+            name=f"lens_system.first-order[{_name}]",
+            area=AREA,
+            quantity=f"{_name}: EFL, BFL and pupils vs rayoptics"
+            + (f" (rayoptics' own {OUTSIDE_ZMX}, read by both)" if _name == "outside-zmx" else ""),
+            formula="paraxial trace (lens_trace.first_order) vs rayoptics' first-order data",
+            source=SOURCE + "; rayoptics (M. J. Hayford)",
+            tolerance="0.05 % (issue 9); both are float64 paraxial traces",
+            test=TEST,
+            fn=partial(first_order_vs_rayoptics, lens_name=_name),
+        )
+    )
+
+#: The issue's bound for the third-order spherical aberration against rayoptics' Seidel S_I.
+SEIDEL_REL = 0.10
+
+
+def seidel_spherical(render, quick, *, orientation):
+    """Plano-convex singlet at f/2.8: the h² term of the traced longitudinal aberration
+    LA(h) = a h² + b h⁴ (least squares over h = 0.1 … 0.5 h_max), extrapolated to the marginal ray,
+    equals the third-order LA = S_I/(2 n′ u′²) from rayoptics' Seidel sum (Welford, *Aberrations of
+    Optical Systems*, §7.3; u′ = h_max/f), within 10 %."""
+    ro = rayoptics_oracle()
+    cam = lens_of(lens_scene(plano_convex(orientation), [], f_number=2.8))
+    h_max = 0.5 * cam.first_order.entrance_pupil_diameter_mm
+    hs = np.linspace(0.1, 0.5, 5) * h_max
+    la = np.array([marginal_focus_shift_mm(cam, h) for h in hs])
+    a, _b = np.linalg.lstsq(np.stack([hs**2, hs**4], axis=1), la, rcond=None)[0]
+    third_traced = a * h_max**2
+    s_i = float(ro.build_model(cam.prescription).seidel().loc["sum", "S-I"])
+    u = h_max / cam.first_order.efl_mm
+    third_seidel = s_i / (2.0 * u * u)
+    say(
+        f"{orientation}: LA third-order traced {third_traced:.4f} mm, from S_I {third_seidel:.4f} mm, "
+        f"real marginal {marginal_focus_shift_mm(cam, h_max):.4f} mm"
+    )
+    return [
+        compare(
+            f"third-order LA ({orientation}) vs S_I/(2n′u′²)",
+            third_traced,
+            analytic=third_seidel,
+            tolerance=SEIDEL_REL,
+            unit="mm",
+        )
+    ]
+
+
+for _o in SA_ORIENTATIONS:
+    add(
+        Check(
+            name=f"lens_system.seidel[{_o}]",
+            area=AREA,
+            quantity=f"plano-convex singlet {_o}, f/2.8: third-order spherical aberration vs rayoptics' S_I",
+            formula="h² term of the traced LA(h) vs S_I/(2 n′ u′²)",
+            source=SOURCE + "; Welford, Aberrations of Optical Systems §7.3; rayoptics compute_third_order",
+            tolerance="10 % (issue 9): the traced fit's h⁴ term and the Seidel sum differ at fifth order",
+            test=TEST,
+            fn=partial(seidel_spherical, orientation=_o),
+        )
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Far-point centroids, distortion, cat's eye, lateral colour, thin-lens consistency (crops)
+
+W_PX, H_PX, SENSOR_MM = 720, 480, 36.0
+PITCH_MM = SENSOR_MM / W_PX
+#: A far point source of radius 0.5 m at 1 km: 5e-4 rad, half a pixel of 50 µm at f = 50 mm. Its
+#: disc blurs the spot symmetrically and moves the centroid only by the curvature of the spot
+#: centroid across 0.5 px (distortion: below 1e-3 px).
+SOURCE_RADIUS_M = 0.5
+#: At 8192 spp (a third per channel) a channel's centroid over a 16-px window scatters by
+#: ≲ 0.03 px (two seeds), well inside CENTROID_PX.
+CENTROID_SPP = 8192
+#: The issue's bound for rendered spot centroids against the traced spot diagram.
+CENTROID_PX = 0.1
+CENTROID_FIELDS = (0.0, 0.45, 0.9)
+
+
+def image_centroid(img: np.ndarray, u0: float = 0.0, v0: float = 0.0) -> tuple[float, float]:
+    vs, us = np.mgrid[0 : img.shape[0], 0 : img.shape[1]]
+    s = img.sum()
+    return float((img * us).sum() / s + u0), float((img * vs).sum() / s + v0)
+
+
+def spot_px(cam, source_cam_m, wavelength_nm: float, grid: int = 301, w_px=W_PX, h_px=H_PX, pitch=PITCH_MM):
+    """The exact spot diagram in pixels (u, v) for a source at a camera-frame position (m)."""
+    x, y, z = (1000.0 * v for v in source_cam_m)
+    sx, sy = lt.spot_diagram_mm(
+        cam, (x, y, cam.entrance_pupil_z_mm - z), cam.indices_at(wavelength_nm), grid=grid
+    )
+    return (w_px - 1) / 2 - sx / pitch, (h_px - 1) / 2 - sy / pitch
+
+
+def windowed_centroid(u, v, u0, v0, box):
+    """Centroid of the spot's rays that land in the crop [u0 − ½, u0 + box − ½) × … (as rendered)."""
+    keep = (u >= u0 - 0.5) & (u < u0 + box - 0.5) & (v >= v0 - 0.5) & (v < v0 + box - 0.5)
+    return float(u[keep].mean()), float(v[keep].mean())
+
+
+def far_point_centroid(render, quick, *, field):
+    """Double Gauss at full aperture (f/2), focused at infinity: the rendered centroid of a far
+    point, per colour channel (each channel's rays carry its stand-in wavelength), within 0.1 px
+    of the centroid of the exact spot diagram (301² rays, every clear aperture)."""
+    from lenssim.optics.diffraction import RGB_WAVELENGTHS_NM
+
+    angle = math.radians(field * 19.0)  # half the horizontal field is 19.8°
+    src = [FAR_M * math.sin(angle), 0.0, FAR_M * math.cos(angle)]
+    data = lens_scene(
+        "double_gauss_50mm", [{"type": "sphere", "center": src, "radius": SOURCE_RADIUS_M, "emission": 1e3}]
+    )
+    cam = lens_of(data)
+    spots = [spot_px(cam, src, wl) for wl in RGB_WAVELENGTHS_NM]
+    u_c, v_c = float(spots[1][0].mean()), float(spots[1][1].mean())
+    box = 16
+    u0, v0 = int(round(u_c)) - box // 2, int(round(v_c)) - box // 2
+    expected = [windowed_centroid(u, v, u0, v0, box) for u, v in spots]
+    (img,), _ = render_crops(render, data, [(u0, v0, box, box)], CENTROID_SPP)
+    records = []
+    for ch, (eu, ev) in enumerate(expected):
+        mu, mv = image_centroid(img[..., ch], u0, v0)
+        err = math.hypot(mu - eu, mv - ev)
+        say(
+            f"field {field:.2f} ch {ch}: rendered ({mu:.3f}, {mv:.3f}) "
+            f"traced ({eu:.3f}, {ev:.3f}) err {err:.3f} px"
+        )
+        records.append(
+            compare(
+                f"channel {ch} centroid offset from the traced spot's",
+                err,
+                tolerance=CENTROID_PX,
+                kind="below",
+                unit="px",
+            )
+        )
+    return records
+
+
+for _field in CENTROID_FIELDS:
+    add(
+        Check(
+            name=f"lens_system.centroid[{_field}]",
+            area=AREA,
+            quantity=f"Double Gauss f/2: far-point centroid at {_field:.2f} of the half field, per channel",
+            formula="centroid of the exact spot diagram (lens_trace.spot_diagram_mm, 301² rays) in the crop",
+            source=SOURCE,
+            tolerance="0.1 px (issue 9); centroid scatter ≲ 0.03 px at 8192 spp",
+            test=TEST,
+            fn=partial(far_point_centroid, field=_field),
+        )
+    )
+
+#: Distortion: rendered centroids vs rayoptics' real chief ray, in percentage points of the image
+#: height (the issue's 0.05 %). At f/11 coma is small, so a spot's centroid is its chief ray's
+#: point to ≲ 0.002 %. The source is a disc of 3 px radius (a point much smaller than a pixel has a
+#: pixel-quantised centroid): the oracle averages rayoptics' chief-ray heights r(θ) over the same
+#: disc of directions (r(θ) interpolated quadratically from θ₀ and θ₀ ± α). The illumination
+#: gradient across the disc moves the centroid by ≲ 0.01 px (cos⁴ over ±3 px).
+DISTORTION_PERCENT = 0.05
+DISTORTION_SOURCE_PX = 3.0
+DISTORTION_ANGLES_DEG = (10.0, 20.0, 30.0)
+
+
+def _rayoptics_chief_height_mm(cam, field_deg: float, wavelength_nm: float) -> float:
+    """The real chief ray's height on the camera's sensor plane (aimed through the stop's centre)."""
+    ro = rayoptics_oracle()
+    oracle = ro.build_model(
+        cam.prescription,
+        wavelength_nm=wavelength_nm,
+        field_deg=field_deg,
+        image_distance_mm=cam.sensor_distance_mm,
+    )
+    return abs(oracle.chief_ray_image_height_mm(field_deg))
+
+
+def _rayoptics_disc_centroid_mm(cam, theta0: float, alpha: float, wavelength_nm: float) -> float:
+    """x of the mean chief-ray image point over a uniform disc of directions (half-angle α, rad)
+    around the field angle θ₀ (rad) in the x–z plane."""
+    thetas = np.array([theta0 - alpha, theta0, theta0 + alpha])
+    heights = [_rayoptics_chief_height_mm(cam, math.degrees(t), wavelength_nm) for t in thetas]
+    poly = np.polyfit(thetas, heights, 2)
+    rng = np.random.default_rng(0)
+    n = 20000
+    rho, phi = np.tan(alpha) * np.sqrt(rng.uniform(size=n)), rng.uniform(0, 2 * np.pi, n)
+    a, b = rho * np.cos(phi), rho * np.sin(phi)
+    d = np.stack(
+        [math.sin(theta0) + a * math.cos(theta0), b, math.cos(theta0) - a * math.sin(theta0)], axis=1
+    )
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    theta = np.arccos(d[:, 2])
+    azimuth = np.arctan2(d[:, 1], d[:, 0])
+    return float(np.mean(np.polyval(poly, theta) * np.cos(azimuth)))
+
+
+def wide_angle_distortion(render, quick):
+    """Wide-angle 22 mm at f/11 focused at infinity: percent distortion of far sources at 10°, 20°
+    and 30° (rendered centroids against the paraxial height f·tan θ) within 0.05 percentage points
+    of rayoptics' real chief-ray distortion. (The pbrt-format lens has no dispersion: the three
+    channels agree; their sum is measured.)"""
+    probe = lens_of(lens_scene("wide_angle_22mm", [], f_number=11.0))
+    f = probe.first_order.efl_mm
+    alpha = DISTORTION_SOURCE_PX * PITCH_MM / f
+    objects = [
+        {
+            "type": "sphere",
+            "center": [FAR_M * math.sin(math.radians(a)), 0.0, FAR_M * math.cos(math.radians(a))],
+            "radius": FAR_M * math.sin(alpha),
+            "emission": 10.0,
+        }
+        for a in DISTORTION_ANGLES_DEG
+    ]
+    data = lens_scene("wide_angle_22mm", objects, f_number=11.0)
+    cam = lens_of(data)
+    box = 16
+    crops = []
+    for a in DISTORTION_ANGLES_DEG:
+        u = (W_PX - 1) / 2 + f * math.tan(math.radians(a)) / PITCH_MM
+        crops.append((int(round(u)) - box // 2, int(round((H_PX - 1) / 2)) - box // 2, box, box))
+    images, _ = render_crops(render, data, crops, 1024)
+    records = []
+    for a, (u0, v0, _, _), img in zip(DISTORTION_ANGLES_DEG, crops, images, strict=True):
+        mu, _mv = image_centroid(img.sum(axis=2), u0, v0)
+        r_parax = f * math.tan(math.radians(a)) / PITCH_MM
+        rendered = 100.0 * ((mu - (W_PX - 1) / 2) - r_parax) / r_parax
+        x_mm = _rayoptics_disc_centroid_mm(cam, math.radians(a), alpha, cam.reference_wavelength_nm)
+        oracle = 100.0 * (x_mm / PITCH_MM - r_parax) / r_parax
+        say(f"{a:4.0f}°: rendered {rendered:+.4f} %, rayoptics {oracle:+.4f} %")
+        records.append(
+            compare(
+                f"distortion at {a:g}° (percentage points)",
+                rendered,
+                analytic=oracle,
+                tolerance=DISTORTION_PERCENT,
+                kind="abs",
+                unit="%",
+            )
+        )
+    return records
+
+
+add(
+    Check(
+        name="lens_system.distortion",
+        area=AREA,
+        quantity="wide-angle 22 mm f/11: percent distortion at 10°, 20°, 30° vs rayoptics' real chief ray",
+        formula="100 (u − cx − f tan θ/pitch)/(f tan θ/pitch); rayoptics chief ray averaged over the disc",
+        source=SOURCE + "; rayoptics trace_chief_ray (aim_chief_ray)",
+        tolerance="0.05 percentage points (issue 9); centroid noise ≲ 0.01 px at 1024 spp",
+        test=TEST,
+        fn=wide_angle_distortion,
+    )
+)
+
+#: A very thin, weak lens against the thin_lens camera: blur RMS radius and total flux of a
+#: defocused point within the issue's 2 %. Noise at 1024 spp over the 48² crop: ≲ 0.5 % in the
+#: RMS radius and the flux (two seeds). Systematic differences: the 2 mm thick lens's principal
+#: planes sit ≈ 1 mm behind its stop, 0.03 % of S; its spherical aberration (marginal focus
+#: ≈ 0.16 mm short at f/32) against the 55 mm defocus of the 2 m point's image: ≲ 0.3 %.
+THIN_REL = 0.02
+
+
+def rms_radius_px(img: np.ndarray, cu: float, cv: float) -> float:
+    vs, us = np.mgrid[0 : img.shape[0], 0 : img.shape[1]]
+    r2 = (us - cu) ** 2 + (vs - cv) ** 2
+    return float(np.sqrt((img * r2).sum() / img.sum()))
+
+
+def thin_lens_consistency(render, quick):
+    """A biconvex n = 1.5 lens (R = ±400 mm, 2 mm thick, f ≈ 400 mm) with its stop at the lens, at
+    f/32 focused at 4 m: a small sphere at 2 m blurs as through the thin_lens camera with the same
+    EFL, f-number and focus (c = A·v·|1/S₁ − 1/S₂| ≈ 28 px), and delivers the same flux."""
+    surfaces = [
+        {"radius_mm": 0.0, "thickness_mm": 0.0, "semi_diameter_mm": 30.0, "stop": True},
+        {"radius_mm": 400.0, "thickness_mm": 2.0, "material": 1.5, "semi_diameter_mm": 30.0},
+        {"radius_mm": -400.0, "semi_diameter_mm": 30.0},
+    ]
+    source = [{"type": "sphere", "center": [0.0, 0.0, 2.0], "radius": 0.001, "emission": 1e4}]
+    lens_data = lens_scene({"surfaces": surfaces}, source, f_number=32.0, focus_distance_m=4.0)
+    cam = lens_of(lens_data)
+    thin_data = lens_scene("x", source)
+    thin_data["camera"] = {
+        "model": "thin_lens",
+        "focal_length_mm": cam.first_order.efl_mm,
+        "f_number": cam.first_order.f_number,
+        "focus_distance_m": 4.0,
+        "sensor": {"width_mm": SENSOR_MM, "resolution": [W_PX, H_PX]},
+        "pose": {"position": [0, 0, 0], "look_at": [0, 0, 1], "up": [0, -1, 0]},
+    }
+    box = 48
+    crop = [((W_PX - box) // 2, (H_PX - box) // 2, box, box)]
+    c = (W_PX - 1) / 2 - crop[0][0], (H_PX - 1) / 2 - crop[0][1]
+    (lens_img,), _ = render_crops(render, lens_data, crop, 1024)
+    (thin_img,), _ = render_crops(render, thin_data, crop, 1024)
+    lens_g, thin_g = lens_img.sum(axis=2), thin_img.sum(axis=2)
+    r_lens, r_thin = rms_radius_px(lens_g, *c), rms_radius_px(thin_g, *c)
+    flux_lens, flux_thin = float(lens_g.sum()), float(thin_g.sum())
+    say(
+        f"EFL {cam.first_order.efl_mm:.3f} mm, f/{cam.first_order.f_number:.3f}: blur RMS radius "
+        f"{r_lens:.3f} px vs thin lens {r_thin:.3f} px; flux ratio {flux_lens / flux_thin:.4f}"
+    )
+    return [
+        compare(
+            "blur RMS radius, lens_system vs thin_lens",
+            r_lens,
+            analytic=r_thin,
+            tolerance=THIN_REL,
+            unit="px",
+        ),
+        compare("flux, lens_system vs thin_lens", flux_lens, analytic=flux_thin, tolerance=THIN_REL),
+    ]
+
+
+add(
+    Check(
+        name="lens_system.thin-lens",
+        area=AREA,
+        quantity="a thin weak biconvex lens (f ≈ 400 mm, f/32) vs the thin_lens camera: blur and flux",
+        formula="c = A·v·|1/S₁ − 1/S₂| (the thin_lens camera renders it); same EFL, f-number, focus",
+        source=SOURCE + "; docs/physics.md (Thin lens)",
+        tolerance="2 % (issue 9); noise ≲ 0.5 % at 1024 spp; thickness and spherical aberration ≲ 0.3 %",
+        test=TEST,
+        fn=thin_lens_consistency,
+    )
+)
+
+
+def axis_ratio(img: np.ndarray) -> float:
+    """√(λ_min/λ_max) of the image's second-moment matrix: 1 for a round spot."""
+    vs, us = np.mgrid[0 : img.shape[0], 0 : img.shape[1]]
+    s = img.sum()
+    mu, mv = (img * us).sum() / s, (img * vs).sum() / s
+    cuu = (img * (us - mu) ** 2).sum() / s
+    cvv = (img * (vs - mv) ** 2).sum() / s
+    cuv = (img * (us - mu) * (vs - mv)).sum() / s
+    ev = np.linalg.eigvalsh(np.array([[cuu, cuv], [cuv, cvv]]))
+    return float(math.sqrt(ev[0] / ev[1]))
+
+
+#: Cat's eye: the traced spot of a far point at 17° through the Double Gauss focused at 1 m has an
+#: axis ratio 0.63 at f/2 (its barrel clips the oblique beam) and 0.97 at f/5.6. The rendered
+#: ratios must show it (< 0.75, > 0.93) and agree with the trace within 0.05 (the 1 px source disc
+#: and pixel sampling round the spot slightly).
+CATS_EYE_TOL = 0.05
+
+
+def cats_eye(render, quick):
+    """Defocused far point near the frame's edge (17°), Double Gauss focused at 1 m: elongated
+    across the radius at f/2 (cat's eye), round at f/5.6."""
+    a = math.radians(17.0)
+    src = [FAR_M * math.sin(a), 0.0, FAR_M * math.cos(a)]
+    obj = [{"type": "sphere", "center": src, "radius": FAR_M * 1e-3, "emission": 1e3}]
+    records = []
+    for n_stop in (None, 5.6):
+        extra = {"focus_distance_m": 1.0} | ({"f_number": n_stop} if n_stop else {})
+        data = lens_scene("double_gauss_50mm", obj, **extra)
+        cam = lens_of(data)
+        x, y, z = (1000.0 * v for v in src)
+        sx, sy = lt.spot_diagram_mm(cam, (x, y, cam.entrance_pupil_z_mm - z), grid=151)
+        ev = np.linalg.eigvalsh(np.cov(np.stack([sx, sy])))
+        traced = float(np.sqrt(ev[0] / ev[1]))
+        u = (W_PX - 1) / 2 - float(sx.mean()) / PITCH_MM
+        box = 48
+        crop = (int(round(u)) - box // 2, (H_PX - box) // 2, box, box)
+        (img,), _ = render_crops(render, data, [crop], 1024)
+        rendered = axis_ratio(img.sum(axis=2))
+        label = f"f/{cam.first_order.f_number:.2f}"
+        say(f"{label}: axis ratio rendered {rendered:.3f}, traced {traced:.3f}")
+        records.append(
+            compare(
+                f"{label}: spot axis ratio vs the traced spot's",
+                rendered,
+                analytic=traced,
+                tolerance=CATS_EYE_TOL,
+                kind="abs",
+            )
+        )
+        if n_stop is None:
+            records.append(
+                compare(
+                    "full aperture: a cat's eye (axis ratio < 0.75)", rendered, tolerance=0.75, kind="below"
+                )
+            )
+        else:
+            records.append(
+                compare("f/5.6: round (axis ratio > 0.93)", rendered, tolerance=0.93, kind="above")
+            )
+    return records
+
+
+add(
+    Check(
+        name="lens_system.cats-eye",
+        area=AREA,
+        quantity="Double Gauss focused at 1 m, far point at 17°: cat's-eye bokeh at f/2, round at f/5.6",
+        formula="√(λ_min/λ_max) of the spot's second-moment matrix vs the traced spot diagram's",
+        source=SOURCE,
+        tolerance="0.05 of the axis ratio (source disc, pixels); < 0.75 at f/2, > 0.93 at f/5.6",
+        test=TEST,
+        fn=cats_eye,
+    )
+)
+
+#: Lateral colour: the F − C centroid separation of an off-axis far point against the trace, within
+#: the issue's 0.15 px (10 µm pixels, so 1.5 µm). The source is a disc of 3 px radius; the
+#: narrow-band renders' F − C shift scatters by ≈ 0.04 px at 8192 spp (seeds 1–3: −0.304, −0.330,
+#: −0.247 px).
+LATERAL_COLOUR_PX = 0.15
+
+
+def narrow_band(wavelength_nm: float, half_nm: float = 3.0) -> dict:
+    return {"spectrum": _band_spectrum([wavelength_nm], half_nm), "scale": 2e5}
+
+
+def lateral_colour(render, quick):
+    """Double Gauss at f/2, a far point at 15° rendered twice (spectral variant) as a narrow F band
+    and as a narrow C band: the shift between the two centroids matches the difference of the
+    traced spot diagrams' centroids within 0.15 px (10 µm pixels)."""
+    w_px, h_px = 3600, 2400
+    pitch = SENSOR_MM / w_px
+    a = math.radians(15.0)
+    src = [FAR_M * math.sin(a), 0.0, FAR_M * math.cos(a)]
+    centroids = {}
+    for name, wl in (("F", lt.WAVELENGTH_F_NM), ("C", lt.WAVELENGTH_C_NM)):
+        obj = [{"type": "sphere", "center": src, "radius": FAR_M * 6e-4, "emission": narrow_band(wl)}]
+        data = lens_scene("double_gauss_50mm", obj, resolution=(w_px, h_px))
+        cam = lens_of(data)
+        x, y, z = (1000.0 * v for v in src)
+        sx, sy = lt.spot_diagram_mm(cam, (x, y, cam.entrance_pupil_z_mm - z), cam.indices_at(wl), grid=301)
+        u_t = (w_px - 1) / 2 - float(sx.mean()) / pitch
+        if "u0" not in centroids:
+            centroids["u0"] = int(round(u_t)) - 24
+        u0, v0, box = centroids["u0"], h_px // 2 - 24, 48
+        (img,), _ = render_crops(render, data, [(u0, v0, box, box)], 8192, variant=VARIANT_SPECTRAL)
+        mu, _mv = image_centroid(img.sum(axis=2), u0, v0)
+        keep = (np.abs(((w_px - 1) / 2 - sx / pitch) - (u0 + box / 2 - 0.5)) < box / 2) & (
+            np.abs(sy / pitch) < box / 2
+        )
+        centroids[name] = (mu, (w_px - 1) / 2 - float(sx[keep].mean()) / pitch)
+    rendered = centroids["F"][0] - centroids["C"][0]
+    traced = centroids["F"][1] - centroids["C"][1]
+    say(f"F − C centroid shift at 15°: rendered {rendered:+.3f} px, traced {traced:+.3f} px (10 µm pixels)")
+    return [
+        compare(
+            "F − C centroid shift at 15°",
+            rendered,
+            analytic=traced,
+            tolerance=LATERAL_COLOUR_PX,
+            kind="abs",
+            unit="px",
+        )
+    ]
+
+
+add(
+    Check(
+        name="lens_system.lateral-colour",
+        area=AREA,
+        quantity="Double Gauss f/2, far point at 15°: F − C centroid shift (spectral, narrow bands)",
+        formula="difference of the traced F and C spot diagrams' centroids (in the crop)",
+        source=SOURCE,
+        tolerance="0.15 px of 10 µm (issue 9); scatter ≈ 0.04 px at 8192 spp",
+        test=TEST,
+        fn=lateral_colour,
+        quick=(
+            "full run only: two 8192-spp spectral crops (~9 s on 2 cores); "
+            "--quick keeps the per-channel centroids"
+        ),
+        full_only=True,
     )
 )
