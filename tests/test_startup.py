@@ -1,8 +1,9 @@
 """Start-up cost: commands import only what the features they use need (docs/sweeps.md, Start-up).
 
 ``lenssim info`` loads a scene and prints derived numbers: no renderer, no image or EXR library,
-no colour science, no scipy, no plotting. A small render without a sensor pipeline needs Mitsuba,
-Pillow and OpenEXR, but still no scipy.signal (diffraction) and no colour-science. (The timings
+no colour science, no scipy, no plotting. A small render without a sensor pipeline needs Mitsuba
+and OpenEXR, but no Pillow (lenssim encodes its PNGs itself), no scipy.signal (diffraction) and
+no colour-science. (The timings
 themselves are measured by ``benchmarks/bench_sweep.py --startup``, not here.)
 """
 
@@ -32,7 +33,7 @@ NOT_FOR_INFO = {
     "distributed": "lenssim sweep --dask",
 }
 #: Modules a small render without a sensor pipeline or diffraction must not import.
-NOT_FOR_TINY_RENDER = ("scipy.signal", "colour", "colour_demosaicing", "matplotlib", "cv2", "dask")
+NOT_FOR_TINY_RENDER = ("PIL", "scipy.signal", "colour", "colour_demosaicing", "matplotlib", "cv2", "dask")
 
 
 def _loaded_after(argv: list[str]) -> list[str]:
@@ -57,7 +58,7 @@ def test_info_imports_no_renderer_image_colour_or_plotting_library():
     assert found == {}
 
 
-def test_tiny_render_without_pipeline_imports_no_scipy_signal_or_colour(tmp_path):
+def test_tiny_render_without_pipeline_imports_no_pillow_scipy_signal_or_colour(tmp_path):
     argv = ["render", str(SCENE), "--set", "camera.sensor.resolution=[16,12]", "--set", "render.spp=1"]
     modules = set(_loaded_after([*argv, "-o", str(tmp_path / "out"), "-q"]))
     assert "mitsuba" in modules  # it did render

@@ -1,11 +1,14 @@
 """The preview encoder's table path (whole-number images, a raw mosaic in DN) is bit-identical to
-encoding every pixel, and the PNG settings keep files lossless.
+encoding every pixel, and lenssim's own PNG encoder (:func:`lenssim.io.png.encode_png`) writes
+files that Pillow decodes to the same pixels and text, with every row filter it may choose.
 
 The reference is the per-pixel rule of :func:`lenssim.io.png.to_srgb8` written out here:
 round(255 · sRGB(clip(s · v, 0, 1))), IEC 61966-2-1 (the same oracle as tests/io/test_png.py).
 """
 
 from __future__ import annotations
+
+import io
 
 import numpy as np
 import pytest
@@ -66,3 +69,75 @@ def test_png_settings_round_trip_pixels_and_text(tmp_path):
     with Image.open(tmp_path / "p.png") as im:
         assert np.array_equal(np.asarray(im), pixels)
         assert im.text["lenssim:exposure_rule"] == "scale × 2 → white"
+
+
+def _idat_filters(data: bytes) -> set[int]:
+    """The filter byte of every row of a PNG written by encode_png (one IDAT chunk)."""
+    import zlib
+
+    at = data.index(b"IDAT")
+    length = int.from_bytes(data[at - 4 : at], "big")
+    width, height = int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+    bpp = 3 if data[25] == 2 else 1
+    raw = zlib.decompress(data[at + 4 : at + 4 + length])
+    assert len(raw) == height * (1 + width * bpp)
+    return {raw[r * (1 + width * bpp)] for r in range(height)}
+
+
+@pytest.mark.parametrize(
+    ("name", "make", "expected_filter"),
+    [
+        # sparse noise (like a raw mosaic preview): neighbours only add residuals
+        (
+            "sparse noise",
+            lambda y, x, rng: rng.integers(0, 256, size=y.shape) * (rng.random(y.shape) < 0.1),
+            0,
+        ),
+        ("horizontal ramp", lambda y, x, rng: 3 * x + (y % 2) * 101, 1),  # each byte = the left one + 3
+        ("vertical ramp", lambda y, x, rng: 2 * y + (x * 37) % 256, 2),  # each row = the one above + 2
+    ],
+)
+@pytest.mark.parametrize("grey", [False, True])
+def test_encode_png_each_filter_decodes_to_the_same_pixels(name, make, expected_filter, grey):
+    rng = np.random.default_rng(3)
+    h, w = 37, 53
+    y, x = np.mgrid[0:h, 0:w]
+    if grey:
+        pixels = (make(y, x, rng) % 256).astype(np.uint8)
+    else:  # three planes of the same kind (each drawn afresh for the noise)
+        pixels = np.stack([make(y, x, rng) % 256 for _ in range(3)], axis=-1).astype(np.uint8)
+    data = png.encode_png(pixels)
+    assert _idat_filters(data) == {expected_filter}, name
+    with Image.open(io.BytesIO(data)) as im:
+        assert im.mode == ("L" if grey else "RGB")
+        assert np.array_equal(np.asarray(im), pixels)
+
+
+@pytest.mark.parametrize("shape", [(1, 1), (1, 7, 3), (5, 1, 3), (7, 9), (8, 8, 3)])
+def test_encode_png_small_images(shape):
+    pixels = np.random.default_rng(4).integers(0, 256, size=shape, dtype=np.uint8)
+    with Image.open(io.BytesIO(png.encode_png(pixels))) as im:
+        assert np.array_equal(np.asarray(im), pixels)
+
+
+def test_encode_png_text_reads_back_as_pillow_writes_it():
+    from PIL import PngImagePlugin
+
+    text = {
+        "lenssim:exposure_scale": "0.5",
+        "lenssim:exposure_rule": "XYZ → sRGB × 1/P99(Y)",
+        "latin": "café",
+    }
+    pixels = np.zeros((4, 4, 3), dtype=np.uint8)
+    info = PngImagePlugin.PngInfo()
+    for k, v in text.items():
+        info.add_text(k, v)
+    buffer = io.BytesIO()
+    Image.fromarray(pixels).save(buffer, format="PNG", pnginfo=info)
+    with Image.open(io.BytesIO(png.encode_png(pixels, text))) as ours, Image.open(buffer) as pillows:
+        assert dict(ours.text) == dict(pillows.text) == text
+
+
+def test_encode_png_refuses_other_layouts():
+    with pytest.raises(ValueError, match=r"\(H, W, 3\) or \(H, W\)"):
+        png.encode_png(np.zeros((2, 2, 4), dtype=np.uint8))
