@@ -30,6 +30,14 @@ OKABE_ITO = {
 }
 CYCLE = ["#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000", "#F0E442"]
 
+#: The sampler of figures whose measurements are means (a blur, a depth of best focus, a
+#: chromaticity): Mitsuba's ``ldsampler`` (scrambled low-discrepancy points) is unbiased with the
+#: lenssim camera and has 0.09× the pixel variance of ``independent`` at 16 spp on a uniform
+#: region (tests/figures/test_figures.py::
+#: test_low_discrepancy_samplers_reduce_grain_at_equal_spp_without_bias).
+#: Never for validation, whose tolerances assume independent samples (σ/√spp).
+FIGURE_SAMPLER = "ldsampler"
+
 
 @dataclass(frozen=True)
 class FigureSpec:

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from lenssim.figures._base import FIGURE_SAMPLER, FigureSpec, new_figure, show_image, srgb
 from lenssim.figures._base import OKABE_ITO as C
-from lenssim.figures._base import FigureSpec, new_figure, show_image, srgb
 
 #: Focus stack lengths by quality.
 _STEPS = {"test": 4, "draft": 8}
@@ -18,7 +18,7 @@ def _dff_scene(spp):
     check = {"checkerboard": {"squares": [120, 90], "colors": [0.85, 0.08]}}
     return {
         "name": "depth_from_focus",
-        "render": {"spp": spp, "seed": 11, "integrator": "direct", "sampler": "independent"},
+        "render": {"spp": spp, "seed": 11, "integrator": "direct", "sampler": FIGURE_SAMPLER},
         "camera": {
             "model": "thin_lens",
             "sensor": {"width_mm": 36.0, "resolution": [384, 256]},

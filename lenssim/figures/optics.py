@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from lenssim.figures._base import FIGURE_SAMPLER, SCENES, FigureSpec, new_figure, show_image, srgb
 from lenssim.figures._base import OKABE_ITO as C
-from lenssim.figures._base import SCENES, FigureSpec, new_figure, show_image, srgb
 from lenssim.units import MM_PER_M
 
 F_STOPS = [1.4, 2.0, 2.8, 4.0, 5.6, 8.0, 11.0, 16.0]
@@ -465,6 +465,7 @@ def _pinhole_psf_scene(ctx, h, v_mm, z_m):
             "spp": {"test": 32, "draft": 64}.get(ctx.quality.name, 256),
             "seed": 0,
             "integrator": "direct",
+            "sampler": FIGURE_SAMPLER,
         },
         "camera": {
             "model": "pinhole",

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from lenssim.figures._base import FIGURE_SAMPLER, FigureSpec, new_figure, show_image, srgb
 from lenssim.figures._base import OKABE_ITO as C
-from lenssim.figures._base import FigureSpec, new_figure, show_image, srgb
 
 
 def _zoom(ax, img8, box, parent_ax=None, colour=C["yellow"]):
@@ -265,12 +265,18 @@ def white_balance(ctx):
     w_full = full.scene.camera.sensor.resolution[0]
     w_used = ctx.load("colorchecker.yaml").scene.camera.sensor.resolution[0]
     exposure = f"camera.exposure_s={full.scene.camera.exposure_s * (w_used / w_full) ** 2!r}"
+    # The figure's sampler unless the user chose one (--set render.sampler=...).
+    sampler = (
+        []
+        if any(o.startswith("render.sampler=") for o in ctx.overrides)
+        else [f"render.sampler={FIGURE_SAMPLER}"]
+    )
     renders = [
         (
             t,
             ctx.render(
                 "colorchecker.yaml",
-                o + [f"pipeline.white_balance={wb}", "camera.sensor.noise=false", exposure],
+                o + [f"pipeline.white_balance={wb}", "camera.sensor.noise=false", exposure] + sampler,
             ),
         )
         for t, o, wb in cases

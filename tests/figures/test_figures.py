@@ -162,3 +162,58 @@ def test_list_with_all_or_a_name_is_refused(capsys):
         assert main(argv) == 2
         err = capsys.readouterr()
         assert err.out == "" and err.err.strip() == "lenssim figure: give one NAME, --all or --list"
+
+
+def _furnace_plane(sampler: str, spp: int) -> dict:
+    """A Lambertian plane (ρ = 0.5) filling the view under uniform radiance L = 1, seen through
+    a thin lens f/2 with ``radiometry: radiance``: every pixel's expected value is ρ·L (the
+    furnace test: a Lambertian reflector under uniform incident radiance L reflects ρL)."""
+    return {
+        "name": "grain",
+        "render": {"spp": spp, "seed": 1, "integrator": "direct", "sampler": sampler},
+        "camera": {
+            "model": "thin_lens",
+            "sensor": {"width_mm": 36.0, "resolution": [256, 170]},  # a draft figure's render
+            "focal_length_mm": 50.0,
+            "f_number": 2.0,
+            "focus_distance_m": 1.5,
+            "radiometry": "radiance",
+        },
+        "objects": [
+            {
+                "type": "rectangle",
+                "center": [0, 0, 2.0],
+                "size": [4, 4],
+                "normal": [0, 0, -1],
+                "reflectance": 0.5,
+            }
+        ],
+        "lights": [{"type": "constant", "radiance": 1.0}],
+    }
+
+
+def test_low_discrepancy_samplers_reduce_grain_at_equal_spp_without_bias(render_scene):
+    """render.sampler for figures: at 16 spp (a draft figure's) on a 256×170 render of a uniform
+    region, the pixel variance of stratified, multijitter and ldsampler against independent, and
+    every sampler's mean against the furnace value ρ·L = 0.5.
+
+    Tolerances: the mean within 5 standard errors (σ/√N, N = 43 520 pixels, each pixel's samples
+    independent of the next pixel's); a variance ratio below 1 by more than 5 of its standard
+    deviations (≈ 2/√N for two independent variance estimates, 4.8 % here) counts as a reduction.
+    """
+    spp, rho_L = 16, 0.5
+    var = {}
+    for sampler in ("independent", "stratified", "multijitter", "ldsampler"):
+        g = render_scene(_furnace_plane(sampler, spp)).image[..., 1].astype(float)
+        n = g.size
+        mean_err = abs(g.mean() - rho_L)
+        var[sampler] = g.var()
+        print(
+            f"\n{sampler:12s} mean {g.mean():.5f} (ρL = {rho_L}, |Δ| = {mean_err:.1e}, 5σ = "
+            f"{5 * g.std() / np.sqrt(n):.1e}), pixel std {g.std():.4f}, "
+            f"variance / independent's {var[sampler] / var['independent']:.3f}"
+        )
+        assert mean_err <= 5 * g.std() / np.sqrt(n)
+    margin = 5 * 2 / np.sqrt(n)
+    for sampler in ("stratified", "multijitter", "ldsampler"):
+        assert var[sampler] / var["independent"] < 1 - margin, sampler
