@@ -628,7 +628,6 @@ def exit_pupil_bounds(
     cell = 2.0 * half / grid
     targets = (np.arange(grid) + 0.5) * cell - half
     n_grid = grid * grid
-    per_interval = film_points * n_grid
     dz_rear = rear.z_mm - sensor_z_mm
     # μ per surface and wavelength; a ratio other than 1 is a per-call constant (one kernel).
     ratio_sets = [
@@ -637,22 +636,24 @@ def exit_pupil_bounds(
     ]
     out = np.zeros((intervals, 4))
     chunk = int(backend.chunk)
+    # Film radii r_j = j·r_max/(intervals·steps), steps = film_points − 1: interval i takes
+    # j = i·steps … (i + 1)·steps, so neighbouring intervals share their end points (traced once).
+    steps = film_points - 1
     for first in range(0, intervals, chunk):
         count = min(chunk, intervals - first)
-        i = backend.arange(count * per_interval)
-        sample = i // n_grid  # film sample within the chunk (interval-major)
+        radii = count * steps + 1
+        i = backend.arange(radii * n_grid)
+        sample = i // n_grid  # film radius within the chunk
         g = i - sample * n_grid
         row = g // grid
         col = g - row * grid
-        film = sample + backend.scalar(first * film_points)  # the film sample's number
-        interval = film // film_points
-        frac = backend.to_float(film - interval * film_points) * (1.0 / (film_points - 1))
-        fr = (backend.to_float(interval) + frac) * (film_radius_max_mm / intervals)
+        film = sample + backend.scalar(first * steps)  # the film radius's number j
+        fr = backend.to_float(film) * (film_radius_max_mm / (intervals * steps))
         tx = (backend.to_float(col) + 0.5) * cell - half
         ty = (backend.to_float(row) + 0.5) * cell - half
         vx = tx - fr
         inv = 1.0 / ops.sqrt(vx * vx + ty * ty + dz_rear * dz_rear)
-        hit = np.zeros(count * per_interval, dtype=bool)
+        hit = np.zeros(radii * n_grid, dtype=bool)
         for ratios in ratio_sets:
             ray = (fr, 0.0, sensor_z_mm, vx * inv, ty * inv, dz_rear * inv)
             if getattr(backend, "compact", False):
@@ -663,7 +664,8 @@ def exit_pupil_bounds(
             )
             hit |= np.asarray(alive, dtype=bool)
         # Per interval: which target columns (x) and rows (y) any of its film points reach.
-        passed = hit.reshape(count, film_points, grid, grid).any(axis=1)
+        by_radius = hit.reshape(radii, grid, grid)
+        passed = np.stack([by_radius[j * steps : j * steps + film_points].any(axis=0) for j in range(count)])
         cols, rows = passed.any(axis=1), passed.any(axis=2)
         for j in range(count):
             if cols[j].any():
@@ -675,7 +677,6 @@ def exit_pupil_bounds(
                     targets[cy[-1]] + 2 * cell,
                 )
     return out
-
 
 
 def _passes_compacted(surfaces, ratios, ray) -> np.ndarray:
