@@ -16,7 +16,9 @@ f-number from the lens's first-order data); same spp, seed, integrator and varia
    * **first render** (compile included): a fresh process per run with an empty drjit kernel
      cache (``HOME`` pointed at a new folder), timing the first ``render`` call: scene set-up, the
      lens's exit-pupil table traced from nothing, every kernel compiled, the render. What a
-     single ``lenssim render`` of a new scene costs, once.
+     single ``lenssim render`` of a new scene costs, once. Also the whole process from before
+     ``import lenssim.api`` to the end of that render (the glass table is read from the user's
+     cache; it is built once per opticalglass install, not per run).
 
 2. peak memory: the same fresh processes' peak resident set (``ru_maxrss``) after the first
    render, and the resident set right after ``import lenssim.api`` (the common base). Target:
@@ -77,6 +79,9 @@ def _scenes(spp: int):
 
 def _child(which: str, spp: int) -> None:
     """One fresh process: the first render of one camera (compile included) and its peak RSS."""
+    import time
+
+    start = time.perf_counter()
     import lenssim.api  # noqa: F401  (the common base: mitsuba, drjit, the scene model)
 
     base_mb = _rss_mb()
@@ -93,11 +98,13 @@ def _child(which: str, spp: int) -> None:
         loaded = scene_from_data(data, base_dir=ROOT / "scenes")
     count_kernels(start=True)
     seconds = render(loaded, variant=VARIANT).render_seconds
+    process_seconds = time.perf_counter() - start
     kernels = count_kernels()
     print(
         json.dumps(
             {
                 "seconds": seconds,
+                "process_seconds": process_seconds,
                 "kernels_compiled": kernels["compiled"],
                 "rss_after_import_mb": base_mb,
                 "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
@@ -149,6 +156,10 @@ def main() -> None:
     print(
         f"first render (compile included): Double Gauss {med['lens']['seconds']:.3f} s, thin lens "
         f"{med['thin']['seconds']:.3f} s: {med['lens']['seconds'] / med['thin']['seconds']:.3f}×"
+    )
+    print(
+        f"whole process (imports, scene and lens loading, first render): Double Gauss "
+        f"{med['lens']['process_seconds']:.3f} s, thin lens {med['thin']['process_seconds']:.3f} s"
     )
     print(
         f"peak RSS: Double Gauss {med['lens']['peak_rss_mb']:.0f} MB, thin lens "
@@ -236,6 +247,13 @@ def main() -> None:
             "double_gauss_seconds": med["lens"]["seconds"],
             "thin_lens_seconds": med["thin"]["seconds"],
             "time_ratio": med["lens"]["seconds"] / med["thin"]["seconds"],
+            "process_seconds": {
+                "what": "the same processes from before import lenssim.api to the end of the "
+                "render (imports, scene and lens loading, the glass table read, first render)",
+                "double_gauss": med["lens"]["process_seconds"],
+                "thin_lens": med["thin"]["process_seconds"],
+                "ratio": med["lens"]["process_seconds"] / med["thin"]["process_seconds"],
+            },
             "runs": cold,
         },
         "time_target": "≤ 1.6× (judged on steady_state: the render cost the issue compares; "

@@ -198,3 +198,28 @@ def test_blocked_rays_of_zero_length_leave_the_image_unchanged(variant, monkeypa
     long = render(loaded, variant=variant).image
     print(f"largest difference {np.abs(short - long).max():.1e} (mean {short.mean():.4f})")
     assert np.array_equal(short, long)
+
+
+@pytest.mark.parametrize("lens", ["double_gauss_50mm", "wide_angle_22mm"])
+def test_jit_exit_pupil_table_equals_the_numpy_table(variant, lens):
+    """The camera traces its exit-pupil table with drjit in JIT variants (float32, one kernel)
+    and with numpy in the scalar ones (float64, the table that
+    tests/optics/test_lens_trace.py proves contains every passing ray). The two may differ only
+    where a grazing ray flips between passing and not: by one grid cell at a box edge."""
+    import mitsuba as mi
+
+    from lenssim.camera import plugin
+    from lenssim.optics import lens_trace as lt
+    from lenssim.optics.prescription import load_lens
+
+    mi.set_variant(variant)
+    cam = lt.lens_camera(load_lens(lens), focus_distance_m=2.0)
+    sets = [list(cam.indices_at(w)) for w in (610.0, 540.0, 465.0)]
+    r_max = 21.7
+    jit = plugin._exit_pupil_bounds(cam.surfaces, sets, cam.sensor_z_mm, r_max, scalar=False)
+    ref = lt.exit_pupil_bounds(cam.surfaces, sets, cam.sensor_z_mm, r_max)
+    cell = 3.0 * cam.surfaces[-1].semi_diameter_mm / lt.PUPIL_BOUND_GRID
+    diff = np.abs(jit - ref)
+    print(f"{lens}: {np.count_nonzero(diff)} of {diff.size} box edges differ, largest {diff.max() / cell:.2f} cells")
+    assert np.all(diff <= cell * (1 + 1e-9))
+    assert np.count_nonzero(diff) <= 0.02 * diff.size

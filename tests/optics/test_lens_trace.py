@@ -324,3 +324,83 @@ def test_third_order_spherical_aberration_matches_rayoptics_seidel_sum(convex_fi
         f"from S_I {third_seidel:.4f} mm, real marginal {real:.4f} mm"
     )
     assert abs(third_traced / third_seidel - 1.0) < SEIDEL_REL
+
+
+def test_conic_and_sphere_normals_are_the_surface_gradient():
+    """The step's normals without the sag's slope: a sphere's (−cx, −cy, 1 − cz) is a unit vector
+    on the surface, a conic's is normalised; both equal the sag-slope normal (−2x·sag′, −2y·sag′,
+    1)/|·| that an asphere uses (checked through the refracted direction, to float64 rounding)."""
+    rng = np.random.default_rng(4)
+    n = 500
+    px, py = rng.uniform(-8, 8, n), rng.uniform(-8, 8, n)
+    dx, dy = rng.uniform(-0.2, 0.2, n), rng.uniform(-0.2, 0.2, n)
+    dz = np.sqrt(1 - dx * dx - dy * dy)
+    start = (px, py, np.full(n, -5.0), dx, dy, dz, np.ones(n, bool))
+    for k in (0.0, -0.6, 1.5):
+        s = lt.TraceSurface(0.0, 1 / 25.0, conic=k, semi_diameter_mm=12.0)
+        # The same surface as an "asphere" with a zero A4 takes the Newton + sag-slope path.
+        a = lt.TraceSurface(0.0, 1 / 25.0, conic=k, aspheric=(0.0,), semi_diameter_mm=12.0)
+        x1, y1, z1, ex, ey, ez, alive = lt.real_surface_step(lt.NUMPY_OPS, *start, s, 1.0, 1.6)
+        x2, y2, z2, fx, fy, fz, alive2 = lt.real_surface_step(lt.NUMPY_OPS, *start, a, 1.0, 1.6)
+        assert np.array_equal(alive, alive2) and alive.sum() > 100
+        err = max(float(np.abs(u - v)[alive].max()) for u, v in ((ex, fx), (ey, fy), (ez, fz)))
+        print(f"k = {k}: largest direction difference {err:.1e}")
+        assert err < 1e-12
+        assert np.allclose(ex * ex + ey * ey + ez * ez, 1.0, rtol=1e-13, atol=0)
+
+
+def test_fresnel_product_does_not_change_the_rays():
+    """``fresnel=True`` only adds the transmittance: the traced rays are the same."""
+    cam = lt.lens_camera(load_lens("double_gauss_50mm"))
+    rng = np.random.default_rng(2)
+    n = 300
+    px, py = rng.uniform(-10, 10, n), rng.uniform(-10, 10, n)
+    args = (px, py, np.full(n, -20.0), np.zeros(n), np.zeros(n), np.ones(n), np.ones(n, bool))
+    plain = lt.trace_real(lt.NUMPY_OPS, cam.surfaces, cam.indices, *args)
+    *rays, trans = lt.trace_real(lt.NUMPY_OPS, cam.surfaces, cam.indices, *args, fresnel=True)
+    for u, v in zip(plain, rays, strict=True):
+        assert np.array_equal(u, v)
+    alive = plain[-1]
+    assert alive.sum() > 50 and np.all((trans[alive] > 0.5) & (trans[alive] < 1.0))
+
+
+# ---- the glass table the camera's indices come from (lenssim/optics/glass.py) ----------------
+
+
+def test_glass_table_indices_equal_opticalglass_for_the_shipped_lenses():
+    """Every catalogue glass of the shipped lenses: the glass table's index (formula and
+    coefficients read from opticalglass once) equals opticalglass's own ``calc_rindex`` from
+    360 to 830 nm, to float64 rounding."""
+    from lenssim.optics import glass
+
+    wl = np.linspace(360.0, 830.0, 48)
+    worst, count = 0.0, 0
+    for name in SHIPPED:
+        for s in load_lens(name).surfaces:
+            m = s.material
+            if not isinstance(m, glass.CatalogGlass):
+                continue
+            assert isinstance(m.medium, glass._TableMedium), "the render should not hold opticalglass"
+            # opticalglass's own medium (its catalogue read here, its pandas warnings silenced)
+            ref = np.asarray(glass._catalog(m.catalog).create_glass(m.name, m.catalog).calc_rindex(wl))
+            worst = max(worst, float(np.abs(m.index(wl) / ref - 1.0).max()))
+            count += 1
+    print(f"{count} catalogue glass surfaces; largest relative difference {worst:.1e}")
+    assert count >= 10 and worst < 1e-14
+
+
+def test_loading_a_lens_scene_imports_neither_pandas_nor_opticalglass():
+    """The Double Gauss scene's glasses come from the glass table: the loading process never
+    imports pandas or opticalglass (their catalogues held ~80 MB until the process ended)."""
+    import subprocess
+
+    root = Path(__file__).resolve().parents[2]
+    code = (
+        "import sys; from lenssim.scene.loader import load_scene; "
+        f"g = load_scene({str(root / 'scenes' / 'double_gauss.yaml')!r}).geometry(); "
+        "print(g.lens.first_order.efl_mm, 'pandas' in sys.modules, 'opticalglass' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    efl, pandas, og = out.stdout.split()
+    print(f"EFL {float(efl):.4f} mm; pandas imported: {pandas}, opticalglass imported: {og}")
+    assert (pandas, og) == ("False", "False")
