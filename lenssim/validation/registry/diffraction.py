@@ -117,13 +117,25 @@ FRACTIONS = (0.7, 0.8, 0.9, 1.0, 1.1)
 QUICK_FRACTIONS = (0.8, 0.9, 1.0)
 
 
+_SWEEP: dict = {}
+
+
+def _sweep_image(render, hole_mm: float) -> np.ndarray:
+    """The green channel of :func:`sweep_scene` (once per ``render`` callable and diameter: the
+    quick sweep's sizes are the full sweep's, so a test running both renders each once)."""
+    key = (id(render), hole_mm)
+    if key not in _SWEEP:
+        _SWEEP[key] = render(sweep_scene(hole_mm)).image[..., 1].astype(float)
+    return _SWEEP[key]
+
+
 def pinhole_size_sweep(render, quick):
     lam_mm = 540e-6
     d_rayleigh = float(analytic.rayleigh_pinhole_diameter_mm(V_MM, 540.0))
     fractions = np.array(QUICK_FRACTIONS if quick else FRACTIONS)
     conc, totals = [], []
     for f in fractions:
-        img = render(sweep_scene(f * d_rayleigh)).image[..., 1].astype(float)
+        img = _sweep_image(render, float(f) * d_rayleigh)
         conc.append(img.max() / img.sum())
         totals.append(img.sum())
     conc = np.array(conc)
