@@ -90,6 +90,25 @@ def main(names: list[str]) -> int:
         'From Python: `fig = lenssim.figures.make("aperture-sweep")` returns the matplotlib Figure;',
         '`lenssim.figures.save(fig, "a.svg")` writes it (deterministic bytes) and its sidecar.',
         "",
+        "**Less grain at equal spp.** Figures whose measurements are means (a blur, a depth of best",
+        "focus, a chromaticity: `depth-from-focus`, the point images of `pinhole-size`, `white-balance`)",
+        "render with Mitsuba's `ldsampler` (`lenssim.figures._base.FIGURE_SAMPLER`); the others keep",
+        "`independent`, and any figure takes `--set render.sampler=ldsampler` (or `stratified`,",
+        "`multijitter`, `orthogonal`). All are unbiased with the lenssim camera; at a draft's 16 spp",
+        "on a 256×170 uniform region the pixel variance is 0.42× (`stratified`), 0.16× (`multijitter`)",
+        "and 0.094× (`ldsampler`) that of `independent`",
+        "(`tests/figures/test_figures.py::test_low_discrepancy_samplers_reduce_grain_at_equal_spp_without_bias`).",
+        "`lenssim validate` and the tests keep `independent`: their tolerances assume σ/√spp.",
+        "",
+        "**Denoiser: not used.** An Intel Open Image Denoise binding does install from PyPI",
+        "(`pyoidn` 2.5.1.0, an 87 MB manylinux wheel, needs `cffi`); on the same 16 spp furnace plane",
+        "it cut the pixel standard deviation from 0.0316 to 0.0032 in 0.25 s but moved the mean by",
+        "−0.21 % (7 standard errors): a learned filter changes values, so it could serve only images",
+        "shown for looks, never a measured point, and lenssim does not depend on it (yet).",
+        "",
+        "**Depth and normals.** `depth-from-focus` takes its ground truth from the depth AOV",
+        "(`render.aovs: [depth]` → `aovs.exr`, camera-frame z in metres; [outputs.md](outputs.md)).",
+        "",
     ]
     for name, spec in figures.FIGURES.items():
         if spec.func is None:
@@ -104,10 +123,14 @@ def main(names: list[str]) -> int:
             f"![{name}](images/figures/{name}.png)",
             "",
         ]
-    lines += ["## Not available yet", "", "| figure | why |", "|---|---|"]
-    for name, spec in figures.FIGURES.items():
-        if spec.func is None:
-            lines.append(f"| `{name}` ({spec.summary}) | {spec.unavailable} |")
+    missing = [(name, spec) for name, spec in figures.FIGURES.items() if spec.func is None]
+    lines += ["## Not available yet", ""]
+    if not missing:
+        lines.append("None: every figure of the list is available.")
+    else:
+        lines += ["| figure | why |", "|---|---|"]
+    for name, spec in missing:
+        lines.append(f"| `{name}` ({spec.summary}) | {spec.unavailable} |")
     atomic_write_text(DOC, "\n".join(lines) + "\n")
     print(f"{DOC.relative_to(ROOT)}: {len(figures.available())} figures")
     return 0

@@ -321,7 +321,7 @@ def white_balance(ctx):
         )
         gains = res.sensor.info.get("white_balance", {}).get("gains")
         d = float(np.hypot(*(xy - expect[j])))
-        label = f"grey xy ({xy[0]:.3f}, {xy[1]:.3f}), Δ{d:.3f}"
+        label = f"grey xy ({xy[0]:.3f}, {xy[1]:.3f})\nΔxy {d:.3f} from {'A' if j == 1 else 'D65'}"
         if gains is not None:
             label = "gains " + ", ".join(f"{g:.2f}" for g in np.ravel(gains)) + "\n" + label
         ax.set_xlabel(label, fontsize=11)
@@ -339,8 +339,8 @@ def white_balance(ctx):
     ax.set_ylabel("y")
     ax.set_title("grey patch chromaticity", fontsize=13)
     ax.set_xlim(0.27, 0.49)
-    ax.set_ylim(0.30, 0.47)
-    ax.legend(fontsize=8, loc="lower right")
+    ax.set_ylim(0.30, 0.53)
+    ax.legend(fontsize=8, loc="upper left")
     ax.grid(alpha=0.3)
     fig.suptitle("White balance: the pipeline's gains for the named illuminant (spectral render, Nikon 5100)")
     fig.tight_layout()
