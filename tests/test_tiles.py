@@ -4,6 +4,8 @@ same work done in this process."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -24,15 +26,20 @@ SCENE = {
 }
 
 
-PINHOLE = {"camera.model": "pinhole", "camera.f_number": None, "camera.focus_distance_m": None}
+NO_LENS = {"camera.f_number": None, "camera.focus_distance_m": None}
+PINHOLE = {"camera.model": "pinhole", **NO_LENS}
+TEXTURE = str(Path(__file__).resolve().parents[1] / "scenes" / "textures" / "astronaut.jpg")
 #: Scenes whose tiled render must equal the untiled one: each camera model and time model, both
-#: integrators, two passes, the spectral variant; images of a few hundred pixels. At 2 and 4 spp
+#: integrators, two passes, a bitmap texture, the spectral variant; images of a few hundred pixels. At 2 and 4 spp
 #: (4: Mitsuba's coalesced accumulation) a pixel's samples never fall in two threads' blocks of
 #: lanes, so the untiled render is deterministic. Not 3, 5, ... spp, nor a filter wider than a
 #: pixel: there two untiled renders can already differ in the last bit (docs/sweeps.md).
 CASES = {
     "thin_lens-path": ({}, None),
     "thin_lens-path-2-passes": ({"render.max_samples_per_pass": 600}, None),
+    # 256×128×4 lanes: the bands below row 64 start past rows.ALIGN_LANES, where the sampler's
+    # index offset is not 0 (in the smaller images every band's lanes start at lane 0, masked).
+    "thin_lens-path-256x128-4spp": ({"camera.sensor.resolution": [256, 128], "render.spp": 4}, None),
     "pinhole-direct-4spp": ({**PINHOLE, "render.integrator": "direct", "render.spp": 4}, None),
     "pinhole-rolling-shutter-moving-camera": (
         {
@@ -55,6 +62,31 @@ CASES = {
         "llvm_ad_spectral",
     ),
     "thin_lens-spectral-4spp": ({"render.spp": 4}, "llvm_ad_spectral"),
+    "fisheye": (
+        {
+            **NO_LENS,
+            "camera.model": "fisheye",
+            "camera.focal_length_mm": None,
+            "camera.intrinsics": {"fx": 10.0, "fy": 10.0, "cx": 11.5, "cy": 8.5},
+            "camera.fisheye": {"k1": 0.02, "k2": -0.004, "k3": 0.0, "k4": 0.0},
+        },
+        None,
+    ),
+    "orthographic": (
+        {**NO_LENS, "camera.model": "orthographic", "camera.focal_length_mm": None, "camera.view_width_m": 1.0},
+        None,
+    ),
+    "weak_perspective": ({**NO_LENS, "camera.model": "weak_perspective", "camera.reference_depth_m": 2.0}, None),
+    "thin_lens-image-texture": (  # ray differentials (scaled by 1/sqrt(spp)) filter the bitmap
+        {
+            "objects": [
+                *SCENE["objects"],
+                {"type": "rectangle", "center": [0, 0, 3], "size": [2, 2], "normal": [0, 0, -1],
+                 "reflectance": {"image": TEXTURE}},
+            ]
+        },
+        None,
+    ),
 }
 
 
