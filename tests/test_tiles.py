@@ -123,6 +123,27 @@ def test_tiled_render_is_the_untiled_render_bit_for_bit(case, variant):
         assert differ == 0
 
 
+def test_cli_tiled_image_exr_is_the_untiled_one(tmp_path, variant):
+    """``lenssim render --tiles N``: the written image.exr holds the untiled render's pixels."""
+    import yaml
+
+    from lenssim.cli import main
+    from lenssim.io.exr import read_exr
+
+    data = _scene({"render.variant": variant})
+    scene = tmp_path / "s.yaml"
+    scene.write_text(yaml.safe_dump(data))
+    images = {}
+    for args in ([], ["--tiles", "3"], ["--tiles", "7", "--jobs", "2"]):
+        out = tmp_path / ("untiled" if not args else "_".join(args).strip("-"))
+        assert main(["render", str(scene), "-q", "-o", str(out), *args]) == 0
+        images[" ".join(args) or "untiled"] = read_exr(out / "image.exr")[0]
+    whole = images.pop("untiled")
+    for how, image in images.items():
+        print(f"{how}: {int(np.count_nonzero(np.any(image != whole, axis=-1)))} pixels differ")
+        assert np.array_equal(image, whole), how
+
+
 def test_other_samplers_fall_back_to_crop_windows_that_depend_on_the_band_count(variant):
     """The stratified sampler is not reproduced (lenssim/rendering/rows.py): its bands are crop
     windows with their own seeds, so the image changes with the number of bands."""
