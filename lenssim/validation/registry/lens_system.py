@@ -17,7 +17,9 @@ vertex is compared with z* of the traced rays of the same bundle (same pupil zon
 source directions, every clear aperture enforced). Pixels add a constant (pitch²/6 per ray) to
 S/Φ and do not move the vertex. An annular zone of the pupil (the marginal rays) is the difference
 of two renders whose stops differ (irradiance is linear in the light: S_zone = S(f/N₁) − S(f/N₂)).
-The vertex's standard error from the fit residuals is a record of its own (< tolerance / 4).
+The vertex's standard error is a record of its own (< tolerance / 4): each plane's S carries the
+Monte Carlo error estimated from the scatter of its four quadrants (an on-axis source through a
+rotationally symmetric lens fills them alike), propagated through the weighted parabola fit.
 """
 
 from __future__ import annotations
@@ -157,26 +159,42 @@ def rms_focus_mm(ray, keep) -> float:
     return float(-(ax * bx + ay * by).sum() / (bx * bx + by * by).sum())
 
 
-def second_moment_sum(img: np.ndarray, pitch_mm: float) -> tuple[float, float]:
-    """(Σ E·r², Σ E) of a film centred on the optical axis, r from pixel centres in mm."""
+def second_moment_sum(img: np.ndarray, pitch_mm: float) -> tuple[float, float, float, float]:
+    """(S, Φ, σ_S, σ_S/Φ) of a film centred on the optical axis: S = Σ E·r², Φ = Σ E, r from pixel
+    centres in mm. The noise comes from the image itself: an on-axis source through a rotationally
+    symmetric lens puts equal shares in the four quadrants (even film sides), so the scatter of
+    the quadrants' sums (and of their S/Φ) estimates the Monte Carlo standard error (3 dof)."""
     h, w = img.shape
+    if h % 2 or w % 2:
+        raise ValueError("second_moment_sum: the film needs even sides (quadrants about the axis)")
     vs, us = np.mgrid[0:h, 0:w]
     r2 = ((us - (w - 1) / 2) ** 2 + (vs - (h - 1) / 2) ** 2) * pitch_mm**2
-    return float((img * r2).sum()), float(img.sum())
+    er2 = img * r2
+    qs = [er2[: h // 2, : w // 2], er2[: h // 2, w // 2 :], er2[h // 2 :, : w // 2], er2[h // 2 :, w // 2 :]]
+    qf = [img[: h // 2, : w // 2], img[: h // 2, w // 2 :], img[h // 2 :, : w // 2], img[h // 2 :, w // 2 :]]
+    s_q = np.array([float(q.sum()) for q in qs])
+    f_q = np.array([float(q.sum()) for q in qf])
+    sigma_s = 2.0 * float(np.std(s_q, ddof=1))  # var(Σ of 4) = 4 var(one)
+    sigma_ratio = float(np.std(s_q / f_q, ddof=1)) / 2.0  # mean of 4 ratios
+    return float(s_q.sum()), float(f_q.sum()), sigma_s, sigma_ratio
 
 
-def parabola_vertex(z, s) -> tuple[float, float]:
-    """Vertex of the least-squares parabola s(z) and its standard error (from the residuals)."""
+def parabola_vertex(z, s, sigma=None) -> tuple[float, float]:
+    """Vertex of the (weighted) least-squares parabola s(z) and its standard error: from the
+    points' standard errors ``sigma`` when given, else from the residuals."""
     z = np.asarray(z, dtype=np.float64)
     s = np.asarray(s, dtype=np.float64)
     z0 = float(z.mean())
     t = z - z0
     A = np.stack([t * t, t, np.ones_like(t)], axis=1)
-    coef, *_ = np.linalg.lstsq(A, s, rcond=None)
+    wts = np.ones_like(t) if sigma is None else 1.0 / np.asarray(sigma, dtype=np.float64)
+    coef, *_ = np.linalg.lstsq(A * wts[:, None], s * wts, rcond=None)
     a, b, _c = coef
-    dof = max(len(z) - 3, 1)
-    resid = s - A @ coef
-    cov = np.linalg.inv(A.T @ A) * float(resid @ resid) / dof
+    if sigma is None:
+        resid = s - A @ coef
+        cov = np.linalg.inv(A.T @ A) * float(resid @ resid) / max(len(z) - 3, 1)
+    else:
+        cov = np.linalg.inv((A * wts[:, None] ** 2).T @ A)
     vertex = -b / (2 * a)
     # δv = −δb/(2a) + b δa/(2a²)
     g = np.array([b / (2 * a * a), -1.0 / (2 * a), 0.0])
@@ -196,7 +214,10 @@ SA_F_PARAXIAL = 16.0
 SA_REL = 0.02
 #: Source disc (angular radius, rad); the traced rays come from the same disc.
 SA_ALPHA = 1e-3
-SA_SPP = {"convex-first": 512, "flat-first": 1024}
+#: The marginal zone's source is larger (4× the camera rays that hit it; its disc of directions is
+#: traced too): the zone's S(z) is a difference of two renders.
+SA_ALPHA_ZONE = 2e-3
+SA_SPP = {"convex-first": 1024, "flat-first": 1024}
 
 
 def plano_convex(orientation: str) -> dict:
@@ -265,9 +286,9 @@ def focus_search(
     planes = [traced + k * step_mm for k in FOCUS_STEPS]
     r_max = max(_plane_radius_mm(ray, ray[6], rear + v) for v in planes)
     pitch = 2.0 * r_max * FOCUS_FILM_MARGIN / n_px
-    ss = []
+    ss, sig = [], []
     for v in planes:
-        sums = []
+        sums, sigmas = [], []
         for n in f_numbers:
             data = lens_scene(
                 lens,
@@ -279,15 +300,21 @@ def focus_search(
             )
             img = render_image(render, data, spp, variant=variant)
             img = img[..., channel] if channel is not None else img.sum(axis=2)
-            sums.append(second_moment_sum(img, pitch)[0])
+            s_sum, _phi, s_sigma, _ = second_moment_sum(img, pitch)
+            sums.append(s_sum)
+            sigmas.append(s_sigma)
         ss.append(sums[0] - sums[1] if len(sums) == 2 else sums[0])
-    vertex, stderr = parabola_vertex(planes, ss)
+        sig.append(math.hypot(*sigmas) if len(sigmas) == 2 else sigmas[0])
+    vertex, stderr = parabola_vertex(planes, ss, sig)
     return vertex, stderr, traced, pitch
 
 
 def spherical_focus_shift(render, quick, *, orientation):
     lens = plano_convex(orientation)
-    src = [{"type": "sphere", "center": [0.0, 0.0, FAR_M], "radius": FAR_M * SA_ALPHA, "emission": 1e3}]
+
+    def source(alpha):
+        return [{"type": "sphere", "center": [0.0, 0.0, FAR_M], "radius": FAR_M * alpha, "emission": 1e3}]
+
     # RGB variant: the green channel carries 540 nm rays only; its focus is compared with the
     # trace at 540 nm (the stand-in wavelength of that channel).
     from lenssim.optics.diffraction import RGB_WAVELENGTHS_NM
@@ -296,10 +323,15 @@ def spherical_focus_shift(render, quick, *, orientation):
     cam = lens_of(lens_scene(lens, [], f_number=SA_F_MARGINAL[0]))
     h1 = 0.5 * cam.first_order.entrance_pupil_diameter_mm
     la = marginal_focus_shift_mm(cam, h1, wl)
-    # Defocus steps: the zone's spot at ±step is ~15–25 px in radius.
-    common = {"spp": SA_SPP[orientation], "variant": VARIANT_RGB, "channel": 1, "alpha": SA_ALPHA}
-    marg, marg_se, marg_t, p_m = focus_search(render, lens, SA_F_MARGINAL, wl, 0.3 * la, src, **common)
-    par, par_se, par_t, p_p = focus_search(render, lens, (SA_F_PARAXIAL,), wl, 0.15 * la + 0.5, src, **common)
+    # Defocus steps: a few tenths of the zone's focus shift (the spots stay much larger than a
+    # pixel at the outer planes, and inside the film).
+    common = {"spp": SA_SPP[orientation], "variant": VARIANT_RGB, "channel": 1}
+    marg, marg_se, marg_t, p_m = focus_search(
+        render, lens, SA_F_MARGINAL, wl, 0.3 * la, source(SA_ALPHA_ZONE), alpha=SA_ALPHA_ZONE, **common
+    )
+    par, par_se, par_t, p_p = focus_search(
+        render, lens, (SA_F_PARAXIAL,), wl, 0.15 * la + 0.5, source(SA_ALPHA), alpha=SA_ALPHA, **common
+    )
     shift_r, shift_t = par - marg, par_t - marg_t
     se = math.hypot(marg_se, par_se)
     say(
@@ -344,10 +376,10 @@ def zone_focus_shift_traced_mm(orientation: str, wavelength_nm: float = 540.0) -
     """Traced paraxial (f/16) − marginal-zone (f/2.8–f/4) RMS best focus of the singlet."""
     lens = plano_convex(orientation)
     foci = []
-    for stops in (SA_F_MARGINAL, (SA_F_PARAXIAL,)):
+    for stops, alpha in ((SA_F_MARGINAL, SA_ALPHA_ZONE), ((SA_F_PARAXIAL,), SA_ALPHA)):
         cams = [lens_of(lens_scene(lens, [], f_number=n)) for n in stops]
         h = 0.5 * cams[0].first_order.entrance_pupil_diameter_mm * 1.02
-        ray, others = trace_bundle(cams[0], wavelength_nm, h, SA_ALPHA, cams=cams[1:])
+        ray, others = trace_bundle(cams[0], wavelength_nm, h, alpha, cams=cams[1:])
         keep = ray[6] & ~others[0] if others else ray[6]
         foci.append(rms_focus_mm(ray, keep))
     return foci[1] - foci[0]
@@ -386,7 +418,10 @@ for _o in SA_ORIENTATIONS:
                 "vs −Σab/Σb² of the traced zone"
             ),
             source=SOURCE + "; Hecht, Optics §6.3.1",
-            tolerance="2 % (issue 9); vertex standard error from the fit residuals < 0.5 %",
+            tolerance=(
+                "2 % (issue 9); vertex standard error (weighted fit, each plane's σ from the scatter of "
+                "its four quadrants) < 0.5 %"
+            ),
             test=TEST,
             fn=partial(spherical_focus_shift, orientation=_o),
             quick=(
@@ -409,7 +444,7 @@ CHROMA_LINES_NM = {"F": lt.WAVELENGTH_F_NM, "d": lt.WAVELENGTH_D_NM, "C": lt.WAV
 CHROMA_HALF_BAND_NM = 3.0
 CHROMA_F_NUMBER = 8.0
 CHROMA_ALPHA = 1e-3
-CHROMA_SPP = 128
+CHROMA_SPP = 256
 #: Planes: from the first paraxial focus − margin to the last + margin (five, shared by the lines).
 CHROMA_PLANES = 5
 CHROMA_MARGIN_MM = 0.6
@@ -472,6 +507,7 @@ def chroma_foci(render, lens_name: str, spp: int):
         }
     ]
     sums = {k: [] for k in CHROMA_LINES_NM}
+    sigmas = {k: [] for k in CHROMA_LINES_NM}
     for v in planes:
         data = lens_scene(
             lens_name,
@@ -494,11 +530,12 @@ def chroma_foci(render, lens_name: str, spp: int):
             img = np.asarray(
                 render(data, sensor=sensor, variant_override=VARIANT_SPECTRAL).image, dtype=np.float64
             )
-            s, phi = second_moment_sum(img.sum(axis=2), pitch)
-            sums[k].append(s / phi)
+            s_sum, phi, _s_sigma, ratio_sigma = second_moment_sum(img.sum(axis=2), pitch)
+            sums[k].append(s_sum / phi)
+            sigmas[k].append(ratio_sigma)
     rendered, stderr = {}, {}
     for k in CHROMA_LINES_NM:
-        rendered[k], stderr[k] = parabola_vertex(planes, sums[k])
+        rendered[k], stderr[k] = parabola_vertex(planes, sums[k], sigmas[k])
     return rendered, stderr, traced, parax, cam.first_order.efl_mm, pitch
 
 
