@@ -207,3 +207,24 @@ def test_aovs_with_tiles_is_refused_before_rendering(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     print(err)
     assert code == 2 and len(err.splitlines()) == 1 and "render.aovs" in err
+
+
+def test_lens_system_depth_is_z_from_the_entrance_pupil(render_scene):
+    """A real lens (the double Gauss): a fronto-parallel plane at Z0 from the entrance pupil (the
+    pose's position) reads z = Z0 wherever the rays leave the front glass. Rays the lens blocks
+    carry no length (here 62 % of the centre pixel's: the plugin samples a disc larger than the
+    pupil) and are no sample of the scene, so a plane that fills the view has coverage 1."""
+    data = _plane_scene(tilt_deg=0.0)
+    cam = data["camera"]
+    cam.pop("focal_length_mm")
+    cam.update(model="lens_system", lens={"file": "double_gauss_50mm"}, focus_distance_m=Z0_M)
+    res = render_scene(data)
+    z, cov = res.aovs["depth.Z_m"].astype(float), res.aovs["coverage"]
+    hit = cov > 0
+    err = np.abs(z[hit] - Z0_M).max()
+    print(
+        f"\nlens_system: coverage {cov.min():.3f}–{cov.max():.3f} (centre {cov[H // 2, W // 2]:.3f}), "
+        f"max |depth.Z_m − Z0| = {err:.2e} m over {hit.sum()} px"
+    )
+    assert np.all(cov == 1.0)
+    assert err <= F32_REL * Z0_M

@@ -14,7 +14,8 @@ so ``image.exr`` is bit-identical with and without AOVs.
 
 Channels of ``aovs.exr`` (float32):
 
-- ``coverage``: fraction of the pixel's samples whose ray hit a surface, in [0, 1];
+- ``coverage``: fraction of the pixel's samples whose ray hit a surface, in [0, 1] (of the rays
+  that leave the camera: a ``lens_system`` ray its lens blocks is not counted);
 - ``depth.Z_m`` (``depth``): camera-frame z of the hit point in metres (OpenCV frame, z forward
   from the camera's pose position: the pinhole, or the thin lens's centre), the mean over the
   pixel's hits, ``inf`` where nothing was hit. For a pinhole this is Z, not the distance along the
@@ -24,7 +25,12 @@ Channels of ``aovs.exr`` (float32):
 
 Time: in a scene with moving objects the AOV pass renders the same time slices, and the means run
 over every slice's hits (the exposure's mean position); with camera motion z is in the frame of
-the camera's pose at t = 0.
+the camera's pose at t = 0. The AOVs do not see the camera's ray weight: under a rolling shutter
+a slice's band of rows is a few rows taller than the rows it exposes (weight 0 in the image), and
+those rows' AOVs include that slice too.
+
+lens_system: z is measured from the entrance pupil (the pose's position); a ray the lens blocks
+has no length and counts neither as a hit nor as a miss (``tests/test_aovs.py``).
 """
 
 from __future__ import annotations
@@ -35,7 +41,7 @@ import numpy as np
 
 INTEGRATOR_NAME = "lenssim_aov"
 #: The integrator's AOV channels, in order.
-RAW_CHANNELS = ("coverage", "p.x", "p.y", "p.z", "n.x", "n.y", "n.z")
+RAW_CHANNELS = ("hit", "passed", "p.x", "p.y", "p.z", "n.x", "n.y", "n.z")
 #: ``aovs.exr`` channels of each ``render.aovs`` name.
 CHANNELS = {"depth": ("depth.Z_m",), "normal": ("normal.X", "normal.Y", "normal.Z")}
 
@@ -53,9 +59,12 @@ def register() -> None:
             si = scene.ray_intersect(ray, active)
             hit = active & si.is_valid()
             one = dr.select(hit, mi.Float(1.0), mi.Float(0.0))
+            # A lens_system ray the lens blocked has no length (plugin._BLOCKED_RAY_MAXT): it
+            # is no sample of the scene, so it counts neither as a hit nor as a miss.
+            passed = dr.select(active & (ray.maxt > 0.0), mi.Float(1.0), mi.Float(0.0))
             p = dr.select(hit, si.p, mi.Point3f(0.0))
             n = dr.select(hit, si.sh_frame.n, mi.Normal3f(0.0))
-            return mi.Spectrum(0.0), mi.Bool(True), [one, p.x, p.y, p.z, n.x, n.y, n.z]
+            return mi.Spectrum(0.0), mi.Bool(True), [one, passed, p.x, p.y, p.z, n.x, n.y, n.z]
 
         def aov_names(self):
             return list(RAW_CHANNELS)
@@ -84,7 +93,8 @@ def develop(raw: np.ndarray, names, geom, unit_m: float = 1.0) -> dict[str, np.n
     Parameters
     ----------
     raw
-        The AOV pass's image: 3 (black) colour channels, then :data:`RAW_CHANNELS`.
+        The AOV pass's image: 3 (black) colour channels, then :data:`RAW_CHANNELS` (each the
+        mean over the pixel's samples).
     names
         ``render.aovs``.
     geom
@@ -93,16 +103,17 @@ def develop(raw: np.ndarray, names, geom, unit_m: float = 1.0) -> dict[str, np.n
         Metres per scene unit (a ``mitsuba_scene`` in other units).
     """
     a = np.asarray(raw, dtype=np.float64)[..., 3:]
-    cov = a[..., 0]
-    hit = cov > 0
-    safe = np.where(hit, cov, 1.0)[..., None]
+    hits, passed = a[..., 0], a[..., 1]
+    hit = hits > 0
+    safe = np.where(hit, hits, 1.0)[..., None]
+    cov = np.where(passed > 0, hits / np.where(passed > 0, passed, 1.0), 0.0)
     out: dict[str, np.ndarray] = {"coverage": np.clip(cov, 0.0, 1.0).astype(np.float32)}
     if "depth" in names:
-        p_m = a[..., 1:4] / safe * unit_m
-        z = geom.world_to_camera(p_m.reshape(-1, 3))[:, 2].reshape(cov.shape)
+        p_m = a[..., 2:5] / safe * unit_m
+        z = geom.world_to_camera(p_m.reshape(-1, 3))[:, 2].reshape(hits.shape)
         out["depth.Z_m"] = np.where(hit, z, np.inf).astype(np.float32)
     if "normal" in names:
-        n = np.where(hit[..., None], a[..., 4:7] / safe, 0.0)
+        n = np.where(hit[..., None], a[..., 5:8] / safe, 0.0)
         for i, c in enumerate("XYZ"):
             out[f"normal.{c}"] = n[..., i].astype(np.float32)
     return out
