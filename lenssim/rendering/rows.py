@@ -168,6 +168,9 @@ def render_rows(scene, spp: int, seed: int, first_row: int, rows: int) -> np.nda
     sampler.set_samples_per_wavefront(spp)
     sampler.seed(seed, n)
     n_channels = film.prepare(integrator.aov_names())
+    # The whole film's block: a block of the band's rows alone would compile its offset and size
+    # into the kernel, a new kernel for every band layout (measured: 8 compiled for a 5-band render
+    # after a 7-band one, 0 with the whole block).
     block = film.create_block()
     block.set_offset(film.crop_offset())
     block.set_coalesce(block.coalesce() and spp >= 4)
