@@ -45,6 +45,20 @@ def _small_png(data: bytes) -> bytes:
     return buf.getvalue()
 
 
+def _measured_line(sidecar: Path) -> list[str]:
+    """The figure's scalar measured values (from its sidecar, draft quality), as one line."""
+    import json
+
+    try:
+        measured = json.loads(sidecar.read_text(encoding="utf-8")).get("measured", {})
+    except (OSError, ValueError):
+        return []
+    scalars = [(k, v) for k, v in measured.items() if isinstance(v, int | float) and not isinstance(v, bool)]
+    if not scalars:
+        return []
+    return ["Measured (draft): " + ", ".join(f"`{k}` = {v:.4g}" for k, v in scalars) + ".", ""]
+
+
 def main(names: list[str]) -> int:
     import matplotlib
 
@@ -118,6 +132,7 @@ def main(names: list[str]) -> int:
             "",
             f"{spec.summary}.",
             "",
+            *_measured_line(OUT / f"{name}.json"),
             f"```sh\nlenssim figure {name}\n```",
             "",
             f"![{name}](images/figures/{name}.png)",

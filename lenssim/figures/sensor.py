@@ -330,6 +330,9 @@ def white_balance(ctx):
             "expected_xy": [float(c) for c in expect[j]],
             "delta_xy": d,
         }
+    ctx.measured["grey_delta_xy_max"] = max(
+        v["delta_xy"] for v in ctx.measured.values() if isinstance(v, dict)
+    )
     ax = fig.add_subplot(gs[0, 4])
     ax.plot(*xy_d65, "*", color=C["black"], ms=14, label="D65 white (CIE)")
     ax.plot(*xy_a, "P", color=C["black"], ms=11, label="A white (CIE)")
