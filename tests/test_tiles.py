@@ -30,10 +30,11 @@ NO_LENS = {"camera.f_number": None, "camera.focus_distance_m": None}
 PINHOLE = {"camera.model": "pinhole", **NO_LENS}
 TEXTURE = str(Path(__file__).resolve().parents[1] / "scenes" / "textures" / "astronaut.jpg")
 #: Scenes whose tiled render must equal the untiled one: each camera model and time model, both
-#: integrators, two passes, a bitmap texture, the spectral variant; images of a few hundred pixels. At 2 and 4 spp
-#: (4: Mitsuba's coalesced accumulation) a pixel's samples never fall in two threads' blocks of
-#: lanes, so the untiled render is deterministic. Not 3, 5, ... spp, nor a filter wider than a
-#: pixel: there two untiled renders can already differ in the last bit (docs/sweeps.md).
+#: integrators, two passes, a bitmap texture, the spectral variant; images of a few hundred
+#: pixels. At 2 and 4 spp (4: Mitsuba's coalesced accumulation) a pixel's samples never fall in
+#: two threads' blocks of lanes, so the untiled render is deterministic. Not 3, 5, ... spp, nor a
+#: filter wider than a pixel: there two untiled renders can already differ in the last bit
+#: (docs/sweeps.md).
 CASES = {
     "thin_lens-path": ({}, None),
     "thin_lens-path-2-passes": ({"render.max_samples_per_pass": 600}, None),
@@ -73,16 +74,29 @@ CASES = {
         None,
     ),
     "orthographic": (
-        {**NO_LENS, "camera.model": "orthographic", "camera.focal_length_mm": None, "camera.view_width_m": 1.0},
+        {
+            **NO_LENS,
+            "camera.model": "orthographic",
+            "camera.focal_length_mm": None,
+            "camera.view_width_m": 1.0,
+        },
         None,
     ),
-    "weak_perspective": ({**NO_LENS, "camera.model": "weak_perspective", "camera.reference_depth_m": 2.0}, None),
+    "weak_perspective": (
+        {**NO_LENS, "camera.model": "weak_perspective", "camera.reference_depth_m": 2.0},
+        None,
+    ),
     "thin_lens-image-texture": (  # ray differentials (scaled by 1/sqrt(spp)) filter the bitmap
         {
             "objects": [
                 *SCENE["objects"],
-                {"type": "rectangle", "center": [0, 0, 3], "size": [2, 2], "normal": [0, 0, -1],
-                 "reflectance": {"image": TEXTURE}},
+                {
+                    "type": "rectangle",
+                    "center": [0, 0, 3],
+                    "size": [2, 2],
+                    "normal": [0, 0, -1],
+                    "reflectance": {"image": TEXTURE},
+                },
             ]
         },
         None,
