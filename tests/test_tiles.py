@@ -255,6 +255,11 @@ def test_cli_bad_or_unreachable_dask_is_one_line_exit_2(
 
 
 def test_tiled_render_and_sweep_are_bit_identical_locally_in_jobs_and_on_dask(variant):
+    """Worker processes (``processes=True``): each worker imports lenssim and Mitsuba afresh, the
+    tasks go to it pickled and the RenderResults come back pickled over TCP, as on a real cluster.
+    ``processes=False`` would be faster but weaker: its workers share this process, and there
+    distributed pickles the tasks but hands results back by reference (an unpicklable result came
+    back). Most of the time is four processes importing Mitsuba (two ``--jobs``, two Dask workers)."""
     distributed = pytest.importorskip("distributed", reason="the dask extra is not installed")
     local = tiles.render_tiled(SCENE, 3, variant=variant)
     assert local.image.shape == (18, 24, 3)
