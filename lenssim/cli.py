@@ -65,7 +65,7 @@ def _parser() -> argparse.ArgumentParser:
         "--tiles",
         type=int,
         metavar="N",
-        help="render in N row bands (film crop windows; docs/sweeps.md), with --jobs or --dask",
+        help="render in N row bands (the untiled image bit for bit; docs/sweeps.md), with --jobs or --dask",
     )
     r.add_argument("--jobs", type=int, metavar="N", help="worker processes for --tiles (default 1)")
     r.add_argument("--dask", metavar="ADDRESS", help="render the --tiles bands on this Dask scheduler")

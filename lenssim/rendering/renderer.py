@@ -394,8 +394,10 @@ def render(
     reuse : SceneReuse, optional
         Keeps the loaded Mitsuba scene between calls (sweeps, ``lenssim/sweep.py``).
     band : (first_row, rows, index), optional
-        Render only this band of rows, through a film crop window, with the band's seed
-        (:func:`band_seed`) and no diffraction or sensor pipeline: one tile of
+        Render only this band of rows, bit for bit as the whole film renders them
+        (:mod:`lenssim.rendering.rows`; where that cannot be done, a scalar variant or another
+        sampler, through a film crop window with the band's seed, :func:`band_seed`), and no
+        diffraction or sensor pipeline: one tile of
         :func:`lenssim.tiles.render_tiled`, which stitches the bands and calls :func:`finish`.
     """
     settings = loaded.scene.render
@@ -469,7 +471,9 @@ def _render_aovs(d: dict, passes, seed: int, plan, loaded: LoadedScene, geom) ->
 
 
 def band_seed(seed: int, index: int) -> int:
-    """The sampler seed of row band ``index`` of a tiled render: the scene's seed for band 0.
+    """The sampler seed of row band ``index`` of a tiled render made of film crop windows (a scalar
+    variant or a sampler other than independent, :func:`lenssim.rendering.rows.exact_rows_reason`):
+    the scene's seed for band 0.
 
     Mitsuba seeds a sample by its index in the film's crop window, so a band of rows draws other
     numbers than the same rows of the whole film (``docs/sweeps.md``); distinct seeds keep the
