@@ -23,8 +23,12 @@ Output writing (``--writing``): in one process, a 768×512 pipeline scene
 (:func:`lenssim.pipeline.chain.run`) and :func:`lenssim.io.outputs.write_outputs` (five files and
 the marker) alternate ``--repeats`` times; reported: median CPU and wall of each and their ratio.
 
-Run: ``python benchmarks/bench_startup.py [--rounds 15] [--writing]``; results go to
-``benchmarks/results_startup.json``.
+``--baseline-tree DIR`` (a source tree of another commit, e.g. ``git archive COMMIT | tar -x -C
+DIR``) adds ``info@base`` and ``tiny_render@base``: the same commands run from that tree
+(``PYTHONPATH``), interleaved with the others, for before/after figures under the same load.
+
+Run: ``python benchmarks/bench_startup.py [--rounds 15] [--writing] [--baseline-tree DIR]``;
+results go to ``benchmarks/results_startup.json``.
 """
 
 from __future__ import annotations
@@ -45,18 +49,33 @@ SCENE = ROOT / "scenes" / "depth_of_field.yaml"
 LENSSIM = str(Path(sys.executable).with_name("lenssim"))
 
 
-def _commands(tmp: str) -> dict[str, list[str]]:
+#: What the ``lenssim`` console script runs (``python -c`` of it, so that a baseline tree on
+#: ``PYTHONPATH`` runs the same way).
+_ENTRY = "import sys; from lenssim.cli import run; sys.argv[0] = 'lenssim'; sys.exit(run())"
+
+
+def _commands(tmp: str, baseline: str | None) -> dict[str, tuple[list[str], str | None]]:
     tiny = ["--set", "camera.sensor.resolution=[64,48]", "--set", "render.spp=1"]
-    return {
-        "empty_python": [sys.executable, "-c", "pass"],
-        "info": [LENSSIM, "info", str(SCENE)],
-        "tiny_render": [LENSSIM, "render", str(SCENE), *tiny, "-o", f"{tmp}/tiny{{n}}", "-q"],
-        "bare_mitsuba_tiny": [sys.executable, str(ROOT / "benchmarks" / "bare_mitsuba_tiny.py"), f"{tmp}/b{{n}}.exr"],
+    lenssim = [sys.executable, "-c", _ENTRY]
+    cmds: dict[str, tuple[list[str], str | None]] = {
+        "empty_python": ([sys.executable, "-c", "pass"], None),
+        "info": ([*lenssim, "info", str(SCENE)], None),
+        "tiny_render": ([*lenssim, "render", str(SCENE), *tiny, "-o", f"{tmp}/tiny{{n}}", "-q"], None),
+        "bare_mitsuba_tiny": (
+            [sys.executable, str(ROOT / "benchmarks" / "bare_mitsuba_tiny.py"), f"{tmp}/b{{n}}.exr"],
+            None,
+        ),
     }
+    if baseline:
+        cmds["info@base"] = (cmds["info"][0], baseline)
+        cmds["tiny_render@base"] = (cmds["tiny_render"][0], baseline)
+    return cmds
 
 
-def _run(cmd: list[str], n: int, env: dict) -> tuple[float, float]:
+def _run(cmd: list[str], n: int, env: dict, tree: str | None) -> tuple[float, float]:
     cmd = [c.replace("{n}", str(n)) for c in cmd]
+    if tree is not None:
+        env = {**env, "PYTHONPATH": tree}
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env, cwd=ROOT)
@@ -65,12 +84,12 @@ def _run(cmd: list[str], n: int, env: dict) -> tuple[float, float]:
     return wall, after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
 
 
-def bench_processes(rounds: int, warmup: int = 2) -> dict:
+def bench_processes(rounds: int, warmup: int = 2, baseline: str | None = None) -> dict:
     """Interleaved process timings (see the module docstring)."""
     with tempfile.TemporaryDirectory() as tmp:
         env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
         env["PYTHONPYCACHEPREFIX"] = f"{tmp}/pycache"
-        cmds = _commands(tmp)
+        cmds = _commands(tmp, baseline)
         names = list(cmds)
         samples: dict[str, list[tuple[float, float]]] = {k: [] for k in names}
         n = 0
@@ -78,7 +97,7 @@ def bench_processes(rounds: int, warmup: int = 2) -> dict:
             order = names[r % len(names) :] + names[: r % len(names)]
             for name in order:
                 n += 1
-                timing = _run(cmds[name], n, env)
+                timing = _run(cmds[name][0], n, env, cmds[name][1])
                 if r >= warmup:
                     samples[name].append(timing)
     out: dict = {"rounds": rounds}
@@ -91,9 +110,22 @@ def bench_processes(rounds: int, warmup: int = 2) -> dict:
             "cpu_min_s": min(cpus),
         }
     tiny, bare = samples["tiny_render"], samples["bare_mitsuba_tiny"]
-    out["tiny_over_bare_wall_median_of_rounds"] = statistics.median(t[0] / b[0] for t, b in zip(tiny, bare))
-    out["tiny_over_bare_cpu_median_of_rounds"] = statistics.median(t[1] / b[1] for t, b in zip(tiny, bare))
+    out["tiny_over_bare_wall_median_of_rounds"] = statistics.median(
+        t[0] / b[0] for t, b in zip(tiny, bare, strict=True)
+    )
+    out["tiny_over_bare_cpu_median_of_rounds"] = statistics.median(
+        t[1] / b[1] for t, b in zip(tiny, bare, strict=True)
+    )
     out["tiny_over_bare_wall_min"] = out["tiny_render"]["wall_min_s"] / out["bare_mitsuba_tiny"]["wall_min_s"]
+    if baseline:
+        for name in ("info", "tiny_render"):
+            base = samples[f"{name}@base"]
+            out[f"{name}@base_over_bare_cpu_median_of_rounds"] = statistics.median(
+                t[1] / b[1] for t, b in zip(base, bare, strict=True)
+            )
+            out[f"{name}@base_over_bare_wall_median_of_rounds"] = statistics.median(
+                t[0] / b[0] for t, b in zip(base, bare, strict=True)
+            )
     return out
 
 
@@ -138,21 +170,31 @@ def main() -> None:
     p.add_argument("--writing", action="store_true", help="also time the pipeline against its writing")
     p.add_argument("--no-processes", action="store_true")
     p.add_argument("--repeats", type=int, default=7, help="repeats of the writing measurement")
+    p.add_argument("--baseline-tree", help="a source tree of another commit, run interleaved")
     p.add_argument("--out", default=str(ROOT / "benchmarks" / "results_startup.json"))
     args = p.parse_args()
     results: dict = {"machine": {"cpus": os.cpu_count(), "loadavg_before": os.getloadavg()}}
     if not args.no_processes:
-        s = bench_processes(args.rounds)
+        s = bench_processes(args.rounds, baseline=args.baseline_tree)
         results["startup"] = s
-        for k in ("empty_python", "info", "tiny_render", "bare_mitsuba_tiny"):
+        if args.baseline_tree:
+            results["startup"]["baseline_tree"] = args.baseline_tree
+        for k in [k for k in s if isinstance(s[k], dict)]:
             print(
                 f"{k:18s} wall median {s[k]['wall_median_s']:.3f} s (min {s[k]['wall_min_s']:.3f}), "
                 f"cpu median {s[k]['cpu_median_s']:.3f} s (min {s[k]['cpu_min_s']:.3f})"
             )
         print(
             f"tiny render / bare Mitsuba, median of {args.rounds} rounds: wall "
-            f"{s['tiny_over_bare_wall_median_of_rounds']:.2f}x, cpu {s['tiny_over_bare_cpu_median_of_rounds']:.2f}x"
+            f"{s['tiny_over_bare_wall_median_of_rounds']:.2f}x, "
+            f"cpu {s['tiny_over_bare_cpu_median_of_rounds']:.2f}x"
         )
+        if args.baseline_tree:
+            print(
+                "baseline tree: tiny render / bare Mitsuba wall "
+                f"{s['tiny_render@base_over_bare_wall_median_of_rounds']:.2f}x, cpu "
+                f"{s['tiny_render@base_over_bare_cpu_median_of_rounds']:.2f}x"
+            )
     if args.writing:
         w = bench_writing(args.repeats)
         results["writing"] = w

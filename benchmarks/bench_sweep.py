@@ -14,8 +14,8 @@ Sweeps (``scenes/depth_of_field.yaml`` at 384×256 × 16 spp, 6 steps each; ``do
   process (which also writes every step's outputs, index.json and sheet.png). Target: ≤ 0.5×.
 
 Start-up (``--startup``): ``lenssim info``, a 64×48 × 1 spp ``lenssim render`` of the same scene
-against ``benchmarks/bare_mitsuba_tiny.py`` (target 1.3×), an empty Python; each the minimum wall
-and CPU (user + sys) time over ``--repeats`` runs.
+against ``benchmarks/bare_mitsuba_tiny.py`` (target 1.3×), an empty Python, run by
+``benchmarks/bench_startup.py`` (interleaved rounds, bytecode caching on; see there).
 
 Every timing is the median (sweeps; the variants of one comparison interleaved) or minimum
 (start-up) of ``--repeats`` runs after a warm-up;
@@ -27,7 +27,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import statistics
 import subprocess
 import sys
@@ -117,37 +116,13 @@ def bench_sweep(name: str, repeats: int, variant: str) -> dict:
     }
 
 
-def _cpu_run(cmd: list[str], repeats: int, env=None) -> dict:
-    walls, cpus = [], []
-    for _ in range(repeats):
-        before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        t0 = time.perf_counter()
-        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env)
-        walls.append(time.perf_counter() - t0)
-        after = resource.getrusage(resource.RUSAGE_CHILDREN)
-        cpus.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
-    return {"wall_s": min(walls), "cpu_s": min(cpus)}
-
-
 def bench_startup(repeats: int) -> dict:
-    with tempfile.TemporaryDirectory() as tmp:
-        tiny = ["--set", "camera.sensor.resolution=[64,48]", "--set", "render.spp=1"]
-        runs = {
-            "empty_python": [sys.executable, "-c", "pass"],
-            "info": [LENSSIM, "info", str(SCENE)],
-            "tiny_render": [LENSSIM, "render", str(SCENE), *tiny, "-o", f"{tmp}/tiny", "-q"],
-            "bare_mitsuba_tiny": [
-                sys.executable,
-                str(ROOT / "benchmarks" / "bare_mitsuba_tiny.py"),
-                f"{tmp}/b.exr",
-            ],
-        }
-        for cmd in runs.values():  # warm-up: bytecode and drjit's kernel cache
-            subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
-        out = {name: _cpu_run(cmd, repeats) for name, cmd in runs.items()}
-    out["tiny_over_bare_wall"] = out["tiny_render"]["wall_s"] / out["bare_mitsuba_tiny"]["wall_s"]
-    out["tiny_over_bare_cpu"] = out["tiny_render"]["cpu_s"] / out["bare_mitsuba_tiny"]["cpu_s"]
-    return out
+    """Start-up timings: :func:`benchmarks.bench_startup.bench_processes` (interleaved rounds,
+    bytecode caching on), ``repeats`` rounds."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from bench_startup import bench_processes
+
+    return bench_processes(repeats)
 
 
 def main() -> None:
@@ -177,10 +152,13 @@ def main() -> None:
         s = bench_startup(max(args.repeats, 5))
         results["startup"] = s
         for k in ("empty_python", "info", "tiny_render", "bare_mitsuba_tiny"):
-            print(f"{k:18s} wall {s[k]['wall_s']:.3f} s, cpu {s[k]['cpu_s']:.3f} s")
+            print(
+                f"{k:18s} wall median {s[k]['wall_median_s']:.3f} s, cpu median {s[k]['cpu_median_s']:.3f} s"
+            )
         print(
-            f"tiny render / bare Mitsuba: wall {s['tiny_over_bare_wall']:.2f}x, "
-            f"cpu {s['tiny_over_bare_cpu']:.2f}x"
+            "tiny render / bare Mitsuba (median of rounds): "
+            f"wall {s['tiny_over_bare_wall_median_of_rounds']:.2f}x, "
+            f"cpu {s['tiny_over_bare_cpu_median_of_rounds']:.2f}x"
         )
     results["machine"]["loadavg_after"] = os.getloadavg()
     Path(args.out).write_text(json.dumps(results, indent=2) + "\n")
