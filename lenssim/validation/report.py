@@ -265,7 +265,8 @@ def _plot_png(checks: list[dict], title: str) -> bytes:
     ]
     if not rows:
         rows = [("(no records)", math.inf, False)]
-    fig = Figure(figsize=(9, 0.32 * len(rows) + 1.2), dpi=100)
+    width_in, height_in = 9.0, 0.32 * len(rows) + 1.2
+    fig = Figure(figsize=(width_in, height_in), dpi=100)
     ax = fig.add_subplot()
     floor, cap = 1e-4, 10.0
     vals = [min(max(v, floor), cap) if math.isfinite(v) else cap for _, v, _ in rows]
@@ -278,7 +279,16 @@ def _plot_png(checks: list[dict], title: str) -> bytes:
     ax.set_yticks(y, [label for label, *_ in rows], fontsize=7)
     ax.set_xlabel("fraction of the tolerance used (|error| / tolerance; < 1 passes)")
     ax.set_title(title, fontsize=10)
-    fig.tight_layout()
+    # Fixed margins instead of tight_layout, which measures every tick label again (a third of the
+    # report's time): the labels are ≤ 70 characters of 7 pt text (≤ 0.056 in each), the title
+    # and the x label take ~0.4 in and ~0.55 in.
+    longest = max(len(label) for label, *_ in rows)
+    fig.subplots_adjust(
+        left=min(0.15 + longest * 0.056, 4.4) / width_in,
+        right=1 - 0.2 / width_in,
+        bottom=0.55 / height_in,
+        top=1 - 0.4 / height_in,
+    )
     buf = io.BytesIO()
     fig.savefig(buf, format="png", metadata={"Software": None})
     return buf.getvalue()
