@@ -444,7 +444,7 @@ CHROMA_LINES_NM = {"F": lt.WAVELENGTH_F_NM, "d": lt.WAVELENGTH_D_NM, "C": lt.WAV
 CHROMA_HALF_BAND_NM = 3.0
 CHROMA_F_NUMBER = 8.0
 CHROMA_ALPHA = 1e-3
-CHROMA_SPP = 256
+CHROMA_SPP = 128
 #: Planes: from the first paraxial focus − margin to the last + margin (five, shared by the lines).
 CHROMA_PLANES = 5
 CHROMA_MARGIN_MM = 0.6
