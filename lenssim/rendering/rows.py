@@ -211,7 +211,12 @@ def render_rows(scene, spp: int, seed: int, first_row: int, rows: int) -> np.nda
     if mi.has_flag(film.flags(), mi.FilmFlags.Special):
         values = film.prepare_sample(spec_u, ray.wavelengths, n_channels, 1.0, alpha, valid)
     else:
-        rgb = mi.spectrum_to_srgb(spec_u, ray.wavelengths, active) if mi.is_spectral else spec_u
+        if mi.is_spectral:
+            rgb = mi.spectrum_to_srgb(spec_u, ray.wavelengths, active)
+        elif mi.is_monochromatic:
+            rgb = mi.Color3f(spec_u.x)
+        else:
+            rgb = spec_u
         head = [rgb.x, rgb.y, rgb.z]
         head += [alpha, mi.Float(1.0)] if mi.has_flag(film.flags(), mi.FilmFlags.Alpha) else [mi.Float(1.0)]
         values = head + list(aovs)
