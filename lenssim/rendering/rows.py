@@ -23,15 +23,17 @@ global index, the uncropped film's scale, and a full-size image block. The integ
 ``sample`` (the C++ ``path`` or ``direct``) traces the rays. A reconstruction filter wider than a
 pixel also needs the samples of the rows next to the band: they are traced too (their own pixels
 are dropped). So the band's rows equal, bit for bit, the rows of ``mi.render`` on the whole film
-(``tests/test_tiles.py``), for any band and any variant whose arrays are JIT arrays.
+(``tests/test_tiles.py``), for any band, in the variants whose arrays are JIT arrays, as far as
+the whole film's render is itself reproducible (below).
 
 Limits, said where they are checked (:func:`exact_rows_reason`): the scalar variants render in
 spiral blocks seeded by block index (``render_block``), the other samplers (stratified,
 multijitter, orthogonal, ldsampler) seed by pixel and permutation and are not reproduced here, and
-a film with ``sample_border`` shifts the lanes. Mitsuba itself sums a pixel whose samples straddle
-two of drjit's thread blocks (16384 lanes) in the order the threads finish: for a sample count
-that is not a power of two such a pixel can differ in its last bit between two untiled renders,
-and a band can only be as reproducible as that. With a filter wider than a pixel it is worse: two
+a film with ``sample_border`` shifts the lanes. Mitsuba itself adds a pixel's samples with atomic
+adds, and drjit runs a launch as blocks of lanes on several threads: a pixel whose samples fall in
+two blocks (a sample count that is not a power of two) is summed in the order the threads finish
+and can differ in its last bit between two untiled renders (seen at 24×18 and 161×121, 5 spp), and
+a band can only be as reproducible as that. With a filter wider than a pixel it is worse: two
 untiled 24×18 gaussian-filtered renders differed in the last bit in up to 79 of 432 pixels.
 """
 
