@@ -146,6 +146,19 @@ def render_dict(
     return (acc / sum(passes)).astype(np.float32)
 
 
+def render_mitsuba_file(path, variant: str, render_spp: int, seed: int, **params: str) -> np.ndarray:
+    """Mitsuba's own render of an XML scene file (``mi.load_file`` + ``mi.render``), no lenssim camera.
+
+    The independent reference for checks that compare lenssim with Mitsuba's built-in sensors;
+    ``variant`` must be the variant already set (the one the lenssim render used), so that both
+    renders share it. ``params`` are the file's ``$name`` substitutions.
+    """
+    if mi.variant() != variant:
+        raise RuntimeError(f"Mitsuba's variant is {mi.variant()}, the lenssim render used {variant}")
+    scene = mi.load_file(str(path), **params)
+    return np.array(mi.render(scene, spp=int(render_spp), seed=int(seed)), dtype=float)
+
+
 def _leaves(d, prefix: str = "") -> dict | None:
     """A Mitsuba scene dictionary flattened to ``{"sensor.fx": value, ...}`` (None for values
     that cannot be compared, such as loaded Mitsuba objects)."""

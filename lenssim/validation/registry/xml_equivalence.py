@@ -98,12 +98,9 @@ def radiance_render(render):
 
 def mitsuba_render(xml: Path, variant: str) -> np.ndarray:
     """Mitsuba's own render of the file, in the variant the lenssim render just used."""
-    import mitsuba as mi
+    from lenssim.rendering.renderer import render_mitsuba_file
 
-    if mi.variant() != variant:
-        raise RuntimeError(f"Mitsuba's variant is {mi.variant()}, the lenssim render used {variant}")
-    scene = mi.load_file(str(xml), res=str(RES), max_depth=str(MAX_DEPTH), spp=str(SPP))
-    return np.array(mi.render(scene, spp=SPP, seed=2), dtype=float)
+    return render_mitsuba_file(xml, variant, SPP, 2, res=str(RES), max_depth=str(MAX_DEPTH), spp=str(SPP))
 
 
 def z_records(z, shifted_zmax, against: str, shifted_what: str):
