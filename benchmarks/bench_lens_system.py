@@ -11,12 +11,14 @@ f-number from the lens's first-order data); same spp, seed, integrator and varia
      process, after one warm-up render of each camera; ``render_seconds`` of ``lenssim.render``:
      loading the Mitsuba scene (the lens camera's set-up included; its exit-pupil table is kept
      per lens and focus, as for a scene rendered again) and the render passes. drjit finds every
-     kernel in its cache (the kernel counts are recorded to show it). This is what a render costs
+     kernel in its cache (the kernel counts are recorded: drjit sometimes orders a kernel's
+     inputs differently and compiles a second variant once, for either camera). This is what a render costs
      once the program runs: a sweep, the tiles of a large render, every further frame.
    * **first render** (compile included): a fresh process per run with an empty drjit kernel
      cache (``HOME`` pointed at a new folder), timing the first ``render`` call: scene set-up, the
      lens's exit-pupil table traced from nothing, every kernel compiled, the render. What a
-     single ``lenssim render`` of a new scene costs, once. Also the whole process from before
+     single ``lenssim render`` of a new scene costs, once; drjit's kernel history splits it
+     into kernel compilation and execution. Also the whole process from before
      ``import lenssim.api`` to the end of that render (the glass table is read from the user's
      cache; it is built once per opticalglass install, not per run).
 
@@ -85,9 +87,9 @@ def _child(which: str, spp: int) -> None:
     import lenssim.api  # noqa: F401  (the common base: mitsuba, drjit, the scene model)
 
     base_mb = _rss_mb()
-    from lenssim.api import render
-    from lenssim.rendering.renderer import count_kernels
+    import drjit as dr
 
+    from lenssim.api import render
     from lenssim.scene.loader import load_scene, scene_from_data
 
     if which == "lens":
@@ -96,16 +98,26 @@ def _child(which: str, spp: int) -> None:
         # The parent's thin-lens twin, as data: this process never reads the lens (or its glass).
         data = json.loads(Path(os.environ["LENSSIM_BENCH_THIN"]).read_text())
         loaded = scene_from_data(data, base_dir=ROOT / "scenes")
-    count_kernels(start=True)
+    from lenssim.rendering.renderer import set_variant
+
+    set_variant(VARIANT)  # first: kernels are recorded only once the variant is set (observed)
+    dr.set_flag(dr.JitFlag.KernelHistory, True)
     seconds = render(loaded, variant=VARIANT).render_seconds
     process_seconds = time.perf_counter() - start
-    kernels = count_kernels()
+    # Where the first render's time went: drjit's own record of every kernel (ms).
+    jit = [k for k in dr.kernel_history() if k["type"] == dr.KernelType.JIT]
+    compiled = [k for k in jit if not k.get("cache_hit")]
+    compile_s = sum(k.get("codegen_time", 0.0) + k.get("backend_time", 0.0) for k in compiled) / 1e3
+    execute_s = sum(k.get("execution_time", 0.0) for k in jit) / 1e3
     print(
         json.dumps(
             {
                 "seconds": seconds,
                 "process_seconds": process_seconds,
-                "kernels_compiled": kernels["compiled"],
+                "kernels_launched": len(jit),
+                "kernels_compiled": len(compiled),
+                "kernel_compile_seconds": compile_s,
+                "kernel_execution_seconds": execute_s,
                 "rss_after_import_mb": base_mb,
                 "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
             }
@@ -156,6 +168,11 @@ def main() -> None:
     print(
         f"first render (compile included): Double Gauss {med['lens']['seconds']:.3f} s, thin lens "
         f"{med['thin']['seconds']:.3f} s: {med['lens']['seconds'] / med['thin']['seconds']:.3f}×"
+    )
+    print(
+        f"  of which kernel compilation {med['lens']['kernel_compile_seconds']:.3f} s vs "
+        f"{med['thin']['kernel_compile_seconds']:.3f} s, kernel execution "
+        f"{med['lens']['kernel_execution_seconds']:.3f} s vs {med['thin']['kernel_execution_seconds']:.3f} s"
     )
     print(
         f"whole process (imports, scene and lens loading, first render): Double Gauss "
@@ -238,6 +255,9 @@ def main() -> None:
             "double_gauss_seconds": lens_s,
             "thin_lens_seconds": thin_s,
             "time_ratio": lens_s / thin_s,
+            "paired_ratio_median": statistics.median(
+                a / b for a, b in zip(times["lens"], times["thin"], strict=True)
+            ),
             "kernels_compiled_while_timed": steady_compiled,
             "all_seconds": times,
         },

@@ -167,7 +167,11 @@ def _exit_pupil_bounds(surfaces, index_sets, sensor_z_mm, r_max, scalar=False):
     film crop, reuses it)."""
     key = tuple(tuple(float(n) for n in x) for x in index_sets)
     return _exit_pupil_bounds_cached(
-        tuple(surfaces), key, float(sensor_z_mm), float(r_max), bool(scalar) or mi.variant().startswith("scalar")
+        tuple(surfaces),
+        key,
+        float(sensor_z_mm),
+        float(r_max),
+        bool(scalar) or mi.variant().startswith("scalar"),
     )
 
 

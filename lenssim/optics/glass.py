@@ -340,8 +340,7 @@ def _table() -> dict | None:
             )
         except (OSError, subprocess.SubprocessError) as err:
             logging.getLogger(__name__).warning(
-                "lenssim: could not build the glass table at %s (%s); reading the catalogues "
-                "in this process",
+                "lenssim: could not build the glass table at %s (%s); reading the catalogues in this process",
                 path,
                 err,
             )

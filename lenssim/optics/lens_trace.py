@@ -593,8 +593,10 @@ def exit_pupil_bounds(
         Where the rays are traced: ``ops`` (as :data:`NUMPY_OPS`), ``arange(n)`` (ray numbers
         0 … n − 1 as unsigned integers), ``to_float`` (integers to floats), ``scalar(x)`` (a
         per-call constant, float or int: drjit's opaque scalars, so that one compiled kernel
-        serves every chunk and wavelength) and ``chunk`` (intervals per call). The camera passes drjit's LLVM arrays,
-        which trace the table's million rays in parallel; default numpy, 4 intervals per call.
+        serves every chunk and wavelength), ``chunk`` (intervals per call) and optionally
+        ``compact`` (numpy only: drop the dead rays after each surface). The camera passes
+        drjit's LLVM arrays, which trace the table's rays in parallel; default numpy, 4
+        intervals per call, compacted.
 
     Returns
     -------
@@ -659,9 +661,7 @@ def exit_pupil_bounds(
             if getattr(backend, "compact", False):
                 hit |= _passes_compacted(surfaces, ratios, ray)
                 continue
-            *_, alive = trace_real(
-                ops, surfaces, None, *ray, True, reverse=True, ratios=ratios
-            )
+            *_, alive = trace_real(ops, surfaces, None, *ray, True, reverse=True, ratios=ratios)
             hit |= np.asarray(alive, dtype=bool)
         # Per interval: which target columns (x) and rows (y) any of its film points reach.
         by_radius = hit.reshape(radii, grid, grid)
@@ -690,9 +690,7 @@ def _passes_compacted(surfaces, ratios, ray) -> np.ndarray:
         )
         alive = np.broadcast_to(alive, keep.shape)
         keep = keep[alive]
-        px, py, pz, dx, dy, dz = (
-            a[alive] if np.ndim(a) else a for a in (px, py, pz, dx, dy, dz)
-        )
+        px, py, pz, dx, dy, dz = (a[alive] if np.ndim(a) else a for a in (px, py, pz, dx, dy, dz))
     hit = np.zeros(ray[0].shape, dtype=bool)
     hit[keep] = True
     return hit

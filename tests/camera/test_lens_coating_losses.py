@@ -51,12 +51,31 @@ def test_axial_ray_transmittance_is_the_normal_incidence_product(name):
         idx = cam.indices_at(wl)
         expected = _normal_incidence_closed_form(idx)
         *_, alive, forward = lt.trace_real(
-            lt.NUMPY_OPS, cam.surfaces, idx, 0 * one, 0 * one, -10 * one, 0 * one, 0 * one, one,
-            one > 0, fresnel=True,
+            lt.NUMPY_OPS,
+            cam.surfaces,
+            idx,
+            0 * one,
+            0 * one,
+            -10 * one,
+            0 * one,
+            0 * one,
+            one,
+            one > 0,
+            fresnel=True,
         )
         *_, alive_r, backward = lt.trace_real(
-            lt.NUMPY_OPS, cam.surfaces, idx, 0 * one, 0 * one, cam.sensor_z_mm * one, 0 * one,
-            0 * one, -one, one > 0, reverse=True, fresnel=True,
+            lt.NUMPY_OPS,
+            cam.surfaces,
+            idx,
+            0 * one,
+            0 * one,
+            cam.sensor_z_mm * one,
+            0 * one,
+            0 * one,
+            -one,
+            one > 0,
+            reverse=True,
+            fresnel=True,
         )
         assert alive[0] and alive_r[0]
         for got in (float(forward[0]), float(backward[0])):
@@ -120,9 +139,18 @@ def _traced_pupil_transmittance(cam: lt.LensCamera, wavelength_nm: float, grid: 
     d = rear.z_mm - cam.sensor_z_mm
     length = np.sqrt(gx * gx + gy * gy + d * d)
     *_, alive, trans = lt.trace_real(
-        lt.NUMPY_OPS, cam.surfaces, cam.indices_at(wavelength_nm), 0 * gx, 0 * gx,
-        np.full_like(gx, cam.sensor_z_mm), gx / length, gy / length, d / length,
-        np.ones(gx.shape, bool), reverse=True, fresnel=True,
+        lt.NUMPY_OPS,
+        cam.surfaces,
+        cam.indices_at(wavelength_nm),
+        0 * gx,
+        0 * gx,
+        np.full_like(gx, cam.sensor_z_mm),
+        gx / length,
+        gy / length,
+        d / length,
+        np.ones(gx.shape, bool),
+        reverse=True,
+        fresnel=True,
     )
     w = np.where(alive, (d / length) ** 4, 0.0)
     return float(np.sum(w * trans) / np.sum(w))

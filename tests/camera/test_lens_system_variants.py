@@ -220,6 +220,9 @@ def test_jit_exit_pupil_table_equals_the_numpy_table(variant, lens):
     ref = lt.exit_pupil_bounds(cam.surfaces, sets, cam.sensor_z_mm, r_max)
     cell = 3.0 * cam.surfaces[-1].semi_diameter_mm / lt.PUPIL_BOUND_GRID
     diff = np.abs(jit - ref)
-    print(f"{lens}: {np.count_nonzero(diff)} of {diff.size} box edges differ, largest {diff.max() / cell:.2f} cells")
+    print(
+        f"{lens}: {np.count_nonzero(diff)} of {diff.size} box edges differ, "
+        f"largest {diff.max() / cell:.2f} cells"
+    )
     assert np.all(diff <= cell * (1 + 1e-9))
     assert np.count_nonzero(diff) <= 0.02 * diff.size
