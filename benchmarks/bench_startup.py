@@ -23,6 +23,12 @@ Output writing (``--writing``): in one process, a 768×512 pipeline scene
 (:func:`lenssim.pipeline.chain.run`) and :func:`lenssim.io.outputs.write_outputs` (five files and
 the marker) alternate ``--repeats`` times; reported: median CPU and wall of each and their ratio.
 
+Compression (``--compression``): each EXR compression (none, ZIP, PIZ, RLE) on a raw mosaic, a
+demosaiced image and two irradiance images (noisy: sensor_noise at 4 spp; smooth: depth_of_field
+at 64 spp), 768×512, encoded in memory, with the one :mod:`lenssim.io.exr` chooses; and the PNG
+previews by :func:`lenssim.io.png.encode_png` against Pillow (level 1, default and Z_RLE
+strategies; level 6): minimum CPU ms of 5 and size (the table in docs/outputs.md).
+
 ``--baseline-tree DIR`` (a source tree of another commit, e.g. ``git archive COMMIT | tar -x -C
 DIR``) adds ``info@base`` and ``tiny_render@base``: the same commands run from that tree
 (``PYTHONPATH``), interleaved with the others, for before/after figures under the same load.
@@ -164,10 +170,82 @@ def bench_writing(repeats: int) -> dict:
     return out
 
 
+def _cpu_ms(f, n: int = 5):
+    best, out = float("inf"), None
+    for _ in range(n):
+        c = time.process_time()
+        out = f()
+        best = min(best, time.process_time() - c)
+    return 1000 * best, out
+
+
+def bench_compression() -> dict:
+    """Encoding time (CPU ms) and size (bytes) of each EXR compression and PNG encoder."""
+    import io
+    import warnings
+    import zlib
+
+    import numpy as np
+    import OpenEXR
+    from PIL import Image
+
+    from lenssim.io import exr, png
+    from lenssim.rendering.renderer import render
+    from lenssim.scene.loader import load_scene
+
+    warnings.simplefilter("ignore")  # the scenes' clipping warnings
+    noisy = render(load_scene(ROOT / "scenes" / "sensor_noise.yaml", ["render.spp=4"]))
+    smooth = render(load_scene(ROOT / "scenes" / "depth_of_field.yaml", ["render.spp=64"]))
+    images = {
+        "raw (sensor_noise, DN)": noisy.sensor.raw_dn[..., None],
+        "demosaiced (sensor_noise)": noisy.sensor.camera_rgb,
+        "irradiance (sensor_noise, 4 spp)": noisy.image,
+        "irradiance (depth_of_field, 64 spp)": smooth.image,
+    }
+    out: dict = {"exr": {}, "png": {}}
+    for name, image in images.items():
+        names = ("Y",) if image.shape[2] == 1 else ("R", "G", "B")
+        channels = {k: np.ascontiguousarray(image[..., i], dtype=np.float32) for i, k in enumerate(names)}
+        row = {"chosen": exr._compression(OpenEXR, dict(channels)).name}
+        for comp in ("NO", "ZIP", "PIZ", "RLE"):
+            header = {"compression": getattr(OpenEXR, f"{comp}_COMPRESSION"), "type": OpenEXR.scanlineimage}
+
+            def encode(header=header, channels=channels):
+                buffer = io.BytesIO()
+                OpenEXR.File(header, dict(channels)).write(buffer)
+                return len(buffer.getvalue())
+
+            row[comp] = dict(zip(("cpu_ms", "bytes"), _cpu_ms(encode), strict=True))
+        out["exr"][name] = row
+    with tempfile.TemporaryDirectory() as tmp:
+        from lenssim.io.outputs import write_outputs
+
+        write_outputs(noisy, load_scene(ROOT / "scenes" / "sensor_noise.yaml", ["render.spp=4"]), tmp + "/o")
+        previews = {n: np.asarray(Image.open(f"{tmp}/o/{n}")) for n in ("image.png", "raw.png")}
+    for name, pixels in previews.items():
+
+        def pillow(level, strategy, pixels=pixels):
+            buffer = io.BytesIO()
+            Image.fromarray(pixels).save(buffer, format="PNG", compress_level=level, compress_type=strategy)
+            return len(buffer.getvalue())
+
+        encoders = {
+            "lenssim encode_png": lambda pixels=pixels: len(png.encode_png(pixels)),
+            "Pillow level 1": lambda: pillow(1, -1),
+            "Pillow level 1 Z_RLE": lambda: pillow(1, zlib.Z_RLE),
+            "Pillow level 6": lambda: pillow(6, -1),
+        }
+        out["png"][name] = {
+            k: dict(zip(("cpu_ms", "bytes"), _cpu_ms(f), strict=True)) for k, f in encoders.items()
+        }
+    return out
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--rounds", type=int, default=15)
     p.add_argument("--writing", action="store_true", help="also time the pipeline against its writing")
+    p.add_argument("--compression", action="store_true", help="also time EXR compressions and PNG encoders")
     p.add_argument("--no-processes", action="store_true")
     p.add_argument("--repeats", type=int, default=7, help="repeats of the writing measurement")
     p.add_argument("--baseline-tree", help="a source tree of another commit, run interleaved")
@@ -203,6 +281,20 @@ def main() -> None:
             f"({100 * w['writing_over_pipeline_cpu']:.0f} %); wall {w['pipeline_wall_s']:.3f} / "
             f"{w['writing_wall_s']:.3f} s ({100 * w['writing_over_pipeline_wall']:.0f} %)"
         )
+    if args.compression:
+        c = results["compression"] = bench_compression()
+        for kind in ("exr", "png"):
+            for name, row in c[kind].items():
+                cells = [
+                    f"{k} {v['cpu_ms']:.1f} ms {v['bytes'] / 1e6:.3f} MB"
+                    for k, v in row.items()
+                    if k != "chosen"
+                ]
+                print(
+                    f"{kind} {name}: "
+                    + " | ".join(cells)
+                    + (f" | chosen {row['chosen']}" if "chosen" in row else "")
+                )
     results["machine"]["loadavg_after"] = os.getloadavg()
     Path(args.out).write_text(json.dumps(results, indent=2) + "\n")
 
