@@ -254,8 +254,18 @@ def _load(arg, step_overrides: list[str]) -> LoadedScene:
 
     if arg[0] == "path":
         _, path, overrides, cwd = arg
-        if Path(path).is_absolute() or os.path.samefile(os.getcwd(), cwd):
+        # realpath, not samefile: the submitter's folder need not exist on a Dask worker
+        if Path(path).is_absolute() or os.path.realpath(os.getcwd()) == os.path.realpath(cwd):
             return loader.load_scene(path, [*overrides, *step_overrides])
+        if not os.path.isdir(cwd):
+            raise SceneError(
+                path,
+                1,
+                "(file)",
+                f"the folder the sweep was submitted from, {cwd}, does not exist on this worker; "
+                "expected the scene files at the same path on every Dask worker (or pass the "
+                "scene's data, not its path)",
+            )
         # another working directory: load through the absolute path, report the path as given
         with _as_given(arg):
             return loader.load_scene(os.path.join(cwd, path), [*overrides, *step_overrides])

@@ -252,3 +252,22 @@ def test_a_step_rendering_nan_is_named_as_the_scene_s_problem_and_nothing_is_wri
     assert "the render produced NaN or infinite pixels (1 of 2304 values of the image)" in err
     assert "lights[1].intensity = 2e+07" in err and "nothing was written" in err and ": -o:" not in err
     assert not (tmp_path / "never").exists()
+
+
+def test_a_worker_without_the_submitter_s_folder_gives_one_located_line(scene_file, tmp_path, monkeypatch):
+    """A Dask worker on another machine may not have the folder the sweep was submitted from:
+    the step fails with one SceneError naming the scene as typed and the missing folder (no
+    FileNotFoundError traceback from comparing the folders), and the error survives pickling,
+    as it must to come back from a worker."""
+    import pickle
+
+    monkeypatch.chdir(tmp_path)
+    arg = sweep._scene_arg("sw.yaml", [])
+    gone = str(tmp_path / "not-on-this-worker")
+    arg = (*arg[:3], gone)
+    with pytest.raises(SceneError) as err:
+        sweep._load(arg, ["camera.f_number=4"])
+    print(err.value)
+    assert err.value.file == "sw.yaml" and gone in err.value.message and "\n" not in str(err.value)
+    back = pickle.loads(pickle.dumps(err.value))
+    assert type(back) is SceneError and str(back) == str(err.value)

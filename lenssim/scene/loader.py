@@ -35,6 +35,10 @@ class SceneError(ValueError):
         self.file, self.line, self.key, self.message = file, line, key, message
         super().__init__(f"{file}:{line}: {key}: {message}")
 
+    def __reduce__(self):
+        # raised on a worker process or a Dask worker, it must come back whole to be one line
+        return (type(self), (self.file, self.line, self.key, self.message))
+
 
 def _one_line(text: str) -> str:
     return text.replace("\r", "\\r").replace("\n", "\\n")
