@@ -1,9 +1,13 @@
-"""The sequential tracer (lenssim/optics/lens_trace.py) against rayoptics, an independent oracle.
+"""The sequential tracer (lenssim/optics/lens_trace.py): single real rays against rayoptics.
 
-docs/physics.md, "Real lens systems": first-order data from lenssim's paraxial trace, and single
-real rays from lenssim's real-ray step (the same function the camera plugin runs on drjit arrays),
-compared with rayoptics (tests/optics/rayoptics_oracle.py) for every shipped lens and one Zemax file
-from outside the project (rayoptics' own test file ``US00583336-2-scaled.zmx``).
+docs/physics.md, "Real lens systems": single real rays from lenssim's real-ray step (the same
+function the camera plugin runs on drjit arrays) compared with rayoptics' real-ray trace for every
+shipped lens and an even asphere; the aspheric Newton step, total internal reflection, clear
+apertures, exit-pupil bounds, focusing and the glass table. The first-order data (every shipped
+lens and rayoptics' own ``US00583336-2-scaled.zmx``) and the third-order spherical aberration
+against rayoptics are defined once, in ``lenssim/validation/registry/lens_system.py``
+(``lens_system.first-order[...]``, ``lens_system.seidel[...]``), and asserted by
+tests/physics/test_lens_system.py.
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ from lenssim.optics.prescription import load_lens
 
 pytest.importorskip("rayoptics")
 sys.path.insert(0, str(Path(__file__).parent))  # the oracle helper beside this file
-from rayoptics_oracle import build_model, open_file_model  # noqa: E402
+from rayoptics_oracle import build_model  # noqa: E402
 
 SHIPPED = (
     "achromat_100mm",
@@ -31,60 +35,9 @@ SHIPPED = (
     "wide_angle_22mm",
 )
 
-#: The issue's bound for first-order data (0.05 %). Both codes trace the same paraxial equations in
-#: float64; rayoptics puts an object "at infinity" at 1e10 mm, which shifts its pupil positions by
-#: ~1e-6 mm: far inside.
-FIRST_ORDER_REL = 5e-4
 #: Real rays: 1e-6 mm on every surface (the issue's bound). Both solve the same intersections in
 #: float64 (≈1e-14 mm of round-off at a lens's scale).
 REAL_RAY_MM = 1e-6
-
-
-def _outside_zmx() -> Path | None:
-    import rayoptics
-
-    p = Path(rayoptics.__file__).parent / "zemax" / "tests" / "US00583336-2-scaled.zmx"
-    return p if p.exists() else None
-
-
-def _compare_first_order(fo: lt.FirstOrder, o) -> dict:
-    """Relative errors; pupil positions relative to the EFL (a pupil can sit at a vertex, z = 0)."""
-    f = abs(o.efl_mm)
-    return {
-        "efl": abs(fo.efl_mm - o.efl_mm) / f,
-        "bfl": abs(fo.bfl_mm - o.bfl_mm) / abs(o.bfl_mm),
-        "enp_pos": abs(fo.entrance_pupil_position_mm - o.enp_dist_mm) / f,
-        "enp_d": abs(fo.entrance_pupil_diameter_mm - o.enp_diameter_mm) / o.enp_diameter_mm,
-        "exp_pos": abs(fo.exit_pupil_position_mm - o.exp_dist_mm) / f,
-        "exp_d": abs(fo.exit_pupil_diameter_mm - o.exp_diameter_mm) / o.exp_diameter_mm,
-    }
-
-
-@pytest.mark.parametrize("name", SHIPPED)
-def test_first_order_data_matches_rayoptics(name):
-    """EFL, BFL and both pupils within 0.05 % of rayoptics' paraxial first-order data."""
-    lens = load_lens(name)
-    fo = lt.lens_camera(lens).first_order
-    errors = _compare_first_order(fo, build_model(lens).first_order())
-    print(name, {k: f"{v:.2e}" for k, v in errors.items()})
-    assert max(errors.values()) < FIRST_ORDER_REL, errors
-
-
-def test_first_order_data_of_an_outside_zmx_file_matches_rayoptics():
-    """A Zemax file nobody here wrote, read by lenssim's reader and by rayoptics' own reader."""
-    path = _outside_zmx()
-    if path is None:
-        pytest.skip("rayoptics' US00583336-2-scaled.zmx is not installed")
-    lens = load_lens({"file": str(path)})
-    fo = lt.lens_camera(lens).first_order
-    o = open_file_model(path).first_order()
-    errors = {
-        "efl": abs(fo.efl_mm - o.efl_mm) / abs(o.efl_mm),
-        "bfl": abs(fo.bfl_mm - o.bfl_mm) / abs(o.bfl_mm),
-        "enp_pos": abs(fo.entrance_pupil_position_mm - o.enp_dist_mm) / abs(o.efl_mm),
-    }
-    print(path.name, {k: f"{v:.2e}" for k, v in errors.items()})
-    assert max(errors.values()) < FIRST_ORDER_REL, errors
 
 
 def _unclipped(cam: lt.LensCamera) -> tuple[lt.TraceSurface, ...]:
@@ -265,65 +218,6 @@ def test_focusing_puts_the_paraxial_image_on_the_sensor():
     assert abs(ys[-1] + us[-1] * cam.sensor_distance_mm) < 1e-9
     # and the thin-lens estimate, v ≈ f·S/(S − f) measured from the principal plane, is close
     assert cam.sensor_distance_mm > fo.bfl_mm
-
-
-def _axial_focus_shift_mm(cam: lt.LensCamera, h: float) -> float:
-    """Paraxial focus minus the axis crossing of the real ray entering parallel at height h."""
-    x, _y, z, dx, _dy, dz, alive = lt.trace_real(
-        lt.NUMPY_OPS,
-        cam.surfaces,
-        cam.indices,
-        np.array([h]),
-        np.zeros(1),
-        np.array([-10.0]),
-        np.zeros(1),
-        np.zeros(1),
-        np.ones(1),
-        np.ones(1, bool),
-    )
-    assert alive[0]
-    return cam.surfaces[-1].z_mm + cam.first_order.bfl_mm - float(z[0] - x[0] * dz[0] / dx[0])
-
-
-#: The issue's bound for the third-order spherical aberration against rayoptics' Seidel S_I.
-SEIDEL_REL = 0.10
-
-
-@pytest.mark.parametrize("convex_first", [True, False])
-def test_third_order_spherical_aberration_matches_rayoptics_seidel_sum(convex_first):
-    """Plano-convex singlet at f/2.8: the h² term of the traced longitudinal aberration
-    LA(h) = a h² + b h⁴ (least squares over h = 0.1 … 0.5 h_max), extrapolated to the marginal
-    ray, equals the third-order LA = S_I/(2 n′ u′²) from rayoptics' Seidel sum (Welford,
-    *Aberrations of Optical Systems*, §7.3; u′ = h_max/f), within 10 %."""
-    from lenssim.optics.glass import material
-    from lenssim.optics.prescription import LensPrescription, Surface
-
-    lens = load_lens("plano_convex_50mm")
-    if not convex_first:
-        s0, s1 = lens.surfaces
-        lens = LensPrescription(
-            surfaces=(
-                Surface(0.0, s0.thickness_mm, s0.semi_diameter_mm, material("N-BK7"), stop=True),
-                Surface(-s0.radius_mm, 0.0, s1.semi_diameter_mm),
-            ),
-            name="plano-convex, flat first",
-            source="plano_convex_50mm reversed",
-        )
-    cam = lt.lens_camera(lens, f_number=2.8)
-    h_max = 0.5 * cam.first_order.entrance_pupil_diameter_mm
-    hs = np.linspace(0.1, 0.5, 5) * h_max
-    la = np.array([_axial_focus_shift_mm(cam, h) for h in hs])
-    a, _b = np.linalg.lstsq(np.stack([hs**2, hs**4], axis=1), la, rcond=None)[0]
-    third_traced = a * h_max**2
-    s_i = float(build_model(cam.prescription).seidel().loc["sum", "S-I"])
-    u = h_max / cam.first_order.efl_mm
-    third_seidel = s_i / (2.0 * u * u)
-    real = _axial_focus_shift_mm(cam, h_max)
-    print(
-        f"{'convex' if convex_first else 'flat'} first: LA third-order traced {third_traced:.4f} mm, "
-        f"from S_I {third_seidel:.4f} mm, real marginal {real:.4f} mm"
-    )
-    assert abs(third_traced / third_seidel - 1.0) < SEIDEL_REL
 
 
 def test_conic_and_sphere_normals_are_the_surface_gradient():
