@@ -172,6 +172,10 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
     """
     path = Path(path)
     data = bytes(data)
+    # Into a staging folder of this process: remember the digest of these very bytes, so that its
+    # marker need not read the file back, and leave the folder's fsync to the one before the swap.
+    staged = str(path.parent) in _STAGING_DIRS
+    digest = hashlib.sha256(data).hexdigest() if staged else None
     created = _make_parent(path)
     try:
         mode = stat.S_IMODE(path.stat().st_mode)
@@ -187,6 +191,7 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
             if hasattr(os, "fchmod"):  # POSIX only; Windows has no permission bits to carry
                 os.fchmod(handle.fileno(), mode)
             os.fsync(handle.fileno())
+            ino = os.fstat(handle.fileno()).st_ino
         os.replace(tmp_name, path)
         tmp_name = None
     except BaseException:
@@ -195,7 +200,16 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
                 os.unlink(tmp_name)
         _remove_created_dirs(created)
         raise
-    _fsync_dir(path.parent)
+    if digest is None:
+        _fsync_dir(path.parent)
+        return
+    with contextlib.suppress(OSError):
+        st = os.stat(path)  # after the rename, which sets the file's ctime
+        if st.st_ino == ino and st.st_size == len(data):
+            with _DIGESTS_LOCK:
+                if len(_WRITTEN) >= _VERIFIED_MAX:  # files of folders that never got a marker
+                    _WRITTEN.clear()
+                _WRITTEN[_stat_key(st)] = digest
 
 
 def atomic_write_text(path: str | Path, text: str, encoding: str = "utf-8") -> None:
@@ -301,12 +315,62 @@ def _owner_record() -> dict:
     }
 
 
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
+#: Staging folders of this process's open :func:`atomic_output_dir` blocks (absolute paths).
+_STAGING_DIRS: set[str] = set()
+
+#: Digests of the bytes :func:`atomic_write_bytes` wrote into a staging folder, by the file's
+#: :func:`_stat_key` after the write; read (and dropped) by that folder's marker only.
+_WRITTEN: dict[tuple[int, ...], str] = {}
+
+#: Digests this process verified by reading a file, by its :func:`_stat_key`; only entries whose
+#: ctime was older than the read by :data:`_RACY_NS` (see :func:`_sha256`).
+_VERIFIED: dict[tuple[int, ...], str] = {}
+_DIGESTS_LOCK = threading.Lock()
+_VERIFIED_MAX = 4096
+
+#: A file whose ctime is within this of the moment it was read is hashed again at every check:
+#: an edit in the same timestamp tick (4 ms at HZ=250, the kernel's coarse clock) could keep its
+#: size, mtime and ctime. 0.1 s is 10× the coarsest tick (HZ=100).
+_RACY_NS = 100_000_000
+
+
+def _stat_key(st: os.stat_result) -> tuple[int, ...]:
+    """What must be unchanged for a file to hold the bytes it held: any write, truncation,
+    rename, ``utime`` or ``chmod`` moves the ctime, which no user call can set back."""
+    return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
+
+
+def _sha256(path: Path, *, written: bool = False) -> str:
+    """The SHA-256 of the file at ``path``, read at most once per change within this process.
+
+    A digest is reused only while the file's :func:`_stat_key` is the one it was computed under,
+    and only where the file's ctime was more than :data:`_RACY_NS` older than the read (the racy
+    case git's index has: an edit within the same timestamp tick would keep the key). The file is
+    opened and ``fstat``'d either way, so a network filesystem revalidates its attributes on open
+    (NFS close-to-open) as a read would. ``written``: the file is one :func:`atomic_write_bytes`
+    just wrote into a staging folder of this process; the digest of the bytes it wrote is used
+    while the key is the one recorded right after the write.
+    """
     with open(path, "rb") as handle:
+        now_ns = time.time_ns()
+        st = os.fstat(handle.fileno())
+        key = _stat_key(st)
+        with _DIGESTS_LOCK:
+            known = _WRITTEN.pop(key, None) if written else None
+            if known is None:
+                known = _VERIFIED.get(key)
+        if known is not None:
+            return known
+        digest = hashlib.sha256()
         for block in iter(lambda: handle.read(1 << 20), b""):
             digest.update(block)
-    return digest.hexdigest()
+    hexdigest = digest.hexdigest()
+    if st.st_ctime_ns < now_ns - _RACY_NS:
+        with _DIGESTS_LOCK:
+            if len(_VERIFIED) >= _VERIFIED_MAX:
+                _VERIFIED.clear()
+            _VERIFIED[key] = hexdigest
+    return hexdigest
 
 
 def _write_marker(
@@ -795,10 +859,11 @@ def _finish_marker(staging: Path) -> None:
         if name not in OUTPUT_FILES:  # a later run could not recognise the folder as lenssim's
             raise OutputDirError(f"{staging / name} is not one of lenssim's output files ({MARKER_NAME})")
         files[name] = st.st_size
-        hashes[name] = _sha256(staging / name)
+        hashes[name] = _sha256(staging / name, written=True)
     _write_marker(
         staging, dict(sorted(files.items())), "complete", dict(sorted(hashes.items())), sorted(folders)
     )
+    _fsync_dir(staging)  # once, for every file renamed into it (atomic_write_bytes left it to this)
 
 
 @contextlib.contextmanager
@@ -884,10 +949,14 @@ def atomic_output_dir(
         parent.mkdir(parents=True, exist_ok=True)
         staging = parent / f".{final.name}.tmp-{_owner_token()}-{uuid.uuid4().hex[:8]}"
         staging.mkdir(0o777)  # the umask applies, as for any folder made by mkdir
-        _write_marker(staging, {}, "staging")
-        yield staging
-        _test_pause("written")
-        _finish_marker(staging)
+        _write_marker(staging, {}, "staging")  # fsync'd with its folder: a crash leaves it known
+        _STAGING_DIRS.add(str(staging))
+        try:
+            yield staging
+            _test_pause("written")
+            _finish_marker(staging)
+        finally:
+            _STAGING_DIRS.discard(str(staging))
         with _locked(parent, final.name), _signals_deferred():
             _recover_and_clean(final)
             problem = check_replaceable(final_dir)
