@@ -18,6 +18,7 @@ import functools
 import platform
 import shutil
 from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -332,17 +333,49 @@ def _mb(n: int) -> str:
     return f"{n / 1e6:.1f} MB" if n >= 1e6 else f"{n / 1e3:.0f} kB"
 
 
+#: Threads that encode, write and fsync the files of one output folder side by side: zlib,
+#: OpenEXR, hashlib, numpy and fsync release the GIL, so one file's fsync overlaps the next one's
+#: encoding (benchmarks/bench_startup.py --writing, docs/outputs.md). 1: one file at a time.
+WRITE_THREADS = 3
+
+
 class _Writer:
-    """Writes one file at a time into the staging folder; a failure names the file in one line."""
+    """Writes the files into the staging folder, up to :data:`WRITE_THREADS` at once; a failure
+    names the file in one line (the first failing file in the order they were asked for).
 
-    def __init__(self, staging: Path, shown: Path, needed: int):
+    Used as a context manager inside :func:`lenssim.io.atomic.atomic_output_dir`'s block: leaving
+    it waits for every file, so that no thread writes into the staging folder once the block ends
+    (an interrupt included: files not yet started are cancelled, running ones finish first).
+    """
+
+    def __init__(self, staging: Path, shown: Path, needed: int, threads: int = WRITE_THREADS):
         self.staging, self.shown, self.needed = staging, shown, needed
+        self._pool = ThreadPoolExecutor(threads, thread_name_prefix="lenssim-write") if threads > 1 else None
+        self._jobs: list[tuple[str, Future]] = []
 
-    def __call__(self, name: str, write: Callable[[Path], Any]) -> Any:
+    def __call__(self, name: str, write: Callable[[Path], Any]) -> None:
+        if self._pool is None:
+            self._run(name, write)
+        else:
+            self._jobs.append((name, self._pool.submit(self._run, name, write)))
+
+    def _run(self, name: str, write: Callable[[Path], Any]) -> None:
         try:
-            return write(self.staging / name)
+            write(self.staging / name)
         except OSError as exc:
             raise OutputError(self._message(name, exc)) from None
+
+    def __enter__(self) -> _Writer:
+        return self
+
+    def __exit__(self, kind, value, traceback) -> None:
+        if self._pool is None:
+            return
+        # Wait for every file even when one failed or the main thread was interrupted.
+        self._pool.shutdown(wait=True, cancel_futures=kind is not None)
+        if kind is None:
+            for _name, job in self._jobs:
+                job.result()  # the first failure in order, as one file at a time would raise it
 
     def _message(self, name: str, exc: OSError) -> str:
         target = self.shown / name
@@ -454,22 +487,22 @@ def write_outputs(
     sensor = getattr(result, "sensor", None)
     try:
         with atomic_output_dir(out, on_installed=on_installed) as tmp:
-            write = _Writer(tmp, out, _needed_bytes(result))
-            write("image.exr", lambda p: write_exr(p, result.image, header))
-            if sensor is None:
-                # The record's scale is the preview's (the automatic rule already applied there).
-                png = record["png_exposure"]
-                rule = None if png_scale is not None else png["png_rule"]
-                write("image.png", lambda p: write_png(p, result.image, png["scale"], rule=rule))
-            else:
-                _write_sensor_outputs(write, sensor, record, header)
-            if getattr(result, "aovs", None):
-                from lenssim.io.aov_exr import write_aovs_exr
+            with _Writer(tmp, out, _needed_bytes(result)) as write:
+                if sensor is not None:  # the slowest files first: the others fill in beside them
+                    _write_sensor_outputs(write, sensor, record, header)
+                write("image.exr", lambda p: write_exr(p, result.image, header))
+                if sensor is None:
+                    # The record's scale is the preview's (the automatic rule already applied there).
+                    png = record["png_exposure"]
+                    rule = None if png_scale is not None else png["png_rule"]
+                    write("image.png", lambda p: write_png(p, result.image, png["scale"], rule=rule))
+                if getattr(result, "aovs", None):
+                    from lenssim.io.aov_exr import write_aovs_exr
 
-                aov_units = "coverage: fraction; depth.Z_m: camera-frame z, m; normal.X/Y/Z: world, unit"
-                aov_header = {**header, "lenssim:units": aov_units}
-                write("aovs.exr", lambda p: write_aovs_exr(p, result.aovs, aov_header))
-            write("meta.json", lambda p: write_meta_json(p, record))
+                    aov_units = "coverage: fraction; depth.Z_m: camera-frame z, m; normal.X/Y/Z: world, unit"
+                    aov_header = {**header, "lenssim:units": aov_units}
+                    write("aovs.exr", lambda p: write_aovs_exr(p, result.aovs, aov_header))
+                write("meta.json", lambda p: write_meta_json(p, record))
     except OutputError:
         raise
     except OutputDirError as exc:
@@ -494,12 +527,21 @@ def _write_sensor_outputs(write: _Writer, sensor, record: dict, header: dict) ->
         "lenssim:units": "digital numbers (DN), black level included",
         "lenssim:black_level_dn": black,
     }
+
+    def raw_preview(path: Path) -> None:
+        if sensor.raw_dn.ndim == 2:
+            shown = cfa_colour_image(sensor.raw_dn - black, info["cfa"])
+        else:
+            shown = sensor.raw_dn - black
+        write_png(path, np.maximum(shown, 0.0))
+
+    # The slowest first (raw.png: the colour mosaic, its exposure and sRGB table, zlib; raw.exr:
+    # ZIP; image.png: zlib), so that the quick ones fill in beside them.
+    write("raw.png", raw_preview)
     write("raw.exr", lambda p: write_exr(p, sensor.raw_dn, raw_header))
-    if sensor.raw_dn.ndim == 2:
-        shown = cfa_colour_image(sensor.raw_dn - black, info["cfa"])
-    else:
-        shown = sensor.raw_dn - black
-    write("raw.png", lambda p: write_png(p, np.maximum(shown, 0.0)))
+    png = record["png_exposure"]
+    text = {"lenssim:exposure_scale": repr(png["scale"]), "lenssim:exposure_rule": png["png_rule"]}
+    write("image.png", lambda p: write_png_pixels(p, sensor.srgb8, text))
     demosaiced_header = {
         **header,
         "lenssim:units": "camera RGB, DN above black level",
@@ -509,6 +551,3 @@ def _write_sensor_outputs(write: _Writer, sensor, record: dict, header: dict) ->
         "lenssim:white_balance_gains": [float(g) for g in info["white_balance"]["gains"]],
     }
     write("demosaiced.exr", lambda p: write_exr(p, sensor.camera_rgb, demosaiced_header))
-    png = record["png_exposure"]
-    text = {"lenssim:exposure_scale": repr(png["scale"]), "lenssim:exposure_rule": png["png_rule"]}
-    write("image.png", lambda p: write_png_pixels(p, sensor.srgb8, text))
