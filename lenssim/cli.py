@@ -659,7 +659,8 @@ def main(argv: list[str] | None = None, *, exit_process: bool = False) -> int:
 
 
 def _validate(args) -> int:
-    """``lenssim validate``: run the registry's checks, write the report, exit 1 if any failed."""
+    """``lenssim validate``: run the registry's checks, write the report, exit 1 if any failed
+    (checks that did not run for a missing optional dependency are reported, not failures)."""
     import time
 
     from lenssim.validation import registry, report
@@ -699,7 +700,9 @@ def _validate(args) -> int:
         if args.verbose:
             for line in result.lines:
                 bar.write(f"  {result.check.name}: {line}")
-        if not result.passed and not args.quiet:
+        if result.not_run and not args.quiet:
+            bar.write(f"NOT RUN {result.check.name}: {result.not_run}")
+        elif not result.passed and not args.quiet:
             bad = result.error or next(r.quantity for r in result.records if not r.passed)
             bar.write(f"FAIL {result.check.name}: {bad}")
 
@@ -726,10 +729,9 @@ def _validate(args) -> int:
     except OutputDirError as exc:
         print(f"lenssim validate: -o: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    if not args.quiet or not data["passed"]:
-        verdict = "all passed" if data["passed"] else f"{data['n_failed']} FAILED"
+    if not args.quiet or not data["passed"] or data["n_not_run"]:
         print(
-            f"validation: {data['n_checks']} checks, {verdict} in {seconds:.1f} s ({variant}); "
+            f"validation: {data['n_checks']} checks, {report.verdict(data)} in {seconds:.1f} s ({variant}); "
             f"{out / 'report.html'}, {out / 'report.md'}, {out / 'report.json'}",
             file=sys.stdout if data["passed"] else sys.stderr,
         )

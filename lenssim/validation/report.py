@@ -50,7 +50,8 @@ def run_checks(render, quick: bool = False, only=None, progress=None, on_result=
 
     ``progress`` (a :class:`lenssim.progress.Progress` or None) is advanced once per check;
     ``on_result(result)`` is called after each. An exception inside a check is a failed check
-    with a one-line error, not an aborted run.
+    with a one-line error, not an aborted run; a check whose optional dependency is missing
+    (:class:`lenssim.validation.registry.NotRun`) is "not run", not failed.
     """
     names = select(only)
     results = []
@@ -62,7 +63,8 @@ def run_checks(render, quick: bool = False, only=None, progress=None, on_result=
         result = registry.run_check(name, render, quick, catch=True)
         results.append(result)
         if progress is not None:
-            progress.update(f"{name} {'pass' if result.passed else 'FAIL'}")
+            state = "not run" if result.not_run else ("pass" if result.passed else "FAIL")
+            progress.update(f"{name} {state}")
         if on_result is not None:
             on_result(result)
     return results
@@ -103,16 +105,23 @@ def report_data(results, *, quick: bool, seconds: float, variant: str, versions:
                 "seconds": res.seconds,
                 "passed": res.passed,
                 "error": res.error,
+                "not_run": res.not_run,
                 "lines": res.lines,
                 "records": [r.to_dict() for r in res.records],
             }
         )
+    n_not_run = sum(c["not_run"] is not None for c in checks)
+    n_failed = sum(not c["passed"] and c["not_run"] is None for c in checks)
     return {
         "lenssim_validation": FORMAT,
         "quick": quick,
-        "passed": all(c["passed"] for c in checks),
+        # True when no check failed; the checks that did not run (a missing optional
+        # dependency) are counted in n_not_run and listed under not_run, not as failures.
+        "passed": n_failed == 0,
         "n_checks": len(checks),
-        "n_failed": sum(not c["passed"] for c in checks),
+        "n_failed": n_failed,
+        "n_not_run": n_not_run,
+        "not_run": {c["name"]: c["not_run"] for c in checks if c["not_run"] is not None},
         "seconds": seconds,
         "variant": variant,
         "versions": versions,
@@ -185,17 +194,34 @@ def _areas(data: dict) -> dict[str, list[dict]]:
     return out
 
 
+def verdict(data: dict) -> str:
+    """The report's one-line verdict: "all passed", "N of M checks FAILED", and how many did not
+    run (a missing optional dependency), e.g. "all passed; 11 of 29 checks not run: needs
+    rayoptics (pip install 'lenssim[test]')"."""
+    n_not_run = data.get("n_not_run", 0)
+    ran = data["n_checks"] - n_not_run
+    if data["n_failed"]:
+        out = f"{data['n_failed']} of {data['n_checks']} checks FAILED"
+    elif ran == 0:
+        out = "none ran"
+    else:
+        out = "all passed" if not n_not_run else f"all {ran} that ran passed"
+    if n_not_run:
+        why = sorted(set(data["not_run"].values()))
+        out += f"; {n_not_run} of {data['n_checks']} checks NOT RUN: {'; '.join(why)}"
+    return out
+
+
 def _md_cell(s) -> str:
     return str(s).replace("|", "\\|").replace("\n", " ")
 
 
 def markdown(data: dict) -> str:
     """``report.md``: one table per area, then what is not yet in the registry."""
-    verdict = "all passed" if data["passed"] else f"{data['n_failed']} of {data['n_checks']} checks FAILED"
     lines = [
         "# lenssim validation report",
         "",
-        f"{'Quick' if data['quick'] else 'Full'} run, {data['n_checks']} checks: **{verdict}** "
+        f"{'Quick' if data['quick'] else 'Full'} run, {data['n_checks']} checks: **{verdict(data)}** "
         f"in {data['seconds']:.1f} s ({data['variant']}, {data['date_utc']}).",
         "",
         f"Command: `{data['command']}`. Each check is defined once in `lenssim/validation/registry/` and "
@@ -213,6 +239,12 @@ def markdown(data: dict) -> str:
             "|---|---|---|---|---|---|---|---|---|---|",
         ]
         for c in checks:
+            if c.get("not_run"):
+                lines.append(
+                    f"| `{c['name']}` | {_md_cell(c['quantity'])} | {_md_cell(c['formula'])} | "
+                    f"{_md_cell(c['source'])} | — | — | {_md_cell(c['not_run'])} | "
+                    f"{_md_cell(c['tolerance'])} | not run | {c['seconds']:.2f} |"
+                )
             if c["error"]:
                 lines.append(
                     f"| `{c['name']}` | {_md_cell(c['quantity'])} | {_md_cell(c['formula'])} | "
@@ -232,6 +264,10 @@ def markdown(data: dict) -> str:
             lines.append(
                 f"- `{c['name']}` ({c['test']}): {c['tolerance']}." + (f" Measured: {said}" if said else "")
             )
+        lines.append("")
+    if data.get("not_run"):
+        lines += ["## Not run (optional dependency missing; not counted as failures)", ""]
+        lines += [f"- `{name}`: {why}" for name, why in data["not_run"].items()]
         lines.append("")
     if data.get("skipped"):
         lines += ["## Skipped by --quick (full run only)", ""]
@@ -264,7 +300,7 @@ def _plot_png(checks: list[dict], title: str) -> bytes:
         for r in c["records"]
     ]
     if not rows:
-        rows = [("(no records)", math.inf, False)]
+        rows = [("(not run)" if all(c.get("not_run") for c in checks) else "(no records)", math.inf, False)]
     width_in, height_in = 9.0, 0.32 * len(rows) + 1.2
     fig = Figure(figsize=(width_in, height_in), dpi=100)
     ax = fig.add_subplot()
@@ -297,16 +333,16 @@ def _plot_png(checks: list[dict], title: str) -> bytes:
 def html(data: dict) -> str:
     """``report.html``: the same tables, each area with its plot embedded as a base64 PNG."""
     e = _html.escape
-    verdict = "all passed" if data["passed"] else f"{data['n_failed']} of {data['n_checks']} checks FAILED"
     out = [
         "<!DOCTYPE html>",
         '<html lang="en"><head><meta charset="utf-8"><title>lenssim validation report</title>',
         "<style>body{font-family:sans-serif;margin:2em;max-width:110em}table{border-collapse:collapse;"
         "font-size:90%}td,th{border:1px solid #bbb;padding:3px 6px;vertical-align:top}th{background:#eee}"
-        ".fail{color:#D55E00;font-weight:bold}.pass{color:#0072B2}code{font-size:95%}</style></head><body>",
+        ".fail{color:#D55E00;font-weight:bold}.notrun{color:#555;font-style:italic}.pass{color:#0072B2}code{font-size:95%}</style></head><body>",
         "<h1>lenssim validation report</h1>",
         f"<p>{'Quick' if data['quick'] else 'Full'} run, {data['n_checks']} checks: "
-        f'<b class="{"pass" if data["passed"] else "fail"}">{e(verdict)}</b> in {data["seconds"]:.1f} s '
+        f'<b class="{"pass" if data["passed"] else "fail"}">{e(verdict(data))}</b> '
+        f"in {data['seconds']:.1f} s "
         f"({e(data['variant'])}, {e(data['date_utc'])}). Command: <code>{e(data['command'])}</code>.</p>",
     ]
     for area, checks in _areas(data).items():
@@ -318,6 +354,13 @@ def html(data: dict) -> str:
             "<th>analytic</th><th>measured</th><th>error</th><th>tolerance</th><th>pass</th><th>s</th></tr>",
         ]
         for c in checks:
+            if c.get("not_run"):
+                out.append(
+                    f"<tr><td><code>{e(c['name'])}</code></td><td>{e(c['quantity'])}</td><td>{e(c['formula'])}</td>"
+                    f"<td>{e(c['source'])}</td><td>—</td><td>—</td><td>{e(c['not_run'])}</td>"
+                    f'<td>{e(c["tolerance"])}</td><td class="notrun">not run</td>'
+                    f"<td>{c['seconds']:.2f}</td></tr>"
+                )
             if c["error"]:
                 out.append(
                     f"<tr><td><code>{e(c['name'])}</code></td><td>{e(c['quantity'])}</td><td>{e(c['formula'])}</td>"
@@ -342,6 +385,10 @@ def html(data: dict) -> str:
                 + "</li>"
             )
         out.append("</ul>")
+    if data.get("not_run"):
+        out += ["<h2>Not run (optional dependency missing; not counted as failures)</h2><ul>"]
+        out += [f"<li><code>{e(name)}</code>: {e(why)}</li>" for name, why in data["not_run"].items()]
+        out += ["</ul>"]
     if data.get("skipped"):
         out += ["<h2>Skipped by --quick (full run only)</h2><ul>"]
         out += [f"<li><code>{e(name)}</code>: {e(why)}</li>" for name, why in data["skipped"].items()]

@@ -1,7 +1,7 @@
 """Lens prescriptions, glasses and lens files (docs/physics.md, "Real lens systems").
 
 Oracles: Schott's catalogue values for N-BK7; the ``opticalglass`` package's own Buchdahl model
-glass; rayoptics' reading of the same files (tests/optics/rayoptics_oracle.py); the thick-lens
+glass; rayoptics' reading of the same files (lenssim/validation/oracles/rayoptics_oracle.py); the thick-lens
 lensmaker's equation and Snell's law by hand for a singlet.
 """
 
@@ -52,9 +52,9 @@ EFL_REL_TOL = 0.01
 
 def _oracle():
     pytest.importorskip("rayoptics")
-    import rayoptics_oracle
+    from lenssim.validation.oracles import load_rayoptics
 
-    return rayoptics_oracle
+    return load_rayoptics()
 
 
 # ---- glasses ---------------------------------------------------------------------------------

@@ -21,10 +21,9 @@ import pytest
 
 from lenssim.optics import lens_trace as lt
 from lenssim.optics.prescription import load_lens
+from lenssim.validation.oracles.rayoptics_oracle import build_model
 
 pytest.importorskip("rayoptics")
-sys.path.insert(0, str(Path(__file__).parent))  # the oracle helper beside this file
-from rayoptics_oracle import build_model  # noqa: E402
 
 SHIPPED = (
     "achromat_100mm",

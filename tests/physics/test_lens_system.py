@@ -99,3 +99,78 @@ def test_every_lens_check_is_run_here():
         }
     )
     assert names == expected
+
+
+#: The checks that need rayoptics (the ``test`` extra); without it they report "not run".
+RAYOPTICS_CHECKS = (
+    *(f"lens_system.first-order[{x}]" for x in (*SHIPPED_LENSES, "outside-zmx")),
+    *(f"lens_system.seidel[{o}]" for o in SA_ORIENTATIONS),
+    "lens_system.distortion",
+    "lens_system.relative-illumination",
+)
+
+
+def test_validate_without_rayoptics_reports_not_run_and_exits_0(tmp_path, variant, monkeypatch, capsys):
+    """rayoptics made unimportable (``sys.modules['rayoptics'] = None``): the 11 checks that need it
+    are listed as not run (why, and how to install it) in report.json/md/html and in the summary
+    line, none counts as failed; the one other check runs and passes, so the exit status is 0. A
+    test asserting such a check still fails (a test never passes without its oracle)."""
+    import json
+    import sys
+
+    from lenssim import cli
+    from lenssim.validation.oracles import RAYOPTICS_MISSING
+
+    monkeypatch.setitem(sys.modules, "rayoptics", None)
+    out = tmp_path / "v"
+    argv = ["validate", "-q", "--variant", variant, "-o", str(out), "--only", "depth_of_field[1.5]"]
+    for name in RAYOPTICS_CHECKS:
+        argv += ["--only", name]
+    code = cli.main(argv)
+    summary = capsys.readouterr().out
+    print(summary)
+    data = json.loads((out / "report.json").read_text())
+    n = len(RAYOPTICS_CHECKS)
+    assert code == 0
+    assert data["passed"] and data["n_failed"] == 0 and data["n_not_run"] == n and data["n_checks"] == n + 1
+    assert data["not_run"] == dict.fromkeys(RAYOPTICS_CHECKS, RAYOPTICS_MISSING)
+    states = {c["name"]: (c["passed"], c["not_run"]) for c in data["checks"]}
+    assert states.pop("depth_of_field[1.5]") == (True, None)
+    assert set(states.values()) == {(False, RAYOPTICS_MISSING)}
+    expected = f"{n} of {n + 1} checks NOT RUN: {RAYOPTICS_MISSING}"
+    assert expected in summary and "all 1 that ran passed" in summary
+    md = (out / "report.md").read_text()
+    assert expected in md and md.count("| not run |") == n and "**FAIL**" not in md
+    page = (out / "report.html").read_text()
+    assert page.count('class="notrun">not run<') == n
+    result = run_check("lens_system.seidel[convex-first]", None)
+    assert result.not_run == RAYOPTICS_MISSING and not result.passed and not result.failed
+    with pytest.raises(AssertionError, match="not run: needs rayoptics"):
+        assert_passed(result)
+
+
+def test_the_rayoptics_oracle_imports_no_qt():
+    """Using the oracle (model, first-order data, Seidel sums, chief ray, beam area, its .zmx
+    reader) and importing the lens checks loads no PySide6 (``make setup`` installs rayoptics
+    with --no-deps, without its GUI's dependencies): checked in a fresh interpreter."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, pathlib, rayoptics\n"
+        "import lenssim.validation.registry.lens_system\n"
+        "from lenssim.optics.prescription import load_lens\n"
+        "from lenssim.validation.oracles import load_rayoptics\n"
+        "ro = load_rayoptics()\n"
+        "lens = load_lens('double_gauss_50mm')\n"
+        "o = ro.build_model(lens)\n"
+        "o.first_order(); o.seidel(); o.chief_ray_image_height_mm(10.0)\n"
+        "o.set_clear_apertures(lens); o.transmitted_beam_area_mm2(5.0, 8)\n"
+        "ro.open_file_model(pathlib.Path(rayoptics.__file__).parent / 'zemax' / 'tests' / "
+        "'US00583336-2-scaled.zmx').first_order()\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('PySide6', 'qtconsole', 'qtpy')))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    print(f"Qt modules imported by the oracle: {out.stdout.strip()}")
+    assert out.stdout.strip().splitlines()[-1] == "[]"

@@ -164,19 +164,40 @@ class Check:
     """True: ``--quick`` skips the check (``quick`` says why and what covers it meanwhile)."""
 
 
+class NotRun(Exception):
+    """Raised by a check that cannot run here because an optional dependency is missing (the
+    message says which and how to install it, e.g. "needs rayoptics (pip install
+    'lenssim[test]')"). :func:`run_check` records it as :attr:`CheckResult.not_run`:
+    ``lenssim validate`` lists the check as not run, not as failed; a test still fails."""
+
+
 @dataclass
 class CheckResult:
-    """What :func:`run_check` returns: the check, its records and the lines a test prints."""
+    """What :func:`run_check` returns: the check, its records and the lines a test prints.
+
+    ``not_run``: why the check did not run (a :class:`NotRun` message), else None. A check that
+    did not run has neither passed nor failed (:attr:`passed` and :attr:`failed` are both False).
+    """
 
     check: Check
     records: list[Record]
     seconds: float
     lines: list[str]
     error: str | None = None
+    not_run: str | None = None
 
     @property
     def passed(self) -> bool:
-        return self.error is None and bool(self.records) and all(r.passed for r in self.records)
+        return (
+            self.not_run is None
+            and self.error is None
+            and bool(self.records)
+            and all(r.passed for r in self.records)
+        )
+
+    @property
+    def failed(self) -> bool:
+        return self.not_run is None and not self.passed
 
 
 CHECKS: dict[str, Check] = {}
@@ -243,15 +264,18 @@ def run_check(name: str, render: Render, quick: bool = False, *, catch: bool = F
     """Run one check; its records carry its name, area and the seconds it took.
 
     With ``catch`` an exception becomes ``CheckResult.error`` (one line) instead of propagating
-    (``lenssim validate`` reports it as a failed check).
+    (``lenssim validate`` reports it as a failed check). :class:`NotRun` (a missing optional
+    dependency) always becomes ``CheckResult.not_run``; :func:`assert_passed` fails on it.
     """
     check = get(name)
     del _LINES[:]
     t0 = time.perf_counter()
-    error = None
+    error = not_run = None
     records: list[Record] = []
     try:
         records = list(check.fn(render, quick))
+    except NotRun as exc:
+        not_run = str(exc).splitlines()[0]
     except Exception as exc:
         if not catch:
             raise
@@ -262,7 +286,7 @@ def run_check(name: str, render: Render, quick: bool = False, *, catch: bool = F
         r.check, r.area, r.seconds = check.name, check.area, seconds
         r.formula = r.formula or check.formula
         r.source = r.source or check.source
-    return CheckResult(check, records, seconds, lines, error)
+    return CheckResult(check, records, seconds, lines, error, not_run)
 
 
 def assert_passed(result: CheckResult) -> None:
@@ -270,6 +294,8 @@ def assert_passed(result: CheckResult) -> None:
     that did not."""
     for line in result.lines:
         print(line)
+    if result.not_run is not None:
+        raise AssertionError(f"{result.check.name}: not run: {result.not_run}")
     if result.error is not None:
         raise AssertionError(f"{result.check.name}: {result.error}")
     assert result.records, f"{result.check.name} returned no records"

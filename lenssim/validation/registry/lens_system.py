@@ -6,8 +6,9 @@ across the field), the lenssim camera's own sensor dictionary is built with a fi
 (``to_mitsuba.sensor_dict`` + Mitsuba's ``crop_offset``/``crop_size``; the camera traces the rays
 of those pixels only) and handed to ``render`` as ``sensor``; on-axis checks render a small film
 centred on the axis. Measurements are compared with lenssim's numpy tracer (``lens_trace``, the
-real-ray step the plugin runs in drjit) or with rayoptics (an independent lens-design package; a
-test extra, reached through ``tests/optics/rayoptics_oracle.py`` of a source checkout).
+real-ray step the plugin runs in drjit) or with rayoptics (an independent lens-design package in
+the ``test`` extra, through :mod:`lenssim.validation.oracles.rayoptics_oracle`; without rayoptics
+the first-order, Seidel, distortion and relative-illumination checks report "not run").
 
 Best focus on renders (spherical aberration, longitudinal colour). Every ray's transverse position
 on a plane z is linear in z, x(z) = a + b·z, so the flux-weighted second moment about the axis,
@@ -25,13 +26,13 @@ rotationally symmetric lens fills them alike), propagated through the weighted p
 from __future__ import annotations
 
 import math
-import sys
 from functools import partial
 from pathlib import Path
 
 import numpy as np
 
 from lenssim.optics import lens_trace as lt
+from lenssim.validation.oracles import load_rayoptics
 from lenssim.validation.registry import Check, add, compare, say
 
 TEST = "tests/physics/test_lens_system.py"
@@ -639,27 +640,6 @@ add(
 
 
 # --------------------------------------------------------------------------------------------
-# rayoptics (the independent oracle), from tests/optics of a source checkout
-
-
-def rayoptics_oracle():
-    """The module ``tests/optics/rayoptics_oracle.py`` (rayoptics is a test extra: ``pip install
-    lenssim[test]`` in a source checkout)."""
-    here = Path(__file__).resolve().parents[3] / "tests" / "optics"
-    try:
-        import rayoptics  # noqa: F401
-    except ImportError as exc:
-        raise RuntimeError("this check needs rayoptics (the test extra: pip install -e '.[test]')") from exc
-    if not (here / "rayoptics_oracle.py").exists():
-        raise RuntimeError(f"this check needs a source checkout: {here / 'rayoptics_oracle.py'} is missing")
-    if str(here) not in sys.path:
-        sys.path.insert(0, str(here))
-    import rayoptics_oracle
-
-    return rayoptics_oracle
-
-
-# --------------------------------------------------------------------------------------------
 # Relative illumination of the Double Gauss against rayoptics' real-ray pupil data
 
 #: Film radii of the crops (mm from the axis, along +x); the crops are RI_BOX px square.
@@ -685,7 +665,7 @@ def relative_illumination(render, quick):
     from lenssim.optics.diffraction import RGB_WAVELENGTHS_NM
     from lenssim.validation.measure import block_stderr
 
-    ro = rayoptics_oracle()
+    ro = load_rayoptics()
     wl = float(RGB_WAVELENGTHS_NM[RI_CHANNEL])
     w_px, h_px, width_mm = 720, 480, 36.0
     pitch = width_mm / w_px
@@ -832,7 +812,7 @@ def _first_order_records(fo, o, keys) -> list:
 def first_order_vs_rayoptics(render, quick, *, lens_name):
     from lenssim.optics.prescription import load_lens
 
-    ro = rayoptics_oracle()
+    ro = load_rayoptics()
     if lens_name == "outside-zmx":
         import rayoptics
 
@@ -886,7 +866,7 @@ def seidel_spherical(render, quick, *, orientation):
     LA(h) = a h² + b h⁴ (least squares over h = 0.1 … 0.5 h_max), extrapolated to the marginal ray,
     equals the third-order LA = S_I/(2 n′ u′²) from rayoptics' Seidel sum (Welford, *Aberrations of
     Optical Systems*, §7.3; u′ = h_max/f), within 10 %."""
-    ro = rayoptics_oracle()
+    ro = load_rayoptics()
     cam = lens_of(lens_scene(plano_convex(orientation), [], f_number=2.8))
     h_max = 0.5 * cam.first_order.entrance_pupil_diameter_mm
     hs = np.linspace(0.1, 0.5, 5) * h_max
@@ -1029,7 +1009,7 @@ DISTORTION_ANGLES_DEG = (10.0, 20.0, 30.0)
 
 def _rayoptics_chief_height_mm(cam, field_deg: float, wavelength_nm: float) -> float:
     """The real chief ray's height on the camera's sensor plane (aimed through the stop's centre)."""
-    ro = rayoptics_oracle()
+    ro = load_rayoptics()
     oracle = ro.build_model(
         cam.prescription,
         wavelength_nm=wavelength_nm,
@@ -1063,6 +1043,7 @@ def wide_angle_distortion(render, quick):
     and 30° (rendered centroids against the paraxial height f·tan θ) within 0.05 percentage points
     of rayoptics' real chief-ray distortion. (The pbrt-format lens has no dispersion: the three
     channels agree; their sum is measured.)"""
+    load_rayoptics()  # before rendering: "not run" without rayoptics
     probe = lens_of(lens_scene("wide_angle_22mm", [], f_number=11.0))
     f = probe.first_order.efl_mm
     alpha = DISTORTION_SOURCE_PX * PITCH_MM / f

@@ -14,7 +14,10 @@ Coordinates: millimetres, z along the axis with z = 0 at the first vertex, incre
 image; rays start in object space. rayoptics writes log files (``zmx_read_lens.log``,
 ``cv_cmd_proc.log``) into the working directory, so every call runs inside a temporary directory.
 
-Tests only (rayoptics is in the ``test`` extra, not a runtime dependency).
+rayoptics is in the ``test`` extra, not a runtime dependency: the validation checks reach this
+module through :func:`lenssim.validation.oracles.load_rayoptics`, which reports a missing
+rayoptics as "not run". Every rayoptics import here is inside a function and GUI-free (no
+``rayoptics.environment``, no ``rayoptics.gui.appcmds``: they import Qt/PySide6).
 """
 
 from __future__ import annotations
