@@ -4,8 +4,8 @@ A lens's ``material`` (docs/physics.md, "Real lens systems") is one of
 
 - a glass name, ``"N-BK7"``, looked up in the manufacturers' catalogues that the ``opticalglass``
   package ships (Schott, Ohara, Hoya, CDGM, Hikari, Sumita: their own Excel files, read offline with
-  pandas/openpyxl/xlrd), searched in that order; the index is the manufacturer's dispersion formula
-  with the catalogue's coefficients (Sellmeier for Schott and Ohara; the Schott/Laurent power series
+  pandas/openpyxl/xlrd); the index is the manufacturer's dispersion formula with the catalogue's
+  coefficients (Sellmeier for Schott and Ohara; the Schott/Laurent power series
   n² = A0 + A1λ² + A2λ⁻² + … for Hoya, CDGM, Sumita, with one more term for Hikari);
 - ``{catalog: Schott, glass: N-BK7}``: the same, in one catalogue;
 - a model glass ``{n_d: 1.5168, v_d: 64.17}`` (optionally ``name``): Buchdahl's quadratic model in
@@ -26,6 +26,20 @@ the table (175 kB of JSON, milliseconds). No value is typed by hand. Where the t
 written, the catalogues are read in-process as before (lazily, one at a time, cached). A name
 that no catalogue has exactly is decoded by opticalglass (``decode_glass_name``), which imports it.
 Pure numpy at import.
+
+How a bare name resolves (:func:`catalog_glass`), in two passes over :data:`CATALOGS`:
+
+1. the name as a catalogue spells it, ignoring case and surrounding spaces, in the order Schott,
+   Ohara, Hoya, CDGM, Hikari, Sumita; the first catalogue that lists it wins ("F2" and "F5" are
+   Schott's; CDGM's are ``{catalog: CDGM, glass: F2}``);
+2. only where no catalogue lists it so: opticalglass's decoded form (``decode_glass_name``:
+   prefix, group, number, suffix, so "S-BSL7" finds Ohara's "S-BSL 7"), in the same order.
+
+So an exact name in a later catalogue wins over a decoded match in an earlier one. (Until
+c60b7ae each catalogue was tried exactly, then decoded, before the next; with opticalglass
+1.1.1's catalogues no catalogue's glass name resolves differently under the two orders, which
+``tests/optics/test_glass.py`` checks name by name.) With ``catalog`` given, both passes search
+that catalogue alone.
 """
 
 from __future__ import annotations
@@ -58,7 +72,8 @@ __all__ = [
     "material",
 ]
 
-#: The catalogues searched for a bare glass name, in this order (the first that has it wins).
+#: The catalogues searched for a bare glass name, in this order (the first that has it wins; an
+#: exact name anywhere before a decoded one: the module docstring, "How a bare name resolves").
 CATALOGS: tuple[str, ...] = ("Schott", "Ohara", "Hoya", "CDGM", "Hikari", "Sumita")
 
 #: Fraunhofer lines (nm): F (hydrogen, 486.1327), d (helium, 587.5618), C (hydrogen, 656.2725), the
@@ -305,11 +320,36 @@ def build_glass_table(path) -> None:
     os.replace(tmp, path)
 
 
+def _read_table(path: Path, stamp: str) -> dict | None:
+    """The glass table at ``path`` if it is there, whole and for this opticalglass, else None."""
+    import json
+
+    try:
+        table = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if isinstance(table, dict) and table.get("version") == TABLE_VERSION and table.get("stamp") == stamp:
+        return table
+    return None
+
+
+def _last_line(text) -> str:
+    """The last non-empty line of a child's output (bytes or str), for a one-line warning."""
+    if isinstance(text, bytes):
+        text = text.decode("utf-8", "replace")
+    lines = [line.strip() for line in (text or "").splitlines() if line.strip()]
+    return lines[-1] if lines else "no output"
+
+
 @functools.cache
 def _table() -> dict | None:
     """The glass table (built in a child process at first use and kept in the user's cache
-    folder), or None where it cannot be built: the catalogues are then read in this process."""
-    import json
+    folder), or None where it cannot be built: the catalogues are then read in this process.
+
+    Processes starting together (``--jobs``, several renders, a test run) build it once: the
+    build holds an exclusive ``fcntl.flock`` on ``glass-table-*.lock`` beside the table, and a
+    process that finds the lock taken waits for it, then reads the table the other one wrote
+    (``os.replace``, so a reader never sees half a file)."""
     import subprocess
     import sys
 
@@ -317,15 +357,31 @@ def _table() -> dict | None:
     if stamp is None:
         return None
     path = _table_path(stamp)
-    for attempt in range(2):
-        try:
-            table = json.loads(path.read_text())
-            if table.get("version") == TABLE_VERSION and table.get("stamp") == stamp:
-                return table
-        except (OSError, ValueError):
-            pass
-        if attempt == 1:
-            break
+    table = _read_table(path, stamp)
+    if table is not None:
+        return table
+    log = logging.getLogger(__name__)
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX: no lock, each process may build
+        fcntl = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        lock = open(path.with_suffix(".lock"), "a")  # held across the build
+    except OSError as err:
+        log.warning(
+            "lenssim: could not build the glass table at %s (%s); reading the catalogues in this process",
+            path,
+            err,
+        )
+        return None
+    with lock:
+        if fcntl is not None:
+            fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes or the process ends
+        table = _read_table(path, stamp)  # another process built it while this one waited
+        if table is not None:
+            return table
+        log.info("lenssim: building the glass table at %s from opticalglass (once, a few seconds)", path)
         root = str(Path(__file__).resolve().parents[2])
         code = (
             "import sys; sys.path.insert(0, sys.argv[1]); "
@@ -336,16 +392,30 @@ def _table() -> dict | None:
                 [sys.executable, "-c", code, root, str(path)],
                 check=True,
                 capture_output=True,
+                text=True,
                 timeout=300,
             )
         except (OSError, subprocess.SubprocessError) as err:
-            logging.getLogger(__name__).warning(
+            if isinstance(err, subprocess.CalledProcessError):
+                why = f"the build exited with status {err.returncode}: {_last_line(err.stderr)}"
+            elif isinstance(err, subprocess.TimeoutExpired):
+                why = f"the build took over {err.timeout:g} s: {_last_line(err.stderr)}"
+            else:
+                why = str(err)
+            log.warning(
                 "lenssim: could not build the glass table at %s (%s); reading the catalogues in this process",
                 path,
-                err,
+                why,
             )
             return None
-    return None
+        table = _read_table(path, stamp)
+        if table is None:
+            log.warning(
+                "lenssim: the glass table built at %s does not read back; "
+                "reading the catalogues in this process",
+                path,
+            )
+        return table
 
 
 _LOCK = threading.Lock()
@@ -366,11 +436,14 @@ def _catalog(name: str) -> Any:
 
 @functools.cache
 def _names(catalog: str) -> dict[str, str]:
-    """Upper-case name → the catalogue's spelling (from the glass table where there is one)."""
+    """Upper-case name, stripped → the catalogue's spelling (from the glass table where there is
+    one). Stripped: a few names carry a trailing space in the manufacturer's file (Hoya's
+    "FDS20-W "), which a name typed in a scene, stripped, must still find."""
     table = _table()
-    if table is not None:
-        return {n.upper(): n for n in table["catalogs"][catalog]["glasses"]}
-    return {str(n).upper(): str(n) for n in _catalog(catalog).get_glass_names()}
+    names = (
+        table["catalogs"][catalog]["glasses"] if table is not None else _catalog(catalog).get_glass_names()
+    )
+    return {str(n).strip().upper(): str(n) for n in names}
 
 
 def glass_names(catalog: str | None = None) -> list[tuple[str, str]]:
@@ -393,7 +466,7 @@ def _lookup(glass: str, catalog: str) -> str | None:
 
 def _lookup_decoded(glass: str, catalog: str) -> str | None:
     """opticalglass's decoded form of ``glass`` (prefix, group, number, suffix: tolerates e.g.
-    "N BK7" for "N-BK7") in one catalogue, else None. Decoding needs opticalglass itself (and
+    "S-BSL7" for Ohara's "S-BSL 7") in one catalogue, else None. Decoding needs opticalglass itself (and
     pandas): it is tried only for a name that no catalogue searched has exactly."""
     from opticalglass.glass import decode_glass_name
 
@@ -427,8 +500,23 @@ def _suggest(glass: str, catalogs: tuple[str, ...]) -> str:
     return f"; did you mean {', '.join(pool[c] for c in close)}?" if close else ""
 
 
+def _resolve(glass: str, cats: tuple[str, ...]) -> tuple[str, str] | None:
+    """``(catalog, spelling)`` of a stripped name: an exact name in any of ``cats`` first (the
+    glass table alone), then opticalglass's decoding; each pass in the order of ``cats``."""
+    for find in (_lookup, _lookup_decoded):
+        for c in cats:
+            hit = find(glass, c)
+            if hit is not None:
+                return c, hit
+    return None
+
+
 def catalog_glass(glass: str, catalog: str | None = None) -> CatalogGlass:
     """A catalogue glass by name, in ``catalog`` or in the first of ``CATALOGS`` that has it.
+
+    An exact name (ignoring case) in any catalogue searched is preferred to opticalglass's decoded
+    form of it in any catalogue; within each pass the order is :data:`CATALOGS` (module
+    docstring, "How a bare name resolves").
 
     Raises
     ------
@@ -443,12 +531,9 @@ def catalog_glass(glass: str, catalog: str | None = None) -> CatalogGlass:
     """
     glass = str(glass).strip()
     cats = CATALOGS if catalog is None else (_canonical_catalog(catalog),)
-    # An exact name in any catalogue first (the glass table alone), then opticalglass's decoding.
-    for find in (_lookup, _lookup_decoded):
-        for c in cats:
-            hit = find(glass, c)
-            if hit is not None:
-                return CatalogGlass(name=hit, catalog=c, medium=_medium(hit, c))
+    found = _resolve(glass, cats)
+    if found is not None:
+        return CatalogGlass(name=found[1], catalog=found[0], medium=_medium(found[1], found[0]))
     where = "the catalogues " + ", ".join(cats) if catalog is None else f"the {cats[0]} catalogue"
     raise LensError(f"unknown glass {glass!r} in {where}{_suggest(glass, cats)}")
 
