@@ -177,6 +177,204 @@ def test_render_writes_aovs_exr_and_records_it(tmp_path, capsys, variant):
     assert "aovs.exr" in OUTPUT_FILES
 
 
+# --- Edges, and a filter wider than a pixel --------------------------------------------------
+#
+# Two half-planes seen by a pinhole, 32×24 px: the near one (z = 1 m) covers u < U1_PX, the far
+# one (z = 3 m) v > V3_PX; the rest is empty. Pixel i spans [i − ½, i + ½) (K's cx = (W − 1)/2), so
+# column round(U1_PX) is 0.3 covered by the near plane and row round(V3_PX) 0.6 by the far one.
+EW, EH, ESPP = 32, 24, 256
+Z_NEAR_M, Z_FAR_M = 1.0, 3.0
+U1_PX, V3_PX = 11.8, 14.9
+C1, R3 = round(U1_PX), round(V3_PX)  # the partly covered column and row
+Q1, Q3 = U1_PX - (C1 - 0.5), (R3 + 0.5) - V3_PX  # their covered fractions, 0.3 and 0.6
+
+
+def _edge_scene(rfilter="box"):
+    fx = FOCAL_MM / SENSOR_MM * EW  # square pixels: fy = fx
+    cx, cy = (EW - 1) / 2, (EH - 1) / 2
+    x1 = (U1_PX - cx) / fx * Z_NEAR_M  # the near plane's right edge (u = U1_PX)
+    y3 = (V3_PX - cy) / fx * Z_FAR_M  # the far plane's top edge (v = V3_PX; y points down)
+    half = 20.0  # half the squares' side: their other edges lie far outside the view
+    return {
+        "name": "aov_edges",
+        "render": {"spp": ESPP, "seed": 5, "integrator": "direct", "aovs": ["depth"], "filter": rfilter},
+        "camera": {
+            "model": "pinhole",
+            "sensor": {"width_mm": SENSOR_MM, "resolution": [EW, EH]},
+            "focal_length_mm": FOCAL_MM,
+            "pose": {"position": [0, 0, 0], "look_at": [0, 0, 1], "up": [0, -1, 0]},
+        },
+        "objects": [
+            {
+                "type": "rectangle",
+                "center": [x1 - half, 0, Z_NEAR_M],
+                "size": [2 * half] * 2,
+                "normal": [0, 0, -1],
+            },
+            {
+                "type": "rectangle",
+                "center": [0, y3 + half, Z_FAR_M],
+                "size": [2 * half] * 2,
+                "normal": [0, 0, -1],
+            },
+        ],
+        "lights": [{"type": "constant", "radiance": 1.0}],
+    }
+
+
+def _regions():
+    """Boolean H×W masks of the pixels wholly on the near plane, wholly on the far plane, wholly
+    empty, and the partly covered ones (near plane/empty, far plane/empty, near/far)."""
+    y, x = np.mgrid[0:EH, 0:EW]
+    return {
+        "near": x < C1,
+        "far": (x > C1) & (y > R3),
+        "empty": (x > C1) & (y < R3),
+        "near_edge": (x == C1) & (y < R3),
+        "far_edge": (x > C1) & (y == R3),
+        "near_far": (x == C1) & (y > R3),
+    }
+
+
+def _aov_pass_with_film(data, rfilter):
+    """The AOV pass of ``data`` on a film with ``rfilter`` (``"box"`` is what lenssim renders;
+    another filter is the behaviour before the fix, kept here to show the tests can fail)."""
+    from lenssim.rendering import aovs, renderer
+    from lenssim.scene import to_mitsuba
+    from lenssim.scene.loader import scene_from_data
+
+    loaded = scene_from_data(data)
+    geom = loaded.geometry()
+    w, h = geom.resolution
+    r = loaded.scene.render
+    passes = renderer.plan_passes(w, h, r.spp, r.max_samples_per_pass)
+    d = to_mitsuba.scene_dict(geom, loaded, passes[0])
+    aovs.register()
+    raw = renderer.render_dict(aovs.aov_scene_dict(d, to_mitsuba.film_dict(w, h, rfilter)), passes, r.seed)
+    return aovs.develop(raw, r.aovs, geom)
+
+
+def _out_of_range(z, cov):
+    """Pixels whose depth lies outside [Z_NEAR_M, Z_FAR_M] (beyond float32 rounding: 16 ulp) or
+    whose coverage lies outside [0, 1]."""
+    fin = np.isfinite(z)
+    bad_z = fin & ((z < Z_NEAR_M * (1 - F32_REL)) | (z > Z_FAR_M * (1 + F32_REL)))
+    return bad_z | (cov < 0.0) | (cov > 1.0)
+
+
+@pytest.fixture(scope="module", params=["lanczos", "gaussian"])
+def edges(request, render_scene):
+    res = render_scene(_edge_scene(request.param))
+    return request.param, res
+
+
+def test_edge_scene_geometry_is_as_computed(edges):
+    """The K the tests' regions were computed with is the camera's."""
+    _, res = edges
+    fx = FOCAL_MM / SENSOR_MM * EW
+    assert np.allclose(res.geometry.K, [[fx, 0, (EW - 1) / 2], [0, fx, (EH - 1) / 2], [0, 0, 1]])
+
+
+def test_aovs_stay_within_the_surfaces_whatever_the_filter(edges):
+    """A mean over hits is a convex combination of the hit surfaces' z, so every finite depth
+    lies in [1, 3] m, and hits ⊂ passed gives coverage in [0, 1] (``coverage`` is not clipped:
+    :func:`lenssim.rendering.aovs.develop`). The image's lanczos or gaussian filter must not reach
+    the AOV pass (it renders on a box film)."""
+    rfilter, res = edges
+    z, cov = res.aovs["depth.Z_m"].astype(float), res.aovs["coverage"].astype(float)
+    fin = np.isfinite(z)
+    bad = _out_of_range(z, cov)
+    print(
+        f"\n{rfilter} scene: finite depth {z[fin].min():.6f}–{z[fin].max():.6f} m over {fin.sum()} px "
+        f"(allowed [{Z_NEAR_M}, {Z_FAR_M}] ± 16 ulp), coverage {cov.min()}–{cov.max()}, "
+        f"{bad.sum()} px out of range"
+    )
+    assert not bad.any()
+
+
+def test_a_film_with_the_scenes_filter_would_fail_these_tests(variant):
+    """The counter-check: the AOV pass on the image's own film (as before the fix) puts lanczos's
+    depth outside [1, 3] m, and gaussian's blend of neighbours into pixels wholly on one plane."""
+    from lenssim.rendering.renderer import set_variant
+
+    set_variant(variant)
+    lz = _aov_pass_with_film(_edge_scene("lanczos"), "lanczos")
+    z, cov = lz["depth.Z_m"].astype(float), lz["coverage"].astype(float)
+    bad = _out_of_range(z, cov)
+    fin = np.isfinite(z)
+    ga = _aov_pass_with_film(_edge_scene("gaussian"), "gaussian")["depth.Z_m"].astype(float)
+    near = _regions()["near"]
+    blend = np.abs(ga[near] - Z_NEAR_M).max()
+    print(
+        f"\nlanczos film: depth {z[fin].min():.4f}–{z[fin].max():.4f} m, coverage {cov.min():.4f}–"
+        f"{cov.max():.4f}, {bad.sum()} px out of range; gaussian film: pixels wholly on the 1 m "
+        f"plane read up to {blend:.4f} m off"
+    )
+    assert bad.sum() > 0
+    assert blend > 100 * F32_REL * Z_NEAR_M
+
+
+def test_aov_pass_traces_the_image_pass_rays(variant):
+    """The rays of the image pass (lanczos film) and of the AOV pass (box film) are the same, sample
+    by sample, and each sample's ray goes through its own pixel (Mitsuba's SamplingIntegrator draws
+    the film position as pixel + U[0, 1)² whatever the filter: src/render/integrator.cpp,
+    render_sample): so a box-filtered AOV is the mean over the pixel's own rays."""
+    import drjit as dr
+    import mitsuba as mi
+
+    from lenssim.rendering import aovs, renderer
+    from lenssim.scene import to_mitsuba
+    from lenssim.scene.loader import scene_from_data
+
+    renderer.set_variant(variant)
+    data = _edge_scene("lanczos")
+    data["render"]["spp"] = 4
+    loaded = scene_from_data(data)
+    geom = loaded.geometry()
+    w, h = geom.resolution
+    d = to_mitsuba.scene_dict(geom, loaded, 4)
+    recorded = []
+
+    class Recorder(mi.SamplingIntegrator):
+        def __init__(self, props):
+            super().__init__(props)
+
+        def sample(self, scene, sampler, ray, medium=None, active=True):
+            recorded[-1].append((mi.Point3f(ray.o), mi.Vector3f(ray.d)))
+            return mi.Spectrum(0.0), mi.Bool(True), []
+
+    mi.register_integrator("lenssim_test_ray_recorder", lambda props: Recorder(props))
+    rays = []
+    for scene_d in (d, aovs.aov_scene_dict(d, to_mitsuba.film_dict(w, h, "box"))):
+        assert scene_d["sensor"]["film"]["rfilter"]["type"] == ("lanczos" if not rays else "box")
+        recorded.append([])
+        mi.render(
+            mi.load_dict({**scene_d, "integrator": {"type": "lenssim_test_ray_recorder"}}), seed=7, spp=4
+        )
+        ((o, dvec),) = recorded[-1]
+        dr.eval(o, dvec)
+        n = w * h * 4  # a pinhole's origin is one point: broadcast it
+        rays.append(
+            np.concatenate([np.broadcast_to(np.array(o), (3, n)), np.broadcast_to(np.array(dvec), (3, n))])
+        )
+    same = np.array_equal(rays[0], rays[1])
+    # Wavefront order: sample k belongs to pixel k // spp, row-major. The ray's pixel position.
+    K = geom.K
+    dx, dy, dz = rays[1][3:6]
+    u, v = K[0, 0] * dx / dz + K[0, 2], K[1, 1] * dy / dz + K[1, 2]
+    pix = np.arange(w * h * 4) // 4
+    own = (np.floor(u + 0.5) == pix % w) & (np.floor(v + 0.5) == pix // w)
+    print(
+        f"\nrays of the lanczos image pass == rays of the box AOV pass: {same}; "
+        f"rays inside their own pixel: {own.mean():.4f}"
+    )
+    assert rays[0].shape == (6, w * h * 4)
+    assert same
+    # A ray within float32 rounding of a pixel's border may land on either side of it.
+    near_border = (np.abs((u + 0.5) % 1.0 - 0.5) > 0.5 - 1e-4) | (np.abs((v + 0.5) % 1.0 - 0.5) > 0.5 - 1e-4)
+    assert np.all(own | near_border)
+
+
 BAD = [
     ("[albedo]", "render.aovs[0]", "input should be 'depth' or 'normal'"),
     ("[depth, depth]", "render.aovs", "at most once, got depth twice"),

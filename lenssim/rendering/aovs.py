@@ -12,6 +12,13 @@ camera's radiometric weight, and never converted as colour, in RGB and spectral 
 Dividing by the coverage gives the mean over the pixel's *hits*; the image pass is not touched,
 so ``image.exr`` is bit-identical with and without AOVs.
 
+Box filter, whatever ``render.filter``: the AOV pass's film always has a box filter, so every
+channel is the plain mean over the samples drawn inside the pixel (the same rays as the image:
+Mitsuba draws a film position as pixel + U[0, 1)² before the filter is consulted). A filter wider
+than a pixel would mix neighbours' samples, and lanczos's or mitchell's negative lobes would turn
+the mean over hits into an extrapolation (a depth nearer or farther than every surface). With the
+box, hits ≤ passed sample by sample, so ``coverage`` lies in [0, 1] by construction (not clipped).
+
 Channels of ``aovs.exr`` (float32):
 
 - ``coverage``: fraction of the pixel's samples whose ray hit a surface, in [0, 1] (of the rays
@@ -94,7 +101,7 @@ def develop(raw: np.ndarray, names, geom, unit_m: float = 1.0) -> dict[str, np.n
     ----------
     raw
         The AOV pass's image: 3 (black) colour channels, then :data:`RAW_CHANNELS` (each the
-        mean over the pixel's samples).
+        mean over the pixel's samples, on a box-filtered film).
     names
         ``render.aovs``.
     geom
@@ -106,8 +113,10 @@ def develop(raw: np.ndarray, names, geom, unit_m: float = 1.0) -> dict[str, np.n
     hits, passed = a[..., 0], a[..., 1]
     hit = hits > 0
     safe = np.where(hit, hits, 1.0)[..., None]
+    # Not clipped: with the box film hits ≤ passed in every pixel (sums of the same samples, the
+    # hits a subset), so a value outside [0, 1] would be a bug to see, not to hide.
     cov = np.where(passed > 0, hits / np.where(passed > 0, passed, 1.0), 0.0)
-    out: dict[str, np.ndarray] = {"coverage": np.clip(cov, 0.0, 1.0).astype(np.float32)}
+    out: dict[str, np.ndarray] = {"coverage": cov.astype(np.float32)}
     if "depth" in names:
         p_m = a[..., 2:5] / safe * unit_m
         z = geom.world_to_camera(p_m.reshape(-1, 3))[:, 2].reshape(hits.shape)

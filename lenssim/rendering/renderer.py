@@ -471,12 +471,20 @@ def render(
 
 
 def _render_aovs(d: dict, passes, seed: int, plan, loaded: LoadedScene, geom) -> dict:
-    """The AOV pass: the image's rays again, through ``lenssim_aov`` (:mod:`lenssim.rendering.aovs`)."""
+    """The AOV pass: the image's rays again, through ``lenssim_aov`` (:mod:`lenssim.rendering.aovs`).
+
+    Always on a box-filtered film, whatever ``render.filter``: Mitsuba draws a sample's film
+    position as pixel + U[0, 1)² before the filter is consulted (lenssim's films keep
+    ``sample_border`` off), so the rays are the image's (``tests/test_aovs.py``), and
+    the box gives each sample to its own pixel with weight 1. A wider filter (lanczos, mitchell)
+    would spread samples over neighbours with negative weights, making the mean over hits an
+    extrapolation beyond every surface.
+    """
     from lenssim.rendering import aovs
 
     aovs.register()
     w, h = geom.resolution
-    film = to_mitsuba.film_dict(w, h, loaded.scene.render.filter)
+    film = to_mitsuba.film_dict(w, h, "box")
     slices = TimeSlices(plan, loaded) if plan is not None else None
     raw = render_dict(aovs.aov_scene_dict(d, film), passes, seed, slices)
     xml = loaded.scene.mitsuba_scene
