@@ -123,8 +123,10 @@ def test_thin_lens_depth_is_z_whatever_point_of_the_lens_the_ray_leaves(render_s
 
 
 def test_moving_object_aovs_average_over_the_time_slices(render_scene):
-    """A sphere crossing part of the frame: coverage stays ≤ 1 (slices are not summed twice), the
-    static plane away from the sphere's path keeps z = Z0, and the path's pixels read nearer."""
+    """A sphere crossing part of the frame: every ray of every slice hits the plane (which fills the
+    view) or the sphere, so coverage is exactly 1 (hits and passed sum over the same slices; it is
+    not clipped, :func:`lenssim.rendering.aovs.develop`), the static plane away from the sphere's
+    path keeps z = Z0, and the path's pixels read nearer."""
     data = _plane_scene(tilt_deg=0.0)
     data["camera"]["exposure_s"] = 0.02
     data["objects"].append(
@@ -140,11 +142,11 @@ def test_moving_object_aovs_average_over_the_time_slices(render_scene):
     far_rows = np.r_[0:4, H - 4 : H]  # the sphere (|y| ≤ 0.08 m at 1 m) never reaches these rows
     err = np.abs(z[far_rows] - Z0_M).max()
     print(
-        f"\nmoving sphere: {res.time.time_slices} slices, coverage max {cov.max()}, "
+        f"\nmoving sphere: {res.time.time_slices} slices, coverage {cov.min()}–{cov.max()}, "
         f"rows off the path |z − Z0| max {err:.2e} m, nearest mean z on the path {z.min():.3f} m"
     )
     assert res.time.time_slices > 1
-    assert cov.max() <= 1.0
+    assert np.all(cov == 1.0)
     assert err <= F32_REL * Z0_M
     assert z.min() < 0.9 * Z0_M
 
@@ -373,6 +375,51 @@ def test_aov_pass_traces_the_image_pass_rays(variant):
     # A ray within float32 rounding of a pixel's border may land on either side of it.
     near_border = (np.abs((u + 0.5) % 1.0 - 0.5) > 0.5 - 1e-4) | (np.abs((v + 0.5) % 1.0 - 0.5) > 0.5 - 1e-4)
     assert np.all(own | near_border)
+
+
+def test_partly_covered_pixels_read_their_covered_fraction_and_the_surface_z(edges):
+    """Coverage of a pixel partly on a plane is the covered fraction q of its area: each of the
+    ESPP samples (independent sampler, uniform in the pixel under the box) hits with probability
+    q, so coverage·ESPP ~ Binomial(ESPP, q) and |coverage − q| ≤ 5·√(q(1 − q)/ESPP) (5 σ, two-sided
+    Gaussian tail 5.7e-7 a pixel; over these 42 pixels a false alarm ≈ 2e-5). Their depth is the plane's z (the mean
+    over hits only, not a blend with the misses: a mean over all samples would read q·z). Where
+    both planes share a pixel, depth is the mean of the hits' z: Z_far − (Z_far − Z_near)·f̂ with
+    f̂ ~ Binomial(ESPP, Q1)/ESPP, so |depth − (Z_far − 2 Q1)| ≤ 2 m · 5·√(Q1(1 − Q1)/ESPP).
+    Wholly covered or empty pixels read exactly 1 or 0 and their plane's z."""
+    rfilter, res = edges
+    z, cov = res.aovs["depth.Z_m"].astype(float), res.aovs["coverage"].astype(float)
+    reg = _regions()
+    lines = []
+    for name, q, z_expect in (("near_edge", Q1, Z_NEAR_M), ("far_edge", Q3, Z_FAR_M)):
+        m = reg[name]
+        tol = N_SIGMA * math.sqrt(q * (1 - q) / ESPP)
+        cov_err = np.abs(cov[m] - q).max()
+        z_err = np.abs(z[m] - z_expect).max()
+        lines.append(
+            f"{name}: {m.sum()} px, coverage {cov[m].min():.3f}–{cov[m].max():.3f} "
+            f"(q = {q:.2f}, 5σ = {tol:.3f}), "
+            f"max |depth − {z_expect}| = {z_err:.1e} m"
+        )
+        assert np.all(np.abs(cov[m] - q) <= tol), (name, cov_err, tol)
+        assert z_err <= F32_REL * z_expect
+    m = reg["near_far"]
+    blend_expect = Z_FAR_M - (Z_FAR_M - Z_NEAR_M) * Q1
+    blend_tol = (Z_FAR_M - Z_NEAR_M) * N_SIGMA * math.sqrt(Q1 * (1 - Q1) / ESPP)
+    blend_err = np.abs(z[m] - blend_expect).max()
+    lines.append(
+        f"near_far: {m.sum()} px, depth max |error| {blend_err:.3f} m vs {blend_expect:.2f} m "
+        f"(tolerance {blend_tol:.3f})"
+    )
+    print(f"\n{rfilter} scene, {ESPP} spp:\n  " + "\n  ".join(lines))
+    assert np.all(cov[m] == 1.0)
+    assert blend_err <= blend_tol
+    for name, c, z_expect in (("near", 1.0, Z_NEAR_M), ("far", 1.0, Z_FAR_M), ("empty", 0.0, math.inf)):
+        m = reg[name]
+        assert np.all(cov[m] == c), name
+        if math.isinf(z_expect):
+            assert np.all(np.isinf(z[m]))
+        else:
+            assert np.abs(z[m] - z_expect).max() <= F32_REL * z_expect, name
 
 
 BAD = [
