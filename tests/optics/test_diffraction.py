@@ -449,3 +449,63 @@ def test_pinhole_sweep_optimum_follows_the_fraunhofer_model():
     c_airy = _edge_width_10_90_px(airy.sum(axis=0)) * p_mm * d_mm / (LAM_MM * V_MM)
     d_quadrature_mm = np.sqrt(c_airy / an.DISC_ESF_10_90_WIDTH * LAM_MM * V_MM)
     assert optimum(width_px) == pytest.approx(d_quadrature_mm, rel=quadrature_tol)
+
+
+# ---- the pinhole sweep's image cache (lenssim/validation/registry/diffraction.py) -------------
+
+
+def _counting_renderer(value: float):
+    """A stand-in ``render`` callable: a constant image, and a count of its calls."""
+    from types import SimpleNamespace
+
+    calls = []
+
+    def render(data):
+        calls.append(data["camera"]["aperture_diameter_mm"])
+        return SimpleNamespace(image=np.full((2, 2, 3), value))
+
+    return render, calls
+
+
+def test_the_sweep_cache_is_per_renderer_and_dies_with_it():
+    """The pinhole sweep renders each diameter once per ``render`` callable; a renderer that is
+    collected leaves no entry, and another renderer never receives its images (the cache was
+    keyed by ``id(render)``, which a new callable may reuse after collection)."""
+    import gc
+
+    from lenssim.validation.registry import diffraction as reg
+
+    first, first_calls = _counting_renderer(1.0)
+    assert reg._sweep_image(first, 0.3)[0, 0] == 1.0
+    assert reg._sweep_image(first, 0.3)[0, 0] == 1.0 and first_calls == [0.3]  # once
+    assert first in reg._SWEEP
+    del first
+    gc.collect()
+    assert len(reg._SWEEP) == 0, "a collected renderer's images are kept"
+    for value in (2.0, 3.0):  # new renderers, possibly at the old one's address
+        other, calls = _counting_renderer(value)
+        assert reg._sweep_image(other, 0.3)[0, 0] == value and calls == [0.3]
+        del other
+        gc.collect()
+
+
+def test_the_sweep_renders_with_a_callable_that_cannot_be_weakly_referenced():
+    """A renderer without weak references (a callable object with ``__slots__``) is not cached
+    but still renders."""
+    from types import SimpleNamespace
+
+    from lenssim.validation.registry import diffraction as reg
+
+    class Render:
+        __slots__ = ("calls",)
+
+        def __init__(self):
+            self.calls = 0
+
+        def __call__(self, data):
+            self.calls += 1
+            return SimpleNamespace(image=np.full((2, 2, 3), 4.0))
+
+    render = Render()
+    assert reg._sweep_image(render, 0.3)[0, 0] == 4.0 and reg._sweep_image(render, 0.3)[0, 0] == 4.0
+    assert render.calls == 2

@@ -24,6 +24,8 @@ points (0.7, 1.1 ×) add the check that the optimum lies inside a wider sweep.
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 
 from lenssim.optics import analytic
@@ -117,16 +119,23 @@ FRACTIONS = (0.7, 0.8, 0.9, 1.0, 1.1)
 QUICK_FRACTIONS = (0.8, 0.9, 1.0)
 
 
-_SWEEP: dict = {}
+#: ``render`` callable → {hole_mm: green image}. Keyed weakly by the callable itself, not by its
+#: ``id``: an entry goes when its renderer is collected, so a new renderer (another variant)
+#: that happens to reuse the address never receives the old one's images.
+_SWEEP: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _sweep_image(render, hole_mm: float) -> np.ndarray:
     """The green channel of :func:`sweep_scene` (once per ``render`` callable and diameter: the
-    quick sweep's sizes are the full sweep's, so a test running both renders each once)."""
-    key = (id(render), hole_mm)
-    if key not in _SWEEP:
-        _SWEEP[key] = render(sweep_scene(hole_mm)).image[..., 1].astype(float)
-    return _SWEEP[key]
+    quick sweep's sizes are the full sweep's, so a test running both renders each once). A
+    callable that cannot be weakly referenced renders every time."""
+    try:
+        images = _SWEEP.setdefault(render, {})
+    except TypeError:
+        images = {}
+    if hole_mm not in images:
+        images[hole_mm] = render(sweep_scene(hole_mm)).image[..., 1].astype(float)
+    return images[hole_mm]
 
 
 def pinhole_size_sweep(render, quick):
