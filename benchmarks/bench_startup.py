@@ -136,7 +136,14 @@ def bench_processes(rounds: int, warmup: int = 2, baseline: str | None = None) -
 
 
 def bench_writing(repeats: int) -> dict:
-    """CPU and wall time of the sensor pipeline and of writing its outputs (in this process)."""
+    """CPU and wall time of the sensor pipeline and of writing its outputs (in this process).
+
+    Each round runs the pipeline, then writes its outputs with :data:`lenssim.io.outputs.
+    WRITE_THREADS` threads and (where the module has that setting) with one thread, in an order
+    that alternates by round; the two write into folders of their own, each replacing the
+    output it wrote two rounds before (as a re-render into the same folder does).
+    """
+    from lenssim.io import outputs
     from lenssim.io.outputs import write_outputs
     from lenssim.pipeline import chain
     from lenssim.rendering.renderer import render
@@ -145,28 +152,48 @@ def bench_writing(repeats: int) -> dict:
     loaded = load_scene(ROOT / "scenes" / "sensor_noise.yaml", ["render.spp=4"])
     result = render(loaded)
     irradiance = result.image
-    pipe, write = [], []
+    threads = getattr(outputs, "WRITE_THREADS", None)
+    sides = {"writing": threads, **({"writing_1thread": 1} if threads not in (None, 1) else {})}
+    pipe: list[tuple[float, float]] = []
+    write: dict[str, list[tuple[float, float]]] = {k: [] for k in sides}
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(repeats + 1):
             c0, w0 = time.process_time(), time.perf_counter()
             result.sensor = chain.run(irradiance, loaded, result.geometry, spectral_film=result.spectral_film)
             c1, w1 = time.process_time(), time.perf_counter()
-            write_outputs(result, loaded, Path(tmp) / f"out{i % 2}")
-            c2, w2 = time.process_time(), time.perf_counter()
             if i:  # the first round imports Pillow and OpenEXR
                 pipe.append((c1 - c0, w1 - w0))
-                write.append((c2 - c1, w2 - w1))
+            names = list(sides) if i % 2 == 0 else list(sides)[::-1]
+            for name in names:
+                if sides[name] is not None:
+                    outputs.WRITE_THREADS = sides[name]
+                c1, w1 = time.process_time(), time.perf_counter()
+                write_outputs(result, loaded, Path(tmp) / f"{name}{i % 2}")
+                c2, w2 = time.process_time(), time.perf_counter()
+                if i:
+                    write[name].append((c2 - c1, w2 - w1))
+    if threads is not None:
+        outputs.WRITE_THREADS = threads
     med = lambda xs, k: statistics.median(x[k] for x in xs)  # noqa: E731
     out = {
         "scene": "scenes/sensor_noise.yaml (768x512, render.spp=4)",
         "repeats": repeats,
+        "write_threads": threads,
         "pipeline_cpu_s": med(pipe, 0),
         "pipeline_wall_s": med(pipe, 1),
-        "writing_cpu_s": med(write, 0),
-        "writing_wall_s": med(write, 1),
     }
-    out["writing_over_pipeline_cpu"] = out["writing_cpu_s"] / out["pipeline_cpu_s"]
-    out["writing_over_pipeline_wall"] = out["writing_wall_s"] / out["pipeline_wall_s"]
+    for name, samples in write.items():
+        out[f"{name}_cpu_s"] = med(samples, 0)
+        out[f"{name}_wall_s"] = med(samples, 1)
+        out[f"{name}_over_pipeline_cpu"] = out[f"{name}_cpu_s"] / out["pipeline_cpu_s"]
+        out[f"{name}_over_pipeline_wall"] = out[f"{name}_wall_s"] / out["pipeline_wall_s"]
+        # The ratio within each round, where pipeline and writing shared the same load.
+        out[f"{name}_over_pipeline_wall_median_of_rounds"] = statistics.median(
+            w[1] / p[1] for w, p in zip(samples, pipe, strict=True)
+        )
+        out[f"{name}_over_pipeline_cpu_median_of_rounds"] = statistics.median(
+            w[0] / p[0] for w, p in zip(samples, pipe, strict=True)
+        )
     return out
 
 
@@ -276,11 +303,16 @@ def main() -> None:
     if args.writing:
         w = bench_writing(args.repeats)
         results["writing"] = w
-        print(
-            f"pipeline cpu {w['pipeline_cpu_s']:.3f} s, writing cpu {w['writing_cpu_s']:.3f} s "
-            f"({100 * w['writing_over_pipeline_cpu']:.0f} %); wall {w['pipeline_wall_s']:.3f} / "
-            f"{w['writing_wall_s']:.3f} s ({100 * w['writing_over_pipeline_wall']:.0f} %)"
-        )
+        for name in ("writing", "writing_1thread"):
+            if f"{name}_cpu_s" not in w:
+                continue
+            print(
+                f"{name:15s} pipeline cpu {w['pipeline_cpu_s']:.3f} s, writing cpu {w[f'{name}_cpu_s']:.3f} s "
+                f"({100 * w[f'{name}_over_pipeline_cpu']:.0f} %); wall {w['pipeline_wall_s']:.3f} / "
+                f"{w[f'{name}_wall_s']:.3f} s ({100 * w[f'{name}_over_pipeline_wall']:.0f} %); "
+                f"per-round median: wall {100 * w[f'{name}_over_pipeline_wall_median_of_rounds']:.0f} %, "
+                f"cpu {100 * w[f'{name}_over_pipeline_cpu_median_of_rounds']:.0f} %"
+            )
     if args.compression:
         c = results["compression"] = bench_compression()
         for kind in ("exr", "png"):

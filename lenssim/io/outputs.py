@@ -266,7 +266,8 @@ def _aov_record(result: Any) -> dict:
         "channels": sorted(result.aovs),
         "depth": "depth.Z_m: camera-frame z (m) of the hit point, mean over the pixel's hits; inf: no hit",
         "normal": "normal.X/Y/Z: world-space shading normal, mean over the pixel's hits; 0: no hit",
-        "coverage": "fraction of the pixel's samples that hit a surface",
+        "coverage": "fraction of the pixel's samples that hit a surface, of those that leave the "
+        "camera: a lens_system ray the lens blocks is counted neither as a hit nor as a miss",
     }
 
 
@@ -348,8 +349,9 @@ class _Writer:
     (an interrupt included: files not yet started are cancelled, running ones finish first).
     """
 
-    def __init__(self, staging: Path, shown: Path, needed: int, threads: int = WRITE_THREADS):
+    def __init__(self, staging: Path, shown: Path, needed: int, threads: int | None = None):
         self.staging, self.shown, self.needed = staging, shown, needed
+        threads = WRITE_THREADS if threads is None else threads
         self._pool = ThreadPoolExecutor(threads, thread_name_prefix="lenssim-write") if threads > 1 else None
         self._jobs: list[tuple[str, Future]] = []
 
