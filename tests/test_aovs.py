@@ -380,9 +380,10 @@ def test_aov_pass_traces_the_image_pass_rays(variant):
 def test_partly_covered_pixels_read_their_covered_fraction_and_the_surface_z(edges):
     """Coverage of a pixel partly on a plane is the covered fraction q of its area: each of the
     ESPP samples (independent sampler, uniform in the pixel under the box) hits with probability
-    q, so coverage·ESPP ~ Binomial(ESPP, q) and |coverage − q| ≤ 5·√(q(1 − q)/ESPP) (5 σ, two-sided
-    Gaussian tail 5.7e-7 a pixel; over these 42 pixels a false alarm ≈ 2e-5). Their depth is the plane's z (the mean
-    over hits only, not a blend with the misses: a mean over all samples would read q·z). Where
+    q, so coverage·ESPP ~ Binomial(ESPP, q) and |coverage − q| ≤ 5·√(q(1 − q)/ESPP) (5 σ,
+    two-sided Gaussian tail 5.7e-7 a pixel; over these 42 pixels a false alarm ≈ 2e-5). Their
+    depth is the plane's z (the mean over hits only, not a blend with the misses: a mean over all
+    samples would read q·z). Where
     both planes share a pixel, depth is the mean of the hits' z: Z_far − (Z_far − Z_near)·f̂ with
     f̂ ~ Binomial(ESPP, Q1)/ESPP, so |depth − (Z_far − 2 Q1)| ≤ 2 m · 5·√(Q1(1 − Q1)/ESPP).
     Wholly covered or empty pixels read exactly 1 or 0 and their plane's z."""
@@ -455,21 +456,59 @@ def test_aovs_with_tiles_is_refused_before_rendering(tmp_path, capsys):
 
 
 def test_lens_system_depth_is_z_from_the_entrance_pupil(render_scene):
-    """A real lens (the double Gauss): a fronto-parallel plane at Z0 from the entrance pupil (the
-    pose's position) reads z = Z0 wherever the rays leave the front glass. Rays the lens blocks
-    carry no length (here 62 % of the centre pixel's: the plugin samples a disc larger than the
-    pupil) and are no sample of the scene, so a plane that fills the view has coverage 1."""
+    """A real lens (the double Gauss) whose entrance pupil lies E = 19.9 mm behind its first vertex
+    (paraxial, :func:`lenssim.optics.lens_trace.first_order`). Its rays leave the front glass, at
+    camera z from E − sag(rim) to E if the pose's position is the pupil. Two fronto-parallel planes
+    pin that: P1 just in front of the first vertex (z = E + 1 mm) and P0 inside the lens, behind
+    every ray origin (z = E − sag(rim) − 1 mm). With the pupil at the pose, no ray can reach P0
+    and every ray that leaves the lens hits P1, so coverage is 1 (rays the lens blocks carry no
+    length and are counted neither way: the plugin samples a disc larger than the pupil) and
+    depth.Z_m = E + 1 mm within float32 rounding, wherever on the front glass the ray starts.
+    Had the camera centre been another point of the lens, the same planes would read otherwise:
+    the first vertex (rays start at z ≤ 0, hit P0), the last vertex
+    or the sensor (rays start beyond P1: nothing hit), each off by far more than the tolerance."""
+    from lenssim.optics import lens_trace as lt
+    from lenssim.optics.lens_files import load_lens
+
+    lens = lt.lens_camera(load_lens({"file": "double_gauss_50mm"}), focus_distance_m=Z0_M)
+    s0 = lens.surfaces[0]
+    c, r = s0.curvature_per_mm, s0.semi_diameter_mm
+    sag_mm = c * r * r / (1 + math.sqrt(1 - (1 + s0.conic) * c * c * r * r))
+    e_mm = lens.first_order.entrance_pupil_position_mm  # pupil behind the first vertex
+    z1_mm, z0_mm = e_mm + 1.0, e_mm - sag_mm - 1.0
     data = _plane_scene(tilt_deg=0.0)
+    data["objects"] = [
+        {"type": "rectangle", "center": [0, 0, z * 1e-3], "size": [1.0, 1.0], "normal": [0, 0, -1]}
+        for z in (z0_mm, z1_mm)
+    ]
     cam = data["camera"]
     cam.pop("focal_length_mm")
     cam.update(model="lens_system", lens={"file": "double_gauss_50mm"}, focus_distance_m=Z0_M)
     res = render_scene(data)
     z, cov = res.aovs["depth.Z_m"].astype(float), res.aovs["coverage"]
-    hit = cov > 0
-    err = np.abs(z[hit] - Z0_M).max()
+    expect_m, tol_m = z1_mm * 1e-3, F32_REL * z1_mm * 1e-3
+    err = np.abs(z - expect_m).max()
+
+    def reads_mm(centre_mm):
+        """What the planes read with the camera centre at lens z = centre_mm (the front glass at
+        camera z from centre − sag to centre)."""
+        if centre_mm - sag_mm > z1_mm:
+            return math.inf  # every ray starts beyond P1
+        return z0_mm if centre_mm < z0_mm else z1_mm
+
+    others = {
+        "first vertex": 0.0,
+        "last vertex": lens.surfaces[-1].z_mm,
+        "sensor": lens.sensor_z_mm,
+    }
     print(
-        f"\nlens_system: coverage {cov.min():.3f}–{cov.max():.3f} (centre {cov[H // 2, W // 2]:.3f}), "
-        f"max |depth.Z_m − Z0| = {err:.2e} m over {hit.sum()} px"
+        f"\nlens_system: pupil {e_mm:.3f} mm behind the first vertex, front sag {sag_mm:.3f} mm; "
+        f"P0 at {z0_mm:.3f} mm, P1 at {z1_mm:.3f} mm; coverage {cov.min():.3f}–{cov.max():.3f}; "
+        f"max |depth.Z_m − P1| = {err:.2e} m (tolerance {tol_m:.1e} m); other centres would read "
+        + ", ".join(f"{k} {reads_mm(v):.3f} mm" for k, v in others.items())
     )
+    assert reads_mm(e_mm) == z1_mm
+    for name, centre in others.items():
+        assert abs(reads_mm(centre) - z1_mm) * 1e-3 > 1000 * tol_m, name
     assert np.all(cov == 1.0)
-    assert err <= F32_REL * Z0_M
+    assert err <= tol_m
