@@ -170,6 +170,7 @@ def test_render_writes_aovs_exr_and_records_it(tmp_path, capsys, variant):
     assert chans["depth.Z_m"].shape == (H, W)
     meta = json.loads((tmp_path / "a" / "meta.json").read_text())
     assert meta["aovs"]["file"] == "aovs.exr" and "camera-frame z" in meta["aovs"]["depth"]
+    assert "ray the lens blocks is counted neither" in meta["aovs"]["coverage"]
     assert not (tmp_path / "b" / "aovs.exr").exists() and "aovs" not in json.loads(
         (tmp_path / "b" / "meta.json").read_text()
     )
