@@ -278,3 +278,53 @@ def test_tiled_render_and_sweep_are_bit_identical_locally_in_jobs_and_on_dask(va
     assert all(
         np.array_equal(a.image, b.image) for a, b in zip(local_sweep.results, dask_sweep.results, strict=True)
     )
+
+
+def test_the_band_s_base_seed_comes_from_the_scene_dict_and_an_unreadable_one_fails_loudly(variant):
+    """Mitsuba adds the sampler's own seed to ``mi.render``'s; a loaded sampler shows it only in
+    its text (``mi.traverse`` lists nothing). rows.py takes it from the scene dictionary, checks
+    it against Mitsuba 3.9's text where that reads, and without the dictionary's value refuses a
+    text it cannot read (a clear ValueError, not a band drawn with another seed)."""
+    from lenssim.rendering import renderer, rows
+
+    renderer.set_variant(variant)
+    import mitsuba as mi
+
+    assert rows.dict_base_seed({"sensor": {"sampler": {"type": "independent", "seed": 9}}}) == 9
+    assert rows.dict_base_seed({"sensor": {"sampler": {"type": "independent"}}}) == 0  # Mitsuba's default
+    assert rows.dict_base_seed({"type": "scene"}) is None
+    real = mi.load_dict({"type": "independent", "seed": 1234})
+    print(str(real).replace("\n", " "))
+    assert rows._base_seed(real) == 1234, "Mitsuba's sampler text no longer shows 'base_seed = N'"
+    assert rows._base_seed(real, 1234) == 1234
+    with pytest.raises(
+        ValueError, match="seeds the sampler with 5 but the loaded sampler's base seed is 1234"
+    ):
+        rows._base_seed(real, 5)
+    other_text = type(  # a sampler whose text another Mitsuba might write
+        "Sampler", (), {"class_name": lambda self: "IndependentSampler", "__str__": lambda self: "X[seed=3]"}
+    )()
+    with pytest.raises(ValueError, match="cannot read the sampler's base seed: Mitsuba 3"):
+        rows._base_seed(other_text)
+    assert rows._base_seed(other_text, 3) == 3
+    with pytest.raises(ValueError, match="needs the independent sampler"):
+        rows._base_seed(mi.load_dict({"type": "stratified", "seed": 3}), 3)
+
+
+def test_a_band_is_bit_for_bit_with_the_seed_from_the_scene_dict_alone(variant, monkeypatch):
+    """With the sampler's text made unreadable, the tiled render still equals the untiled one:
+    the renderer passes the scene dictionary's seed (5 here, not Mitsuba's default 0)."""
+    import re
+
+    from lenssim.api import render
+    from lenssim.rendering import rows
+    from lenssim.scene.loader import scene_from_data
+
+    data = _scene({})
+    assert data["render"]["seed"] != 0
+    whole = render(scene_from_data(data), variant=variant).image
+    monkeypatch.setattr(rows, "_BASE_SEED_TEXT", re.compile(r"(?!)"))  # matches nothing
+    tiled = tiles.render_tiled(data, 3, variant=variant).image
+    differ = int(np.count_nonzero(np.any(tiled != whole, axis=-1)))
+    print(f"3 bands, the seed from the dictionary only: {differ} pixels differ")
+    assert differ == 0

@@ -134,7 +134,8 @@ def render_dict(
             if band_rows is None:
                 img = mi.render(scene, spp=int(spp_i), seed=seed_i)
             else:
-                img = rows_mod.render_rows(scene, int(spp_i), seed_i, *band_rows)
+                base = rows_mod.dict_base_seed(scene_dict)  # Mitsuba shows it only as text
+                img = rows_mod.render_rows(scene, int(spp_i), seed_i, *band_rows, base_seed=base)
             arr = np.array(img, dtype=np.float64)
             if acc is None:
                 acc = np.zeros((slices.height if slices is not None else arr.shape[0], *arr.shape[1:]))

@@ -50,7 +50,7 @@ configure_libllvm()  # before drjit is imported anywhere below
 import drjit as dr  # noqa: E402
 import mitsuba as mi  # noqa: E402
 
-__all__ = ["ALIGN_LANES", "exact_rows_reason", "render_rows", "sampler_class"]
+__all__ = ["ALIGN_LANES", "dict_base_seed", "exact_rows_reason", "render_rows", "sampler_class"]
 
 #: The first lane of a band's wavefront is moved back to a multiple of this, so that its packets
 #: and drjit's thread blocks (16384 lanes in the LLVM backend) start where the whole film's do.
@@ -120,14 +120,55 @@ def sampler_class() -> type:
     return _CLASSES[variant]
 
 
-def _base_seed(sampler) -> int:
-    found = re.search(r"base_seed = (\d+)", str(sampler))
-    if found is None or sampler.class_name() != "IndependentSampler":
+def dict_base_seed(scene_dict: dict) -> int | None:
+    """The sampler's own ``seed`` in a Mitsuba scene dictionary (Mitsuba's default 0 where the
+    sensor's sampler gives none), or None where the dictionary does not say (no sensor dict, or
+    a sampler given as an object)."""
+    sensor = scene_dict.get("sensor")
+    if not isinstance(sensor, dict):
+        return None
+    sampler = sensor.get("sampler", {})
+    if not isinstance(sampler, dict):
+        return None
+    return int(sampler.get("seed", 0))
+
+
+#: How Mitsuba 3.9's ``IndependentSampler::to_string`` writes the sampler's base seed: the only
+#: place a loaded sampler shows it (``mi.traverse`` exposes no parameter of a sampler, and the
+#: Python bindings have no accessor).
+_BASE_SEED_TEXT = re.compile(r"^\s*base_seed = (\d+)\s*$", re.MULTILINE)
+
+
+def _base_seed(sampler, known: int | None = None) -> int:
+    """The base seed Mitsuba adds to ``mi.render``'s ``seed`` (``PCG32Sampler::seed``).
+
+    ``known`` is the seed the scene dictionary gave the sampler (:func:`dict_base_seed`); it is
+    checked against the loaded sampler's description where that shows one. Without ``known``,
+    the description must show it: a Mitsuba whose text differs is a ValueError saying so, never a
+    band drawn with a wrong seed."""
+    if sampler.class_name() != "IndependentSampler":
         raise ValueError(f"render_rows needs the independent sampler, not {sampler.class_name()}")
-    return int(found.group(1))
+    found = _BASE_SEED_TEXT.findall(str(sampler))
+    shown = int(found[0]) if len(found) == 1 else None
+    if known is not None:
+        if shown is not None and shown != int(known):
+            raise ValueError(
+                f"render_rows: the scene dictionary seeds the sampler with {known} but the loaded "
+                f"sampler's base seed is {shown} (a scene loaded from another dictionary?)"
+            )
+        return int(known)
+    if shown is None:
+        raise ValueError(
+            f"render_rows: cannot read the sampler's base seed: Mitsuba {mi.__version__}'s "
+            f"description of it has no single 'base_seed = N' line (written for Mitsuba 3.9); "
+            "pass base_seed (the scene dictionary's sampler seed) to render_rows"
+        )
+    return shown
 
 
-def render_rows(scene, spp: int, seed: int, first_row: int, rows: int) -> np.ndarray:
+def render_rows(
+    scene, spp: int, seed: int, first_row: int, rows: int, *, base_seed: int | None = None
+) -> np.ndarray:
     """Rows ``[first_row, first_row + rows)`` of ``mi.render(scene, spp=spp, seed=seed)``.
 
     Parameters
@@ -139,6 +180,12 @@ def render_rows(scene, spp: int, seed: int, first_row: int, rows: int) -> np.nda
         Samples per pixel and seed of this pass, as given to ``mi.render``.
     first_row, rows : int
         The band of rows.
+    base_seed : int, optional
+        The ``seed`` the scene dictionary gave the sampler (:func:`dict_base_seed`), which Mitsuba
+        adds to ``seed``. Mitsuba shows a loaded sampler's base seed only in its text
+        description; given here, it is used (and checked against that text where it can be read),
+        so a Mitsuba that formats the text differently still renders the right band. Not given,
+        the text must show it (ValueError otherwise).
 
     Returns
     -------
@@ -165,7 +212,7 @@ def render_rows(scene, spp: int, seed: int, first_row: int, rows: int) -> np.nda
     pad = start % ALIGN_LANES
     n = (hi - lo) * w * spp + pad
 
-    sampler = sampler_class()(mi.Properties(), _base_seed(sensor.sampler()), start - pad)
+    sampler = sampler_class()(mi.Properties(), _base_seed(sensor.sampler(), base_seed), start - pad)
     sampler.set_sample_count(spp)
     sampler.set_samples_per_wavefront(spp)
     sampler.seed(seed, n)
