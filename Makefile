@@ -14,10 +14,14 @@ setup: $(STAMP) llvm
 # import, and pip cannot drop one dependency: they are installed with --no-deps, everything else
 # (including what their non-GUI modules import, listed in pyproject.toml) normally. A plain
 # `pip install .` works too, and then brings PySide6 along.
+# Debian and Ubuntu ship venv's ensurepip in a separate package (python3.11-venv); without it
+# `-m venv` fails halfway and leaves a venv without pip: checked first, and removed on failure.
 NO_DEPS := opticalglass rayoptics
 $(STAMP): pyproject.toml tools/requirements.py
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) (Python 3.11+)"; exit 1; }
-	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || { echo "need Python 3.11+: $(PYTHON) is older"; exit 1; }
+	@test -x $(PY) || $(PYTHON) -c 'import ensurepip, venv' 2>/dev/null || { echo "$(PYTHON) cannot create a virtual environment (no ensurepip); on Debian/Ubuntu: apt install $(notdir $(PYTHON))-venv"; exit 1; }
+	test -x $(PY) || $(PYTHON) -m venv $(VENV) || { rm -rf $(VENV); echo "$(PYTHON) -m venv failed (removed the half-made $(VENV)); on Debian/Ubuntu: apt install $(notdir $(PYTHON))-venv"; exit 1; }
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) tools/requirements.py --extra test --exclude $(NO_DEPS) > $(VENV)/requirements.txt
 	$(PY) tools/requirements.py --extra test --only $(NO_DEPS) > $(VENV)/requirements-no-deps.txt
