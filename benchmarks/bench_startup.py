@@ -21,7 +21,9 @@ temporary ``PYTHONPYCACHEPREFIX``) as it is for an installed lenssim; drjit's ke
 Output writing (``--writing``): in one process, a 768×512 pipeline scene
 (``scenes/sensor_noise.yaml`` at 4 spp) is rendered once; then the sensor pipeline
 (:func:`lenssim.pipeline.chain.run`) and :func:`lenssim.io.outputs.write_outputs` (five files and
-the marker) alternate ``--repeats`` times; reported: median CPU and wall of each and their ratio.
+the marker) alternate ``--repeats`` times, the writing once with ``WRITE_THREADS`` threads and
+once with one (order alternating by round); reported: median CPU and wall of each, their ratio,
+and the median of the per-round ratios.
 
 Compression (``--compression``): each EXR compression (none, ZIP, PIZ, RLE) on a raw mosaic, a
 demosaiced image and two irradiance images (noisy: sensor_noise at 4 spp; smooth: depth_of_field
@@ -34,7 +36,9 @@ DIR``) adds ``info@base`` and ``tiny_render@base``: the same commands run from t
 (``PYTHONPATH``), interleaved with the others, for before/after figures under the same load.
 
 Run: ``python benchmarks/bench_startup.py [--rounds 15] [--writing] [--baseline-tree DIR]``;
-results go to ``benchmarks/results_startup.json``.
+results go to ``benchmarks/results_startup.json`` (the sections a run does not measure are kept).
+A writing baseline: ``PYTHONPATH=DIR python benchmarks/bench_startup.py --no-processes --writing
+--writing-key writing@base``, alternated with the same run without ``PYTHONPATH``.
 """
 
 from __future__ import annotations
@@ -277,8 +281,18 @@ def main() -> None:
     p.add_argument("--repeats", type=int, default=7, help="repeats of the writing measurement")
     p.add_argument("--baseline-tree", help="a source tree of another commit, run interleaved")
     p.add_argument("--out", default=str(ROOT / "benchmarks" / "results_startup.json"))
+    p.add_argument(
+        "--writing-key",
+        default="writing",
+        help="the results key of the writing figures (writing@base for a baseline tree on PYTHONPATH)",
+    )
     args = p.parse_args()
-    results: dict = {"machine": {"cpus": os.cpu_count(), "loadavg_before": os.getloadavg()}}
+    # The sections not measured this time are kept (a --no-processes run keeps the start-up figures).
+    try:
+        results: dict = json.loads(Path(args.out).read_text())
+    except (OSError, ValueError):
+        results = {}
+    results["machine"] = {"cpus": os.cpu_count(), "loadavg_before": os.getloadavg()}
     if not args.no_processes:
         s = bench_processes(args.rounds, baseline=args.baseline_tree)
         results["startup"] = s
@@ -302,7 +316,7 @@ def main() -> None:
             )
     if args.writing:
         w = bench_writing(args.repeats)
-        results["writing"] = w
+        results[args.writing_key] = w
         for name in ("writing", "writing_1thread"):
             if f"{name}_cpu_s" not in w:
                 continue
