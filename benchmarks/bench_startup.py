@@ -22,7 +22,7 @@ Output writing (``--writing``): in one process, a 768×512 pipeline scene
 (``scenes/sensor_noise.yaml`` at 4 spp) is rendered once; then the sensor pipeline
 (:func:`lenssim.pipeline.chain.run`) and :func:`lenssim.io.outputs.write_outputs` (five files and
 the marker) alternate ``--repeats`` times, the writing once with ``WRITE_THREADS`` threads and
-once with one (order alternating by round); reported: median CPU and wall of each, their ratio,
+once with 2 (order alternating by round); reported: median CPU and wall of each, their ratio,
 and the median of the per-round ratios.
 
 Compression (``--compression``): each EXR compression (none, ZIP, PIZ, RLE) on a raw mosaic, a
@@ -143,7 +143,8 @@ def bench_writing(repeats: int) -> dict:
     """CPU and wall time of the sensor pipeline and of writing its outputs (in this process).
 
     Each round runs the pipeline, then writes its outputs with :data:`lenssim.io.outputs.
-    WRITE_THREADS` threads and (where the module has that setting) with one thread, in an order
+    WRITE_THREADS` threads and (where the module has that setting) with 2 threads (1 if the
+    setting is not 1), in an order
     that alternates by round; the two write into folders of their own, each replacing the
     output it wrote two rounds before (as a re-render into the same folder does).
     """
@@ -157,7 +158,8 @@ def bench_writing(repeats: int) -> dict:
     result = render(loaded)
     irradiance = result.image
     threads = getattr(outputs, "WRITE_THREADS", None)
-    sides = {"writing": threads, **({"writing_1thread": 1} if threads not in (None, 1) else {})}
+    alt = 2 if threads == 1 else 1
+    sides = {"writing": threads, **({f"writing_{alt}thread": alt} if threads is not None else {})}
     pipe: list[tuple[float, float]] = []
     write: dict[str, list[tuple[float, float]]] = {k: [] for k in sides}
     with tempfile.TemporaryDirectory() as tmp:
@@ -317,7 +319,7 @@ def main() -> None:
     if args.writing:
         w = bench_writing(args.repeats)
         results[args.writing_key] = w
-        for name in ("writing", "writing_1thread"):
+        for name in ("writing", "writing_1thread", "writing_2thread"):
             if f"{name}_cpu_s" not in w:
                 continue
             print(

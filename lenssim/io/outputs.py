@@ -337,8 +337,9 @@ def _mb(n: int) -> str:
 #: Threads that encode, write and fsync the files of one output folder side by side: zlib,
 #: OpenEXR, hashlib, numpy and fsync release the GIL, so one file's fsync overlaps the next one's
 #: encoding (benchmarks/bench_startup.py --writing, docs/outputs.md). 1: one file at a time.
-#: Two, as many as the 2-core machine it was measured on has (3 cost more CPU there, for no wall).
-WRITE_THREADS = 2
+#: One by default: on the shared 2-core machine it was measured on, 2 or 3 threads cost 10-15 %
+#: more CPU for no shorter wall time; a machine with idle cores may set more.
+WRITE_THREADS = 1
 
 
 class _Writer:
