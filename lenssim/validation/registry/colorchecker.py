@@ -84,6 +84,7 @@ from lenssim.pipeline.flatfield import relative_illumination
 from lenssim.pipeline.spectra import WHITE_PATCH, white_xyz
 from lenssim.scene.loader import scene_from_data
 from lenssim.validation.registry import Check, add, compare, say
+from lenssim.validation.registry._cache import PerRender
 
 TEST = "tests/physics/test_colorchecker.py"
 AREA = "Colour"
@@ -262,13 +263,13 @@ def _adapted_to_d65(xyz: np.ndarray, illuminant: str) -> np.ndarray:
     )
 
 
-_RENDERS: dict = {}
+_RENDERS = PerRender()  # keyed by the render callable itself (see _cache)
 
 
 def rendered_chart(render, illuminant: str = ILLUMINANT):
     """(scene data, render, geometry) of the chart under ``illuminant``, rendered once per
     ``render`` callable (the checks of this module share it)."""
-    key = (id(render), illuminant)
+    key = (render, illuminant)
     if key in _RENDERS:
         return _RENDERS[key]
     from lenssim.rendering.renderer import set_variant

@@ -67,6 +67,7 @@ from lenssim.pipeline.demosaic import DEMOSAICING_METHODS, cpsnr, demosaic
 from lenssim.pipeline.white_balance import apply_gains
 from lenssim.scene.loader import scene_from_data
 from lenssim.validation.registry import Check, add, compare, say
+from lenssim.validation.registry._cache import PerRender
 
 TEST = "tests/physics/test_demosaic_render.py"
 AREA = "Demosaicing"
@@ -162,7 +163,7 @@ def through_the_chain(raw_dn: np.ndarray, camera, pipeline, geom, method: str = 
 
 
 _PHOTO: dict = {}
-_RENDERED: dict = {}
+_RENDERED = PerRender()  # keyed by the render callable itself (see _cache)
 
 
 def astronaut() -> np.ndarray:
@@ -177,7 +178,7 @@ def astronaut() -> np.ndarray:
 def rendered(render):
     """``(result, camera, white_dn, pipeline)``: the render (once per ``render`` callable) and
     the DN of a white diffuser on the axis (R, G, B)."""
-    key = id(render)
+    key = render
     if key not in _RENDERED:
         from lenssim.io.png import write_png_pixels
 

@@ -17,6 +17,7 @@ from lenssim.optics import analytic
 from lenssim.pipeline import flatfield
 from lenssim.validation.measure import block_means, block_stderr
 from lenssim.validation.registry import Check, add, compare, say
+from lenssim.validation.registry._cache import PerRender
 
 W, H, BLOCK = 96, 64, 8
 TEST = "tests/physics/test_flat_field.py"
@@ -41,11 +42,11 @@ def scene():
     }
 
 
-_RENDERS: dict = {}
+_RENDERS = PerRender()  # keyed by the render callable itself (see _cache)
 
 
 def _render(render, seed_override: str | None = None):
-    key = (id(render), seed_override)
+    key = (render, seed_override)
     if key not in _RENDERS:
         _RENDERS[key] = render(scene(), *([seed_override] if seed_override else []))
     return _RENDERS[key]

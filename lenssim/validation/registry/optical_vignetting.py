@@ -28,6 +28,7 @@ from lenssim.optics import analytic
 from lenssim.units import MM_PER_M
 from lenssim.validation.measure import block_means, block_stderr
 from lenssim.validation.registry import Check, add, compare, say
+from lenssim.validation.registry._cache import PerRender
 
 TEST = "tests/physics/test_optical_vignetting.py"
 AREA = "Optical vignetting"
@@ -85,13 +86,13 @@ class BarrelCase:
         self.natural = analytic.disc_irradiance(1.0, g.aperture_radius_mm, g.image_distance_mm, rho)
 
 
-_BARRELS: dict = {}
+_BARRELS = PerRender()  # keyed by the render callable itself (see _cache)
 
 
 def barrel(render, f_number: float) -> BarrelCase:
     """The barrel render at ``f_number`` with its predictions, computed once per ``render``
     callable (three checks share the two renders, as the tests' module fixture did)."""
-    key = (id(render), f_number)
+    key = (render, f_number)
     if key not in _BARRELS:
         _BARRELS[key] = BarrelCase(render(barrel_scene(f_number)))
     return _BARRELS[key]

@@ -26,6 +26,7 @@ import numpy as np
 
 from lenssim.validation.measure import blob_centroids
 from lenssim.validation.registry import Check, add, compare, say
+from lenssim.validation.registry._cache import PerRender
 
 TOLERANCE_PX = 0.1
 RADIUS_M = 0.01
@@ -96,13 +97,13 @@ def cv2_project(world, rvec, t, K):
     return np.column_stack([K[0, 0] * xy[:, 0] + K[0, 1] * xy[:, 1] + K[0, 2], K[1, 1] * xy[:, 1] + K[1, 2]])
 
 
-_RENDERS: dict = {}
+_RENDERS = PerRender()  # keyed by the render callable itself (see _cache)
 
 
 def _rendered(render, case):
     """The render of ``CASES[case]`` (once per ``render`` callable: the error-would-be-seen check
     measures the same image against a wrong K)."""
-    key = (id(render), case)
+    key = (render, case)
     if key not in _RENDERS:
         _RENDERS[key] = render(projection_scene(*CASES[case])[1])
     return _RENDERS[key]

@@ -37,6 +37,7 @@ import numpy as np
 from lenssim.optics.analytic import disc_irradiance
 from lenssim.validation.measure import block_means
 from lenssim.validation.registry import Check, add, compare, say
+from lenssim.validation.registry._cache import PerRender
 
 XML = Path(__file__).resolve().parents[3] / "scenes" / "xml" / "cornell_box.xml"
 RES, SPP, MAX_DEPTH = 96, 64, 4
@@ -84,13 +85,13 @@ def summary(z) -> tuple[float, float]:
     return float(np.abs(z).max()), float(np.sqrt(np.mean(z[noisy] ** 2)))
 
 
-_RADIANCE: dict = {}
+_RADIANCE = PerRender()  # keyed by the render callable itself (see _cache)
 
 
 def radiance_render(render):
     """lenssim's radiance render of the file (seed 0), once per ``render`` callable: both checks
     compare with it."""
-    key = id(render)
+    key = render
     if key not in _RADIANCE:
         _RADIANCE[key] = render(xml_scene())
     return _RADIANCE[key]
