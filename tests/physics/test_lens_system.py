@@ -9,8 +9,9 @@ these tests assert that every record it returns passed and print what it measure
 - first-order data of every shipped lens and of rayoptics' own Zemax file vs rayoptics (0.05 %);
 - far-point centroids of the Double Gauss vs the exact spot diagram (0.1 px);
 - distortion of the wide-angle lens vs rayoptics' real chief ray (0.05 percentage points);
-- spherical aberration of the plano-convex singlet both ways round: paraxial − marginal-zone best
-  focus found on renders vs the traced zones (2 %), third-order term vs rayoptics' S_I (10 %);
+- spherical aberration of the plano-convex singlet both ways round, per RGB channel: paraxial −
+  marginal-zone best focus found on renders vs the traced zones (2 %), convex side first the
+  smaller rendered shift (< 0.5 of flat first); third-order term vs rayoptics' S_I (10 %);
 - longitudinal colour: F, d, C best focus on spectral renders, singlet vs paraxial (2 %), the
   achromat's F and C at a common focus; lateral colour of the Double Gauss (0.15 px);
 - relative illumination of the Double Gauss vs rayoptics' real-ray pupil data (2 %);
@@ -48,10 +49,9 @@ def test_wide_angle_distortion_matches_rayoptics_chief_ray(render_scene):
     _run("lens_system.distortion", render_scene)
 
 
-@pytest.mark.parametrize("orientation", list(SA_ORIENTATIONS))
-def test_spherical_aberration_marginal_vs_paraxial_focus_on_renders(render_scene, orientation):
-    """The flat-first case also asserts that convex side first has the smaller aberration."""
-    _run(f"lens_system.spherical[{orientation}]", render_scene)
+def test_spherical_aberration_marginal_vs_paraxial_focus_on_renders(render_scene):
+    """Both orientations, all three channels; convex side first the smaller rendered shift."""
+    _run("lens_system.spherical", render_scene)
 
 
 @pytest.mark.parametrize("orientation", list(SA_ORIENTATIONS))
@@ -87,9 +87,9 @@ def test_every_lens_check_is_run_here():
     expected = (
         {f"lens_system.first-order[{x}]" for x in (*SHIPPED_LENSES, "outside-zmx")}
         | {f"lens_system.centroid[{f}]" for f in CENTROID_FIELDS}
-        | {f"lens_system.spherical[{o}]" for o in SA_ORIENTATIONS}
         | {f"lens_system.seidel[{o}]" for o in SA_ORIENTATIONS}
         | {
+            "lens_system.spherical",
             "lens_system.distortion",
             "lens_system.longitudinal-colour",
             "lens_system.lateral-colour",

@@ -19,8 +19,9 @@ source directions, every clear aperture enforced). Pixels add a constant (pitch�
 S/Φ and do not move the vertex. An annular zone of the pupil (the marginal rays) is the difference
 of two renders whose stops differ (irradiance is linear in the light: S_zone = S(f/N₁) − S(f/N₂)).
 The vertex's standard error is a record of its own (< tolerance / 4): each plane's S carries the
-Monte Carlo error estimated from the scatter of its four quadrants (an on-axis source through a
-rotationally symmetric lens fills them alike), propagated through the weighted parabola fit.
+Monte Carlo error estimated from the scatter of its eight octants (an on-axis source through a
+rotationally symmetric lens fills them alike; 7 degrees of freedom per plane), propagated through
+the weighted parabola fit.
 """
 
 from __future__ import annotations
@@ -163,21 +164,30 @@ def rms_focus_mm(ray, keep) -> float:
 def second_moment_sum(img: np.ndarray, pitch_mm: float) -> tuple[float, float, float, float]:
     """(S, Φ, σ_S, σ_S/Φ) of a film centred on the optical axis: S = Σ E·r², Φ = Σ E, r from pixel
     centres in mm. The noise comes from the image itself: an on-axis source through a rotationally
-    symmetric lens puts equal shares in the four quadrants (even film sides), so the scatter of
-    the quadrants' sums (and of their S/Φ) estimates the Monte Carlo standard error (3 dof)."""
+    symmetric lens, on a square film with even sides, puts equal expected shares in the eight
+    octants the axes and diagonals cut the film into (the film's symmetry group maps each onto the
+    others; a pixel centred on a diagonal counts half in each of its two octants). The scatter of
+    the octants' sums (and of their S/Φ) estimates the Monte Carlo standard error, with 7 degrees
+    of freedom per film."""
     h, w = img.shape
-    if h % 2 or w % 2:
-        raise ValueError("second_moment_sum: the film needs even sides (quadrants about the axis)")
+    if h % 2 or w % 2 or h != w:
+        raise ValueError("second_moment_sum: the film needs equal, even sides (octants about the axis)")
     vs, us = np.mgrid[0:h, 0:w]
-    r2 = ((us - (w - 1) / 2) ** 2 + (vs - (h - 1) / 2) ** 2) * pitch_mm**2
+    x, y = us - (w - 1) / 2, vs - (h - 1) / 2
+    r2 = (x * x + y * y) * pitch_mm**2
     er2 = img * r2
-    qs = [er2[: h // 2, : w // 2], er2[: h // 2, w // 2 :], er2[h // 2 :, : w // 2], er2[h // 2 :, w // 2 :]]
-    qf = [img[: h // 2, : w // 2], img[: h // 2, w // 2 :], img[h // 2 :, : w // 2], img[h // 2 :, w // 2 :]]
-    s_q = np.array([float(q.sum()) for q in qs])
-    f_q = np.array([float(q.sum()) for q in qf])
-    sigma_s = 2.0 * float(np.std(s_q, ddof=1))  # var(Σ of 4) = 4 var(one)
-    sigma_ratio = float(np.std(s_q / f_q, ddof=1)) / 2.0  # mean of 4 ratios
-    return float(s_q.sum()), float(f_q.sum()), sigma_s, sigma_ratio
+    x_major = np.where(np.abs(x) > np.abs(y), 1.0, np.where(np.abs(x) == np.abs(y), 0.5, 0.0))
+    s_g, f_g = [], []
+    for quadrant in ((x < 0) & (y < 0), (x > 0) & (y < 0), (x < 0) & (y > 0), (x > 0) & (y > 0)):
+        for part in (x_major, 1.0 - x_major):
+            wgt = quadrant * part
+            s_g.append(float((er2 * wgt).sum()))
+            f_g.append(float((img * wgt).sum()))
+    s_g, f_g = np.array(s_g), np.array(f_g)
+    n = len(s_g)
+    sigma_s = math.sqrt(n) * float(np.std(s_g, ddof=1))  # var(Σ of n) = n var(one)
+    sigma_ratio = float(np.std(s_g / f_g, ddof=1)) / math.sqrt(n)  # mean of n ratios
+    return float(s_g.sum()), float(f_g.sum()), sigma_s, sigma_ratio
 
 
 def parabola_vertex(z, s, sigma=None) -> tuple[float, float]:
@@ -218,7 +228,18 @@ SA_ALPHA = 1e-3
 #: The marginal zone's source is larger (4× the camera rays that hit it; its disc of directions is
 #: traced too): the zone's S(z) is a difference of two renders.
 SA_ALPHA_ZONE = 2e-3
-SA_SPP = {"convex-first": 1024, "flat-first": 1024}
+#: Samples per pixel: each RGB channel's camera rays are about a third of them. At 1024 spp the
+#: largest channel's vertex standard error was 0.18–0.22 (convex first) and 0.12–0.17 (flat first)
+#: of its tolerance over seeds 1–3 (octant scatter), too close to the 1/4 bound.
+SA_SPP = {"convex-first": 2048, "flat-first": 2048}
+#: Defocus steps (FOCUS_STEPS × step around the mean of the three channels' traced foci), as
+#: fractions of the real f/2.8 marginal ray's LA: the marginal zone's step, and the paraxial
+#: bundle's (+ 0.5 mm). Convex first, the channels' zone foci spread over 0.73 mm (0.41 LA), so
+#: the planes span ±0.45 LA to keep every channel's vertex inside; flat first the spread is 0.06 LA
+#: and the zone's own blur large, so narrower planes fit its vertex better (at 1024 spp, seed 1,
+#: quadrant scatter: the largest channel's vertex standard error 0.17 (convex) and 0.19 (flat) of
+#: its 2 % tolerance; 0.31 and 0.26 with the single-channel check's steps, 0.3 and 0.15 LA).
+SA_STEPS = {"convex-first": (0.45, 0.25), "flat-first": (0.2, 0.25)}
 
 
 def plano_convex(orientation: str) -> dict:
@@ -260,36 +281,43 @@ def focus_search(
     render,
     lens,
     f_numbers,
-    wavelength_nm,
+    wavelengths_nm,
     step_mm,
     objects,
     *,
     spp,
     variant,
-    channel,
     alpha,
     n_px=FOCUS_FILM_PX,
 ):
-    """Render the on-axis source at the planes ``FOCUS_STEPS`` × ``step_mm`` around the traced
-    best focus of a bundle (``f_numbers``: one stop, or two whose difference is an annular zone)
-    and fit the vertex of S(z). The film (``n_px`` square, centred on the axis) is sized from the
-    trace so that every ray of the widest stop lands inside it at every plane.
+    """Render the on-axis source at the planes ``FOCUS_STEPS`` × ``step_mm`` around the mean of the
+    traced best foci of a bundle (``f_numbers``: one stop, or two whose difference is an annular
+    zone) at ``wavelengths_nm`` (one per RGB channel: each channel's camera rays carry its stand-in
+    wavelength) and fit the vertex of S(z) in every channel. The film (``n_px`` square, centred on
+    the axis) is sized from the traces so that every ray of the widest stop at every wavelength
+    lands inside it at every plane (S(z) is then exactly quadratic in each channel).
 
-    Returns (rendered vertex, its standard error, traced vertex, pitch), sensor distances in mm.
+    Returns ([(rendered vertex, its standard error, traced vertex) per channel], pitch), sensor
+    distances in mm.
     """
     cams = [lens_of(lens_scene(lens, [], f_number=n)) for n in f_numbers]
     cam = cams[0]
     h = 0.5 * cam.first_order.entrance_pupil_diameter_mm * 1.02
-    ray, others = trace_bundle(cam, wavelength_nm, h, alpha, cams=cams[1:])
-    keep = ray[6] & ~others[0] if len(cams) == 2 else ray[6]
     rear = cam.surfaces[-1].z_mm
-    traced = rms_focus_mm(ray, keep) - rear
-    planes = [traced + k * step_mm for k in FOCUS_STEPS]
-    r_max = max(_plane_radius_mm(ray, ray[6], rear + v) for v in planes)
+    traced, rays = [], []
+    for wl in wavelengths_nm:
+        ray, others = trace_bundle(cam, wl, h, alpha, cams=cams[1:])
+        keep = ray[6] & ~others[0] if len(cams) == 2 else ray[6]
+        traced.append(rms_focus_mm(ray, keep) - rear)
+        rays.append(ray)
+    centre = float(np.mean(traced))
+    planes = [centre + k * step_mm for k in FOCUS_STEPS]
+    r_max = max(_plane_radius_mm(ray, ray[6], rear + v) for ray in rays for v in planes)
     pitch = 2.0 * r_max * FOCUS_FILM_MARGIN / n_px
-    ss, sig = [], []
+    n_ch = len(wavelengths_nm)
+    ss, sig = [[] for _ in range(n_ch)], [[] for _ in range(n_ch)]
     for v in planes:
-        sums, sigmas = [], []
+        sums, sigmas = [[] for _ in range(n_ch)], [[] for _ in range(n_ch)]
         for n in f_numbers:
             data = lens_scene(
                 lens,
@@ -300,90 +328,109 @@ def focus_search(
                 sensor_distance_mm=v,
             )
             img = render_image(render, data, spp, variant=variant)
-            img = img[..., channel] if channel is not None else img.sum(axis=2)
-            s_sum, _phi, s_sigma, _ = second_moment_sum(img, pitch)
-            sums.append(s_sum)
-            sigmas.append(s_sigma)
-        ss.append(sums[0] - sums[1] if len(sums) == 2 else sums[0])
-        sig.append(math.hypot(*sigmas) if len(sigmas) == 2 else sigmas[0])
-    vertex, stderr = parabola_vertex(planes, ss, sig)
-    return vertex, stderr, traced, pitch
+            for ch in range(n_ch):
+                s_sum, _phi, s_sigma, _ = second_moment_sum(img[..., ch], pitch)
+                sums[ch].append(s_sum)
+                sigmas[ch].append(s_sigma)
+        for ch in range(n_ch):
+            ss[ch].append(sums[ch][0] - sums[ch][1] if len(f_numbers) == 2 else sums[ch][0])
+            sig[ch].append(math.hypot(*sigmas[ch]) if len(f_numbers) == 2 else sigmas[ch][0])
+    out = []
+    for ch in range(n_ch):
+        vertex, stderr = parabola_vertex(planes, ss[ch], sig[ch])
+        out.append((vertex, stderr, traced[ch]))
+    return out, pitch
 
 
-def spherical_focus_shift(render, quick, *, orientation):
+def zone_focus_shifts(render, orientation: str):
+    """Rendered and traced paraxial (f/16) − marginal-zone (f/2.8–f/4) best focus of the singlet
+    in each RGB channel: [(rendered, its standard error, traced)], the real f/2.8 marginal ray's
+    longitudinal aberration at 540 nm, and the two film pitches (mm)."""
+    from lenssim.optics.diffraction import RGB_WAVELENGTHS_NM
+
     lens = plano_convex(orientation)
 
     def source(alpha):
         return [{"type": "sphere", "center": [0.0, 0.0, FAR_M], "radius": FAR_M * alpha, "emission": 1e3}]
 
-    # RGB variant: the green channel carries 540 nm rays only; its focus is compared with the
-    # trace at 540 nm (the stand-in wavelength of that channel).
-    from lenssim.optics.diffraction import RGB_WAVELENGTHS_NM
-
-    wl = float(RGB_WAVELENGTHS_NM[1])
+    wls = [float(w) for w in RGB_WAVELENGTHS_NM]
     cam = lens_of(lens_scene(lens, [], f_number=SA_F_MARGINAL[0]))
     h1 = 0.5 * cam.first_order.entrance_pupil_diameter_mm
-    la = marginal_focus_shift_mm(cam, h1, wl)
-    # Defocus steps: a few tenths of the zone's focus shift (the spots stay much larger than a
-    # pixel at the outer planes, and inside the film).
-    common = {"spp": SA_SPP[orientation], "variant": VARIANT_RGB, "channel": 1}
-    marg, marg_se, marg_t, p_m = focus_search(
-        render, lens, SA_F_MARGINAL, wl, 0.3 * la, source(SA_ALPHA_ZONE), alpha=SA_ALPHA_ZONE, **common
+    la = marginal_focus_shift_mm(cam, h1, wls[1])
+    # Defocus steps: a few tenths of the zone's focus shift (SA_STEPS; the spots stay much larger
+    # than a pixel at the outer planes, and inside the film).
+    common = {"spp": SA_SPP[orientation], "variant": VARIANT_RGB}
+    k_marg, k_par = SA_STEPS[orientation]
+    marg, p_m = focus_search(
+        render, lens, SA_F_MARGINAL, wls, k_marg * la, source(SA_ALPHA_ZONE), alpha=SA_ALPHA_ZONE, **common
     )
-    par, par_se, par_t, p_p = focus_search(
-        render, lens, (SA_F_PARAXIAL,), wl, 0.15 * la + 0.5, source(SA_ALPHA), alpha=SA_ALPHA, **common
+    par, p_p = focus_search(
+        render, lens, (SA_F_PARAXIAL,), wls, k_par * la + 0.5, source(SA_ALPHA), alpha=SA_ALPHA, **common
     )
-    shift_r, shift_t = par - marg, par_t - marg_t
-    se = math.hypot(marg_se, par_se)
+    shifts = []
+    for wl, (m, m_se, m_t), (q, q_se, q_t) in zip(wls, marg, par, strict=True):
+        shift_r, shift_t, se = q - m, q_t - m_t, math.hypot(m_se, q_se)
+        say(
+            f"{orientation}, {wl:.0f} nm: best focus of the f/2.8–f/4 zone {m:.4f} mm "
+            f"(traced {m_t:.4f}), of the f/16 bundle {q:.4f} mm (traced {q_t:.4f}); "
+            f"paraxial − marginal focus rendered {shift_r:.4f} mm, traced {shift_t:.4f} mm "
+            f"({100 * (shift_r / shift_t - 1):+.2f} %, σ {se:.4f} mm)"
+        )
+        shifts.append((shift_r, se, shift_t))
     say(
-        f"{orientation}, {wl:.0f} nm: best focus of the f/2.8–f/4 zone {marg:.4f} mm "
-        f"(traced {marg_t:.4f}), of the f/16 bundle {par:.4f} mm (traced {par_t:.4f}); "
-        f"paraxial − marginal focus rendered {shift_r:.4f} mm, traced {shift_t:.4f} mm "
-        f"({100 * (shift_r / shift_t - 1):+.2f} %, σ {se:.4f} mm); real f/2.8 marginal-ray LA {la:.4f} mm "
+        f"{orientation}: real f/2.8 marginal-ray LA {la:.4f} mm at 540 nm "
         f"(pitch {1000 * p_m:.1f} / {1000 * p_p:.1f} µm)"
     )
-    records = [
-        compare(
-            f"paraxial − marginal-zone focus ({orientation})",
-            shift_r,
-            analytic=shift_t,
-            tolerance=SA_REL,
-            unit="mm",
-        ),
-        compare(
-            "vertex standard error (< tolerance / 4)",
-            se,
-            tolerance=0.25 * SA_REL * abs(shift_t),
-            kind="below",
-            unit="mm",
-        ),
-    ]
-    if orientation == "flat-first":
-        convex = zone_focus_shift_traced_mm("convex-first")
-        say(f"traced zone shift convex first {convex:.4f} mm vs flat first {shift_t:.4f} mm")
+    return shifts
+
+
+def spherical_aberration(render, quick):
+    """The plano-convex singlet both ways round, per RGB channel: the rendered paraxial −
+    marginal-zone best-focus shift within 2 % of the traced one (its vertex standard error under a
+    quarter of that), and convex side first the smaller aberration on the renders (Hecht, Optics
+    §6.3.1): rendered shift convex first / flat first < 0.5 in every channel (traced ≈ 0.24)."""
+    from lenssim.optics.diffraction import RGB_WAVELENGTHS_NM
+
+    shifts = {o: zone_focus_shifts(render, o) for o in SA_ORIENTATIONS}
+    records = []
+    for o in SA_ORIENTATIONS:
+        for wl, (shift_r, _se, shift_t) in zip(RGB_WAVELENGTHS_NM, shifts[o], strict=True):
+            records.append(
+                compare(
+                    f"paraxial − marginal-zone focus ({o}, {wl:.0f} nm channel)",
+                    shift_r,
+                    analytic=shift_t,
+                    tolerance=SA_REL,
+                    unit="mm",
+                )
+            )
         records.append(
             compare(
-                "convex-first / flat-first traced zone shift (< 0.5: convex side first is better)",
-                convex / shift_t,
+                f"{o}: largest vertex standard error / (2 % of the traced shift) over the channels (< 1/4)",
+                max(se / (SA_REL * abs(t)) for _r, se, t in shifts[o]),
+                tolerance=0.25,
+                kind="below",
+            )
+        )
+    for ch, wl in enumerate(RGB_WAVELENGTHS_NM):
+        (c_r, _c_se, c_t), (f_r, _f_se, f_t) = shifts["convex-first"][ch], shifts["flat-first"][ch]
+        say(
+            f"{wl:.0f} nm: zone shift convex first / flat first rendered {c_r / f_r:.4f}, "
+            f"traced {c_t / f_t:.4f}"
+        )
+        records.append(
+            compare(
+                f"rendered zone shift convex first / flat first ({wl:.0f} nm; < 0.5: convex side first "
+                "is better; analytic = traced ratio)",
+                c_r / f_r,
+                analytic=c_t / f_t,
                 tolerance=0.5,
                 kind="below",
-                formula="Hecht, Optics §6.3.1",
+                formula="ratio of the two rendered paraxial − marginal-zone focus shifts",
+                source=SOURCE + "; Hecht, Optics §6.3.1",
             )
         )
     return records
-
-
-def zone_focus_shift_traced_mm(orientation: str, wavelength_nm: float = 540.0) -> float:
-    """Traced paraxial (f/16) − marginal-zone (f/2.8–f/4) RMS best focus of the singlet."""
-    lens = plano_convex(orientation)
-    foci = []
-    for stops, alpha in ((SA_F_MARGINAL, SA_ALPHA_ZONE), ((SA_F_PARAXIAL,), SA_ALPHA)):
-        cams = [lens_of(lens_scene(lens, [], f_number=n)) for n in stops]
-        h = 0.5 * cams[0].first_order.entrance_pupil_diameter_mm * 1.02
-        ray, others = trace_bundle(cams[0], wavelength_nm, h, alpha, cams=cams[1:])
-        keep = ray[6] & ~others[0] if others else ray[6]
-        foci.append(rms_focus_mm(ray, keep))
-    return foci[1] - foci[0]
 
 
 def marginal_focus_shift_mm(cam, h: float, wavelength_nm: float | None = None) -> float:
@@ -408,30 +455,32 @@ def marginal_focus_shift_mm(cam, h: float, wavelength_nm: float | None = None) -
     return cam.surfaces[-1].z_mm + v - z_cross
 
 
-for _o in SA_ORIENTATIONS:
-    add(
-        Check(
-            name=f"lens_system.spherical[{_o}]",
-            area=AREA,
-            quantity=f"plano-convex singlet {_o}: paraxial − marginal-zone best focus on renders",
-            formula=(
-                "vertex of the parabola S(z) = Σ E·r² fitted to renders at 4 planes "
-                "vs −Σab/Σb² of the traced zone"
-            ),
-            source=SOURCE + "; Hecht, Optics §6.3.1",
-            tolerance=(
-                "2 % (issue 9); vertex standard error (weighted fit, each plane's σ from the scatter of "
-                "its four quadrants) < 0.5 %"
-            ),
-            test=TEST,
-            fn=partial(spherical_focus_shift, orientation=_o),
-            quick=(
-                "full run only: 16 renders at new sensor distances (a kernel each, ~8 s on 2 cores); "
-                "--quick keeps the Seidel check of the same singlet"
-            ),
-            full_only=True,
-        )
+add(
+    Check(
+        name="lens_system.spherical",
+        area=AREA,
+        quantity=(
+            "plano-convex singlet, convex and flat side first: paraxial − marginal-zone best focus on "
+            "renders, per RGB channel; convex side first the smaller"
+        ),
+        formula=(
+            "vertex of the parabola S(z) = Σ E·r² fitted to renders at 4 planes vs −Σab/Σb² of the traced "
+            "zone; ratio of the two rendered shifts"
+        ),
+        source=SOURCE + "; Hecht, Optics §6.3.1",
+        tolerance=(
+            "2 % (issue 9) per channel; vertex standard error (weighted fit, each plane's σ from the "
+            "scatter of its eight octants) < 0.5 %; rendered convex-first / flat-first shift < 0.5"
+        ),
+        test=TEST,
+        fn=spherical_aberration,
+        quick=(
+            "full run only: 24 renders at new sensor distances (a kernel each, ~16 s on 2 cores); "
+            "--quick keeps the Seidel checks of the same singlet"
+        ),
+        full_only=True,
     )
+)
 
 
 # --------------------------------------------------------------------------------------------
