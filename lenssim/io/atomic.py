@@ -37,6 +37,7 @@ import time
 import uuid
 import warnings
 from collections.abc import Callable, Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
 __all__ = [
@@ -190,8 +191,15 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
             handle.flush()
             if hasattr(os, "fchmod"):  # POSIX only; Windows has no permission bits to carry
                 os.fchmod(handle.fileno(), mode)
-            os.fsync(handle.fileno())
+            if staged:
+                # Its fsync runs in the background while the next file is encoded; the folder's
+                # marker waits for it (_wait_fsyncs) before it is written and the folder swapped.
+                sync_fd = os.dup(handle.fileno())
+            else:
+                os.fsync(handle.fileno())
             ino = os.fstat(handle.fileno()).st_ino
+        if staged:
+            _fsync_behind(path, sync_fd)
         os.replace(tmp_name, path)
         tmp_name = None
     except BaseException:
@@ -332,6 +340,56 @@ _VERIFIED_MAX = 4096
 #: an edit in the same timestamp tick (4 ms at HZ=250, the kernel's coarse clock) could keep its
 #: size, mtime and ctime. 0.1 s is 10× the coarsest tick (HZ=100).
 _RACY_NS = 100_000_000
+
+
+#: The background fsyncs of files written into each staging folder: (file, future).
+_PENDING_FSYNCS: dict[str, list[tuple[Path, Future]]] = {}
+_FSYNC_POOL: ThreadPoolExecutor | None = None
+
+
+def _fsync_close(fd: int) -> None:
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _fsync_behind(path: Path, fd: int) -> None:
+    """fsync ``fd`` (then close it) in the background thread; its folder's marker waits for it."""
+    global _FSYNC_POOL
+    with _DIGESTS_LOCK:
+        if _FSYNC_POOL is None:
+            _FSYNC_POOL = ThreadPoolExecutor(1, thread_name_prefix="lenssim-fsync")
+        try:
+            job = _FSYNC_POOL.submit(_fsync_close, fd)
+        except BaseException:
+            os.close(fd)
+            raise
+        _PENDING_FSYNCS.setdefault(str(path.parent), []).append((path, job))
+
+
+def wait_staged_fsyncs(staging: str | Path) -> list[tuple[Path, OSError]]:
+    """Wait for the background fsyncs of the files written into ``staging``; return the failures.
+
+    :func:`atomic_output_dir` calls it before the folder's marker is written (raising the first
+    failure); a writer that names a failed file in its own message calls it first.
+    """
+    with _DIGESTS_LOCK:
+        jobs = _PENDING_FSYNCS.pop(str(staging), [])
+    failed = []
+    for path, job in jobs:
+        try:
+            job.result()
+        except OSError as exc:
+            failed.append((path, exc))
+    return failed
+
+
+def _wait_fsyncs(staging: Path) -> None:
+    failed = wait_staged_fsyncs(staging)
+    if failed:
+        path, exc = failed[0]
+        raise OSError(exc.errno, exc.strerror, str(path))
 
 
 def _stat_key(st: os.stat_result) -> tuple[int, ...]:
@@ -843,6 +901,7 @@ def _undo_exchange(final_dir: str | Path, final: Path, old: Path, changed: _Chan
 
 
 def _finish_marker(staging: Path) -> None:
+    _wait_fsyncs(staging)  # every file's data on disk before the marker calls the set complete
     files, hashes, folders = {}, {}, []
     for name, st in _listing(staging).items():
         if name == MARKER_NAME:
@@ -863,6 +922,7 @@ def _finish_marker(staging: Path) -> None:
     _write_marker(
         staging, dict(sorted(files.items())), "complete", dict(sorted(hashes.items())), sorted(folders)
     )
+    _wait_fsyncs(staging)  # the marker's own
     _fsync_dir(staging)  # once, for every file renamed into it (atomic_write_bytes left it to this)
 
 
@@ -957,6 +1017,7 @@ def atomic_output_dir(
             _finish_marker(staging)
         finally:
             _STAGING_DIRS.discard(str(staging))
+            wait_staged_fsyncs(staging)  # after a failure too: no fsync left behind on a removed file
         with _locked(parent, final.name), _signals_deferred():
             _recover_and_clean(final)
             problem = check_replaceable(final_dir)

@@ -31,6 +31,7 @@ from lenssim.io.atomic import (
     atomic_output_dir,
     check_replaceable,
     probe_output_dir,
+    wait_staged_fsyncs,
 )
 from lenssim.io.exr import write_exr
 from lenssim.io.meta import write_meta_json
@@ -373,13 +374,17 @@ class _Writer:
         return self
 
     def __exit__(self, kind, value, traceback) -> None:
-        if self._pool is None:
-            return
-        # Wait for every file even when one failed or the main thread was interrupted.
-        self._pool.shutdown(wait=True, cancel_futures=kind is not None)
-        if kind is None:
-            for _name, job in self._jobs:
-                job.result()  # the first failure in order, as one file at a time would raise it
+        if self._pool is not None:
+            # Wait for every file even when one failed or the main thread was interrupted.
+            self._pool.shutdown(wait=True, cancel_futures=kind is not None)
+            if kind is None:
+                for _name, job in self._jobs:
+                    job.result()  # the first failure in order, as one file at a time would raise it
+        # The files' fsyncs ran in the background (lenssim.io.atomic): a failure names its file.
+        failed = wait_staged_fsyncs(self.staging)
+        if failed and kind is None:
+            path, exc = failed[0]
+            raise OutputError(self._message(path.name, exc))
 
     def _message(self, name: str, exc: OSError) -> str:
         target = self.shown / name
