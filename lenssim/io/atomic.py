@@ -173,10 +173,11 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
     """
     path = Path(path)
     data = bytes(data)
-    # Into a staging folder of this process: remember the digest of these very bytes, so that its
-    # marker need not read the file back, and leave the folder's fsync to the one before the swap.
+    # Into a staging folder of this process: the fsync and the digest of these very bytes (so that
+    # the marker need not read the file back) run in the background while the next file is
+    # encoded; the folder's own fsync is left to the one before the swap.
     staged = str(path.parent) in _STAGING_DIRS
-    digest = hashlib.sha256(data).hexdigest() if staged else None
+    job: Future | None = None
     created = _make_parent(path)
     try:
         mode = stat.S_IMODE(path.stat().st_mode)
@@ -199,7 +200,7 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
                 os.fsync(handle.fileno())
             ino = os.fstat(handle.fileno()).st_ino
         if staged:
-            _fsync_behind(path, sync_fd)
+            job = _fsync_behind(path, sync_fd, data)
         os.replace(tmp_name, path)
         tmp_name = None
     except BaseException:
@@ -208,7 +209,7 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
                 os.unlink(tmp_name)
         _remove_created_dirs(created)
         raise
-    if digest is None:
+    if job is None:
         _fsync_dir(path.parent)
         return
     with contextlib.suppress(OSError):
@@ -217,7 +218,7 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
             with _DIGESTS_LOCK:
                 if len(_WRITTEN) >= _VERIFIED_MAX:  # files of folders that never got a marker
                     _WRITTEN.clear()
-                _WRITTEN[_stat_key(st)] = digest
+                _WRITTEN[_stat_key(st)] = job
 
 
 def atomic_write_text(path: str | Path, text: str, encoding: str = "utf-8") -> None:
@@ -326,9 +327,10 @@ def _owner_record() -> dict:
 #: Staging folders of this process's open :func:`atomic_output_dir` blocks (absolute paths).
 _STAGING_DIRS: set[str] = set()
 
-#: Digests of the bytes :func:`atomic_write_bytes` wrote into a staging folder, by the file's
-#: :func:`_stat_key` after the write; read (and dropped) by that folder's marker only.
-_WRITTEN: dict[tuple[int, ...], str] = {}
+#: Digests of the bytes :func:`atomic_write_bytes` wrote into a staging folder (the background
+#: job that computes it), by the file's :func:`_stat_key` after the write; read (and dropped) by
+#: that folder's marker only.
+_WRITTEN: dict[tuple[int, ...], Future] = {}
 
 #: Digests this process verified by reading a file, by its :func:`_stat_key`; only entries whose
 #: ctime was older than the read by :data:`_RACY_NS` (see :func:`_sha256`).
@@ -347,25 +349,28 @@ _PENDING_FSYNCS: dict[str, list[tuple[Path, Future]]] = {}
 _FSYNC_POOL: ThreadPoolExecutor | None = None
 
 
-def _fsync_close(fd: int) -> None:
+def _fsync_close(fd: int, data: bytes) -> str:
     try:
         os.fsync(fd)
     finally:
         os.close(fd)
+    return hashlib.sha256(data).hexdigest()
 
 
-def _fsync_behind(path: Path, fd: int) -> None:
-    """fsync ``fd`` (then close it) in the background thread; its folder's marker waits for it."""
+def _fsync_behind(path: Path, fd: int, data: bytes) -> Future:
+    """fsync ``fd`` (then close it) and hash ``data`` in the background thread; the folder's marker
+    waits for it. Returns the job, whose result is the digest."""
     global _FSYNC_POOL
     with _DIGESTS_LOCK:
         if _FSYNC_POOL is None:
             _FSYNC_POOL = ThreadPoolExecutor(1, thread_name_prefix="lenssim-fsync")
         try:
-            job = _FSYNC_POOL.submit(_fsync_close, fd)
+            job = _FSYNC_POOL.submit(_fsync_close, fd, data)
         except BaseException:
             os.close(fd)
             raise
         _PENDING_FSYNCS.setdefault(str(path.parent), []).append((path, job))
+    return job
 
 
 def wait_staged_fsyncs(staging: str | Path) -> list[tuple[Path, OSError]]:
@@ -414,9 +419,11 @@ def _sha256(path: Path, *, written: bool = False) -> str:
         st = os.fstat(handle.fileno())
         key = _stat_key(st)
         with _DIGESTS_LOCK:
-            known = _WRITTEN.pop(key, None) if written else None
-            if known is None:
-                known = _VERIFIED.get(key)
+            job = _WRITTEN.pop(key, None) if written else None
+            known = _VERIFIED.get(key)
+        if job is not None:
+            with contextlib.suppress(OSError):  # a failed fsync is reported by _wait_fsyncs
+                return job.result()
         if known is not None:
             return known
         digest = hashlib.sha256()
