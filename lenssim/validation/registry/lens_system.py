@@ -161,14 +161,9 @@ def rms_focus_mm(ray, keep) -> float:
     return float(-(ax * bx + ay * by).sum() / (bx * bx + by * by).sum())
 
 
-def second_moment_sum(img: np.ndarray, pitch_mm: float) -> tuple[float, float, float, float]:
-    """(S, Φ, σ_S, σ_S/Φ) of a film centred on the optical axis: S = Σ E·r², Φ = Σ E, r from pixel
-    centres in mm. The noise comes from the image itself: an on-axis source through a rotationally
-    symmetric lens, on a square film with even sides, puts equal expected shares in the eight
-    octants the axes and diagonals cut the film into (the film's symmetry group maps each onto the
-    others; a pixel centred on a diagonal counts half in each of its two octants). The scatter of
-    the octants' sums (and of their S/Φ) estimates the Monte Carlo standard error, with 7 degrees
-    of freedom per film."""
+def octant_moments(img: np.ndarray, pitch_mm: float) -> tuple[np.ndarray, np.ndarray]:
+    """(S_g, Φ_g) of the eight octants of a film centred on the axis (see
+    :func:`second_moment_sum`): S_g = Σ E·r², Φ_g = Σ E over octant g."""
     h, w = img.shape
     if h % 2 or w % 2 or h != w:
         raise ValueError("second_moment_sum: the film needs equal, even sides (octants about the axis)")
@@ -183,11 +178,35 @@ def second_moment_sum(img: np.ndarray, pitch_mm: float) -> tuple[float, float, f
             wgt = quadrant * part
             s_g.append(float((er2 * wgt).sum()))
             f_g.append(float((img * wgt).sum()))
-    s_g, f_g = np.array(s_g), np.array(f_g)
+    return np.array(s_g), np.array(f_g)
+
+
+def second_moment_sum(img: np.ndarray, pitch_mm: float) -> tuple[float, float, float, float]:
+    """(S, Φ, σ_S, σ_S/Φ) of a film centred on the optical axis: S = Σ E·r², Φ = Σ E, r from pixel
+    centres in mm. The noise comes from the image itself: an on-axis source through a rotationally
+    symmetric lens, on a square film with even sides, puts equal expected shares in the eight
+    octants the axes and diagonals cut the film into (the film's symmetry group maps each onto the
+    others; a pixel centred on a diagonal counts half in each of its two octants). The scatter of
+    the octants' sums (and of their S/Φ) estimates the Monte Carlo standard error, with 7 degrees
+    of freedom per film."""
+    s_g, f_g = octant_moments(img, pitch_mm)
     n = len(s_g)
     sigma_s = math.sqrt(n) * float(np.std(s_g, ddof=1))  # var(Σ of n) = n var(one)
     sigma_ratio = float(np.std(s_g / f_g, ddof=1)) / math.sqrt(n)  # mean of n ratios
     return float(s_g.sum()), float(f_g.sum()), sigma_s, sigma_ratio
+
+
+def vertex_gradient(z, s, sigma) -> np.ndarray:
+    """∂(vertex)/∂s_j of the weighted parabola fit of :func:`parabola_vertex` (weights 1/σ_j): to
+    first order the vertex's error is this vector · the planes' errors, which lets a difference
+    of two vertices be propagated with the correlation of their planes' errors."""
+    z = np.asarray(z, dtype=np.float64)
+    t = z - float(z.mean())
+    A = np.stack([t * t, t, np.ones_like(t)], axis=1)
+    w2 = 1.0 / np.asarray(sigma, dtype=np.float64) ** 2
+    M = np.linalg.solve((A * w2[:, None]).T @ A, (A * w2[:, None]).T)  # coef = M s
+    a, b, _c = M @ np.asarray(s, dtype=np.float64)
+    return np.array([b / (2 * a * a), -1.0 / (2 * a), 0.0]) @ M
 
 
 def parabola_vertex(z, s, sigma=None) -> tuple[float, float]:
@@ -494,11 +513,22 @@ CHROMA_LINES_NM = {"F": lt.WAVELENGTH_F_NM, "d": lt.WAVELENGTH_D_NM, "C": lt.WAV
 CHROMA_HALF_BAND_NM = 3.0
 CHROMA_F_NUMBER = 8.0
 CHROMA_ALPHA = 1e-3
-CHROMA_SPP = 128
+#: Samples per pixel per lens. The standard errors of the compared differences (octant scatter,
+#: the three lines' renders sharing a seed) at 512 spp, seeds 1 and 2: singlet v_C − v_d 0.0007 mm
+#: (its bound, a quarter of 2 % of 0.234 mm, is 0.0012 mm), v_F − v_d 0.0004 mm; achromat
+#: v_F − v_C 0.0006 and 0.0004 mm (bound 0.0078 mm). 768 spp for the singlet keeps its σ near
+#: half its bound (measured 0.0006 mm, seed 1); the achromat at 256 spp (0.0004 mm, seed 1).
+CHROMA_SPP = {"plano_convex_50mm": 768, "achromat_100mm": 256}
 #: Planes: from the first paraxial focus − margin to the last + margin (five, shared by the lines).
 CHROMA_PLANES = 5
 CHROMA_MARGIN_MM = 0.6
-#: The issue's 2 %, of the singlet's paraxial F − C focus difference (its longitudinal colour).
+#: The issue's 2 %: each singlet bound is 2 % of the paraxial quantity compared (v_F − v_d, and
+#: v_C − v_d). The achromat's rendered v_F − v_C is compared with its design residual (the traced
+#: f/8 bundles, −0.094 mm) within 2 % of the longitudinal colour the achromat corrects, that of a
+#: thin singlet of its focal length in its crown, f/V_d = 1.56 mm (Hecht §6.3.2): 0.031 mm, a
+#: third of the residual itself (2 % of the residual, 0.0019 mm, is below what 256–1024 spp
+#: resolve: σ ≈ 0.0004–0.0006 mm). The residual is the difference of the two elements' own
+#: colour, ≈ f²φ/V ≈ +3.05 and −2.94 mm (thin lens), so the bound is 1 % of either.
 CHROMA_REL = 0.02
 #: The achromat "brings F and C to a common focus": its |v_F − v_C| under a tenth of the
 #: longitudinal colour of a singlet of the same focal length in its crown (f/V_d, Hecht §6.3.2).
@@ -518,8 +548,12 @@ def _band_spectrum(centres_nm, half_nm: float, value: float = 1.0) -> list:
 
 
 def chroma_foci(render, lens_name: str, spp: int):
-    """Rendered and traced RMS best focus (sensor distance, mm) per line, their standard errors,
-    the paraxial image distances, and the EFL."""
+    """Rendered RMS best focus (sensor distance, mm) per line and its standard error, each
+    octant's linearised vertex term (8 per line, :func:`vertex_gradient` · the octant's S/Φ at
+    the planes: the scatter over the octants of a difference of two lines' terms, / √8, is the
+    standard error of the difference of their vertices, the correlation of the three renders,
+    which share one seed, included), the traced foci, the paraxial image distances, the EFL and
+    the pitch."""
     from lenssim.rendering.renderer import set_variant
     from lenssim.scene import to_mitsuba
     from lenssim.scene.loader import scene_from_data
@@ -558,6 +592,7 @@ def chroma_foci(render, lens_name: str, spp: int):
     ]
     sums = {k: [] for k in CHROMA_LINES_NM}
     sigmas = {k: [] for k in CHROMA_LINES_NM}
+    octants = {k: [] for k in CHROMA_LINES_NM}
     for v in planes:
         data = lens_scene(
             lens_name,
@@ -583,77 +618,91 @@ def chroma_foci(render, lens_name: str, spp: int):
             s_sum, phi, _s_sigma, ratio_sigma = second_moment_sum(img.sum(axis=2), pitch)
             sums[k].append(s_sum / phi)
             sigmas[k].append(ratio_sigma)
-    rendered, stderr = {}, {}
+            s_g, f_g = octant_moments(img.sum(axis=2), pitch)
+            octants[k].append(s_g / f_g)
+    rendered, stderr, octant_terms = {}, {}, {}
     for k in CHROMA_LINES_NM:
         rendered[k], stderr[k] = parabola_vertex(planes, sums[k], sigmas[k])
-    return rendered, stderr, traced, parax, cam.first_order.efl_mm, pitch
+        # each octant's S/Φ (planes × 8) through the fit's linearisation: its scatter over the
+        # octants is the vertex's (√8 × its standard error)
+        octant_terms[k] = vertex_gradient(planes, sums[k], sigmas[k]) @ np.array(octants[k])
+    return rendered, stderr, octant_terms, traced, parax, cam.first_order.efl_mm, pitch
 
 
 def longitudinal_colour(render, quick):
-    """Singlet: rendered v_F − v_d and v_C − v_d against the paraxial values (the f/8 bundles'
-    spherical aberration shifts the three foci alike); achromat: rendered v_F − v_C against the
-    traced f/8 bundles (its residual with real rays: the paraxial residual plus spherochromatism),
-    and under a tenth of f/V_d."""
+    """Singlet: rendered v_F − v_d and v_C − v_d each within 2 % of its paraxial value (the f/8
+    bundles' spherical aberration shifts the three foci almost alike: the traced f/8 differences
+    are within 0.34 % of the paraxial ones); achromat: rendered v_F − v_C against its traced f/8
+    bundles (its residual with real rays: the paraxial residual plus spherochromatism) within 2 %
+    of f/V_d, and under a tenth of f/V_d (a common focus). Every compared difference's standard
+    error (octant scatter of the linearised vertices) is under a quarter of its bound."""
     from lenssim.optics import glass
 
-    out = {}
-    for name in CHROMA_LENSES:
-        out[name] = chroma_foci(render, name, CHROMA_SPP)
-    rendered, se, traced, parax, _f, pitch = out["plano_convex_50mm"]
-    lc = abs(parax["F"] - parax["C"])
-    tol = CHROMA_REL * lc
-    records = []
-    for name, (r, e, t, p, _f, pitch) in out.items():
+    out = {name: chroma_foci(render, name, CHROMA_SPP[name]) for name in CHROMA_LENSES}
+
+    def diff_se(terms, a: str, b: str) -> float:
+        return float(np.std(terms[a] - terms[b], ddof=1)) / math.sqrt(len(terms[a]))
+
+    for name, (r, e, _terms, t, p, _f, pitch) in out.items():
         for k in CHROMA_LINES_NM:
             say(
                 f"{name} {k}: best focus rendered {r[k]:.4f} ± {e[k]:.4f} mm, "
                 f"traced f/8 bundle {t[k]:.4f} mm, "
-                f"paraxial {p[k]:.4f} mm (pitch {1000 * pitch:.1f} µm)"
+                f"paraxial {p[k]:.4f} mm (pitch {1000 * pitch:.1f} µm, {CHROMA_SPP[name]} spp)"
             )
+    rendered, _se, terms, traced, parax, _f, _pitch = out["plano_convex_50mm"]
+    records = []
     for k in ("F", "C"):
-        records.append(
+        value, expected = rendered[k] - rendered["d"], parax[k] - parax["d"]
+        tol = CHROMA_REL * abs(expected)
+        se = diff_se(terms, k, "d")
+        say(
+            f"singlet v_{k} − v_d rendered {value:+.4f} ± {se:.4f} mm, paraxial {expected:+.4f} mm "
+            f"({100 * (value / expected - 1):+.2f} %), traced f/8 {traced[k] - traced['d']:+.4f} mm; "
+            f"bound ± {tol:.4f} mm"
+        )
+        records += [
             compare(
-                f"singlet v_{k} − v_d (rendered best focus vs paraxial)",
-                rendered[k] - rendered["d"],
-                analytic=parax[k] - parax["d"],
-                tolerance=tol,
-                kind="abs",
+                f"singlet v_{k} − v_d (rendered best focus vs paraxial; bound 2 % of it)",
+                value,
+                analytic=expected,
+                tolerance=CHROMA_REL,
                 unit="mm",
-            )
-        )
-    worst_se = max(math.hypot(se[k], se["d"]) for k in ("F", "C"))
-    records.append(
-        compare(
-            "singlet: standard error of v_F − v_d, v_C − v_d (< tolerance / 4)",
-            worst_se,
-            tolerance=tol / 4,
-            kind="below",
-            unit="mm",
-        )
-    )
-    r, e, t, p, f, _pitch = out["achromat_100mm"]
+            ),
+            compare(
+                f"singlet: standard error of v_{k} − v_d (< 1/4 of its bound, {tol:.4f} mm)",
+                se,
+                tolerance=tol / 4,
+                kind="below",
+                unit="mm",
+            ),
+        ]
+    r, _e, terms_a, t, p, f, _pitch = out["achromat_100mm"]
     v_d = glass.abbe_number(glass.material({"catalog": "Schott", "glass": "N-BK7"}))
     singlet_like = f / v_d
-    fc = r["F"] - r["C"]
+    tol_a = CHROMA_REL * singlet_like
+    fc, fc_t = r["F"] - r["C"], t["F"] - t["C"]
+    se_a = diff_se(terms_a, "F", "C")
     say(
-        f"achromat v_F − v_C rendered {fc:+.4f} ± {math.hypot(e['F'], e['C']):.4f} mm, traced f/8 "
-        f"{t['F'] - t['C']:+.4f} mm, paraxial {p['F'] - p['C']:+.4f} mm (the difference: spherochromatism); "
+        f"achromat v_F − v_C rendered {fc:+.4f} ± {se_a:.4f} mm, traced f/8 {fc_t:+.4f} mm "
+        f"({100 * (fc / fc_t - 1):+.2f} %), paraxial {p['F'] - p['C']:+.4f} mm (the difference: "
+        f"spherochromatism); f/V_d(N-BK7) at {f:.1f} mm {singlet_like:.4f} mm, bound ± {tol_a:.4f} mm; "
         f"singlet v_F − v_C rendered {rendered['F'] - rendered['C']:+.4f} mm, "
-        f"paraxial {parax['F'] - parax['C']:+.4f} mm; f/V_d(N-BK7) at 100 mm {singlet_like:.4f} mm"
+        f"paraxial {parax['F'] - parax['C']:+.4f} mm"
     )
     records += [
         compare(
-            "achromat v_F − v_C (rendered vs the traced f/8 bundles: its design residual with real rays)",
+            "achromat v_F − v_C (rendered vs its traced f/8 design residual; bound 2 % of f/V_d)",
             fc,
-            analytic=t["F"] - t["C"],
-            tolerance=tol,
+            analytic=fc_t,
+            tolerance=tol_a,
             kind="abs",
             unit="mm",
         ),
         compare(
-            "achromat: standard error of v_F − v_C (< tolerance / 4)",
-            math.hypot(e["F"], e["C"]),
-            tolerance=tol / 4,
+            f"achromat: standard error of v_F − v_C (< 1/4 of its bound, {tol_a:.4f} mm)",
+            se_a,
+            tolerance=tol_a / 4,
             kind="below",
             unit="mm",
         ),
@@ -676,13 +725,14 @@ add(
         formula="parabola vertex of S(z)/Φ on renders at 5 planes vs the paraxial image distances",
         source=SOURCE + "; Hecht, Optics §6.3.2",
         tolerance=(
-            "2 % of the singlet's paraxial |v_F − v_C| (issue 9), for the singlet against the paraxial foci "
-            "and for the achromat against its traced f/8 bundles; achromat |v_F − v_C| < f/(10 V_d); "
-            "vertex standard errors < tolerance / 4"
+            "singlet: 2 % of each quantity compared, v_F − v_d and v_C − v_d (issue 9); achromat v_F − v_C "
+            "against its traced f/8 design residual within 2 % of f/V_d (the colour it corrects; a third "
+            "of the residual), and |v_F − v_C| < f/(10 V_d); standard errors of the compared "
+            "differences (octant scatter) < bound / 4"
         ),
         test=TEST,
         fn=longitudinal_colour,
-        quick=("full run only: 30 spectral renders at 10 sensor distances (~11 s on 2 cores)"),
+        quick=("full run only: 30 spectral renders at 10 sensor distances (~16 s on 2 cores)"),
         full_only=True,
     )
 )
