@@ -323,7 +323,8 @@ def main() -> None:
             if f"{name}_cpu_s" not in w:
                 continue
             print(
-                f"{name:15s} pipeline cpu {w['pipeline_cpu_s']:.3f} s, writing cpu {w[f'{name}_cpu_s']:.3f} s "
+                f"{name:15s} pipeline cpu {w['pipeline_cpu_s']:.3f} s, "
+                f"writing cpu {w[f'{name}_cpu_s']:.3f} s "
                 f"({100 * w[f'{name}_over_pipeline_cpu']:.0f} %); wall {w['pipeline_wall_s']:.3f} / "
                 f"{w[f'{name}_wall_s']:.3f} s ({100 * w[f'{name}_over_pipeline_wall']:.0f} %); "
                 f"per-round median: wall {100 * w[f'{name}_over_pipeline_wall_median_of_rounds']:.0f} %, "

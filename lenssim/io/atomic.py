@@ -161,6 +161,11 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
     previous contents. The new file gets the permissions of the file it replaces, or the usual
     ``0o666 & ~umask`` for a new file (``tempfile`` alone would leave it at ``0o600``).
 
+    Into the staging folder of an open :func:`atomic_output_dir` block of this process (invisible
+    until the swap), the fsync and the SHA-256 of ``data`` run in a background thread instead, and
+    the directory is fsync'd once before the swap: the block's marker waits for them
+    (:func:`wait_staged_fsyncs`) before it calls the set complete.
+
     Examples
     --------
     >>> import tempfile
