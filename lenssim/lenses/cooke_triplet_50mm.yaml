@@ -1,7 +1,8 @@
 # Cooke triplet 50 mm f/4, 20 deg half field, Schott N-LAK9 / N-SF5 / N-LAK9.
-# J. Sasian, Introduction to Lens Design (Cambridge University Press, 2019): the book's Cooke
-# triplet example, as transcribed in rayoptics 0.9.8, rayoptics/models/Sasian Triplet.roa (BSD-3-Clause,
-# M. J. Hayford). Radii, thicknesses and glasses are those of the model; the semi-diameters are the
+# Primary source: J. Sasian, Introduction to Lens Design (Cambridge University Press, 2019), the
+# book's Cooke triplet example. The book was not read for this file: radii, thicknesses and glasses
+# were taken from the transcription shipped with rayoptics 0.9.8, rayoptics/models/Sasian Triplet.roa
+# (BSD-3-Clause, M. J. Hayford), and are those of that model; the semi-diameters are the
 # ones rayoptics computes for the design's 12.5 mm entrance pupil and 20 deg field, rounded up to 0.01 mm,
 # except the stop's: 4.666 mm, the axial marginal ray's height there, so that the entrance pupil is
 # the design's 12.5 mm (f/4).
