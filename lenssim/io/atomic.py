@@ -354,6 +354,18 @@ _PENDING_FSYNCS: dict[str, list[tuple[Path, Future]]] = {}
 _FSYNC_POOL: ThreadPoolExecutor | None = None
 
 
+def _forget_fsync_pool() -> None:
+    """In a forked child the pool's thread does not exist (a job submitted there would never run)."""
+    global _FSYNC_POOL
+    _FSYNC_POOL = None
+    _PENDING_FSYNCS.clear()
+    _WRITTEN.clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_fsync_pool)
+
+
 def _fsync_close(fd: int, data: bytes) -> str:
     try:
         os.fsync(fd)

@@ -70,3 +70,31 @@ def test_a_failed_background_fsync_names_the_file_and_keeps_the_old_folder(tmp_p
     assert str(failed.value).startswith(f"{out / 'image.exr'}: could not be written: no space left")
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_a_forked_child_writes_an_output_folder_after_its_parent_did(tmp_path):
+    """The background thread does not survive a fork: the child starts its own."""
+    with atomic_output_dir(tmp_path / "parent") as staging:
+        atomic_write_bytes(staging / "meta.json", b"{}")
+    pid = os.fork()
+    if pid == 0:  # the child: exit status 0 only if its folder was written
+        try:
+            with atomic_output_dir(tmp_path / "child") as staging:
+                atomic_write_bytes(staging / "meta.json", b"{}")
+            os._exit(0)
+        except BaseException:
+            os._exit(1)
+    import time
+
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            break
+        time.sleep(0.02)
+    else:
+        os.kill(pid, 9)
+        os.waitpid(pid, 0)
+        pytest.fail("the child hung waiting for its fsyncs")
+    assert os.waitstatus_to_exitcode(status) == 0
+    assert (tmp_path / "child" / "meta.json").read_bytes() == b"{}"
