@@ -1617,3 +1617,71 @@ def test_a_render_with_nan_pixels_says_so_names_suspects_and_writes_nothing(tmp_
     assert "suspect values (the scene's most extreme): objects[0].emission = 3e+08;" in m["msg"]
     assert "nothing was written" in m["msg"] and ": -o:" not in err
     assert not out.exists()
+
+
+# --- a bad unit_m with camera.match_scene_sensor ------------------------------------------------
+# Hostile-test finding (round 3, #3): `--set mitsuba_scene.unit_m=0` on a scene that matches the
+# XML's sensor said `camera.model: required key is missing` (the sensor's keys were not read, and
+# the schema's camera error sorted before the --set's); in the file it was reported right only
+# because line 9 comes before the camera. Now the mitsuba_scene section is checked first, at its key.
+MATCH_XML = """<scene version="3.0.0">
+ <sensor type="perspective"><float name="fov" value="40"/>
+  <film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="6"/></film>
+ </sensor>
+ <shape type="sphere"><float name="radius" value="100"/></shape>
+</scene>
+"""
+MATCH_SCENE = """\
+name: match
+render: {spp: 4}
+camera:
+  match_scene_sensor: true
+mitsuba_scene: {file: s.xml, unit_m: 0.001}
+"""
+MATCH_CASES = [
+    # (id, --set value or None with the value written in the file, words)
+    ("zero-by-set", "0", ["got 0", "greater than 0"]),
+    ("negative-by-set", "-1", ["got -1", "greater than 0"]),
+    ("nan-by-set", ".nan", ["got nan", "finite"]),
+    ("text-by-set", "abc", ["got 'abc'", "valid number"]),
+    ("zero-in-file-after-camera", None, ["got 0", "greater than 0"]),
+]
+
+
+@pytest.mark.parametrize("case", MATCH_CASES, ids=[c[0] for c in MATCH_CASES])
+@pytest.mark.parametrize("command", ["render", "info", "sweep"])
+def test_bad_unit_m_with_match_scene_sensor_names_unit_m(tmp_path, capsys, monkeypatch, case, command):
+    import lenssim.api
+
+    _, value, words = case
+    (tmp_path / "s.xml").write_text(MATCH_XML)
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(MATCH_SCENE if value is not None else MATCH_SCENE.replace("unit_m: 0.001", "unit_m: 0"))
+    monkeypatch.setattr(lenssim.api, "render", lambda *a, **k: pytest.fail("rendered"))
+    extra = ["--set", f"mitsuba_scene.unit_m={value}"] if value is not None else []
+    if command == "sweep" and value is None:
+        extra = ["--set", "render.seed=0,1"]  # a sweep needs an axis
+    out = ["-o", str(tmp_path / "out")] if command != "info" else []
+    code = main([command, str(scene), *out, *extra])
+    err = capsys.readouterr().err.strip()
+    print(err)
+    m = MESSAGE.match(err)
+    assert code == 2 and m and err.count("\n") == 0, err
+    where = f"--set mitsuba_scene.unit_m={value}" if value is not None else "5"
+    assert (m["file"], m["line"], m["key"]) == (str(scene), where, "mitsuba_scene.unit_m"), err
+    assert all(w in m["msg"] for w in words), m["msg"]
+    assert not (tmp_path / "out").exists()
+
+
+def test_bad_unit_m_in_a_sweep_axis_names_the_step(tmp_path, capsys):
+    """A sweep axis `unit_m=0.001,0` is refused at its bad step, before anything renders."""
+    (tmp_path / "s.xml").write_text(MATCH_XML)
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(MATCH_SCENE)
+    code = main(["sweep", str(scene), "-o", str(tmp_path / "out"), "--set", "mitsuba_scene.unit_m=0.001,0"])
+    err = capsys.readouterr().err.strip()
+    print(err)
+    m = MESSAGE.match(err)
+    assert code == 2 and m and err.count("\n") == 0, err
+    assert (m["line"], m["key"]) == ("--set mitsuba_scene.unit_m=0", "mitsuba_scene.unit_m"), err
+    assert "greater than 0" in m["msg"] and not (tmp_path / "out").exists()

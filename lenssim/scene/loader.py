@@ -567,6 +567,18 @@ def _scene_sensor_source(data: dict, base_dir: Path, loc: _Locator) -> None:
             raise loc.error(
                 ("mitsuba_scene", "file"), f"{what} ({path}); expected a Mitsuba 3 XML scene file"
             )
+    if isinstance(xml, dict):
+        # A bad unit_m or parameters leaves the camera keys unread: report it here, at its own
+        # key (or its --set), not as the camera.model that the XML was to give.
+        from lenssim.scene.schema import MitsubaScene
+
+        try:
+            MitsubaScene.model_validate(xml)
+        except ValidationError as exc:
+            err = exc.errors(include_url=False)[0]
+            path = ("mitsuba_scene", *_clean_loc(err["loc"], xml))
+            valid = _valid_keys_at(path[:-1], data) if err["type"] == "extra_forbidden" else []
+            raise loc.error(path, _describe(err, valid)) from None
 
 
 def _scene_sensor_keys(data: dict, base_dir: Path, source: str) -> dict[Path_, tuple[str, int]]:
