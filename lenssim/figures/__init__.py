@@ -32,6 +32,7 @@ __all__ = [
     "FigureOutputError",
     "FigureSpec",
     "available",
+    "check_out_dir",
     "check_targets",
     "make",
     "nearest",
@@ -228,7 +229,8 @@ def save(fig, path, fmt: str | None = None, dpi: int | None = None) -> tuple[Pat
 
 
 class FigureOutputError(Exception):
-    """A figure's target file exists and was not written by lenssim (nothing is overwritten)."""
+    """A figure's ``-o`` cannot be written, or a target file exists and was not written by lenssim
+    (nothing is overwritten); the message is one line."""
 
 
 def _ours(sidecar: Path, name: str) -> bool:
@@ -246,10 +248,64 @@ def _ours(sidecar: Path, name: str) -> bool:
     )
 
 
+def check_out_dir(out_dir, what: str = "the figures and their .json sidecars") -> None:
+    """Refuse (:class:`FigureOutputError`, one line) an ``-o`` that cannot be a folder the figures
+    are written into: empty, a regular file, under a file, a loop of links, or not writable.
+
+    The folder's own files are left alone (figures are written into it one file at a time, not by
+    swapping the folder, so a folder of the user's files is fine). As ``render``'s
+    :func:`lenssim.io.atomic.probe_output_dir` does, it creates any missing folders and a hidden
+    probe file and removes them again, so a read-only place (``/proc``, a read-only mount) is
+    refused before anything renders.
+    """
+    import contextlib
+    import os
+    import uuid
+
+    from lenssim.io.atomic import (
+        OutputDirError,
+        _missing_ancestors,
+        _remove_created_dirs,
+        resolve_output_dir,
+    )
+
+    if str(out_dir).strip() == "":
+        raise FigureOutputError("-o: got an empty path; expected a folder for " + what)
+    try:
+        final = resolve_output_dir(out_dir)
+    except OutputDirError as exc:
+        raise FigureOutputError(f"-o: {exc}") from None
+    if final.exists() and not final.is_dir():
+        raise FigureOutputError(f"-o: {out_dir} is a file; expected a folder for {what}")
+    above = next((p for p in final.parents if p.exists()), None)
+    if not final.exists() and above is not None and not above.is_dir():
+        raise FigureOutputError(f"-o: {out_dir} cannot be created: {above} is a file, not a folder")
+    created = _missing_ancestors(final)
+    probe = final / f".lenssim-probe-{uuid.uuid4().hex[:8]}"
+    try:
+        final.mkdir(parents=True, exist_ok=True)
+        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        os.close(fd)
+    except OSError as exc:
+        raise FigureOutputError(f"-o: {out_dir} cannot be written ({exc.strerror or exc})") from None
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(probe)
+        _remove_created_dirs(created)
+
+
 def check_targets(names, out_dir=".", fmt: str = "png") -> None:
-    """Refuse (:class:`FigureOutputError`) when a figure's image or sidecar exists but was not
+    """Refuse (:class:`FigureOutputError`) when ``out_dir`` cannot be a folder for figures
+    (:func:`check_out_dir`), or when a figure's image or sidecar exists but was not
     written by lenssim: a target may be replaced only when absent, or when its ``<name>.json``
     sidecar is lenssim's own record for that figure."""
+    listed = [names] if isinstance(names, str) else list(names)
+    check_out_dir(
+        out_dir,
+        f"{listed[0]}.{fmt} and {listed[0]}.json"
+        if len(listed) == 1
+        else f"the figures' .{fmt} and .json files",
+    )
     out_dir = Path(out_dir)
     for name in [names] if isinstance(names, str) else names:
         image, sidecar = out_dir / f"{name}.{fmt}", out_dir / f"{name}.json"
@@ -280,6 +336,8 @@ def write(name: str, out_dir=".", fmt: str = "png", **kw) -> tuple[Path, Path, o
     fig = make(name, **kw)
     try:
         path, sidecar = save(fig, Path(out_dir) / f"{name}.{fmt}", fmt)
+    except OSError as exc:  # the folder changed while the figure rendered (checked before)
+        raise FigureOutputError(f"-o: {out_dir} cannot be written ({exc.strerror or exc})") from None
     finally:
         plt.close(fig)
     return path, sidecar, fig

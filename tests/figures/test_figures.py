@@ -217,3 +217,34 @@ def test_low_discrepancy_samplers_reduce_grain_at_equal_spp_without_bias(render_
     margin = 5 * 2 / np.sqrt(n)
     for sampler in ("stratified", "multijitter", "ldsampler"):
         assert var[sampler] / var["independent"] < 1 - margin, sampler
+
+
+def test_figure_output_that_cannot_be_a_folder_is_one_line_exit_2_before_rendering(
+    tmp_path, capsys, monkeypatch
+):
+    """Attack 3 finding 8: ``-o`` a file, under a file, empty, a link loop or an unwritable place
+    (``/proc``) is refused with one line and exit 2, for one figure and for --all, before anything
+    renders (as ``render -o`` is); a folder of the user's files is still fine."""
+    made = []
+    monkeypatch.setattr(figures, "make", lambda *a, **k: made.append(a) or pytest.fail("rendered"))
+    afile = tmp_path / "afile"
+    afile.write_bytes(b"mine")
+    loop = tmp_path / "loop"
+    loop.symlink_to(loop)
+    cases = {
+        str(afile): "is a file; expected a folder for depth-of-field-chart.png",
+        str(afile / "sub"): "is a file, not a folder",
+        "": "empty path",
+        str(loop): "does not resolve",
+        "/proc/lenssim-figure-test": "cannot be written",
+    }
+    for out, expected in cases.items():
+        for which in (["depth-of-field-chart"], ["--all"]):
+            assert main(["figure", *which, "-o", out, "--quality", "test", "-q"]) == 2, (out, which)
+            err = capsys.readouterr().err.strip().splitlines()
+            assert len(err) == 1 and err[0].startswith("lenssim figure: -o: "), err
+            if which == ["--all"] and "depth-of-field-chart" in expected:
+                expected = "is a file; expected a folder for the figures'"
+            assert expected in err[0], err
+    assert made == [] and afile.read_bytes() == b"mine"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "loop"]
