@@ -322,9 +322,12 @@ class TimeSlices:
             m = self.plan.objects[i].world_from_start(t_mid)
             kind, start, nrm = self._start[i]
             if kind == "mesh":
-                params[f"{key}.vertex_positions"] = mi.Float((start @ m[:3, :3].T + m[:3, 3]).ravel())
+                # The buffer's own type: mi.Float in a JIT variant, drjit.scalar.ArrayXf in a
+                # scalar one (where mi.Float is a Python float and refuses an array).
+                buf = type(params[f"{key}.vertex_positions"])
+                params[f"{key}.vertex_positions"] = buf((start @ m[:3, :3].T + m[:3, 3]).ravel())
                 if nrm is not None:
-                    params[f"{key}.vertex_normals"] = mi.Float((nrm @ m[:3, :3].T).ravel())
+                    params[f"{key}.vertex_normals"] = buf((nrm @ m[:3, :3].T).ravel())
             else:
                 params[f"{key}.to_world"] = mi.Transform4f((m @ start).tolist())
         params.update()

@@ -190,3 +190,95 @@ def test_a_turn_just_inside_the_margin_is_refused_and_just_outside_it_is_followe
     assert np.abs(end - r1).max() < 1e-9
     assert motion.turn_angle_deg(mid) == pytest.approx(89.995, abs=1e-9)
     assert motion.turn_angle_deg(r1 @ mid.T) == pytest.approx(89.995, abs=1e-9)
+
+
+#: Blocks of the 32 × 24 image (8 × 6 px each, n = 48 pixels) whose mean difference is tested.
+_BLOCK = (8, 6)
+#: Float32 rounding allowance on a block's mean difference, relative to the block's mean: each
+#: pixel is a float32 sum over 32 spp × 8 slices = 256 samples, the two variants adding them in
+#: their own order, so their sums may differ by up to 256·2⁻²⁴ ≈ 1.5e-5 of the value even where no
+#: sample is random (a cube face lit only by the constant light is exactly ρ·L in both).
+_ROUNDING_REL = 256 * 2.0**-24
+
+
+def _rotating_cube(angular_velocity_deg_s) -> dict:
+    return {
+        "render": {"spp": 32, "seed": 0, "integrator": "path", "max_depth": 3, "time_slices": 8},
+        "camera": {
+            "model": "pinhole",
+            "focal_length_mm": 36.0,
+            "exposure_s": 0.1,
+            "sensor": {"width_mm": 36.0, "resolution": [32, 24]},
+            "pose": {"position": [0, 0, 0], "look_at": [0, 0, 1], "up": [0, -1, 0]},
+        },
+        "objects": [
+            {"type": "rectangle", "center": [0, 0, 3.0], "size": [10, 10], "normal": [0, 0, -1], "reflectance": 0.5},
+            {
+                "type": "cube",
+                "center": [0, 0, 2.0],
+                "size": [0.8, 0.8, 0.8],
+                "rotate": {"axis": [1, 1, 0], "angle_deg": 30.0},
+                "reflectance": 0.8,
+                "motion": {"angular_velocity_deg_s": angular_velocity_deg_s},
+            },
+        ],
+        "lights": [{"type": "constant", "radiance": 1.0}],
+    }
+
+
+def _block_t(diff: np.ndarray, level: np.ndarray) -> np.ndarray:
+    """Each 8 × 6 block's mean pixel difference over its standard error (per channel), the
+    error floored at the float32 rounding allowance of the block's mean ``level``."""
+    h, w, c = diff.shape
+    bw, bh = _BLOCK
+
+    def blocks(a):
+        return a.reshape(h // bh, bh, w // bw, bw, c).transpose(0, 2, 1, 3, 4).reshape(-1, bh * bw, c)
+
+    d, lv = blocks(diff), blocks(level)
+    n = d.shape[1]
+    se = np.maximum(d.std(axis=1, ddof=1) / np.sqrt(n), _ROUNDING_REL * np.abs(lv.mean(axis=1)))
+    return d.mean(axis=1) / se
+
+
+def test_a_rotating_cube_renders_in_scalar_rgb_as_in_llvm_within_monte_carlo_noise(variant):
+    """A cube turning 60° about z (and 60° about x) during a 0.1 s exposure, in 8 time slices:
+    scalar_rgb (the mesh's vertex buffer is a ``drjit.scalar.ArrayXf`` there, attack3 #2) against
+    the JIT variant.
+
+    Monte Carlo argument (as in tests/camera/test_lens_system_variants.py): the two renders use
+    different seeds (0 and 1), so every pixel is an independent estimate in each and the pixel
+    differences dᵢ = Sᵢ − Aᵢ are independent with mean 0 where the two renders agree. A block's
+    mean difference over its n = 48 pixels divided by its standard error s_d/√n follows Student's
+    t with 47 degrees of freedom (heteroscedastic dᵢ: approximately, by the central limit
+    theorem); the error is floored at the float32 rounding allowance ``_ROUNDING_REL`` of the
+    block's level where a block has no sampling noise. 16 blocks × 3 channels = 48 tests, bound:
+    the two-sided t quantile at a family-wise false-alarm rate of 1e-3 (Bonferroni), |t| < 4.73.
+    The test's power is shown on the same data: the scalar render against the JIT render of the
+    cube turning the other way (a transposed rotation, the likeliest wrong pose) must exceed the
+    bound (measured |t| ≈ 9 for seeds 1 and 2); against a cube that does not turn it is printed
+    (≈ 5.6: a difference confined to the edge pixels of a few blocks).
+    """
+    from scipy import stats
+
+    from lenssim.api import render
+
+    turning = scene_from_data(_rotating_cube([600.0, 0.0, 600.0]))
+    jit = render(turning, variant=variant).image.astype(np.float64)
+    scalar_loaded = scene_from_data(_rotating_cube([600.0, 0.0, 600.0]), overrides=["render.seed=1"])
+    scalar = render(scalar_loaded, variant="scalar_rgb").image.astype(np.float64)
+    backwards = scene_from_data(_rotating_cube([-600.0, 0.0, -600.0]))
+    back = render(backwards, variant=variant).image.astype(np.float64)
+    still = render(scene_from_data(_rotating_cube([0.0, 0.0, 0.0])), variant=variant).image.astype(np.float64)
+    t = _block_t(scalar - jit, jit)
+    t_back = _block_t(scalar - back, back)
+    t_still = _block_t(scalar - still, still)
+    bound = float(stats.t.isf(0.5e-3 / t.size, _BLOCK[0] * _BLOCK[1] - 1))
+    ratio = scalar.mean(axis=(0, 1)) / jit.mean(axis=(0, 1))
+    print(
+        f"scalar_rgb / {variant} image mean per channel {np.round(ratio, 4).tolist()}; largest |t| of "
+        f"{t.size} block means {np.abs(t).max():.2f} (bound {bound:.2f}); against the cube turning "
+        f"backwards {np.abs(t_back).max():.1f}, against the still cube {np.abs(t_still).max():.1f}"
+    )
+    assert np.abs(t).max() < bound
+    assert np.abs(t_back).max() > bound
