@@ -679,7 +679,7 @@ def _validate(args) -> int:
 
     out = Path(args.output if args.output is not None else "renders/validation")
     try:
-        probe_output_dir(out)
+        probe_output_dir(out, files="report.md, report.html and report.json")
     except OutputDirError as exc:
         print(f"lenssim validate: -o: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

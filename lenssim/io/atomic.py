@@ -622,14 +622,15 @@ def resolve_output_dir(path: str | Path) -> Path:
     return resolved
 
 
-def check_replaceable(final_dir: str | Path) -> str | None:
+def check_replaceable(final_dir: str | Path, files: str = "image.exr, image.png and meta.json") -> str | None:
     """Why the folder ``final_dir`` must not be replaced by new outputs, or None if it may be.
 
     It may be if it does not exist, is empty, or is a complete previous output: its ``.lenssim``
     marker lists exactly the files in it, all names lenssim writes, with their sizes and hashes.
     Anything else (a file, a folder of someone's files, a sub-directory, a file edited since, a
     mount point, the working directory or a folder above it) is refused, so nothing lenssim did not
-    write is ever deleted. A symbolic link is judged by its target.
+    write is ever deleted. A symbolic link is judged by its target. ``files`` names what the
+    folder is for, in the message for a regular file given as the folder.
     """
     try:
         final = resolve_output_dir(final_dir)
@@ -645,7 +646,7 @@ def check_replaceable(final_dir: str | Path) -> str | None:
     except OSError as exc:
         return f"{final_dir} cannot be read ({exc.strerror})"
     if not stat.S_ISDIR(st.st_mode):
-        return f"{final_dir} is a file; expected a folder for image.exr, image.png and meta.json"
+        return f"{final_dir} is a file; expected a folder for {files}"
     # The folder itself is swapped, not its contents: a mount point cannot be renamed (EBUSY), and
     # a working directory swapped away would leave the shell in a deleted folder.
     if os.path.ismount(final):
@@ -829,11 +830,12 @@ def _recover_and_clean(final: Path) -> None:
             _remove_lenssims(path)
 
 
-def probe_output_dir(final_dir: str | Path) -> Path:
+def probe_output_dir(final_dir: str | Path, files: str = "image.exr, image.png and meta.json") -> Path:
     """Check before rendering that ``final_dir`` may be replaced and can be written; clean stale runs.
 
     Creates and removes a staging folder beside it (and any missing parents), so that a read-only
-    folder, a path under a regular file or under ``/proc`` is refused up front.
+    folder, a path under a regular file or under ``/proc`` is refused up front. ``files`` names
+    what the folder is for, as :func:`check_replaceable` does.
 
     Returns
     -------
@@ -846,7 +848,7 @@ def probe_output_dir(final_dir: str | Path) -> Path:
         With a one-line reason.
     """
     final = resolve_output_dir(final_dir)
-    problem = check_replaceable(final_dir)
+    problem = check_replaceable(final_dir, files)
     if problem:
         raise OutputDirError(problem)
     parent = final.parent
@@ -858,7 +860,7 @@ def probe_output_dir(final_dir: str | Path) -> Path:
         parent_made = True
         with _locked(parent, final.name):
             _recover_and_clean(final)
-            problem = check_replaceable(final_dir)
+            problem = check_replaceable(final_dir, files)
             if problem:
                 raise OutputDirError(problem)
             probe.mkdir()

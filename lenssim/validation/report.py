@@ -73,16 +73,29 @@ def run_checks(render, quick: bool = False, only=None, progress=None, on_result=
 def select(only=None) -> list[str]:
     """Names of the checks to run: all, or those equal to or starting with one of ``only``.
 
-    Raises ``KeyError`` naming a pattern that matches nothing.
+    Raises ``KeyError`` (a one-line message) for an empty or blank pattern, which would be a
+    prefix of every check, and for a pattern that matches nothing (with the nearest names).
     """
+    import difflib
+
     names = list(registry.discover())
     if not only:
         return names
     chosen = []
     for pattern in only:
+        if not pattern.strip():
+            raise KeyError(
+                f"--only {pattern!r}: an empty pattern; expected a check name or name prefix "
+                "(lenssim validate --list names them; leave out --only to run every check)"
+            )
         hit = [n for n in names if n == pattern or n.startswith(pattern)]
         if not hit:
-            raise KeyError(f"--only {pattern}: no such check; known: {', '.join(names)}")
+            near = difflib.get_close_matches(pattern, names, n=3, cutoff=0.6)
+            hint = f"; did you mean {', '.join(near)}?" if near else ""
+            raise KeyError(
+                f"--only {pattern}: no check has this name or name prefix{hint} "
+                f"(lenssim validate --list names all {len(names)})"
+            )
         chosen += [n for n in hit if n not in chosen]
     return chosen
 

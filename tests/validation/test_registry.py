@@ -177,3 +177,22 @@ def test_the_registry_covers_every_migrated_area():
     ):
         assert f"tests/physics/test_{name}.py" in tests, name
     assert "tests/test_calibration.py" in tests
+
+
+def test_validate_output_file_names_the_report_files_and_blank_only_is_refused(tmp_path, capsys):
+    """Attack 3 finding 13: ``-o FILE`` names the report's files (not a render's); an empty or
+    blank ``--only`` (a prefix of every check) is refused, as is one that matches nothing, each
+    with one line and exit 2, before any check runs or anything is written."""
+    afile = tmp_path / "afile"
+    afile.write_bytes(b"mine")
+    assert cli.main(["validate", "--quick", "--only", FAST, "-o", str(afile)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "expected a folder for report.md, report.html and report.json" in err[0], err
+    assert afile.read_bytes() == b"mine"
+    for pattern, expected in (("", "empty pattern"), ("  ", "empty pattern"), ("exposure.centrx", "did you")):
+        for only in (["--only", pattern], ["--only", FAST, "--only", pattern]):
+            code = cli.main(["validate", "--quick", *only, "-o", str(tmp_path / "v")])
+            err = capsys.readouterr().err.strip().splitlines()
+            assert code == 2 and len(err) == 1 and expected in err[0], (pattern, err)
+    assert "exposure.centre" in err[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
