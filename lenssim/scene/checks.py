@@ -1658,6 +1658,15 @@ def non_finite_render_problem(result, loaded):
     else:
         hint = "no scene value is extreme (all within 1e-6 to 1e6); please report this scene"
     key = suspects[0][0] if suspects else ("render",)
+    xml = loaded.scene.mitsuba_scene
+    if xml is not None:
+        # The XML's own values are rendered as written (checked only to be finite numbers).
+        where = f"a value of the base XML {loaded.resolve_path(xml.file)} (rendered as written)"
+        if suspects:
+            hint += f"; or {where}"
+        else:
+            hint = f"no scene value is extreme (all within 1e-6 to 1e6); suspect {where}"
+            key = ("mitsuba_scene", "file")
     return loaded.error(
         key,
         f"the render produced NaN or infinite pixels ({'; '.join(bad)}); {hint}; "

@@ -248,6 +248,15 @@ def _xml_problem(exc: Exception, default_file: str) -> XmlProblem:
     return XmlProblem(default_file, _root_line(default_file), " ".join(text.split()))
 
 
+def _parser_problem(exc: Exception, path: str, parameters: dict) -> XmlProblem:
+    """:func:`_xml_problem`, with an unresolved ``<ref id>`` (which Mitsuba locates at the object
+    holding it, as property ``_arg_0``) located at the ``<ref>`` itself."""
+    problem = _xml_problem(exc, path)
+    if "unresolved reference" in problem.message:
+        problem = xml_ref_problem(path, parameters) or problem
+    return problem
+
+
 def _load_kwargs(parameters: dict) -> dict[str, str]:
     return {str(k): str(v).lower() if isinstance(v, bool) else str(v) for k, v in parameters.items()}
 
@@ -259,13 +268,147 @@ def check_base_scene(path: str | Path, parameters: dict) -> None:
     """Load the XML with Mitsuba once (scalar variant): any error becomes an :class:`XmlProblem`.
 
     Run while the scene is loaded, so that a broken XML file is refused before anything renders.
+    Mitsuba accepts ``nan``, ``inf`` and float32 overflow (``1e39``) as numbers and renders NaN
+    pixels from them, so the numbers of the XML are then checked (:func:`xml_number_problem`);
+    an unresolved ``<ref id>``, which Mitsuba reports at the shape that holds it, is reported at
+    the ``<ref>``'s own line (:func:`xml_ref_problem`).
     """
     path = str(path)
     with _mitsuba_for_checks() as mi:
         try:
             mi.load_file(path, **_load_kwargs(parameters))
         except Exception as exc:  # Mitsuba raises RuntimeError for every parser problem
-            raise _xml_problem(exc, path) from None
+            raise _parser_problem(exc, path, parameters) from None
+    problem = xml_number_problem(path, parameters)
+    if problem is not None:
+        raise problem
+
+
+# --- numbers and references of the XML, with their lines (xml.parsers.expat) ------------------
+
+#: The attributes that hold numbers, by element (Mitsuba's XML format: ``<float value>``, ``<rgb
+#: value>``, ``<spectrum value="λ:v, ...">``, ``<point>``/``<vector>`` and the transform
+#: operations, by ``value`` or by ``x``, ``y``, ``z``).
+NUMERIC_ATTRIBUTES: dict[str, tuple[str, ...]] = {
+    "float": ("value",),
+    "rgb": ("value",),
+    "spectrum": ("value",),
+    "point": ("value", "x", "y", "z"),
+    "vector": ("value", "x", "y", "z"),
+    "translate": ("value", "x", "y", "z"),
+    "scale": ("value", "x", "y", "z"),
+    "rotate": ("value", "x", "y", "z", "angle"),
+    "matrix": ("value",),
+    "lookat": ("origin", "target", "up"),
+}
+#: The largest finite float32: Mitsuba reads a larger number as infinity.
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+_PARAM_RE = re.compile(r"\$(\w+)")
+#: At most this many included files are followed (an include cycle Mitsuba would refuse first).
+MAX_INCLUDES = 256
+
+
+def _elements(path: str) -> list[tuple[int, str, dict[str, str]]]:
+    """(line, tag, attributes) of every element of the XML file, in document order; [] if the file
+    cannot be read or parsed (Mitsuba, which has loaded it, reports that)."""
+    from xml.parsers import expat
+
+    out: list[tuple[int, str, dict[str, str]]] = []
+    parser = expat.ParserCreate()
+    parser.StartElementHandler = lambda tag, attrs: out.append((parser.CurrentLineNumber, tag, attrs))
+    try:
+        with open(path, "rb") as fh:
+            parser.ParseFile(fh)
+    except (OSError, expat.ExpatError):
+        return []
+    return out
+
+
+def _walk(path: str, parameters: dict, top: str, seen: list[str] | None = None):
+    """(file, line, tag, attributes with ``$name`` substituted, raw attributes) of the XML and of
+    the files it includes, in document order. ``<default>`` values apply where a parameter is not
+    given, as in Mitsuba."""
+    seen = [] if seen is None else seen
+    seen.append(path)
+    params = parameters
+    for line, tag, attrs in _elements(path):
+        if tag == "default" and "name" in attrs and "value" in attrs and attrs["name"] not in params:
+            params = {**params, attrs["name"]: attrs["value"]}
+
+        def sub(text: str) -> str:
+            return _PARAM_RE.sub(lambda m: str(params.get(m[1], m[0])), text)
+
+        resolved = {k: sub(v) for k, v in attrs.items()}
+        yield path, line, tag, resolved, attrs
+        if tag == "include" and "filename" in resolved and len(seen) < MAX_INCLUDES:
+            for folder in (Path(path).parent, Path(top).parent):
+                child = folder / resolved["filename"]
+                if child.is_file():
+                    if str(child) not in seen:
+                        yield from _walk(str(child), params, top, seen)
+                    break
+
+
+def _number_problem(text: str) -> str | None:
+    """Why the numbers of an attribute would not be finite float32 values, or None."""
+    for token in re.split(r"[\s,:]+", text.strip()):
+        if not token:
+            continue
+        try:
+            value = float(token)
+        except ValueError:
+            continue  # not a number (Mitsuba, which accepted it, reads it otherwise)
+        if not math.isfinite(value):
+            return f"{token!r} is not finite"
+        if abs(value) > FLOAT32_MAX:
+            return f"{token!r} is beyond float32 (±{FLOAT32_MAX:.3g}), which Mitsuba reads as infinite"
+    return None
+
+
+def xml_number_problem(path: str | Path, parameters: dict) -> XmlProblem | None:
+    """The first numeric attribute of the XML (or of a file it includes) that is NaN, infinite or
+    beyond float32, at its own file and line; None if all are finite.
+
+    Mitsuba parses ``nan`` and ``inf`` (and overflows ``1e39`` to inf) without a word, and the
+    render is NaN where they reach; found here, before rendering, instead of as NaN pixels."""
+    path = str(path)
+    for file, line, tag, attrs, raw in _walk(path, _load_kwargs(parameters), path):
+        for name in NUMERIC_ATTRIBUTES.get(tag, ()):
+            if name not in attrs:
+                continue
+            why = _number_problem(attrs[name])
+            if why is not None:
+                what = f'<{tag} name="{attrs["name"]}">' if "name" in attrs else f"<{tag}>"
+                given = f"{attrs[name]!r}" + (f" (from {raw[name]!r})" if raw[name] != attrs[name] else "")
+                return XmlProblem(
+                    file,
+                    line,
+                    f"{what} {name}={given}: {why}; expected finite numbers (a NaN or infinite "
+                    "value renders NaN pixels)",
+                )
+    return None
+
+
+def xml_ref_problem(path: str | Path, parameters: dict) -> XmlProblem | None:
+    """The first ``<ref id="...">`` whose id no element of the XML (or its includes) defines, at
+    the ``<ref>``'s own line, with the ids it could have meant; None if every ref resolves."""
+    import difflib
+
+    path = str(path)
+    elements = list(_walk(path, _load_kwargs(parameters), path))
+    ids = {attrs["id"] for _, _, tag, attrs, _ in elements if "id" in attrs and tag != "ref"}
+    for file, line, tag, attrs, _ in elements:
+        if tag == "ref" and "id" in attrs and attrs["id"] not in ids:
+            close = difflib.get_close_matches(attrs["id"], sorted(ids), n=1, cutoff=0.6)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            known = ", ".join(sorted(ids)[:20]) + (", ..." if len(ids) > 20 else "")
+            return XmlProblem(
+                file,
+                line,
+                f'<ref id="{attrs["id"]}">: no element has id="{attrs["id"]}"{hint}; expected the id '
+                f"of an object defined in the XML ({known or 'it defines none'})",
+            )
+    return None
 
 
 def _first_sensor(path: str, parameters: dict):
@@ -280,7 +423,7 @@ def _first_sensor(path: str, parameters: dict):
             mp.transform_resolve(config, state)
         except Exception as exc:
             # a fault of the XML file, not of match_scene_sensor: at the key naming the file
-            raise _file_error(_xml_problem(exc, path)) from None
+            raise _file_error(_parser_problem(exc, path, parameters)) from None
         sensors = [n for n in state.nodes if n.type == mi.ObjectType.Sensor]
         if not sensors:
             raise XmlProblem(path, _root_line(path), "has no <sensor> for camera.match_scene_sensor to match")
@@ -512,7 +655,7 @@ def with_base_scene(scene: dict, loaded) -> dict:
     try:
         xml = mi.load_file(path, **_load_kwargs(base.parameters))
     except Exception as exc:
-        raise _file_error(_xml_problem(exc, path)) from None
+        raise _file_error(_parser_problem(exc, path, base.parameters)) from None
     s = 1.0 / base.unit_m
     out: dict = {"type": "scene"}
     explicit_integrator = "integrator" in loaded.scene.render.model_fields_set

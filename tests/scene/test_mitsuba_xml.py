@@ -311,3 +311,117 @@ def test_xml_faults_name_the_xml_file_its_line_and_the_key_at_fault(tmp_path, ca
     assert err.startswith(f"{tmp_path / at_fault}:{line}: {key}: "), err
     assert words.format(xml=xml) in err
     assert not out.exists()
+
+
+#: Hostile-test finding (round 3, #4): Mitsuba reads `nan`, `inf` and `1e39` (float32 overflow) as
+#: numbers, so `value="0.73, nan, 0.73"` rendered NaN pixels, caught only after the render and
+#: blamed on unit_m. The XML's numeric attributes are now checked before rendering, at their own
+#: file and line. (id, what replaces `</scene>` in THINLENS_XML (line 12 on), YAML parameters,
+#: file at fault, line, words.)
+_NUMBER_FAULTS = [
+    ("rgb-nan", '<bsdf type="diffuse" id="w">\n<rgb name="reflectance" value="0.73, nan, 0.73"/></bsdf>',
+     {}, "broken.xml", 13, ['<rgb name="reflectance"> value=\'0.73, nan, 0.73\'', "'nan' is not finite"]),
+    ("float-inf", '<bsdf type="dielectric"><float name="int_ior" value="inf"/></bsdf>', {}, "broken.xml",
+     12, ['<float name="int_ior">', "'inf' is not finite"]),
+    ("float32-overflow", '<shape type="sphere"><float name="radius" value="1e39"/></shape>', {},
+     "broken.xml", 12, ["'1e39' is beyond float32"]),
+    ("spectrum-nan", '<bsdf type="diffuse"><spectrum name="reflectance" value="400:0.5, 500:NaN"/></bsdf>',
+     {}, "broken.xml", 12, ["'NaN' is not finite"]),
+    ("translate-nan", '<shape type="sphere">\n<transform name="to_world">\n<translate x="1" y="nan"/>'
+     "</transform></shape>", {}, "broken.xml", 14, ["<translate> y='nan'"]),
+    ("point-inf", '<emitter type="point"><point name="position" value="0, -inf, 0"/></emitter>', {},
+     "broken.xml", 12, ["<point name=\"position\">", "'-inf' is not finite"]),
+    ("nan-from-a-parameter", '<bsdf type="diffuse"><rgb name="reflectance" value="$r"/></bsdf>',
+     {"r": "nan"}, "broken.xml", 12, ["value='nan' (from '$r')"]),
+    ("nan-in-an-included-file", '<include filename="part.xml"/>', {}, "part.xml", 3,
+     ['<float name="radius"> value=\'nan\'']),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("matching", [False, True], ids=["pinhole", "matching"])
+@pytest.mark.parametrize("case", _NUMBER_FAULTS, ids=[c[0] for c in _NUMBER_FAULTS])
+def test_non_finite_xml_numbers_are_refused_at_their_line_before_rendering(
+    tmp_path, capsys, monkeypatch, case, matching
+):
+    import lenssim.api
+    from lenssim.cli import main
+
+    _, body, params, at_fault, line, words = case
+    (tmp_path / "broken.xml").write_text(THINLENS_XML.replace("</scene>", body + "\n</scene>"))
+    (tmp_path / "part.xml").write_text(
+        '<scene version="3.0.0">\n\n<shape type="sphere"><float name="radius" value="nan"/></shape>\n</scene>\n'
+    )
+    monkeypatch.setattr(lenssim.api, "render", lambda *a, **k: pytest.fail("rendered"))
+    camera = "{match_scene_sensor: true}" if matching else "{model: pinhole, focal_length_mm: 50}"
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(f"mitsuba_scene: {{file: broken.xml, unit_m: 0.001, parameters: {params}}}\ncamera: {camera}\n")
+    out = tmp_path / "out"
+    code = main(["render", str(scene), "-o", str(out)])
+    err = capsys.readouterr().err.strip()
+    print(err)
+    assert code == 2 and len(err.splitlines()) == 1 and "Traceback" not in err
+    assert err.startswith(f"{tmp_path / at_fault}:{line}: mitsuba_scene.file: "), err
+    assert all(w in err for w in words) and "expected finite numbers" in err, err
+    assert not out.exists()
+
+
+def test_finite_xml_numbers_pass_the_check():
+    """The shipped Cornell box (every kind of numeric attribute, $parameters) has no problem."""
+    from lenssim.scene.mitsuba_xml import xml_number_problem, xml_ref_problem
+
+    assert xml_number_problem(XML, {"res": 40}) is None and xml_ref_problem(XML, {}) is None
+
+
+@pytest.mark.parametrize("matching", [False, True], ids=["pinhole", "matching"])
+def test_an_unresolved_ref_is_reported_at_the_ref_naming_its_id(tmp_path, capsys, matching):
+    """Mitsuba says `unresolved reference to "whyte" in property "_arg_0"` at the shape's line;
+    the message is now at the <ref>'s own line (14 here) and suggests the id meant."""
+    from lenssim.cli import main
+
+    body = '<bsdf type="diffuse" id="white"/>\n<shape type="sphere">\n<ref id="whyte"/>\n</shape>'
+    (tmp_path / "broken.xml").write_text(THINLENS_XML.replace("</scene>", body + "\n</scene>"))
+    camera = "{match_scene_sensor: true}" if matching else "{model: pinhole, focal_length_mm: 50}"
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(f"mitsuba_scene: {{file: broken.xml, unit_m: 0.001}}\ncamera: {camera}\n")
+    code = main(["render", str(scene), "-o", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip()
+    print(err)
+    assert code == 2 and len(err.splitlines()) == 1, err
+    assert err.startswith(f"{tmp_path / 'broken.xml'}:14: mitsuba_scene.file: <ref id=\"whyte\">: "), err
+    assert "did you mean 'white'?" in err and "_arg_0" not in err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("unit", ["1", "0.001"])
+def test_nan_pixels_of_an_xml_scene_name_the_xml_as_a_suspect(tmp_path, capsys, monkeypatch, unit):
+    """The NaN check after the render (a value no check foresaw) names the base XML too: its own
+    values reach Mitsuba as written. With unit_m 1 and no extreme value, it is the suspect; with
+    unit_m 0.001 it comes after unit_m."""
+    import types
+
+    import lenssim.api
+    from lenssim.cli import main
+
+    def nan_render(*args, **kwargs):
+        image = np.full((6, 8, 3), 0.5, dtype=np.float32)
+        image[0, 0, 0] = np.nan
+        return types.SimpleNamespace(image=image, sensor=None)
+
+    (tmp_path / "s.xml").write_text(THINLENS_XML)
+    monkeypatch.setattr(lenssim.api, "render", nan_render)
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(
+        f"mitsuba_scene: {{file: s.xml, unit_m: {unit}}}\n"
+        "camera: {model: pinhole, focal_length_mm: 50, sensor: {resolution: [8, 6]}}\n"
+    )
+    code = main(["render", str(scene), "-o", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip()
+    print(err)
+    assert code == 2 and len(err.splitlines()) == 1, err
+    if unit == "1":
+        assert err.startswith(f"{scene}:1: mitsuba_scene.file: the render produced NaN"), err
+        assert f"; suspect a value of the base XML {tmp_path / 's.xml'}" in err
+    else:
+        assert err.startswith(f"{scene}:1: mitsuba_scene.unit_m: the render produced NaN"), err
+        assert f"unit_m = 0.001; or a value of the base XML {tmp_path / 's.xml'}" in err
+    assert not (tmp_path / "out").exists()
