@@ -65,7 +65,9 @@ def _parser() -> argparse.ArgumentParser:
         "--tiles",
         type=int,
         metavar="N",
-        help="render in N row bands (the untiled image bit for bit; docs/sweeps.md), with --jobs or --dask",
+        help="render in N row bands, with --jobs or --dask: the untiled image bit for bit in the JIT "
+        "variants with the independent sampler; elsewhere crop windows with their own seeds, an image "
+        "that depends on N (a warning says so; meta.json -> tiles; docs/sweeps.md)",
     )
     r.add_argument("--jobs", type=int, metavar="N", help="worker processes for --tiles (default 1)")
     r.add_argument("--dask", metavar="ADDRESS", help="render the --tiles bands on this Dask scheduler")
@@ -819,6 +821,11 @@ def _main(args) -> int:
         try:
             if args.tiles is not None and (args.tiles > 1 or args.dask is not None):
                 result = _render_tiled(args, loaded)
+                from lenssim.tiles import fallback_warning
+
+                line = fallback_warning(result.tiles)
+                if line and not args.quiet:
+                    print(line, file=sys.stderr)
             else:
                 result = _render_in_thread(api, loaded, args.variant, _render_progress(args))
         except VariantError as exc:  # an explicit variant this Mitsuba does not have

@@ -27,8 +27,10 @@ __all__ = [
     "DaskAddressError",
     "dask_client",
     "dask_client_kwargs",
+    "fallback_warning",
     "plan_bands",
     "render_tiled",
+    "tiles_record",
 ]
 
 #: Seconds to wait for a Dask scheduler before giving up (distributed's own default is 30).
@@ -153,6 +155,9 @@ def render_tiled(
         parts = [render_band(arg, b, variant) for b in plan]
     parts.sort(key=lambda p: p[0])
     first = parts[0][1]
+    from lenssim.rendering.rows import exact_rows_reason
+
+    reason = exact_rows_reason(first.variant, loaded.scene.render.sampler)
     image = np.concatenate([p[1].image for p in parts], axis=0)
     result = renderer.RenderResult(
         image=image,
@@ -164,5 +169,38 @@ def render_tiled(
         render_seconds=sum(p[1].render_seconds for p in parts),
         spectral_film=first.spectral_film,
         time=first.time,
+        tiles=tiles_record(len(plan), reason),
     )
     return renderer.finish(result, loaded)
+
+
+def tiles_record(bands: int, reason: str | None) -> dict:
+    """``meta.json → tiles``: the band count, whether the bands are the untiled render's rows bit
+    for bit (``exact_rows``) and, where not, why (``reason``; the bands are then film crop windows
+    with their own seeds, an image that depends on the band count).
+
+    Examples
+    --------
+    >>> tiles_record(3, None)
+    {'bands': 3, 'exact_rows': True, 'reason': None}
+    """
+    return {"bands": int(bands), "exact_rows": reason is None, "reason": reason}
+
+
+def fallback_warning(record: dict | None) -> str | None:
+    """The one warning line for a tiled render whose bands are not the untiled rows, or None.
+
+    Examples
+    --------
+    >>> fallback_warning(tiles_record(3, None)) is None
+    True
+    >>> fallback_warning(tiles_record(3, "the scalar variants seed their samplers by spiral block"))[:40]
+    'lenssim: warning: --tiles 3: the scalar '
+    """
+    if record is None or record["exact_rows"]:
+        return None
+    return (
+        f"lenssim: warning: --tiles {record['bands']}: {record['reason']}, so each band is a film crop "
+        "window with its own seed: the image is not the untiled one bit for bit and depends on the "
+        "number of bands (meta.json -> tiles)"
+    )

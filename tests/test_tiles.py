@@ -328,3 +328,46 @@ def test_a_band_is_bit_for_bit_with_the_seed_from_the_scene_dict_alone(variant, 
     differ = int(np.count_nonzero(np.any(tiled != whole, axis=-1)))
     print(f"3 bands, the seed from the dictionary only: {differ} pixels differ")
     assert differ == 0
+
+
+def test_a_tiled_render_records_its_bands_and_warns_when_they_are_crop_windows(tmp_path, capsys, variant):
+    """``meta.json → tiles`` records the band count and whether the bands are the untiled rows bit
+    for bit; a fallback (a scalar variant, a sampler other than independent) prints one warning
+    line on stderr, none with ``-q``; an untiled render has no ``tiles`` key (attack3 #5)."""
+    import json
+
+    import yaml
+
+    from lenssim.cli import main
+
+    scene = tmp_path / "s.yaml"
+    scene.write_text(yaml.safe_dump(_scene({"render.variant": variant})))
+    runs = {
+        "exact": (["--tiles", "3"], {"bands": 3, "exact_rows": True, "reason": None}, False),
+        "scalar": (["--tiles", "3", "--variant", "scalar_rgb"], "scalar", True),
+        "stratified-quiet": (["--tiles", "2", "-q", "--set", "render.sampler=stratified"], "stratified", False),
+        "untiled": ([], None, False),
+    }
+    for name, (args, expected, warns) in runs.items():
+        capsys.readouterr()
+        out = tmp_path / name
+        quiet = [] if "-q" in args or warns or name == "exact" else ["-q"]
+        assert main(["render", str(scene), "-o", str(out), *quiet, *args]) == 0
+        err = capsys.readouterr().err
+        meta = json.loads((out / "meta.json").read_text())
+        with capsys.disabled():
+            print(f"{name}: tiles {meta.get('tiles')}; stderr {err.strip()!r}")
+        if expected is None:
+            assert "tiles" not in meta
+        elif isinstance(expected, dict):
+            assert meta["tiles"] == expected
+        else:
+            rec = meta["tiles"]
+            assert rec["exact_rows"] is False and expected in rec["reason"]
+            assert rec["bands"] == int(args[1])
+        if warns:
+            lines = err.strip().splitlines()
+            assert len(lines) == 1 and lines[0].startswith("lenssim: warning: --tiles 3: ")
+            assert "not the untiled one bit for bit" in lines[0]
+        else:
+            assert err == ""

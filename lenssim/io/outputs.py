@@ -238,6 +238,7 @@ def output_record(result: Any, loaded: LoadedScene, png_scale: float | None = No
         "versions": versions(),
         "render_seconds": result.render_seconds,
         "passes": result.passes,
+        **({"tiles": result.tiles} if getattr(result, "tiles", None) else {}),
         "units": units_label(geom, getattr(result, "spectral_film", False)),
         "camera": cam,
         "png_exposure": {

@@ -64,6 +64,9 @@ class RenderResult:
     """The frame's shutter, motion and time slices (None for the cross-check sensors)."""
     aovs: dict | None = None
     """``render.aovs``: the ``aovs.exr`` channels by name (:mod:`lenssim.rendering.aovs`)."""
+    tiles: dict | None = None
+    """How a tiled render was made (:func:`lenssim.tiles.render_tiled`): ``bands``,
+    ``exact_rows`` and ``reason``; None for an untiled render."""
 
 
 def set_variant(name: str) -> None:
