@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lenssim.rendering.variant import configure_libllvm, resolve_variant
+from lenssim.rendering.variant import configure_libllvm, load_dict, load_file, resolve_variant
 
 configure_libllvm()  # before drjit is imported anywhere below
 
@@ -121,7 +121,7 @@ def render_dict(
     if reuse is not None and slices is None:
         scene = reuse.scene_for(scene_dict)
     else:
-        scene = mi.load_dict(scene_dict)
+        scene = load_dict(scene_dict)
         if reuse is not None:
             reuse.forget()  # time slices move shapes and crop the film of this scene
     n_slices = 1 if slices is None else slices.count
@@ -159,7 +159,7 @@ def render_mitsuba_file(path, variant: str, render_spp: int, seed: int, **params
     """
     if mi.variant() != variant:
         raise RuntimeError(f"Mitsuba's variant is {mi.variant()}, the lenssim render used {variant}")
-    scene = mi.load_file(str(path), **params)
+    scene = load_file(path, **params)
     return np.array(mi.render(scene, spp=int(render_spp), seed=int(seed)), dtype=float)
 
 
@@ -229,7 +229,7 @@ class SceneReuse:
         found = self._changes(leaves)
         changes, params = found if found is not None else (None, None)
         if changes is None:
-            self.scene = mi.load_dict(scene_dict)
+            self.scene = load_dict(scene_dict)
             self._variant = mi.variant()
             self.loads += 1
         elif changes:
@@ -239,7 +239,7 @@ class SceneReuse:
                     params[key] = type(current)(*value) if isinstance(value, tuple) else value
                 params.update()
             except (ValueError, TypeError):  # a value the plugin reads as structure
-                self.scene = mi.load_dict(scene_dict)
+                self.scene = load_dict(scene_dict)
                 self.loads += 1
             else:
                 self.updates += 1
@@ -344,7 +344,7 @@ def bounding_points(scene_dict: dict, loaded: LoadedScene, indices) -> dict:
         return {}
     keys = {to_mitsuba.object_key(i, loaded.scene.objects[i]) for i in indices}
     world = {k: v for k, v in scene_dict.items() if k in keys}
-    shapes = {s.id(): s for s in mi.load_dict({"type": "scene", **world}).shapes()}
+    shapes = {s.id(): s for s in load_dict({"type": "scene", **world}).shapes()}
     out = {}
     for i in indices:
         box = shapes[to_mitsuba.object_key(i, loaded.scene.objects[i])].bbox()

@@ -183,3 +183,48 @@ def resolve_variant(requested: str, spectral: bool = False) -> str:
         stacklevel=2,
     )
     return f"scalar_{kind}"
+
+
+# --- loading scenes the same way every time -------------------------------------------------------
+
+#: Keyword arguments for every ``mi.load_dict`` / ``mi.load_file`` whose scene lenssim renders.
+#:
+#: ``optimize=False`` turns off Mitsuba's scene-loading transforms (``merge_equivalent`` and
+#: ``merge_meshes``, on by default since Mitsuba 3.7). ``merge_meshes`` groups the scene's meshes in
+#: a ``std::unordered_map`` keyed by the *addresses* of their BSDF, emitter and media
+#: (``src/shapes/merge.cpp``) and hands the groups to the scene in that map's order, which changes
+#: from load to load with the heap layout. The order of the shapes fixes the order of their area
+#: emitters, and so which emitter each light sample picks: a scene with two or more glowing meshes
+#: (``emission`` on a cube, a mesh file, an XML ``<emitter type="area">`` on a mesh) then rendered
+#: one of several different images for the same seed (about 1 load in 15 with two glowing cubes;
+#: attack3 finding 1; ``tests/rendering/test_determinism.py``). With the transforms off the shapes
+#: keep the order of the scene dict (file order for XML).
+SCENE_LOAD_KWARGS: dict = {"optimize": False}
+
+
+def load_dict(scene_dict: dict):
+    """``mi.load_dict`` with :data:`SCENE_LOAD_KWARGS`: the same scene every time for one dict.
+
+    Parameters
+    ----------
+    scene_dict : dict
+        A Mitsuba scene (or plugin) dictionary; the current variant is used.
+    """
+    import mitsuba as mi
+
+    return mi.load_dict(scene_dict, **SCENE_LOAD_KWARGS)
+
+
+def load_file(path, **params: str):
+    """``mi.load_file`` with :data:`SCENE_LOAD_KWARGS`: shapes and emitters in file order.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The XML scene file.
+    **params : str
+        The file's ``$name`` substitutions.
+    """
+    import mitsuba as mi
+
+    return mi.load_file(str(path), **SCENE_LOAD_KWARGS, **params)

@@ -650,10 +650,13 @@ def with_base_scene(scene: dict, loaded) -> dict:
     YAML world (``scene``, in metres), all in the XML's units. Uses the current variant."""
     import mitsuba as mi
 
+    from lenssim.rendering.variant import load_file
+
     base = loaded.scene.mitsuba_scene
     path = str(loaded.resolve_path(base.file))
     try:
-        xml = mi.load_file(path, **_load_kwargs(base.parameters))
+        # shapes in file order, not Mitsuba's mesh-merging order (lenssim/rendering/variant.py)
+        xml = load_file(path, **_load_kwargs(base.parameters))
     except Exception as exc:
         raise _file_error(_parser_problem(exc, path, base.parameters)) from None
     s = 1.0 / base.unit_m
