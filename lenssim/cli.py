@@ -358,15 +358,17 @@ def _figure(args) -> int:
         for o in args.overrides:
             parts += ["--set", o]
         try:
-            path, sidecar, fig = figures.write(
-                name,
-                args.output,
-                args.format,
-                quality=args.quality,
-                overrides=args.overrides,
-                png_exposure=args.png_exposure,
-                command=shlex.join(parts),
-            )
+            with warnings.catch_warnings():  # a warning is one line, as in render
+                warnings.formatwarning = lambda msg, *a, **k: f"{msg}\n"
+                path, sidecar, fig = figures.write(
+                    name,
+                    args.output,
+                    args.format,
+                    quality=args.quality,
+                    overrides=args.overrides,
+                    png_exposure=args.png_exposure,
+                    command=shlex.join(parts),
+                )
         except SceneError as exc:
             print(str(exc), file=sys.stderr)
             return EXIT_BAD_INPUT

@@ -25,11 +25,12 @@ import shlex
 import time
 from pathlib import Path
 
-from lenssim.figures._base import QUALITIES, Context, FigureSpec, parse_png_exposure
+from lenssim.figures._base import QUALITIES, Context, FigureSceneError, FigureSpec, parse_png_exposure
 
 __all__ = [
     "FIGURES",
     "FigureOutputError",
+    "FigureSceneError",
     "FigureSpec",
     "available",
     "check_out_dir",
@@ -160,9 +161,9 @@ def make(name: str, quality: str = "draft", overrides=(), png_exposure: str | No
     if isinstance(overrides, str):
         overrides = [overrides]
     exposure = parse_png_exposure(png_exposure or ("shared" if spec.series else "auto"))
-    ctx = Context(QUALITIES[quality], list(overrides), exposure)
+    ctx = Context(QUALITIES[quality], list(overrides), exposure, figure=name)
     t0 = time.perf_counter()
-    fig = spec.func(ctx)
+    fig = _run_checked(spec, ctx)
     seconds = time.perf_counter() - t0
     if command is None:
         parts = ["lenssim", "figure", name, "--quality", quality]
@@ -184,6 +185,70 @@ def make(name: str, quality: str = "draft", overrides=(), png_exposure: str | No
         "versions": versions(),
         "renders": ctx.records,
     }
+    return fig
+
+
+def _undefined(value, path="") -> list[str]:
+    """Key paths of the NaN, infinite or None values in a figure's measured record."""
+    import math
+
+    if isinstance(value, dict):
+        return [p for k, v in value.items() for p in _undefined(v, f"{path}.{k}" if path else str(k))]
+    if isinstance(value, (list, tuple)):
+        return [p for i, v in enumerate(value) for p in _undefined(v, f"{path}[{i}]")]
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return [path]
+    return []
+
+
+def _run_checked(spec: FigureSpec, ctx: Context):
+    """Run a figure's function; with the user's ``--set``, refuse a figure whose measurement they
+    made meaningless (a measurement that fails, or comes out NaN, None or infinite) as one line,
+    ``figure NAME: --set ...: (measurement): ...``, instead of writing it. numpy's floating-point
+    warnings become one line each (``figure NAME: ...``) instead of numpy's own two."""
+    import warnings
+
+    import matplotlib.pyplot as plt
+
+    from lenssim.figures._base import _at_sets, figure_scene_error
+    from lenssim.scene.loader import SceneError
+
+    where = _at_sets(ctx.overrides)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)
+        try:
+            fig = spec.func(ctx)
+        except SceneError:
+            raise
+        except ValueError as exc:  # a measurement the user's settings left nothing to measure on
+            if not ctx.overrides:
+                raise
+            raise figure_scene_error(
+                spec.name,
+                where,
+                "(measurement)",
+                f"{exc}; the figure cannot measure under these settings (its default scenes, "
+                "without --set, are tested)",
+            ) from None
+    undefined = _undefined(ctx.measured)
+    if undefined and ctx.overrides:
+        plt.close(fig)
+        raise figure_scene_error(
+            spec.name,
+            where,
+            "(measurement)",
+            f"undefined (NaN or none) under these settings: {', '.join(undefined[:3])}"
+            + (f" and {len(undefined) - 3} more" if len(undefined) > 3 else "")
+            + "; nothing was written",
+        )
+    for w in caught:
+        if issubclass(w.category, RuntimeWarning):
+            warnings.warn(
+                f"lenssim: figure {spec.name}: {w.message} (at {Path(w.filename).name}:{w.lineno})",
+                stacklevel=2,
+            )
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     return fig
 
 

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from lenssim.scene.loader import SceneError
+
 #: The repository's example scenes, which most figures start from.
 SCENES = Path(__file__).resolve().parents[2] / "scenes"
 
@@ -113,6 +115,30 @@ def preview_overrides(loaded, max_width_px: int | None) -> list[str]:
     return out
 
 
+class FigureSceneError(SceneError):
+    """A figure's scene made invalid (or its measurement meaningless) by the user's settings:
+    ``figure NAME: --set SPEC: key: message``, one line. The figure's scenes are built in code,
+    so the location is the figure and the ``--set`` to blame, not a file and line."""
+
+    def __init__(self, figure: str, where: str, key: str, message: str):
+        super().__init__(f"figure {figure}", where, key, message)
+        self.figure, self.where = figure, where
+        head = f"figure {figure}: {where}: " if where else f"figure {figure}: "
+        self.args = (f"{head}{self.key}: {self.message}",)
+
+    def __reduce__(self):
+        return (type(self), (self.figure, self.where, self.key, self.message))
+
+
+def figure_scene_error(figure: str, where: str, key: str, message: str) -> FigureSceneError:
+    """A :class:`FigureSceneError` (``lenssim figure`` prints it as one line, exit status 2)."""
+    return FigureSceneError(figure, where, key, message)
+
+
+def _at_sets(specs) -> str:
+    return " ".join(f"--set {s}" for s in specs)
+
+
 @dataclass
 class Context:
     """What a figure function gets: the quality, the user's ``--set`` and the exposure rule.
@@ -125,24 +151,86 @@ class Context:
     png_exposure: str = "shared"
     records: list[dict] = field(default_factory=list)
     measured: dict = field(default_factory=dict)
+    figure: str = "?"
     _applied: dict = field(default_factory=dict, repr=False)
 
-    def load(self, scene, overrides=(), min_width_px: int = 0):
+    def _load_raw(self, scene, over):
+        import lenssim
+
+        if isinstance(scene, dict):
+            return lenssim.scene_from_data(scene, overrides=over)
+        path = Path(scene)
+        if not path.exists() and (SCENES / path).exists():
+            path = SCENES / path
+        return lenssim.load_scene(path, overrides=over)
+
+    def _blame(self, scene, overrides, exc):
+        """The user's ``--set`` that made a figure's scene invalid: the first whose addition fails
+        (the figure's own overrides applied after it, as in :meth:`load`)."""
+
+        user = list(self.overrides)
+        named = next((o for o in user if isinstance(exc.line, str) and exc.line == f"--set {o}"), None)
+        if named is None:
+            for k in range(1, len(user) + 1):
+                try:
+                    self._load_raw(scene, user[:k] + list(overrides))
+                except SceneError:
+                    named = user[k - 1]
+                    break
+        if named is None:  # not the user's: the figure's own scene (a bug), where the loader says
+            return figure_scene_error(self.figure, f"{exc.file}:{exc.line}", exc.key, exc.message)
+        return figure_scene_error(self.figure, f"--set {named}", exc.key, exc.message)
+
+    def _check_resolution(self, scene, overrides, loaded, min_width_px: int, square: bool) -> None:
+        """Refuse a user's resolution smaller than the figure's render at ``--quality test`` (the
+        smallest its measurement is built and tested at), or not square where it must be."""
+        w, h = loaded.scene.camera.sensor.resolution
+        own = self._load_raw(scene, list(overrides)).scene.camera.sensor.resolution
+        if [w, h] == list(own):
+            return
+        w0, h0 = own
+        fw = min(w0, max(QUALITIES["test"].max_width_px, min_width_px))
+        fh = h0 if fw == w0 else max(1, round(h0 * fw / w0))
+        culprits = [o for o in self.overrides if o.replace(" ", "").startswith(("camera.sensor", "camera="))]
+        where = _at_sets(culprits or self.overrides)
+        if w < fw or h < fh:
+            raise figure_scene_error(
+                self.figure,
+                where,
+                "camera.sensor.resolution",
+                f"got {w}×{h} px; this figure needs at least {fw}×{fh} px for this render (its size "
+                "at --quality test, the smallest its measurement is built and tested at)",
+            )
+        if square and w != h:
+            raise figure_scene_error(
+                self.figure,
+                where,
+                "camera.sensor.resolution",
+                f"got {w}×{h} px; this figure's point-spread render needs a square sensor "
+                f"(its measured PSF is compared with a square kernel), e.g. [{max(w, h)}, {max(w, h)}]",
+            )
+
+    def load(self, scene, overrides=(), min_width_px: int = 0, square: bool = False):
         """A scene (path under scenes/, path, or mapping) with the user's overrides, then ``overrides``.
 
         ``min_width_px``: a floor under the quality's width, for figures whose measurement needs
-        a few pixels across a feature (thin strips).
+        a few pixels across a feature (thin strips). ``square``: the render must stay square.
+
+        A user's ``--set`` that makes the scene invalid, or that sets a resolution below the
+        figure's render at ``--quality test`` (a measurement on a 3×3 image means nothing), is
+        refused as ``figure NAME: --set SPEC: key: message``.
         """
         import lenssim
 
         first = list(self.overrides) + list(overrides)
-        if isinstance(scene, dict):
-            loaded = lenssim.scene_from_data(scene, overrides=first)
-        else:
-            path = Path(scene)
-            if not path.exists() and (SCENES / path).exists():
-                path = SCENES / path
-            loaded = lenssim.load_scene(path, overrides=first)
+        try:
+            loaded = self._load_raw(scene, first)
+        except SceneError as exc:
+            if not self.overrides:
+                raise
+            raise self._blame(scene, overrides, exc) from None
+        if self.overrides:
+            self._check_resolution(scene, overrides, loaded, min_width_px, square)
         # The preview scale comes last, so that keys in pixels (intrinsics) set by the figure or
         # the user are scaled with the resolution.
         width = self.quality.max_width_px
@@ -161,7 +249,7 @@ class Context:
         self._applied[id(loaded)] = all_over  # for the record
         return loaded
 
-    def render(self, scene, overrides=(), min_width_px: int = 0):
+    def render(self, scene, overrides=(), min_width_px: int = 0, square: bool = False):
         """Render ``scene`` (see :meth:`load`) and record it.
 
         Each render is a plain :func:`lenssim.render`: keeping one Mitsuba scene across a series
@@ -173,9 +261,16 @@ class Context:
 
         loaded = scene if hasattr(scene, "geometry") and not isinstance(scene, dict) else None
         if loaded is None:
-            loaded = self.load(scene, overrides, min_width_px)
+            loaded = self.load(scene, overrides, min_width_px, square)
         t0 = time.perf_counter()
-        result = lenssim.render(loaded)
+        try:
+            result = lenssim.render(loaded)
+        except SceneError as exc:
+            if not self.overrides or str(exc).startswith("figure "):
+                raise
+            # refused by the renderer's checks (the image is black, ...): the user's settings
+            where = exc.line if isinstance(exc.line, str) else _at_sets(self.overrides)
+            raise figure_scene_error(self.figure, where, exc.key, exc.message) from None
         self.records.append(
             {
                 "source": str(loaded.source) if loaded.source else None,

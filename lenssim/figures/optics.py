@@ -523,7 +523,7 @@ def pinhole_size(ctx):
 
     lam_g = float(RGB_WAVELENGTHS_NM[1])
     measured_holes = [0.35 * best, 0.5 * best, best, 2 * best, 3.5 * best]
-    psfs = {h: ctx.render(_pinhole_psf_scene(ctx, h, v_mm, z_m)) for h in measured_holes}
+    psfs = {h: ctx.render(_pinhole_psf_scene(ctx, h, v_mm, z_m), square=True) for h in measured_holes}
     ee_meas, ee_pred = [], []
     for h, res in psfs.items():
         g = res.geometry
@@ -575,7 +575,7 @@ def pinhole_size(ctx):
     w = {"test": 40, "draft": 96}.get(ctx.quality.name, 192)
     t = np.linspace(0, 2 * np.pi, 200)
     for j, h in enumerate(holes):
-        res = psfs[h] if h in psfs else ctx.render(_pinhole_psf_scene(ctx, h, v_mm, z_m))
+        res = psfs[h] if h in psfs else ctx.render(_pinhole_psf_scene(ctx, h, v_mm, z_m), square=True)
         g = res.geometry
         psf = res.image[..., 1] / res.image[..., 1].max()
         a = fig.add_subplot(gs[2, j])

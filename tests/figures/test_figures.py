@@ -248,3 +248,96 @@ def test_figure_output_that_cannot_be_a_folder_is_one_line_exit_2_before_renderi
             assert expected in err[0], err
     assert made == [] and afile.read_bytes() == b"mine"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "loop"]
+
+
+def test_a_set_that_breaks_a_figures_scene_names_the_figure_and_the_set(tmp_path, capsys):
+    """Attack 3 finding 9: a figure's scenes are built in code, so a --set that makes one invalid
+    is reported as ``figure NAME: --set SPEC: key: message`` (not ``<dict>:1``), exit 2."""
+    argv = ["figure", "depth-from-focus", "--quality", "test", "-o", str(tmp_path / "f"), "-q"]
+    assert main([*argv, "--set", "render.spp=2", "--set", "camera.model=orthographic"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        "figure depth-from-focus: --set camera.model=orthographic: camera.view_width_m: "
+        "required key is missing for model orthographic"
+    ], err
+    assert main([*argv, "--set", "camera.sensor.resolution=[0,0]"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(
+        "figure depth-from-focus: --set camera.sensor.resolution=[0,0]: camera.sensor.resolution"
+    ), err
+    assert not (tmp_path / "f").exists()
+
+
+def test_every_figure_refuses_a_resolution_too_small_to_measure_on(tmp_path, capsys):
+    """Attack 3 finding 10: at 3×3 px a figure's measurement means nothing (pinhole-size wrote a
+    JSON of NaN with exit 0). Every figure that renders refuses a resolution below its render at
+    --quality test with one line naming the figure, the --set and the size it needs; one that
+    only plots formulas (depth-of-field-chart) is made as usual."""
+    spec = "camera.sensor.resolution=[3,3]"
+    made = []
+    for name in figures.available():
+        try:
+            fig = figures.make(name, quality="test", overrides=[spec])
+        except figures.FigureSceneError as exc:
+            text = str(exc)
+            print(f"{name}: {text}")
+            assert "\n" not in text and text.startswith(f"figure {name}: --set {spec}: "), text
+            assert "needs at least" in text, text
+            continue
+        made.append(name)
+        assert fig.lenssim_record["renders"] == [] and not figures._undefined(fig.lenssim_record["measured"])
+        plt.close(fig)
+    assert made == ["depth-of-field-chart"], made
+    argv = ["figure", "pinhole-size", "--quality", "test", "-o", str(tmp_path / "p")]
+    assert main([*argv, "--set", spec]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "needs at least 48×32 px" in err[0], err
+    # its point-spread renders are compared with a square kernel: a non-square sensor is refused
+    assert main([*argv, "--set", "camera.sensor.resolution=[64,48]"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "needs a square sensor" in err[0], err
+    assert not (tmp_path / "p").exists()
+
+
+def test_a_measurement_made_meaningless_by_a_set_is_refused_and_numpy_warnings_are_one_line(
+    tmp_path, capsys, monkeypatch
+):
+    """Attack 3 finding 10: with the user's --set, a figure whose measurement fails (ValueError)
+    or comes out NaN is refused (one line, exit 2, nothing written); numpy's RuntimeWarning is
+    one line naming the figure. Without --set the default scenes are tested, so a failure there
+    stays an error of lenssim's (not exit 2)."""
+
+    def nan_figure(ctx):
+        fig = plt.figure()
+        ctx.measured["blur_um"] = {"a": float(np.float64(0.0) / np.float64(0.0))}  # RuntimeWarning
+        return fig
+
+    def failing_figure(ctx):
+        raise ValueError("no bright region in the image")
+
+    for name, func, expected in (
+        ("nan-figure", nan_figure, "(measurement): undefined (NaN or none) under these settings: blur_um.a"),
+        ("failing-figure", failing_figure, "(measurement): no bright region in the image; the figure"),
+    ):
+        monkeypatch.setitem(figures.FIGURES, name, figures.FigureSpec(name, "a stand-in", func))
+        out = tmp_path / name
+        assert main(["figure", name, "-o", str(out), "--set", "render.spp=2"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(f"figure {name}: --set render.spp=2: {expected}"), err
+        assert not out.exists()
+    with pytest.raises(ValueError, match="no bright region"):
+        figures.make("failing-figure", quality="test")
+
+    def warning_figure(ctx):
+        ctx.measured["ratio"] = float(np.nanmax(np.array([1.0, np.float64(0.0) / np.float64(0.0)])))
+        return plt.figure()
+
+    spec = figures.FigureSpec("warning-figure", "a stand-in", warning_figure)
+    monkeypatch.setitem(figures.FIGURES, "warning-figure", spec)
+    with pytest.warns(UserWarning) as caught:
+        argv = ["figure", "warning-figure", "-o", str(tmp_path / "w"), "-q", "--set", "render.spp=2"]
+        assert main(argv) == 0
+    text = [str(w.message) for w in caught]
+    assert not [w for w in caught if issubclass(w.category, RuntimeWarning)]
+    assert len(text) == 1 and text[0].startswith("lenssim: figure warning-figure: invalid value"), text
+    assert "\n" not in text[0] and "(at test_figures.py:" in text[0]
