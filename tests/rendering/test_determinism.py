@@ -93,3 +93,34 @@ def test_shapes_and_emitters_keep_the_dict_order(variant):
         orders.add(tuple(e.get_shape().id() for e in scene.emitters()))
     print("emitter orders seen:", orders)
     assert orders == {tuple(names)}
+
+
+def test_xml_base_scene_keeps_the_file_order(variant, monkeypatch):
+    """An XML ``mitsuba_scene`` hands its shapes to lenssim in file order, every load. With
+    Mitsuba's default load the Cornell box's order changed between loads (light and green wall
+    swapped; 2 orders in 20 loads) and its five white meshes came back as one merged mesh."""
+    import re
+    from pathlib import Path
+
+    from lenssim.rendering.renderer import set_variant
+    from lenssim.scene import mitsuba_xml
+    from lenssim.scene.loader import load_scene
+
+    set_variant(variant)
+    scenes = Path(__file__).resolve().parents[2] / "scenes"
+    loaded = load_scene(scenes / "cornell_box_xml.yaml")
+    file_ids = re.findall(r'<shape[^>]*\sid="([^"]+)"', (scenes / "xml" / "cornell_box.xml").read_text())
+    base = {"type": "scene", "integrator": {"type": "path"}}
+
+    def orders():
+        seen = set()
+        for _ in range(20):
+            out = mitsuba_xml.with_base_scene(base, loaded)
+            seen.add(tuple(v.id() for k, v in out.items() if k.startswith("xml_shape_")))
+        return seen
+
+    seen = orders()
+    print("file order:", file_ids, "orders seen:", seen)
+    assert seen == {tuple(file_ids)}
+    monkeypatch.setattr(variant_mod, "SCENE_LOAD_KWARGS", {})
+    assert orders() != {tuple(file_ids)}  # the check can fail: Mitsuba's default load merges
