@@ -147,7 +147,7 @@ def _coefficients(value: Any) -> Any:
     return tuple(value) if isinstance(value, list | tuple) else value
 
 
-def _prescription(surfaces, *, name, source, image_distance_mm=None, path=None, line=None):
+def _prescription(surfaces, *, name, source, image_distance_mm=None, path=None, line=None, surface_lines=()):
     try:
         return LensPrescription(
             surfaces=surfaces,
@@ -155,6 +155,7 @@ def _prescription(surfaces, *, name, source, image_distance_mm=None, path=None, 
             source=source,
             image_distance_mm=image_distance_mm,
             path=None if path is None else str(path),
+            surface_lines=tuple(surface_lines),
         )
     except LensError as err:
         raise err.with_context(line=line, path=path) from None
@@ -253,6 +254,7 @@ def read_lens_yaml(text: str, path: Path) -> LensPrescription:
         source=str(data["source"]),
         path=path,
         line=lines.get("surfaces"),
+        surface_lines=row_lines,
     )
 
 
@@ -330,12 +332,17 @@ def read_pbrt_dat(text: str, path: Path) -> LensPrescription:
         source=_comments(text) or str(path),
         image_distance_mm=rows[-1][1][1] if rows[-1][1][1] > 0.0 else None,
         path=path,
+        surface_lines=[lineno for lineno, _ in rows],
     )
 
 
 def _medium_before_is_air(surfaces: Sequence[Surface], i: int) -> bool:
     return i == 0 or surfaces[i - 1].material is None
 
+
+#: Terms of Zemax's Even Asphere surface (TYPE EVENASPH): PARM 1 … 8 are the coefficients α₁ … α₈
+#: of r², r⁴, …, r¹⁶ (OpticStudio manual, Surface Types: Even Asphere).
+ZMX_EVENASPH_TERMS = 8
 
 # Zemax length units (UNIT record) in mm.
 _ZMX_UNITS_MM = {"MM": 1.0, "CM": 10.0, "IN": 25.4, "METER": 1000.0, "M": 1000.0}
@@ -359,6 +366,7 @@ class _ZmxSurface:
         self.diam_pickup: int | None = None
         self.conic = 0.0
         self.parm: dict[int, float] = {}
+        self.parm_lines: dict[int, int] = {}
         self.stop = False
         self.comment = ""
 
@@ -467,6 +475,7 @@ def read_zmx(raw: bytes, path: Path) -> LensPrescription:
             if len(args) < 2 or not args[0].isdigit():
                 raise LensError(f"PARM: expected 'PARM index value', got {rest!r}", line=lineno, path=path)
             cur.parm[int(args[0])] = _num(args[1], lineno, path, "PARM")
+            cur.parm_lines[int(args[0])] = lineno
     if not mode_seq:
         raise LensError("MODE: only sequential (MODE SEQ) files are supported", line=1, path=path)
     if len(surfs) < 3:
@@ -508,15 +517,25 @@ def read_zmx(raw: bytes, path: Path) -> LensPrescription:
             )
         aspheric: tuple[float, ...] = ()
         if zs.type == "EVENASPH" and zs.parm:
+            for j, value in sorted(zs.parm.items()):
+                if value != 0.0 and not 1 <= j <= ZMX_EVENASPH_TERMS:
+                    raise LensError(
+                        f"SURF {zs.number}: PARM {j} is not a term of an even asphere (Zemax's EVENASPH "
+                        f"has PARM 1 to {ZMX_EVENASPH_TERMS}, the coefficients of r², r⁴, …, "
+                        f"r^{2 * ZMX_EVENASPH_TERMS}); got PARM {j} {value:g}",
+                        key=f"{key}.aspheric",
+                        line=zs.parm_lines.get(j, zs.line),
+                        path=path,
+                    )
             if zs.parm.get(1, 0.0) != 0.0:
                 raise LensError(
                     f"SURF {zs.number}: PARM 1 (an r² term of an even asphere) is not supported; "
                     "fold it into CURV",
                     key=f"{key}.aspheric",
-                    line=zs.lines.get("PARM", zs.line),
+                    line=zs.parm_lines.get(1, zs.line),
                     path=path,
                 )
-            top = max(zs.parm)
+            top = max([1] + [j for j, v in zs.parm.items() if v != 0.0 and j <= ZMX_EVENASPH_TERMS])
             # PARM j (j >= 2) multiplies r^(2j); in mm that coefficient scales as unit^(1 - 2j).
             aspheric = tuple(zs.parm.get(j, 0.0) * unit ** (1 - 2 * j) for j in range(2, top + 1))
             while aspheric and aspheric[-1] == 0.0:
@@ -537,6 +556,8 @@ def read_zmx(raw: bytes, path: Path) -> LensPrescription:
         except LensError as err:
             if err.key == "semi_diameter_mm":  # at the DIAM record
                 where = dict(line=zs.lines.get("DIAM", zs.line), path=path)
+            elif (err.key or "").startswith("aspheric") and zs.parm_lines:  # at the PARM records
+                where = dict(line=min(zs.parm_lines.values()), path=path)
             raise err.with_context(key_prefix=key, **where) from None
     if surfs[-1].stop or surfs[0].stop:
         raise LensError(
@@ -553,6 +574,7 @@ def read_zmx(raw: bytes, path: Path) -> LensPrescription:
         image_distance_mm=None if back is None else back * unit,
         path=path,
         line=surfs[1].line,
+        surface_lines=[zs.line for zs in lens_surfs],
     )
 
 

@@ -985,6 +985,100 @@ def paraxial_blur_diameter_mm(cam: LensCamera, object_distance_mm) -> np.ndarray
     return out.reshape(np.shape(object_distance_mm))
 
 
+#: Rays per side of the square grid over the paraxial entrance pupil that :func:`axial_beam`
+#: traces (those inside the pupil's circle: 812 of 33² = 1089).
+AXIAL_BEAM_GRID = 33
+
+
+@dataclass(frozen=True)
+class AxialBeam:
+    """The real on-axis beam of a lens camera (:func:`axial_beam`).
+
+    Attributes
+    ----------
+    rays : int
+        Rays traced (a square grid inside the paraxial entrance pupil).
+    passing : int
+        Those that pass every clear aperture and reach the sensor plane at a finite point.
+    lost : tuple of int
+        Rays lost at each surface (not intersecting it, outside its clear aperture, totally
+        internally reflected, or not finite).
+    paraxial_fraction : float
+        The share of the entrance pupil's area that the paraxial marginal ray says passes every
+        clear aperture: min(1, minᵢ sdᵢ/|yᵢ|)², yᵢ its height at surface i (a lens opened beyond
+        its design, f_number below what its elements pass, loses the rest by design).
+    """
+
+    rays: int
+    passing: int
+    lost: tuple[int, ...]
+    paraxial_fraction: float = 1.0
+
+    @property
+    def relative(self) -> float:
+        """fraction / paraxial_fraction: the real beam against the paraxial one."""
+        return self.fraction / self.paraxial_fraction if self.paraxial_fraction > 0.0 else 0.0
+
+    @property
+    def fraction(self) -> float:
+        """passing / rays."""
+        return self.passing / self.rays if self.rays else 0.0
+
+    @property
+    def worst_surface(self) -> int:
+        """The surface that loses the most rays."""
+        return int(np.argmax(self.lost))
+
+
+def axial_beam(cam: LensCamera, grid: int = AXIAL_BEAM_GRID) -> AxialBeam:
+    """Trace the real rays from the axial object point at the focus distance (a parallel beam
+    from infinity) through a square grid inside the paraxial entrance pupil, at the reference
+    wavelength, counting where they are lost.
+
+    A designed lens passes (nearly) all of them (the stop, scaled to the f-number by the paraxial
+    marginal ray, is what bounds the axial beam); a surface that the paraxial trace cannot see (a
+    huge aspheric term acts only beyond the axis) loses them, and the image is black or nearly so.
+    """
+    fo = cam.first_order
+    r_ep = 0.5 * fo.entrance_pupil_diameter_mm
+    g = ((np.arange(grid) + 0.5) / grid * 2.0 - 1.0) * r_ep
+    gx, gy = (a.ravel() for a in np.meshgrid(g, g, indexing="xy"))
+    inside = gx * gx + gy * gy <= r_ep * r_ep
+    gx, gy = gx[inside], gy[inside]
+    z_ep = fo.entrance_pupil_position_mm
+    focus = cam.focus_distance_m
+    if focus is None or math.isinf(focus):
+        dx, dy, dz = np.zeros_like(gx), np.zeros_like(gx), np.ones_like(gx)
+    else:
+        from lenssim.units import MM_PER_M
+
+        s_mm = float(focus) * MM_PER_M  # the source sits s_mm in front of the entrance pupil
+        norm = np.sqrt(gx * gx + gy * gy + s_mm * s_mm)
+        dx, dy, dz = gx / norm, gy / norm, s_mm / norm
+    px, py, pz = gx, gy, np.full_like(gx, z_ep)  # straight in air up to the first surface
+    u0 = 0.0 if focus is None or math.isinf(focus) else r_ep / s_mm
+    ys, _ = paraxial_trace(cam.surfaces, cam.indices, r_ep - z_ep * u0, u0)
+    scale = min([1.0] + [s.semi_diameter_mm / abs(y) for s, y in zip(cam.surfaces, ys, strict=True) if y])
+    ratios = surface_ratios(cam.indices)
+    alive = np.ones(gx.shape, dtype=bool)
+    lost = []
+    with np.errstate(all="ignore"):
+        for i, surf in enumerate(cam.surfaces):
+            px, py, pz, dx, dy, dz, now = real_surface_step(
+                NUMPY_OPS, px, py, pz, dx, dy, dz, alive, surf, ratios[i], 1.0
+            )
+            now = np.asarray(now, dtype=bool) & np.isfinite(px) & np.isfinite(py) & np.isfinite(dz)
+            now &= np.isfinite(dx) & np.isfinite(dy)
+            lost.append(int(np.count_nonzero(alive & ~now)))
+            alive = now
+        t = (cam.sensor_z_mm - pz) / dz
+        x, y = px + t * dx, py + t * dy
+        alive &= (dz > 0.0) & np.isfinite(x) & np.isfinite(y)
+    return AxialBeam(
+        rays=int(gx.size), passing=int(np.count_nonzero(alive)), lost=tuple(lost), paraxial_fraction=scale**2
+    )
+
+
 def spot_diagram_mm(cam: LensCamera, source_mm, indices=None, grid: int = 201, margin: float = 1.5):
     """Where the rays from a point source land on the sensor: an exact spot diagram.
 

@@ -36,6 +36,9 @@ __all__ = [
     "load_lens",
 ]
 
+#: The largest finite 32-bit float (the renderer's ray arithmetic).
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+
 #: The d line (helium, 587.56 nm): the reference wavelength of first-order data and of n_d.
 REFERENCE_WAVELENGTH_NM = 587.5618
 
@@ -190,6 +193,21 @@ class Surface:
         object.__setattr__(
             self, "aspheric", tuple(_finite(a, f"aspheric[{i}]") for i, a in enumerate(coeffs))
         )
+        if self.aspheric:
+            # The renderer traces in 32-bit floats: the aspheric sag Σ A_2j r^2j and its slope
+            # Σ 2j A_2j r^(2j−1) must stay finite there over the whole clear aperture.
+            r = np.linspace(0.0, self.semi_diameter_mm, 65)
+            with np.errstate(all="ignore"):
+                sag = sum(a * r ** (2 * j) for j, a in enumerate(self.aspheric, start=2))
+                slope = sum(2 * j * a * r ** (2 * j - 1) for j, a in enumerate(self.aspheric, start=2))
+            worst = float(np.nanmax(np.abs(np.concatenate([sag, slope]))))
+            if not (worst <= FLOAT32_MAX):
+                raise LensError(
+                    f"the aspheric terms {list(self.aspheric)} give a sag or slope of {worst:.3g} within "
+                    f"the semi-diameter {self.semi_diameter_mm:g} mm, beyond 32-bit floats "
+                    f"({FLOAT32_MAX:.3g}); expected coefficients A4, A6, … of a real surface (mm^(1−2j))",
+                    key="aspheric",
+                )
         object.__setattr__(self, "stop", bool(self.stop))
         if self.material is not None and not isinstance(self.material, Material):
             raise LensError(f"expected a Material, got {self.material!r}", key="material")
@@ -262,6 +280,8 @@ class LensPrescription:
     source: str
     image_distance_mm: float | None = None
     path: str | None = field(default=None, compare=False)
+    surface_lines: tuple[int | None, ...] = field(default=(), compare=False)
+    """The line of each surface in the lens file (empty when not known)."""
 
     def __post_init__(self) -> None:
         surfaces = tuple(self.surfaces)

@@ -10,6 +10,7 @@ The limits (see ``docs/scene-format.md``) are named constants here and in the sc
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import re
 from pathlib import Path
@@ -340,6 +341,62 @@ def check_lens(scene: Scene, loc: _Locator, base_dir: Path) -> None:
             f"puts the sensor {lens.sensor_distance_mm:.6g} mm behind the last vertex; expected a real "
             "image behind the lens (focus beyond the front focal point)",
         )
+    _check_axial_beam(cam, lens, loc)
+
+
+#: The real on-axis beam must carry at least this share of what the paraxial trace passes: the
+#: shipped lenses carry 0.85 to 1.07 of it at f/1 to f/64, focused at 0.3 m or infinity
+#: (pupil aberration); a surface the paraxial trace cannot see (an aspheric term of 1e30) 0.005.
+AXIAL_BEAM_MIN_RELATIVE = 0.1
+
+
+def _check_axial_beam(cam, lens, loc: _Locator) -> None:
+    """The real rays of the on-axis beam must get through the lens (``lens_trace.axial_beam``):
+    where (almost) none do, the image is black or nearly so, and the surface that loses them is
+    named, at its line of the lens file."""
+    from lenssim.optics.lens_trace import axial_beam
+    from lenssim.scene.loader import SceneError, format_key
+
+    with np.errstate(all="ignore"):
+        beam = axial_beam(lens)
+    if beam.relative >= AXIAL_BEAM_MIN_RELATIVE:
+        return
+    i, why = beam.worst_surface, ""
+    # The paraxial trace sees only curvatures: a beam it passes and the real rays do not is lost
+    # to a conic or aspheric term. Blame the surface whose terms, removed, restore the most rays.
+    restored = {}
+    for j, ts in enumerate(lens.surfaces[: i + 1]):
+        if ts.aspheric or ts.conic:
+            plain = list(lens.surfaces)
+            plain[j] = dataclasses.replace(ts, aspheric=(), conic=0.0)
+            with np.errstate(all="ignore"):
+                restored[j] = axial_beam(dataclasses.replace(lens, surfaces=tuple(plain))).passing
+    if restored and max(restored.values()) > beam.passing:
+        i = max(restored, key=lambda j: (restored[j], -j))
+        surface = lens.prescription.surfaces[i]
+        terms = [f"conic {surface.conic:g}"] if surface.conic else []
+        terms += [f"A{2 * j} = {a:g}" for j, a in enumerate(surface.aspheric, start=2) if a]
+        why = (
+            f" ({', '.join(terms)}: without them {restored[i]} rays pass; the paraxial trace, which "
+            "sees only the curvature, passes the beam)"
+        )
+    message = (
+        f"the on-axis beam does not get through the lens: {beam.passing} of {beam.rays} real rays over "
+        f"the entrance pupil pass every clear aperture ({beam.fraction:.1%}; the paraxial trace passes "
+        f"{beam.paraxial_fraction:.1%}); "
+        + (f"surfaces[{i}] turns them away{why}" if why else f"they are lost at surfaces[{i}]")
+        + "; the image would be black "
+        "or nearly so; expected a surface that passes the beam (check its aspheric coefficients, conic, "
+        "curvature and semi-diameter)"
+    )
+    key = ("surfaces", i)
+    if cam.lens.file is not None:
+        lines = lens.prescription.surface_lines
+        path = lens.prescription.path
+        if path is not None and i < len(lines) and lines[i] is not None:
+            raise SceneError(path, lines[i], format_key(("camera", "lens", "file") + key), message)
+        raise loc.error(("camera", "lens", "file"), f"{path}: {format_key(key)}: {message}")
+    raise loc.error(("camera", "lens") + key, message)
 
 
 def _check_lens_f_number(lens, n: float, loc: _Locator) -> None:

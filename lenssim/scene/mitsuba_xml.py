@@ -335,7 +335,7 @@ def _walk(path: str, parameters: dict, top: str, seen: list[str] | None = None):
         if tag == "default" and "name" in attrs and "value" in attrs and attrs["name"] not in params:
             params = {**params, attrs["name"]: attrs["value"]}
 
-        def sub(text: str) -> str:
+        def sub(text: str, params: dict = params) -> str:
             return _PARAM_RE.sub(lambda m: str(params.get(m[1], m[0])), text)
 
         resolved = {k: sub(v) for k, v in attrs.items()}

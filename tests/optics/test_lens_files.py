@@ -528,3 +528,53 @@ def test_malformed_zmx_pickups_and_non_finite_numbers_are_lens_errors_at_their_l
     with pytest.raises(LensError) as err:
         load_lens(p)
     assert err.value.line == at + 2
+
+
+# ---- hostile-test finding (round 3, #7): nonsense aspheric terms --------------------------------
+# `PARM 99 1.0` on an EVENASPH surface became the coefficient of r^198 and rendered a near-black
+# image without a word. Zemax's Even Asphere has PARM 1 … 8 (α₁ … α₈ of r², r⁴, …, r¹⁶; OpticStudio
+# manual, Surface Types: Even Asphere); another index with a non-zero value is refused at its line.
+@pytest.mark.parametrize("parm", ["PARM 99 1.0", "PARM 9 1.0E-20", "PARM 0 1"])
+def test_zmx_parm_index_that_is_no_even_asphere_term_is_refused_at_its_line(tmp_path, parm):
+    text = ASPH_ZMX.replace("  PARM 4 3.0E-11\n", f"  PARM 4 3.0E-11\n  {parm}\n")
+    err = _broken(tmp_path, "p.zmx", text)
+    assert err.line == _line_of(text, parm) and err.key == "surfaces[0].aspheric"
+    assert f"PARM {parm.split()[1]} is not a term of an even asphere" in err.message
+    assert "PARM 1 to 8" in err.message
+
+
+def test_zmx_zero_parm_beyond_the_terms_is_harmless_and_ignored(tmp_path):
+    p = tmp_path / "z.zmx"
+    p.write_text(ASPH_ZMX.replace("  PARM 4 3.0E-11\n", "  PARM 4 3.0E-11\n  PARM 12 0\n"))
+    assert load_lens(p).surfaces[0].aspheric == (1e-5, -2e-8, 3e-11)
+
+
+def test_zmx_parm_1_is_refused_at_its_own_line(tmp_path):
+    text = ASPH_ZMX.replace("  PARM 1 0\n", "").replace(
+        "  PARM 4 3.0E-11\n", "  PARM 4 3.0E-11\n  PARM 1 0.5\n"
+    )
+    err = _broken(tmp_path, "q.zmx", text)
+    assert err.line == _line_of(text, "PARM 1 0.5") and "PARM 1" in err.message
+
+
+def test_aspheric_sag_beyond_float32_is_refused_at_the_parm_line(tmp_path):
+    """A4 = 1e36 mm⁻³ over a 6 mm semi-diameter: sag 1e36·6⁴ = 1.3e39 mm, slope 4·1e36·6³ = 8.6e38,
+    beyond float32's 3.4e38 (the renderer's arithmetic): refused where the terms are written."""
+    text = ASPH_ZMX.replace("PARM 2 1.0E-5", "PARM 2 1.0E+36")
+    err = _broken(tmp_path, "f.zmx", text)
+    assert err.line == _line_of(text, "PARM 1 0") and err.key == "surfaces[0].aspheric"
+    assert "beyond 32-bit floats" in err.message and "1.3e+39" in err.message
+    with pytest.raises(LensError, match="beyond 32-bit floats"):
+        Surface(radius_mm=20.0, thickness_mm=1.0, semi_diameter_mm=6.0, aspheric=(1e36,))
+    Surface(
+        radius_mm=20.0, thickness_mm=1.0, semi_diameter_mm=6.0, aspheric=(1e30,)
+    )  # finite: the beam check's
+
+
+def test_lens_files_record_the_line_of_each_surface(tmp_path):
+    p = tmp_path / "asph.zmx"
+    p.write_text(ASPH_ZMX)
+    assert load_lens(p).surface_lines == (_line_of(ASPH_ZMX, "SURF 1"), _line_of(ASPH_ZMX, "SURF 2"))
+    dat = tmp_path / "l.dat"
+    dat.write_text("# a singlet\n50 5 1.5 20\n\n0 40 0 18\n")
+    assert load_lens(dat).surface_lines == (2, 4)

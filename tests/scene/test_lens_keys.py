@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import textwrap
 
 import pytest
@@ -192,3 +193,70 @@ def test_an_f_number_the_lens_cannot_pass_or_the_renderer_cannot_find_is_refused
 @pytest.mark.parametrize("n", ["1.4", "2", "16", "50"])
 def test_f_numbers_inside_the_bounds_are_accepted(tmp_path, n):
     load_scene(_write(tmp_path, DOUBLE_GAUSS.format(n=n)))
+
+
+# --- hostile-test finding (round 3, #7): a lens whose on-axis beam does not get through ---------
+# `PARM 2 1.0E+30` on the Double Gauss's first surface rendered an image of mean 0.0 with exit
+# status 0 (the paraxial trace, which gives the EFL and pupils, sees only curvatures). The lens
+# set-up now traces a 33 × 33 grid of real rays over the entrance pupil (lens_trace.axial_beam)
+# and refuses a lens whose real beam carries less than AXIAL_BEAM_MIN_RELATIVE (0.1) of the
+# paraxial one, naming the surface at its line.
+def _asphere_double_gauss(tmp_path, a4: str):
+    from lenssim.optics.lens_files import shipped_lenses
+
+    text = shipped_lenses()["double_gauss_50mm"].read_text()
+    head, sep, tail = text.partition("SURF 1\n")
+    tail = tail.replace("  TYPE STANDARD\n", f"  TYPE EVENASPH\n  PARM 2 {a4}\n", 1)
+    path = tmp_path / "asph.zmx"
+    path.write_text(head + sep + tail)
+    return path, head.count("\n") + 1  # the SURF 1 line
+
+
+@pytest.mark.parametrize(("a4", "n"), [("1.0E+30", "2"), ("1.0E+30", "16"), ("1.0E-2", "2")])
+def test_a_lens_whose_axial_beam_is_lost_is_refused_at_the_surface_line(tmp_path, a4, n):
+    lens, line = _asphere_double_gauss(tmp_path, a4)
+    err = _error(_write(tmp_path, DOUBLE_GAUSS.format(n=n).replace("double_gauss_50mm", str(lens))))
+    print(err)
+    assert (err.file, err.line, err.key) == (str(lens), line, "camera.lens.file.surfaces[0]")
+    assert "the on-axis beam does not get through the lens" in err.message
+    a4_shown = re.escape(f"{float(a4):g}")
+    m = re.search(
+        rf"surfaces\[0\] turns them away \(A4 = {a4_shown}: without them (\d+) rays pass", err.message
+    )
+    passing = int(re.search(r"(\d+) of 861 real rays", err.message)[1])
+    assert m and passing < 0.1 * int(m[1]), err.message  # the asphere, removed, restores the beam
+    assert "the image would be black or nearly so" in err.message
+
+
+def test_a_mild_asphere_stopped_down_passes_its_beam(tmp_path):
+    """A4 = 0.01 mm⁻³ loses the beam's outer zones at f/2 (above) but not at f/16: the check
+    follows the rays, not the coefficient."""
+    lens, _ = _asphere_double_gauss(tmp_path, "1.0E-2")
+    load_scene(_write(tmp_path, DOUBLE_GAUSS.format(n="16").replace("double_gauss_50mm", str(lens))))
+
+
+def test_an_inline_surface_that_loses_the_beam_is_refused_at_its_key(tmp_path):
+    text = SCENE.format(glass="N-BK7", extra="").replace("stop: true}", "stop: true, aspheric: [1.0e+20]}")
+    err = _error(_write(tmp_path, text))
+    print(err)
+    assert (err.line, err.key) == (6, "camera.lens.surfaces[0]")
+    assert "the on-axis beam does not get through the lens" in err.message
+
+
+def test_shipped_lenses_pass_their_axial_beam_at_every_aperture_and_focus():
+    """Real lenses lose part of a paraxially-scaled beam wider than their design to their element
+    apertures (which the paraxial fraction counts) and a little to pupil aberration: their real
+    beam is 0.85 to 1.07 of the paraxial one here, far above the 0.1 that is refused."""
+    from lenssim.optics.lens_files import read_lens_file, shipped_lenses
+    from lenssim.optics.lens_trace import axial_beam, lens_camera
+    from lenssim.scene.checks import AXIAL_BEAM_MIN_RELATIVE
+
+    worst = []
+    for name, path in shipped_lenses().items():
+        lens = read_lens_file(path)
+        for n in (None, 1.0, 2.0, 8.0, 32.0):
+            for focus_m in (None, 0.3):
+                beam = axial_beam(lens_camera(lens, f_number=n, focus_distance_m=focus_m))
+                worst.append((beam.relative, name, n, focus_m))
+    print("least real/paraxial axial beam:", min(worst))
+    assert min(worst)[0] > 5 * AXIAL_BEAM_MIN_RELATIVE

@@ -349,12 +349,15 @@ def test_non_finite_xml_numbers_are_refused_at_their_line_before_rendering(
     _, body, params, at_fault, line, words = case
     (tmp_path / "broken.xml").write_text(THINLENS_XML.replace("</scene>", body + "\n</scene>"))
     (tmp_path / "part.xml").write_text(
-        '<scene version="3.0.0">\n\n<shape type="sphere"><float name="radius" value="nan"/></shape>\n</scene>\n'
+        '<scene version="3.0.0">\n\n<shape type="sphere"><float name="radius" value="nan"/></shape>\n'
+        "</scene>\n"
     )
     monkeypatch.setattr(lenssim.api, "render", lambda *a, **k: pytest.fail("rendered"))
     camera = "{match_scene_sensor: true}" if matching else "{model: pinhole, focal_length_mm: 50}"
     scene = tmp_path / "scene.yaml"
-    scene.write_text(f"mitsuba_scene: {{file: broken.xml, unit_m: 0.001, parameters: {params}}}\ncamera: {camera}\n")
+    scene.write_text(
+        f"mitsuba_scene: {{file: broken.xml, unit_m: 0.001, parameters: {params}}}\ncamera: {camera}\n"
+    )
     out = tmp_path / "out"
     code = main(["render", str(scene), "-o", str(out)])
     err = capsys.readouterr().err.strip()
@@ -387,7 +390,7 @@ def test_an_unresolved_ref_is_reported_at_the_ref_naming_its_id(tmp_path, capsys
     err = capsys.readouterr().err.strip()
     print(err)
     assert code == 2 and len(err.splitlines()) == 1, err
-    assert err.startswith(f"{tmp_path / 'broken.xml'}:14: mitsuba_scene.file: <ref id=\"whyte\">: "), err
+    assert err.startswith(f'{tmp_path / "broken.xml"}:14: mitsuba_scene.file: <ref id="whyte">: '), err
     assert "did you mean 'white'?" in err and "_arg_0" not in err
     assert not (tmp_path / "out").exists()
 
