@@ -336,12 +336,12 @@ def _run_steps(arg, overrides: list[list[str]], variant, jobs: int, dask: str | 
             close()
         return
     if jobs > 1:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor, as_completed
+        from concurrent.futures import as_completed
 
-        ctx = multiprocessing.get_context("spawn")  # drjit's threads do not survive a fork
+        from lenssim.tiles import worker_pool  # spawned workers that die with this process
+
         chunks = _chunks(list(range(len(overrides))), jobs)
-        with ProcessPoolExecutor(max_workers=len(chunks), mp_context=ctx) as pool:
+        with worker_pool(len(chunks)) as pool:
             futures = {pool.submit(render_steps, arg, [overrides[i] for i in c], variant): c for c in chunks}
             for future in as_completed(futures):
                 yield from zip(futures[future], future.result(), strict=True)

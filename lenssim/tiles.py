@@ -17,6 +17,10 @@ No mitsuba or drjit here: the bands are rendered by :func:`lenssim.rendering.ren
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -31,11 +35,102 @@ __all__ = [
     "plan_bands",
     "render_tiled",
     "tiles_record",
+    "worker_pool",
 ]
 
 #: Seconds to wait for a Dask scheduler before giving up (distributed's own default is 30).
 DASK_TIMEOUT_S = 5.0
 _DASK_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
+
+
+#: Seconds between a worker's checks that its parent is alive (where prctl is not available).
+PARENT_POLL_S = 0.5
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """Worker initializer: end this process when the parent that started it dies, even by SIGKILL.
+
+    Linux: ``prctl(PR_SET_PDEATHSIG, SIGKILL)``, after which the kernel kills the worker when its
+    parent exits (strictly: when the parent's thread that spawned it exits; the pools here are
+    used from one thread, start to end). A parent that died before the call is not noticed by the
+    kernel, so the parent pid is checked right after: a worker already re-parented exits at once.
+    Elsewhere (or where prctl fails) a daemon thread polls the parent pid every
+    :data:`PARENT_POLL_S` seconds.
+    """
+    if sys.platform.startswith("linux"):
+        import ctypes
+        import signal
+
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            armed = libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
+        except (OSError, AttributeError):
+            armed = False
+        if os.getppid() != parent_pid:
+            os._exit(1)
+        if armed:
+            return
+
+    def watch():
+        while os.getppid() == parent_pid:
+            threading.Event().wait(PARENT_POLL_S)
+        os._exit(1)
+
+    if os.getppid() != parent_pid:
+        os._exit(1)
+    threading.Thread(target=watch, name="lenssim-parent-watch", daemon=True).start()
+
+
+#: The resource tracker's warning filter: its "There appear to be N leaked semaphore objects to
+#: clean up at shutdown" (multi-line, on stderr, after this process was killed) is dropped; the
+#: tracker still removes them.
+_TRACKER_WARNINGS = "ignore:resource_tracker:UserWarning"
+
+
+def _start_quiet_resource_tracker() -> None:
+    """Start Python's multiprocessing resource tracker (if it is not running yet) with its
+    leak warning silenced: it passes ``sys.warnoptions`` to the tracker's command line, so the
+    filter is added for the start only (the worker processes do not get it)."""
+    from multiprocessing import resource_tracker
+
+    saved = list(sys.warnoptions)
+    sys.warnoptions.append(_TRACKER_WARNINGS)
+    try:
+        resource_tracker.ensure_running()
+    finally:
+        sys.warnoptions[:] = saved
+
+
+@contextlib.contextmanager
+def worker_pool(workers: int):
+    """A ``ProcessPoolExecutor`` of ``workers`` spawned processes that die with this process.
+
+    Spawned, not forked: drjit's threads do not survive a fork. Each worker runs
+    :func:`die_with_parent`. When the block is left by an exception (a KeyboardInterrupt: Ctrl-C or
+    SIGTERM) the workers are killed at once instead of finishing their tasks, and the pool is shut
+    down. The resource tracker, which removes the pool's semaphores should this process be killed,
+    is started without its multi-line leak warning (:func:`_start_quiet_resource_tracker`).
+    """
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    _start_quiet_resource_tracker()
+    ctx = multiprocessing.get_context("spawn")
+    pool = ProcessPoolExecutor(
+        max_workers=workers, mp_context=ctx, initializer=die_with_parent, initargs=(os.getpid(),)
+    )
+    try:
+        yield pool
+    except BaseException:
+        # CPython keeps the pool's processes in ``_processes`` (pid → Process) since 3.2.
+        for proc in list((getattr(pool, "_processes", None) or {}).values()):
+            with contextlib.suppress(Exception):
+                proc.kill()
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    else:
+        pool.shutdown(wait=True)
 
 
 class DaskAddressError(Exception):
@@ -145,11 +240,7 @@ def render_tiled(
         finally:
             close()
     elif jobs > 1 and len(plan) > 1:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
-
-        ctx = multiprocessing.get_context("spawn")  # drjit's threads do not survive a fork
-        with ProcessPoolExecutor(max_workers=min(jobs, len(plan)), mp_context=ctx) as pool:
+        with worker_pool(min(jobs, len(plan))) as pool:
             parts = list(pool.map(render_band, [arg] * len(plan), plan, [variant] * len(plan)))
     else:
         parts = [render_band(arg, b, variant) for b in plan]
