@@ -646,6 +646,9 @@ def main(argv: list[str] | None = None, *, exit_process: bool = False) -> int:
     ``main`` keeps its process.
     """
     args = _parser().parse_args(argv)
+    quiet_env = os.environ.get("LENSSIM_QUIET")  # -q silences Mitsuba's log (rendering.renderer)
+    if getattr(args, "quiet", False):
+        os.environ["LENSSIM_QUIET"] = "1"
     previous = None
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, _raise_terminated)
@@ -660,6 +663,10 @@ def main(argv: list[str] | None = None, *, exit_process: bool = False) -> int:
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+        if quiet_env is None:
+            os.environ.pop("LENSSIM_QUIET", None)
+        else:
+            os.environ["LENSSIM_QUIET"] = quiet_env
 
 
 def _validate(args) -> int:

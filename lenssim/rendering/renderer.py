@@ -69,8 +69,53 @@ class RenderResult:
     ``exact_rows`` and ``reason``; None for an untiled render."""
 
 
+#: Set (to "1") by ``lenssim -q``: Mitsuba's log lines are dropped (the environment reaches the
+#: ``--jobs`` workers too).
+QUIET_ENV = "LENSSIM_QUIET"
+
+
+class _PlainAppender(mi.Appender):
+    """Mitsuba's log as lenssim prints it: one plain line on stderr per message (no ANSI colours,
+    no date), nothing under ``-q``. Errors are not printed: Mitsuba raises them as exceptions,
+    which lenssim reports (or lets through) as errors."""
+
+    def append(self, level, text):
+        import os
+        import sys
+
+        if level >= mi.LogLevel.Error or os.environ.get(QUIET_ENV) == "1":
+            return
+        line = f"lenssim: mitsuba: {' '.join(str(text).split())}"
+        if line in _seen_lines:  # a sampler warns at load and again at every mi.render
+            return
+        _seen_lines.add(line)
+        print(line, file=sys.stderr, flush=True)
+
+    def log_progress(self, *args, **kwargs):
+        pass
+
+
+_log_routed = False
+_seen_lines: set[str] = set()
+
+
+def route_mitsuba_log() -> None:
+    """Replace Mitsuba's coloured stream appender by :class:`_PlainAppender` (once per process)."""
+    global _log_routed
+    if _log_routed:
+        return
+    logger = mi.logger() if hasattr(mi, "logger") else mi.Thread.thread().logger()
+    formatter = logger.formatter()
+    formatter.set_has_date(False)
+    formatter.set_has_thread(False)
+    logger.clear_appenders()
+    logger.add_appender(_PlainAppender())
+    _log_routed = True
+
+
 def set_variant(name: str) -> None:
     """``mi.set_variant`` and (re-)register the lenssim camera for that variant."""
+    route_mitsuba_log()
     if mi.variant() != name:
         mi.set_variant(name)
     plugin.register()
