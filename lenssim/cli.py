@@ -157,6 +157,13 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _spp_rounding_error() -> type:
+    """The renderer's SppRoundingError (imported only when an exception is being matched)."""
+    from lenssim.rendering.renderer import SppRoundingError
+
+    return SppRoundingError
+
+
 def _render_tiled(args, loaded):
     """``lenssim render --tiles N [--jobs N | --dask ADDRESS]`` (:func:`lenssim.tiles.render_tiled`)."""
     from lenssim import tiles
@@ -840,6 +847,9 @@ def _main(args) -> int:
         except VariantError as exc:  # an explicit variant this Mitsuba does not have
             where = "--variant" if args.variant else "render.variant"
             print(f"{args.scene}:1: {where}: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        except _spp_rounding_error() as exc:  # checked before any pass renders
+            print(f"{args.scene}:1: render.spp: {exc}", file=sys.stderr)
             return EXIT_BAD_INPUT
         except SceneError as exc:  # found only by rendering (e.g. gray_world on a black image)
             print(str(exc), file=sys.stderr)

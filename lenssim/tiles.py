@@ -261,6 +261,7 @@ def render_tiled(
         spectral_film=first.spectral_film,
         time=first.time,
         tiles=tiles_record(len(plan), reason),
+        spp_rendered=first.spp_rendered,
     )
     return renderer.finish(result, loaded)
 

@@ -233,6 +233,7 @@ def output_record(result: Any, loaded: LoadedScene, png_scale: float | None = No
             )
         },
         "spp": result.spp,
+        **({"spp_rendered": result.spp_rendered} if getattr(result, "spp_rendered", None) else {}),
         "seed": result.seed,
         "variant": result.variant,
         "versions": versions(),

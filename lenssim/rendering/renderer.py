@@ -43,6 +43,14 @@ from lenssim.scene import to_mitsuba  # noqa: E402
 from lenssim.scene.loader import LoadedScene  # noqa: E402
 
 
+#: The most samples per pixel a render takes after the sampler's rounding (render.spp's limit).
+MAX_RENDERED_SPP = 2**24
+
+
+class SppRoundingError(Exception):
+    """render.spp that the sampler rounds above :data:`MAX_RENDERED_SPP`; the message is one line."""
+
+
 @dataclass
 class RenderResult:
     """A rendered sensor image and what made it."""
@@ -64,6 +72,8 @@ class RenderResult:
     """The frame's shutter, motion and time slices (None for the cross-check sensors)."""
     aovs: dict | None = None
     """``render.aovs``: the ``aovs.exr`` channels by name (:mod:`lenssim.rendering.aovs`)."""
+    spp_rendered: int | None = None
+    """Samples per pixel taken: ``spp`` as the sampler rounded it (:func:`rendered_spp`)."""
     tiles: dict | None = None
     """How a tiled render was made (:func:`lenssim.tiles.render_tiled`): ``bands``,
     ``exact_rows`` and ``reason``; None for an untiled render."""
@@ -119,6 +129,20 @@ def set_variant(name: str) -> None:
     if mi.variant() != name:
         mi.set_variant(name)
     plugin.register()
+
+
+def rendered_spp(sampler: str, passes: list[int]) -> int:
+    """Samples per pixel Mitsuba takes for ``passes`` with ``sampler``: each pass's count as the
+    sampler rounds it (``sample_count()`` after loading: ldsampler to a power of two, stratified
+    and multijitter to a square, orthogonal to a prime's square), summed (a variant must be set).
+
+    ``rendered_spp("independent", [3, 3])`` is 6; ``rendered_spp("ldsampler", [3])`` is 4
+    (``tests/rendering/test_spp_rendered.py``).
+    """
+    counts = {}
+    for n in set(passes):
+        counts[n] = int(mi.load_dict({"type": sampler, "sample_count": int(n)}).sample_count())
+    return sum(counts[n] for n in passes)
 
 
 def plan_passes(width: int, height: int, spp: int, max_samples_per_pass: int) -> list[int]:
@@ -498,6 +522,12 @@ def render(
                 crop_offset_x=0, crop_offset_y=int(first), crop_width=w, crop_height=int(rows)
             )
             seed = band_seed(seed, index)
+    spp_rendered = rendered_spp(settings.sampler, passes)
+    if spp_rendered > MAX_RENDERED_SPP:
+        raise SppRoundingError(
+            f"got {settings.spp}; the {settings.sampler} sampler rounds it to {spp_rendered} samples "
+            f"per pixel, above the limit {MAX_RENDERED_SPP} (2**24)"
+        )
     t0 = time.perf_counter()
     image = render_dict(d, passes, seed, slices, reuse=reuse, progress=progress, band_rows=band_rows)
     aov = None
@@ -516,6 +546,7 @@ def render(
         spectral_film=film_curves is not None,
         time=plan,
         aovs=aov,
+        spp_rendered=spp_rendered,
     )
     if band is not None or sensor is not None:
         return result
