@@ -293,6 +293,9 @@ def _sweep(args) -> int:
     except VariantError as exc:
         print(f"{where}: {'--variant' if args.variant else 'render.variant'}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except _spp_rounding_error() as exc:
+        print(f"{args.scene}:1: render.spp: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except OutputDirError as exc:
         print(f"{where}: -o: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
