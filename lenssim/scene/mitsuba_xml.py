@@ -163,9 +163,15 @@ def _mitsuba_for_checks():
     previous = mi.variant()
     if previous != CHECK_VARIANT:
         mi.set_variant(CHECK_VARIANT)
+    # A check load is silent: its warnings come again from the load that renders (if the scene is
+    # accepted), and a refused scene is reported in exactly one line.
+    logger = mi.logger() if hasattr(mi, "logger") else mi.Thread.thread().logger()
+    level = logger.log_level()
+    logger.set_log_level(mi.LogLevel.Error)
     try:
         yield mi
     finally:
+        logger.set_log_level(level)
         if previous is not None and mi.variant() != previous:
             mi.set_variant(previous)
 
