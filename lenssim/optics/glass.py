@@ -22,8 +22,13 @@ and its coefficients exactly as opticalglass reads them, each formula checked ag
 opticalglass's own ``calc_rindex`` at seven wavelengths to 1e-12. It is kept in the user's cache
 folder (``$XDG_CACHE_HOME/lenssim``, default ``~/.cache/lenssim``), keyed by opticalglass's version
 and its catalogue files, so a new opticalglass or catalogue rebuilds it; later lookups read only
-the table (175 kB of JSON, milliseconds). No value is typed by hand. Where the table cannot be
-written, the catalogues are read in-process as before (lazily, one at a time, cached). A name
+the table (175 kB of JSON, milliseconds). No value is typed by hand. The table carries the SHA-256
+of its content, and a table read back is used only when that matches and every catalogue and glass
+has the expected shape (a known formula, that many finite coefficients); anything else (missing,
+truncated, garbled, edited) is rebuilt, under the same lock. Where the table cannot be written,
+the catalogues are read in-process as before (lazily, one at a time, cached), with one warning,
+given when a catalogue glass's index is first needed (so not before a lens file's error) and
+not under ``lenssim -q``. A name
 that no catalogue has exactly is decoded by opticalglass (``decode_glass_name``), which imports it.
 Pure numpy at import.
 
@@ -48,6 +53,7 @@ import difflib
 import functools
 import logging
 import math
+import os
 import threading
 import warnings
 from collections.abc import Mapping
@@ -182,6 +188,8 @@ class CatalogGlass:
     medium: Any = field(compare=False, repr=False, hash=False)
 
     def index(self, wavelength_nm: ArrayLike) -> float | NDArray[np.float64]:
+        if _DEFERRED:  # the glass table could not be used: say so now the lens has loaded
+            _emit_deferred()
         wl = np.asarray(wavelength_nm, dtype=np.float64)
         return _as_float_or_array(self.medium.calc_rindex(wl))
 
@@ -217,6 +225,11 @@ TABLE_CHECK_WAVELENGTHS_NM = (365.01, 435.83, 486.13, 587.56, 656.27, 852.11, 10
 TABLE_CHECK_REL = 1e-12
 #: Bumped when the table's layout changes.
 TABLE_VERSION = 1
+#: The number of coefficients of each formula of :data:`GLASS_FORMULAS`, as the table holds them.
+FORMULA_COEFS: dict[str, int] = {"sellmeier3": 6, "power6": 6, "power9": 9}
+#: Set (to "1") by ``lenssim -q`` (``lenssim.rendering.renderer.QUIET_ENV``): the glass table's
+#: warnings are dropped.
+_QUIET_ENV = "LENSSIM_QUIET"
 
 
 def _formula_index(formula: str, coefs, wavelength_nm):
@@ -305,6 +318,11 @@ def build_glass_table(path) -> None:
                 continue
             formula = GLASS_FORMULAS[type(medium).__name__]
             coefs = [float(x) for x in np.asarray(medium.coefs, dtype=np.float64).ravel()]
+            if len(coefs) != FORMULA_COEFS[formula] or not all(math.isfinite(x) for x in coefs):
+                raise ValueError(
+                    f"{cat} {name}: expected {FORMULA_COEFS[formula]} finite {formula} "
+                    f"coefficients, got {coefs}"
+                )
             ref = np.asarray(medium.calc_rindex(wl), dtype=np.float64)
             mine = np.asarray(_formula_index(formula, coefs, wl))
             ok = np.isfinite(ref)
@@ -313,6 +331,10 @@ def build_glass_table(path) -> None:
             glasses[name] = {"formula": formula, "coefs": coefs}
         lookup = [[repr(k), str(v[0])] for k, v in catalog.glass_lookup.items()]
         table["catalogs"][cat] = {"glasses": glasses, "lookup": lookup}
+    table["sha256"] = _table_digest(table)
+    problem = _table_problem(table, stamp)
+    if problem is not None:  # pragma: no cover - the build above makes only what the check accepts
+        raise ValueError(f"the glass table built does not pass its own check: {problem}")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(f".tmp{os.getpid()}")
@@ -320,17 +342,109 @@ def build_glass_table(path) -> None:
     os.replace(tmp, path)
 
 
+def _table_digest(table: Mapping[str, Any]) -> str:
+    """The SHA-256 (hex) of the table's canonical JSON (sorted keys, no spaces), without its
+    ``sha256`` entry. JSON writes each float as its shortest round-trip form, so a table read
+    back gives the digest it was written with."""
+    import hashlib
+    import json
+
+    content = {k: v for k, v in table.items() if k != "sha256"}
+    text = json.dumps(content, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _table_problem(table: Any, stamp: str) -> str | None:
+    """What is wrong with a glass table read from the cache, or None when it can be used.
+
+    It must be this layout (:data:`TABLE_VERSION`) for this opticalglass (``stamp``), carry the
+    SHA-256 of its content (:func:`_table_digest`: an edited coefficient is caught), and hold
+    every catalogue of :data:`CATALOGS`, each glass either None (no coefficients in the file) or
+    a formula of :data:`FORMULA_COEFS` with that many finite coefficients, and each decoded-name
+    lookup pointing at one of the catalogue's glasses."""
+    if not isinstance(table, dict):
+        return "not a JSON object"
+    if table.get("version") != TABLE_VERSION:
+        return f"layout version {table.get('version')!r}, expected {TABLE_VERSION}"
+    if table.get("stamp") != stamp:
+        return "built for another opticalglass or other catalogue files"
+    if table.get("sha256") != _table_digest(table):
+        return "its sha256 does not match its content"
+    cats = table.get("catalogs")
+    if not isinstance(cats, dict) or set(cats) != set(CATALOGS):
+        got = sorted(cats) if isinstance(cats, dict) else type(cats).__name__
+        return f"catalogs: expected {', '.join(CATALOGS)}, got {got}"
+    for cat in CATALOGS:
+        entry = cats[cat]
+        if not (
+            isinstance(entry, dict)
+            and isinstance(entry.get("glasses"), dict)
+            and isinstance(entry.get("lookup"), list)
+        ):
+            return f"catalogs.{cat}: expected {{glasses: {{...}}, lookup: [...]}}"
+        glasses = entry["glasses"]
+        for name, g in glasses.items():
+            if g is None:
+                continue
+            formula = g.get("formula") if isinstance(g, dict) else None
+            if not isinstance(formula, str) or formula not in FORMULA_COEFS:
+                return f"{cat} {name}: unknown dispersion formula {formula!r}"
+            coefs = g.get("coefs")
+            if not (
+                isinstance(coefs, list)
+                and len(coefs) == FORMULA_COEFS[formula]
+                and all(
+                    isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in coefs
+                )
+            ):
+                return f"{cat} {name}: expected {FORMULA_COEFS[formula]} finite {formula} coefficients"
+        for pair in entry["lookup"]:
+            if not (
+                isinstance(pair, list)
+                and len(pair) == 2
+                and all(isinstance(x, str) for x in pair)
+                and pair[1] in glasses
+            ):
+                return f"catalogs.{cat}.lookup: {pair!r} is not [key, one of the catalogue's glasses]"
+    return None
+
+
 def _read_table(path: Path, stamp: str) -> dict | None:
-    """The glass table at ``path`` if it is there, whole and for this opticalglass, else None."""
+    """The glass table at ``path`` if it is there, whole, self-consistent and for this
+    opticalglass (:func:`_table_problem`), else None: a missing, truncated, garbled or edited
+    table is rebuilt alike."""
     import json
 
     try:
         table = json.loads(path.read_text())
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):
         return None
-    if isinstance(table, dict) and table.get("version") == TABLE_VERSION and table.get("stamp") == stamp:
-        return table
-    return None
+    problem = _table_problem(table, stamp)
+    if problem is not None:
+        logging.getLogger(__name__).info("lenssim: the glass table at %s is not usable (%s)", path, problem)
+        return None
+    return table
+
+
+#: The glass table's warnings not printed yet (:func:`_warn_later`).
+_DEFERRED: list[str] = []
+
+
+def _warn_later(message: str) -> None:
+    """Keep a glass-table warning until a catalogue glass's index is first evaluated
+    (:func:`_emit_deferred`): a lens whose loading fails (a misspelt glass, a bad key) then
+    gives its one error line, not this warning before it."""
+    if message not in _DEFERRED:
+        _DEFERRED.append(message)
+
+
+def _emit_deferred() -> None:
+    """Log the deferred glass-table warnings (once each); none under ``lenssim -q``."""
+    log = logging.getLogger(__name__)
+    while _DEFERRED:
+        message = _DEFERRED.pop(0)
+        if os.environ.get(_QUIET_ENV) != "1":
+            log.warning("%s", message)
 
 
 def _last_line(text) -> str:
@@ -369,10 +483,9 @@ def _table() -> dict | None:
         path.parent.mkdir(parents=True, exist_ok=True)
         lock = open(path.with_suffix(".lock"), "a")  # held across the build
     except OSError as err:
-        log.warning(
-            "lenssim: could not build the glass table at %s (%s); reading the catalogues in this process",
-            path,
-            err,
+        _warn_later(
+            f"lenssim: could not build the glass table at {path} ({err}); "
+            "reading the catalogues in this process"
         )
         return None
     with lock:
@@ -402,18 +515,16 @@ def _table() -> dict | None:
                 why = f"the build took over {err.timeout:g} s: {_last_line(err.stderr)}"
             else:
                 why = str(err)
-            log.warning(
-                "lenssim: could not build the glass table at %s (%s); reading the catalogues in this process",
-                path,
-                why,
+            _warn_later(
+                f"lenssim: could not build the glass table at {path} ({why}); "
+                "reading the catalogues in this process"
             )
             return None
         table = _read_table(path, stamp)
         if table is None:
-            log.warning(
-                "lenssim: the glass table built at %s does not read back; "
-                "reading the catalogues in this process",
-                path,
+            _warn_later(
+                f"lenssim: the glass table built at {path} does not read back; "
+                "reading the catalogues in this process"
             )
         return table
 

@@ -155,11 +155,15 @@ def test_a_failed_build_warns_with_the_child_s_last_error_line(tmp_path, monkeyp
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     monkeypatch.setattr(sys, "executable", str(fake))
     glass._table.cache_clear()
+    glass._DEFERRED.clear()
     try:
         with caplog.at_level("WARNING", logger="lenssim.optics.glass"):
             assert glass._table() is None
+            assert not caplog.text, "the warning waits until a catalogue glass's index is needed"
+            glass._emit_deferred()
     finally:
         glass._table.cache_clear()
+        glass._DEFERRED.clear()
     print(caplog.text.strip())
     assert "exited with status 1: ValueError: Schott N-XX: the table's sellmeier3 formula" in caplog.text
     assert "reading the catalogues in this process" in caplog.text and "\n" not in caplog.text.strip()
@@ -172,3 +176,158 @@ def test_the_test_run_keeps_lenssim_s_cache_out_of_the_home_folder():
     assert Path.home() / ".cache" not in where.parents and where.parent.parent == Path(
         os.environ["XDG_CACHE_HOME"]
     )
+
+
+# ---- the glass table checks itself on reading: a wrong table is rebuilt -----------------------
+
+
+def _session_table() -> tuple[Path, str, dict]:
+    """The session's glass table (built on first use): its path, its stamp and its content."""
+    import json
+
+    assert glass._table() is not None
+    stamp = glass._opticalglass_stamp()
+    path = glass._table_path(stamp)
+    return path, stamp, json.loads(path.read_text())
+
+
+def _resealed(table: dict) -> dict:
+    """``table`` with its sha256 recomputed, so that only the structure check can refuse it."""
+    return {**table, "sha256": glass._table_digest(table)}
+
+
+def _double_gauss_efl_mm() -> float:
+    """The Double Gauss's EFL at the reference wavelength (paraxial, lenssim.optics.lens_trace)."""
+    from lenssim.optics.lens_trace import first_order, trace_surfaces
+    from lenssim.optics.prescription import REFERENCE_WAVELENGTH_NM, load_lens
+
+    lens = load_lens("double_gauss_50mm")
+    idx = tuple(float(n) for n in lens.indices(REFERENCE_WAVELENGTH_NM))
+    return first_order(trace_surfaces(lens.surfaces, stop_index=lens.stop_index()), idx).efl_mm
+
+
+def _break(table: dict, how: str) -> dict:
+    import copy
+
+    bad = copy.deepcopy(table)
+    if how == "catalogs-empty":
+        bad["catalogs"] = {}
+    elif how == "catalogs-null":
+        bad["catalogs"] = None
+    elif how == "unknown-formula":
+        bad["catalogs"]["Schott"]["glasses"]["N-BK7"]["formula"] = "sellmeier9"
+    elif how == "short-coefs":
+        bad["catalogs"]["Ohara"]["glasses"]["S-BSL 7"]["coefs"].pop()
+    elif how == "string-coef":
+        bad["catalogs"]["Hoya"]["glasses"]["BSC7"]["coefs"][0] = "1.7"
+    elif how == "nan-coef":
+        bad["catalogs"]["Schott"]["glasses"]["N-BK7"]["coefs"][0] = float("nan")
+    elif how == "glass-not-a-mapping":
+        bad["catalogs"]["CDGM"]["glasses"]["H-K9L"] = [1, 2]
+    elif how == "lookup-dangling":
+        bad["catalogs"]["Sumita"]["lookup"].append(["('K', 'X', 1, '')", "NO SUCH GLASS"])
+    elif how == "scaled-coefs":  # every glass's first coefficient × 1.3, the sha256 left as built
+        for cat in bad["catalogs"].values():
+            for g in cat["glasses"].values():
+                if g is not None:
+                    g["coefs"][0] *= 1.3
+    return bad
+
+
+_STRUCTURE_BREAKS = (
+    "catalogs-empty",
+    "catalogs-null",
+    "unknown-formula",
+    "short-coefs",
+    "string-coef",
+    "nan-coef",
+    "glass-not-a-mapping",
+    "lookup-dangling",
+)
+
+
+def test_the_table_as_built_passes_its_own_check_and_each_breakage_is_refused():
+    """The session's table reads back (its sha256 matches, its structure is whole). Each structural
+    breakage, with the sha256 recomputed so that the hash check cannot be what refuses it, is
+    refused by the structure check; the scaled coefficients, sha256 kept, by the hash check."""
+    path, stamp, table = _session_table()
+    assert glass._table_problem(table, stamp) is None and glass._read_table(path, stamp) == table
+    problems = {how: glass._table_problem(_resealed(_break(table, how)), stamp) for how in _STRUCTURE_BREAKS}
+    problems["scaled-coefs"] = glass._table_problem(_break(table, "scaled-coefs"), stamp)
+    problems["no-sha256"] = glass._table_problem({k: v for k, v in table.items() if k != "sha256"}, stamp)
+    for how, why in problems.items():
+        print(f"{how:20s} -> {why}")
+    assert all(problems.values()), [h for h, why in problems.items() if not why]
+    assert "sha256" in problems["scaled-coefs"] and "sha256" in problems["no-sha256"]
+    assert all("sha256" not in problems[h] for h in _STRUCTURE_BREAKS)
+
+
+@pytest.mark.parametrize("how", ["catalogs-empty", "unknown-formula", "scaled-coefs"])
+def test_a_wrong_table_in_the_cache_is_rebuilt_and_the_lens_efl_is_right(how, tmp_path, monkeypatch):
+    """The hostile tester's tables (round 4, #4): valid JSON, version and stamp kept, but
+    ``catalogs`` emptied (sha256 kept: the hash refuses it), a glass with an unknown formula
+    (sha256 recomputed: the structure check refuses it), or every first coefficient × 1.3
+    (EFL 40.7 mm if used). Each is rebuilt on the next use: the file is the table as built again,
+    and the Double Gauss's paraxial EFL is the session table's exactly, within 1 % of the nominal
+    50 mm (tests/optics/test_lens_files.py, NOMINAL_EFL_MM and EFL_REL_TOL)."""
+    import json
+    import shutil
+
+    path, stamp, table = _session_table()
+    glass._names.cache_clear()
+    efl_good = _double_gauss_efl_mm()
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("XDG_CACHE_HOME", str(cache))
+    mine = glass._table_path(stamp)
+    mine.parent.mkdir(parents=True)
+    shutil.copyfile(path, mine)
+    bad = _break(table, how)
+    mine.write_text(json.dumps(_resealed(bad) if how == "unknown-formula" else bad))
+    glass._table.cache_clear()
+    glass._names.cache_clear()
+    try:
+        efl = _double_gauss_efl_mm()
+        rebuilt = json.loads(mine.read_text())
+    finally:
+        glass._table.cache_clear()
+        glass._names.cache_clear()
+    print(f"{how}: EFL {efl:.4f} mm after the rebuild, {efl_good:.4f} mm with the session table")
+    assert rebuilt == table
+    assert efl == efl_good and abs(efl - 50.0) < 0.01 * 50.0
+
+
+def test_an_unusable_cache_folder_warns_once_not_under_q_and_not_before_a_lens_error(tmp_path):
+    """XDG_CACHE_HOME naming a file (round 4, #5): ``lenssim info`` falls back to reading the
+    catalogues, and says so in one warning line; under -q it prints nothing. A lens whose second
+    catalogue glass is misspelt (the first one found) gives its one error line only, with or
+    without -q: the warning waits until a glass's index is needed, which a refused lens never gets
+    to."""
+    afile = tmp_path / "afile"
+    afile.write_text("not a folder\n")
+    zmx = (ROOT / "lenssim" / "lenses" / "double_gauss_50mm.zmx").read_text().splitlines(keepends=True)
+    glas = [i for i, line in enumerate(zmx) if line.strip().startswith("GLAS N-BAF10")]
+    zmx[glas[1]] = zmx[glas[1]].replace("N-BAF10", "N-BAFF10")
+    (tmp_path / "misspelt.zmx").write_text("".join(zmx))
+    env = {**os.environ, "XDG_CACHE_HOME": str(afile)}
+    env.pop("LENSSIM_QUIET", None)
+    scene = str(ROOT / "scenes" / "double_gauss.yaml")
+    bad = ["--set", f"camera.lens.file={tmp_path / 'misspelt.zmx'}"]
+    runs = {}
+    for label, extra in (("info", []), ("info -q", ["-q"]), ("misspelt", bad), ("misspelt -q", ["-q", *bad])):
+        p = subprocess.run(
+            [sys.executable, "-m", "lenssim", "info", scene, *extra],
+            cwd=ROOT,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        runs[label] = (p.returncode, [line for line in p.stderr.splitlines() if line.strip()])
+        print(f"{label}: rc {p.returncode}, stderr {runs[label][1]}")
+    assert runs["info"][0] == 0 and len(runs["info"][1]) == 1
+    assert runs["info"][1][0].startswith("lenssim: could not build the glass table at ")
+    assert "reading the catalogues in this process" in runs["info"][1][0]
+    assert runs["info -q"] == (0, [])
+    for label in ("misspelt", "misspelt -q"):
+        rc, lines = runs[label]
+        assert rc == 2 and len(lines) == 1 and "unknown glass 'N-BAFF10'" in lines[0], (label, lines)
