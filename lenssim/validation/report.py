@@ -128,9 +128,10 @@ def report_data(results, *, quick: bool, seconds: float, variant: str, versions:
     return {
         "lenssim_validation": FORMAT,
         "quick": quick,
-        # True when no check failed; the checks that did not run (a missing optional
-        # dependency) are counted in n_not_run and listed under not_run, not as failures.
-        "passed": n_failed == 0,
+        # True when no check failed and at least one ran; the checks that did not run (a missing
+        # optional dependency) are counted in n_not_run and listed under not_run, not as
+        # failures. When none ran nothing was validated: not passed (``lenssim validate`` exits 1).
+        "passed": n_failed == 0 and n_not_run < len(checks),
         "n_checks": len(checks),
         "n_failed": n_failed,
         "n_not_run": n_not_run,
@@ -216,7 +217,7 @@ def verdict(data: dict) -> str:
     if data["n_failed"]:
         out = f"{data['n_failed']} of {data['n_checks']} checks FAILED"
     elif ran == 0:
-        out = "none ran"
+        out = "none ran, nothing was validated"
     else:
         out = "all passed" if not n_not_run else f"all {ran} that ran passed"
     if n_not_run:

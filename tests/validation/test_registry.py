@@ -196,3 +196,42 @@ def test_validate_output_file_names_the_report_files_and_blank_only_is_refused(t
             assert code == 2 and len(err) == 1 and expected in err[0], (pattern, err)
     assert "exposure.centre" in err[0]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
+
+
+def test_validate_exits_1_when_no_check_ran(tmp_path, variant, monkeypatch, capsys):
+    """Attack 4 finding 6: with rayoptics made unimportable (``sys.modules['rayoptics'] = None``)
+    every ``lens_system.first-order[...]`` check is "not run", so nothing was validated: exit 1,
+    and the summary line (on stderr, printed under -q too) says so. Some checks run and passing
+    with others not run still exits 0 (tests/physics/test_lens_system.py,
+    test_validate_without_rayoptics_reports_not_run_and_exits_0)."""
+    import sys
+
+    from lenssim.validation.oracles import RAYOPTICS_MISSING
+
+    monkeypatch.setitem(sys.modules, "rayoptics", None)
+    names = report.select(["lens_system.first-order"])
+    out = tmp_path / "v"
+    code = cli.main(
+        [
+            "validate",
+            "--quick",
+            "-q",
+            "--variant",
+            variant,
+            "--only",
+            "lens_system.first-order",
+            "-o",
+            str(out),
+        ]
+    )
+    captured = capsys.readouterr()
+    print(captured.err)
+    data = json.loads((out / "report.json").read_text())
+    n = len(names)
+    assert n >= 2 and code == 1
+    assert not data["passed"] and data["n_failed"] == 0 and data["n_not_run"] == data["n_checks"] == n
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and not captured.out
+    assert f"validation: {n} checks, none ran, nothing was validated; {n} of {n} checks NOT RUN: " in lines[0]
+    assert RAYOPTICS_MISSING in lines[0]
+    assert "nothing was validated" in (out / "report.md").read_text()
