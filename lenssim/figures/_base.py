@@ -135,6 +135,32 @@ def figure_scene_error(figure: str, where: str, key: str, message: str) -> Figur
     return FigureSceneError(figure, where, key, message)
 
 
+#: The keys the quality's preview scale sets (:func:`preview_overrides`).
+_PREVIEW_KEYS = (("camera", "sensor", "resolution"), ("camera", "intrinsics"))
+
+
+def _in_preview(path) -> bool:
+    """Whether a key path is, or holds, a key the preview scale sets."""
+    return any(path[: len(k)] == k or k[: len(path)] == path for k in _PREVIEW_KEYS)
+
+
+def _without_preview(value, path):
+    """``value`` (the resolved value at ``path``) without the keys the preview scale sets."""
+    import copy
+
+    for k in _PREVIEW_KEYS:
+        if path[: len(k)] == k:
+            return None
+        if k[: len(path)] == path and isinstance(value, dict):
+            value = copy.deepcopy(value)
+            node = value
+            for part in k[len(path) : -1]:
+                node = node.get(part) if isinstance(node, dict) else None
+            if isinstance(node, dict):
+                node.pop(k[-1], None)
+    return value
+
+
 def _at_sets(specs) -> str:
     return " ".join(f"--set {s}" for s in specs)
 
@@ -218,7 +244,8 @@ class Context:
 
         A user's ``--set`` that makes the scene invalid, or that sets a resolution below the
         figure's render at ``--quality test`` (a measurement on a 3×3 image means nothing), is
-        refused as ``figure NAME: --set SPEC: key: message``.
+        refused as ``figure NAME: --set SPEC: key: message``; so is a ``--set`` of a key the
+        figure sets itself (the scene rendered does not have the user's value there).
         """
         import lenssim
 
@@ -245,9 +272,76 @@ class Context:
                 base_dir=loaded.base_dir,
                 name=loaded.name,
             )
+        if self.overrides:
+            self._check_not_overridden(scene, overrides, loaded)
         all_over = first + extra
         self._applied[id(loaded)] = all_over  # for the record
         return loaded
+
+    def _check_not_overridden(self, scene, overrides, loaded) -> None:
+        """Refuse a user's ``--set``/``--unset`` whose key the figure sets itself (a key it
+        varies across its panels, or fixes for the quality: ``render.spp``, the preview's
+        resolution), instead of rendering silently without it.
+
+        What the user asked is the figure's scene with the user's overrides applied last; each
+        user key is compared there and in the scene the figure renders (both resolved)."""
+        from lenssim.scene.loader import UNSET_PREFIX, _split_key
+
+        try:
+            asked = self._load_raw(scene, list(overrides) + list(self.overrides)).scene
+            asked_data = asked.model_dump(mode="json")
+        except SceneError:
+            asked_data = None  # the user's value is invalid here: the figure replaced it
+        got_data = loaded.scene.model_dump(mode="json")
+        missing = object()
+
+        def at(data, path):
+            for part in path:
+                if isinstance(data, dict) and not isinstance(part, int) and part in data:
+                    data = data[part]
+                elif isinstance(data, list) and isinstance(part, int) and part < len(data):
+                    data = data[part]
+                else:
+                    return missing
+            return data
+
+        fig_keys = [_split_key(o.removeprefix(UNSET_PREFIX).partition("=")[0].strip()) for o in overrides]
+        for spec in self.overrides:
+            unset = spec.startswith(UNSET_PREFIX)
+            key = spec[len(UNSET_PREFIX) :].strip() if unset else spec.partition("=")[0].strip()
+            path = _split_key(key)
+            if not path:
+                continue
+            own = any(k and (k[: len(path)] == path or path[: len(k)] == k) for k in fig_keys)
+            if asked_data is None and not own:
+                continue  # only the keys the figure's own overrides touch can have been replaced
+            if asked_data is not None:
+                a, g = at(asked_data, path), at(got_data, path)
+                if not own and self.quality.max_width_px is not None and _in_preview(path):
+                    # the quality's preview scale (resolution, intrinsics in pixels) is applied to
+                    # the user's resolution as to the scene's own: compared without it
+                    a, g = _without_preview(a, path), _without_preview(g, path)
+                if a == g:
+                    continue
+            why = self._why_overridden(path, own)
+            shown = spec if unset else f"--set {spec}"
+            raise FigureSceneError(
+                self.figure,
+                shown,
+                key,
+                f"set by the figure itself ({why}); it cannot be overridden, nothing was written",
+            )
+
+    def _why_overridden(self, path, own: bool) -> str:
+        """Why the figure's value of ``path`` wins: its own overrides (``own``) or the quality."""
+        q = self.quality
+        if own:
+            return "it varies or fixes this key for its measurement"
+        if path[:2] == ("render", "spp") and q.spp is not None:
+            return (
+                f"--quality {q.name} renders at most {q.spp} spp; use --quality final for the scene's own spp"
+            )
+        return "it varies or fixes this key for its measurement"
 
     def render(self, scene, overrides=(), min_width_px: int = 0, square: bool = False):
         """Render ``scene`` (see :meth:`load`) and record it.

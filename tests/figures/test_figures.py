@@ -341,3 +341,35 @@ def test_a_measurement_made_meaningless_by_a_set_is_refused_and_numpy_warnings_a
     assert not [w for w in caught if issubclass(w.category, RuntimeWarning)]
     assert len(text) == 1 and text[0].startswith("lenssim: figure warning-figure: invalid value"), text
     assert "\n" not in text[0] and "(at test_figures.py:" in text[0]
+
+
+def test_a_set_of_a_key_the_figure_sets_itself_is_refused_and_one_it_honours_is_used(tmp_path, capsys):
+    """Attack 4 finding 3: aperture-sweep with --set camera.f_number=1e9 rendered at f/2, 5.6 and
+    16 with exit 0, and --quality test rendered at 4 spp whatever render.spp said, while the
+    sidecar recorded the --set. A --set (or --unset) whose key the scene the figure renders does
+    not have at the user's value is refused (one line, exit 2, nothing written); a --set the
+    figure passes through is used, as the sidecar's resolved scenes show."""
+    argv = ["figure", "aperture-sweep", "--quality", "test", "-q"]
+    cases = (
+        ("camera.f_number=1e9", "camera.f_number: set by the figure itself (it varies or fixes this key"),
+        ("render.spp=7", "render.spp: set by the figure itself (--quality test renders at most 4 spp;"),
+    )
+    for spec, expected in cases:
+        out = tmp_path / spec.partition("=")[0]
+        assert main([*argv, "-o", str(out), "--set", spec]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        print(err)
+        assert len(err) == 1 and err[0].startswith(f"figure aperture-sweep: --set {spec}: {expected}"), err
+        assert not out.exists()
+    with pytest.raises(figures.FigureSceneError, match=r"^figure aperture-sweep: --unset camera.f_number: "):
+        figures.make("aperture-sweep", quality="test", overrides=["--unset camera.f_number"])
+    # honoured: a light's radiance, an spp below the quality's, the test quality's own resolution
+    honoured = ["lights[0].radiance=0.25", "render.spp=2", "camera.sensor.resolution=[48,32]"]
+    fig = figures.make("aperture-sweep", quality="test", overrides=honoured)
+    plt.close(fig)
+    scenes = [r["scene"] for r in fig.lenssim_record["renders"]]
+    assert len(scenes) == QUALITIES["test"].series, len(scenes)
+    for s in scenes:
+        assert s["lights"][0]["radiance"] == [0.25] * 3 and s["render"]["spp"] == 2, s
+        assert list(s["camera"]["sensor"]["resolution"]) == [48, 32], s
+    assert [s["camera"]["f_number"] for s in scenes] == [2.0, 5.6, 16.0]
