@@ -294,7 +294,7 @@ def _sweep(args) -> int:
         print(f"{where}: {'--variant' if args.variant else 'render.variant'}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except _spp_rounding_error() as exc:
-        print(f"{args.scene}:1: render.spp: {exc}", file=sys.stderr)
+        print(str(exc), file=sys.stderr)  # located at render.spp's line or --set
         return EXIT_BAD_INPUT
     except OutputDirError as exc:
         print(f"{where}: -o: {exc}", file=sys.stderr)
@@ -852,7 +852,7 @@ def _main(args) -> int:
             print(f"{args.scene}:1: {where}: {exc}", file=sys.stderr)
             return EXIT_BAD_INPUT
         except _spp_rounding_error() as exc:  # checked before any pass renders
-            print(f"{args.scene}:1: render.spp: {exc}", file=sys.stderr)
+            print(str(exc), file=sys.stderr)  # located at render.spp's line or --set
             return EXIT_BAD_INPUT
         except SceneError as exc:  # found only by rendering (e.g. gray_world on a black image)
             print(str(exc), file=sys.stderr)

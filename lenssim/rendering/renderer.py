@@ -40,15 +40,17 @@ from lenssim.camera import motion, plugin  # noqa: E402
 from lenssim.camera.geometry import CameraGeometry  # noqa: E402
 from lenssim.rendering import rows as rows_mod  # noqa: E402
 from lenssim.scene import to_mitsuba  # noqa: E402
-from lenssim.scene.loader import LoadedScene  # noqa: E402
+from lenssim.scene.loader import LoadedScene, SceneError  # noqa: E402
 
 
 #: The most samples per pixel a render takes after the sampler's rounding (render.spp's limit).
 MAX_RENDERED_SPP = 2**24
 
 
-class SppRoundingError(Exception):
-    """render.spp that the sampler rounds above :data:`MAX_RENDERED_SPP`; the message is one line."""
+class SppRoundingError(SceneError):
+    """render.spp that the sampler rounds above :data:`MAX_RENDERED_SPP`, or that cannot be split
+    into passes the sampler keeps within ``render.max_samples_per_pass``; one line, located at
+    render.spp's line or ``--set`` (:meth:`LoadedScene.error`)."""
 
 
 @dataclass
@@ -131,22 +133,107 @@ def set_variant(name: str) -> None:
     plugin.register()
 
 
+def _quiet_sample_count(sampler: str, n: int) -> int:
+    """``sample_count()`` of ``sampler`` loaded with ``n`` samples, Mitsuba's log silenced (a
+    rounding sampler warns at load; the render warns once itself)."""
+    logger = mi.logger() if hasattr(mi, "logger") else mi.Thread.thread().logger()
+    level = logger.log_level()
+    logger.set_log_level(mi.LogLevel.Error)
+    try:
+        return int(mi.load_dict({"type": sampler, "sample_count": int(n)}).sample_count())
+    finally:
+        logger.set_log_level(level)
+
+
 def rendered_spp(sampler: str, passes: list[int]) -> int:
     """Samples per pixel Mitsuba takes for ``passes`` with ``sampler``: each pass's count as the
-    sampler rounds it (``sample_count()`` after loading: ldsampler to a power of two, stratified
-    and multijitter to a square, orthogonal to a prime's square), summed (a variant must be set).
+    sampler rounds it (``sample_count()`` after loading; in Mitsuba 3.9 ldsampler rounds up to a
+    power of 4, stratified to a square, multijitter to ``a·b`` with ``a = ⌊√n⌋``,
+    ``b = ⌈n/a⌉``, orthogonal to a prime's square), summed (a variant must be set).
 
     ``rendered_spp("independent", [3, 3])`` is 6; ``rendered_spp("ldsampler", [3])`` is 4
     (``tests/rendering/test_spp_rendered.py``).
     """
     counts = {}
     for n in set(passes):
-        counts[n] = int(mi.load_dict({"type": sampler, "sample_count": int(n)}).sample_count())
+        counts[n] = _quiet_sample_count(sampler, n)
     return sum(counts[n] for n in passes)
 
 
-def plan_passes(width: int, height: int, spp: int, max_samples_per_pass: int) -> list[int]:
-    """Split ``spp`` into near-equal passes of at most ``max_samples_per_pass`` samples each.
+def _largest_kept(sampler: str, limit: int) -> int:
+    """The largest count ``c <= limit`` that ``sampler`` keeps (``sample_count(c) == c``), 0 if none.
+
+    Mitsuba rounds up monotonically, so this is ``sample_count(x)`` for the largest ``x`` whose
+    rounding stays within ``limit`` (binary search)."""
+    lo, hi = 0, int(limit)  # sample_count(lo) <= limit holds for lo (0: nothing yet)
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        if _quiet_sample_count(sampler, mid) <= limit:
+            lo = mid
+        else:
+            hi = mid - 1
+    return _quiet_sample_count(sampler, lo) if lo else 0
+
+
+def _kept_counts(sampler: str, cap: int) -> list[int]:
+    """Every count ``<= cap`` that ``sampler`` keeps, largest first."""
+    out, c = [], _largest_kept(sampler, cap)
+    while c:
+        out.append(c)
+        c = _largest_kept(sampler, c - 1)
+    return out
+
+
+def _sum_of(rest: int, counts: list[int]) -> list[int] | None:
+    """``rest`` as a sum of ``counts`` (largest first), greedy first, then depth-first with the
+    sums already found impossible remembered; None if there is none."""
+    failed: set[int] = set()
+    stack, path = [(rest, 0)], []
+    while stack:
+        r, i = stack[-1]
+        if r == 0:
+            return path
+        while i < len(counts) and (counts[i] > r or r - counts[i] in failed):
+            i += 1
+        if i == len(counts):
+            failed.add(r)
+            stack.pop()
+            if path:
+                path.pop()
+            continue
+        stack[-1] = (r, i + 1)
+        path.append(counts[i])
+        stack.append((r - counts[i], 0))
+    return None
+
+
+def _kept_split(sampler: str, total: int, cap: int) -> list[int] | None:
+    """``total`` as a sum of counts ``sampler`` keeps, each at most ``cap``: as many passes of the
+    largest such count as leave a remainder that is itself such a sum; None if there is none."""
+    counts = _kept_counts(sampler, min(cap, total))
+    if not counts:
+        return None
+    big = counts[0]
+    k_max = total // big
+    for k in range(k_max, max(-1, k_max - 8), -1):
+        rest = _sum_of(total - k * big, counts)
+        if rest is not None:
+            return [big] * k + rest
+    return None
+
+
+def plan_passes(
+    width: int, height: int, spp: int, max_samples_per_pass: int, sampler: str = "independent"
+) -> list[int]:
+    """Split ``spp`` into passes of at most ``max_samples_per_pass`` samples each.
+
+    For ``independent``: near-equal passes summing to ``spp``. For a sampler that rounds the
+    count (ldsampler, stratified, multijitter, orthogonal): ``spp`` is rounded once to the
+    sampler's count (``sample_count()``, the ``spp_rendered`` recorded), and when that does not
+    fit one pass it is split into passes that are each a count the sampler keeps unchanged, so
+    the samples taken are the rounded request and every pass is within the limit. Raises
+    ``ValueError`` (one line) where no such split exists. A variant must be set for a rounding
+    sampler.
 
     Examples
     --------
@@ -156,9 +243,30 @@ def plan_passes(width: int, height: int, spp: int, max_samples_per_pass: int) ->
     [100]
     """
     per_pass = max(1, max_samples_per_pass // (width * height))
+    if sampler != "independent":
+        total = _quiet_sample_count(sampler, spp)
+        if total <= per_pass:
+            return [int(spp)]  # one pass: Mitsuba takes the rounded count itself
+        if total > MAX_RENDERED_SPP:
+            return [int(spp)]  # refused by the caller (render.spp above the limit)
+        split = _kept_split(sampler, total, per_pass)
+        if split is None:
+            raise ValueError(
+                f"the {sampler} sampler rounds {spp} to {total} samples per pixel, which cannot be "
+                f"split into passes of at most {per_pass} spp ({max_samples_per_pass} samples at "
+                f"{width}x{height}) that it takes unchanged; raise render.max_samples_per_pass or "
+                f"use the independent sampler"
+            )
+        return split
     n = -(-spp // per_pass)
     base, extra = divmod(spp, n)
     return [base + 1] * extra + [base] * (n - extra)
+
+
+def _spp_error(loaded: LoadedScene, message: str) -> SppRoundingError:
+    """:class:`SppRoundingError` at render.spp's line in the scene file, or its ``--set``."""
+    e = loaded.error(("render", "spp"), message)
+    return SppRoundingError(e.file, e.line, e.key, e.message)
 
 
 def pass_seed(seed: int, index: int) -> int:
@@ -494,7 +602,10 @@ def render(
     set_variant(name)
     geom = loaded.geometry()
     w, h = geom.resolution
-    passes = plan_passes(w, h, settings.spp, settings.max_samples_per_pass)
+    try:
+        passes = plan_passes(w, h, settings.spp, settings.max_samples_per_pass, settings.sampler)
+    except ValueError as exc:
+        raise _spp_error(loaded, f"got {settings.spp}; {exc}") from None
     cam = loaded.scene.camera
     film_curves = None
     if loaded.scene.pipeline is not None and cam.sensor.sensitivities and "spectral" in name:
@@ -524,9 +635,10 @@ def render(
             seed = band_seed(seed, index)
     spp_rendered = rendered_spp(settings.sampler, passes)
     if spp_rendered > MAX_RENDERED_SPP:
-        raise SppRoundingError(
+        raise _spp_error(
+            loaded,
             f"got {settings.spp}; the {settings.sampler} sampler rounds it to {spp_rendered} samples "
-            f"per pixel, above the limit {MAX_RENDERED_SPP} (2**24)"
+            f"per pixel, above the limit {MAX_RENDERED_SPP} (2**24)",
         )
     t0 = time.perf_counter()
     image = render_dict(d, passes, seed, slices, reuse=reuse, progress=progress, band_rows=band_rows)
