@@ -345,7 +345,11 @@ def test_a_tiled_render_records_its_bands_and_warns_when_they_are_crop_windows(t
     runs = {
         "exact": (["--tiles", "3"], {"bands": 3, "exact_rows": True, "reason": None}, False),
         "scalar": (["--tiles", "3", "--variant", "scalar_rgb"], "scalar", True),
-        "stratified-quiet": (["--tiles", "2", "-q", "--set", "render.sampler=stratified"], "stratified", False),
+        "stratified-quiet": (
+            ["--tiles", "2", "-q", "--set", "render.sampler=stratified"],
+            "stratified",
+            False,
+        ),
         "untiled": ([], None, False),
     }
     for name, (args, expected, warns) in runs.items():

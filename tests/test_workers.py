@@ -94,7 +94,8 @@ def _start(tmp_path: Path, argv: list[str]) -> tuple[subprocess.Popen, dict[int,
     proc.kill()
     proc.wait()
     _kill_leftovers(_group(proc.pid))
-    pytest.fail(f"the workers did not start: rc {proc.returncode}, stderr {(tmp_path / 'err.txt').read_text()!r}")
+    err = (tmp_path / "err.txt").read_text()
+    pytest.fail(f"the workers did not start: rc {proc.returncode}, stderr {err!r}")
 
 
 def _wait_gone(pids, within_s: float) -> tuple[set[int], float]:
@@ -123,7 +124,10 @@ def test_workers_die_within_seconds_when_the_parent_is_sigkilled(tmp_path, comma
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
         alive, waited = _wait_gone(children, GONE_WITHIN_S)
-        print(f"{command[0]}: {len(children)} processes below the parent, {len(alive)} alive after {waited:.2f} s")
+        print(
+            f"{command[0]}: {len(children)} processes below the parent, "
+            f"{len(alive)} alive after {waited:.2f} s"
+        )
         assert not alive, f"still running after the parent's SIGKILL: {sorted(alive)}"
     finally:
         _kill_leftovers(children)
@@ -191,7 +195,10 @@ def test_a_worker_whose_parent_dies_exits_by_prctl_or_by_the_watchdog(tmp_path, 
 
 def test_a_worker_whose_parent_already_died_exits_at_once(tmp_path):
     """The parent died before the initializer ran: the pid it was given is no longer its parent."""
-    code = "import os; from lenssim.tiles import die_with_parent; die_with_parent(os.getppid() + 1); print('ran on')"
+    code = (
+        "import os; from lenssim.tiles import die_with_parent; "
+        "die_with_parent(os.getppid() + 1); print('ran on')"
+    )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     print(f"rc {done.returncode}, stdout {done.stdout!r}")
     assert done.returncode == 1 and done.stdout == ""

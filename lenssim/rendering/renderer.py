@@ -42,7 +42,6 @@ from lenssim.rendering import rows as rows_mod  # noqa: E402
 from lenssim.scene import to_mitsuba  # noqa: E402
 from lenssim.scene.loader import LoadedScene, SceneError  # noqa: E402
 
-
 #: The most samples per pixel a render takes after the sampler's rounding (render.spp's limit).
 MAX_RENDERED_SPP = 2**24
 

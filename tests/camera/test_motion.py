@@ -212,7 +212,13 @@ def _rotating_cube(angular_velocity_deg_s) -> dict:
             "pose": {"position": [0, 0, 0], "look_at": [0, 0, 1], "up": [0, -1, 0]},
         },
         "objects": [
-            {"type": "rectangle", "center": [0, 0, 3.0], "size": [10, 10], "normal": [0, 0, -1], "reflectance": 0.5},
+            {
+                "type": "rectangle",
+                "center": [0, 0, 3.0],
+                "size": [10, 10],
+                "normal": [0, 0, -1],
+                "reflectance": 0.5,
+            },
             {
                 "type": "cube",
                 "center": [0, 0, 2.0],

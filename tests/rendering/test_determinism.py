@@ -59,7 +59,8 @@ def test_glowing_meshes_give_one_image_per_seed(variant, render_scene, integrato
     counts = _render_many(render_scene, integrator)
     print(f"{integrator}: {len(counts)} different image(s) in {N_RENDERS} loads + renders")
     assert len(counts) == 1, (
-        f"same scene + seed gave {len(counts)} different images, seen {sorted(counts.values(), reverse=True)} times"
+        f"same scene + seed gave {len(counts)} different images, "
+        f"seen {sorted(counts.values(), reverse=True)} times"
     )
 
 

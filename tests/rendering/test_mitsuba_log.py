@@ -30,7 +30,8 @@ def test_mitsuba_warnings_are_one_plain_line_and_nothing_with_q(tmp_path, capsys
     assert quiet.err == "" and quiet.out == ""
     lines = loud.err.splitlines()
     assert lines == [
-        "lenssim: mitsuba: WARN [LowDiscrepancySampler] Sample count should be square and power of two, rounding to 4"
+        "lenssim: mitsuba: WARN [LowDiscrepancySampler] "
+        "Sample count should be square and power of two, rounding to 4"
     ]
     assert "\x1b" not in loud.err
 
