@@ -28,17 +28,33 @@ N_CUBES = 5
 
 
 def _scene(integrator: str = "direct") -> dict:
-    objects = [{"type": "rectangle", "center": [0, 0.5, 4.0], "size": [8, 12], "normal": [0, -1, 0],
-                "reflectance": 0.5}]
+    objects = [
+        {
+            "type": "rectangle",
+            "center": [0, 0.5, 4.0],
+            "size": [8, 12],
+            "normal": [0, -1, 0],
+            "reflectance": 0.5,
+        }
+    ]
     for j in range(N_CUBES):  # thin glowing bars, as in scenes/orthographic_vs_perspective.yaml
-        objects.append({"type": "cube", "center": [-0.9 + 0.6 * j, 0.47, 5.0],
-                        "size": [0.05, 0.05, 8.0], "emission": [3, 3, 0.5]})
+        objects.append(
+            {
+                "type": "cube",
+                "center": [-0.9 + 0.6 * j, 0.47, 5.0],
+                "size": [0.05, 0.05, 8.0],
+                "emission": [3, 3, 0.5],
+            }
+        )
     return {
         "name": "determinism",
         "render": {"spp": 2, "seed": 0, "integrator": integrator},
-        "camera": {"model": "orthographic", "sensor": {"width_mm": 3.2, "resolution": [32, 24]},
-                   "view_width_m": 6.0,
-                   "pose": {"position": [1.5, -1.5, -1.0], "look_at": [0, 0.3, 4.0], "up": [0, -1, 0]}},
+        "camera": {
+            "model": "orthographic",
+            "sensor": {"width_mm": 3.2, "resolution": [32, 24]},
+            "view_width_m": 6.0,
+            "pose": {"position": [1.5, -1.5, -1.0], "look_at": [0, 0.3, 4.0], "up": [0, -1, 0]},
+        },
         "objects": objects,
         "lights": [{"type": "constant", "radiance": 0.5}],
     }
@@ -86,8 +102,11 @@ def test_shapes_and_emitters_keep_the_dict_order(variant):
     names = [f"c{j}" for j in range(N_CUBES)]
     d = {"type": "scene"}
     for j, name in enumerate(names):
-        d[name] = {"type": "cube", "to_world": T().translate([j, 0, 0]).scale(0.1),
-                   "emitter": {"type": "area", "radiance": {"type": "rgb", "value": 1.0}}}
+        d[name] = {
+            "type": "cube",
+            "to_world": T().translate([j, 0, 0]).scale(0.1),
+            "emitter": {"type": "area", "radiance": {"type": "rgb", "value": 1.0}},
+        }
     orders = set()
     for _ in range(30):
         scene = variant_mod.load_dict(d)

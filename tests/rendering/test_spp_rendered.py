@@ -78,8 +78,10 @@ def _check_plan(sampler, spp, width, height, max_samples):
 
     passes = renderer.plan_passes(width, height, spp, max_samples, sampler)
     total = renderer.rendered_spp(sampler, [spp])
-    print(f"{sampler} spp {spp}, {max_samples} samples/pass at {width}x{height}: {len(passes)} passes "
-          f"{passes[:3]}...{passes[-2:]}, sum {sum(passes)}, sample_count(spp) {total}")
+    print(
+        f"{sampler} spp {spp}, {max_samples} samples/pass at {width}x{height}: {len(passes)} passes "
+        f"{passes[:3]}...{passes[-2:]}, sum {sum(passes)}, sample_count(spp) {total}"
+    )
     assert sum(passes) == total == renderer.rendered_spp(sampler, passes)
     assert all(renderer.rendered_spp(sampler, [p]) == p for p in set(passes))
     assert max(passes) * width * height <= max_samples
