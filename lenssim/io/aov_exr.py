@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from lenssim.io.atomic import atomic_write_bytes
-from lenssim.io.exr import JSON_ATTRIBUTES_KEY, _encode_attribute
+from lenssim.io.exr import add_attributes
 
 
 def write_aovs_exr(
@@ -35,13 +35,7 @@ def write_aovs_exr(
 
     planes = {k: np.ascontiguousarray(v, dtype=np.float32) for k, v in channels.items()}
     header: dict[str, Any] = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
-    json_names = []
-    for name, value in (attributes or {}).items():
-        header[name], as_json = _encode_attribute(value)
-        if as_json:
-            json_names.append(name)
-    if json_names:
-        header[JSON_ATTRIBUTES_KEY] = json_names
+    add_attributes(header, attributes)
     buffer = io.BytesIO()
     OpenEXR.File(header, planes).write(buffer)
     atomic_write_bytes(path, buffer.getvalue())

@@ -232,6 +232,16 @@ def write_exr(path: str | Path, rgb: np.ndarray, attributes: Mapping[str, Any] |
         "compression": _compression(OpenEXR, channels),
         "type": OpenEXR.scanlineimage,
     }
+    add_attributes(header, attributes)
+
+    buffer = io.BytesIO()
+    OpenEXR.File(header, channels).write(buffer)
+    atomic_write_bytes(path, buffer.getvalue())
+
+
+def add_attributes(header: dict[str, Any], attributes: Mapping[str, Any] | None) -> None:
+    """Encode lenssim's ``attributes`` into an OpenEXR ``header`` (in place): native EXR values where
+    the format has a type, JSON strings otherwise, listed under :data:`JSON_ATTRIBUTES_KEY`."""
     json_names = []
     for name, value in (attributes or {}).items():
         if not isinstance(name, str) or not name:
@@ -246,10 +256,6 @@ def write_exr(path: str | Path, rgb: np.ndarray, attributes: Mapping[str, Any] |
             json_names.append(name)
     if json_names:
         header[JSON_ATTRIBUTES_KEY] = json_names
-
-    buffer = io.BytesIO()
-    OpenEXR.File(header, channels).write(buffer)
-    atomic_write_bytes(path, buffer.getvalue())
 
 
 def read_exr(path: str | Path) -> tuple[np.ndarray, dict[str, Any]]:
