@@ -35,13 +35,12 @@ from pathlib import Path
 import numpy as np
 
 from lenssim.optics.analytic import disc_irradiance
-from lenssim.validation.measure import block_means
 from lenssim.validation.registry import Check, add, compare, say
 from lenssim.validation.registry._cache import PerRender
+from lenssim.validation.registry.crosscheck import z_scores  # the same block z-scores (8 px)
 
 XML = Path(__file__).resolve().parents[3] / "scenes" / "xml" / "cornell_box.xml"
 RES, SPP, MAX_DEPTH = 96, 64, 4
-BLOCK = 8
 MAX_Z = 5.0
 #: Hole diameter for the irradiance check: blur d·(z + v)/z ≈ 0.02 mm = 0.05 px at a 0.375 mm pitch.
 HOLE_MM = 0.02
@@ -69,15 +68,6 @@ def xml_scene(radiometry: str = "radiance", xml: Path = XML, **camera) -> dict:
         "render": {"spp": SPP, "seed": 0},
         "camera": {"match_scene_sensor": True, "radiometry": radiometry, **camera},
     }
-
-
-def z_scores(ours0, ours1, other):
-    diff = block_means((ours0 - other).mean(-1), BLOCK)
-    noise = np.sqrt(block_means(((ours0 - ours1) ** 2).mean(-1), BLOCK) / BLOCK**2)
-    quiet = noise == 0
-    z = np.divide(diff, noise, out=np.zeros_like(diff), where=~quiet)
-    z[quiet & (np.abs(diff) > 1e-6)] = np.inf
-    return z
 
 
 def summary(z) -> tuple[float, float]:
