@@ -22,17 +22,11 @@ import pytest
 from lenssim.optics import lens_trace as lt
 from lenssim.optics.prescription import load_lens
 from lenssim.validation.oracles.rayoptics_oracle import build_model
+from lenssim.validation.registry.lens_system import SHIPPED_LENSES
 
 pytest.importorskip("rayoptics")
 
-SHIPPED = (
-    "achromat_100mm",
-    "cooke_triplet_50mm",
-    "double_gauss_50mm",
-    "plano_convex_50mm",
-    "telephoto_250mm",
-    "wide_angle_22mm",
-)
+SHIPPED = SHIPPED_LENSES  # every file in lenssim/lenses/
 
 #: Real rays: 1e-6 mm on every surface (the issue's bound). Both solve the same intersections in
 #: float64 (≈1e-14 mm of round-off at a lens's scale).

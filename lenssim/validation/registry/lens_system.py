@@ -867,13 +867,14 @@ add(
 # --------------------------------------------------------------------------------------------
 # First-order data and third-order spherical aberration against rayoptics (no render)
 
-SHIPPED_LENSES = (
-    "achromat_100mm",
-    "cooke_triplet_50mm",
-    "double_gauss_50mm",
-    "plano_convex_50mm",
-    "telephoto_250mm",
-    "wide_angle_22mm",
+#: Every lens file shipped in ``lenssim/lenses/`` (by name, as a scene names it), so that a lens
+#: added there is checked too.
+SHIPPED_LENSES = tuple(
+    sorted(
+        p.stem
+        for p in (Path(__file__).resolve().parents[2] / "lenses").iterdir()
+        if p.suffix in (".zmx", ".dat", ".yaml")
+    )
 )
 #: The issue's bound for first-order data (0.05 %). Both codes trace the same paraxial equations in
 #: float64; rayoptics puts an object "at infinity" at 1e10 mm (pupil positions move ~1e-6 mm).
