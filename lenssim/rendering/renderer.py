@@ -24,6 +24,7 @@ are data, so the slices reuse the compiled kernels (``benchmarks/bench_motion.py
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass
 
@@ -132,9 +133,12 @@ def set_variant(name: str) -> None:
     plugin.register()
 
 
+@functools.cache
 def _quiet_sample_count(sampler: str, n: int) -> int:
     """``sample_count()`` of ``sampler`` loaded with ``n`` samples, Mitsuba's log silenced (a
-    rounding sampler warns at load; the render warns once itself)."""
+    rounding sampler warns at load; the render warns once itself). Cached: the rounding depends
+    on the sampler type and ``n`` only, and pass planning asks for the same counts again (its
+    binary search, every render of a sweep)."""
     logger = mi.logger() if hasattr(mi, "logger") else mi.Thread.thread().logger()
     level = logger.log_level()
     logger.set_log_level(mi.LogLevel.Error)
