@@ -34,6 +34,17 @@ NOT_FOR_INFO = {
 }
 #: Modules a small render without a sensor pipeline or diffraction must not import.
 NOT_FOR_TINY_RENDER = ("PIL", "scipy.signal", "colour", "colour_demosaicing", "matplotlib", "cv2", "dask")
+#: Modules that lenssim itself imports only where they are needed, which a thin-lens render with the
+#: independent sampler and a cached libLLVM verdict does not reach (issue 11 §2), each with its reason.
+LAZY_FOR_TINY_RENDER = {
+    "lenssim.optics.lens_trace": "real lenses (camera.model lens_system): the camera plugin's lens methods",
+    "subprocess": "the libLLVM probe, run once and then cached (lenssim.rendering.variant)",
+    "lenssim.tiles": "--tiles",
+    "lenssim.progress": "a progress bar (not with -q, nor for one pass)",
+    "lenssim.rendering.aovs": "render.aovs",
+    "lenssim.pipeline.chain": "a scene with a sensor pipeline",
+    "lenssim.optics.diffraction": "camera.diffraction",
+}
 
 
 def _loaded_after(argv: list[str]) -> list[str]:
@@ -63,6 +74,96 @@ def test_tiny_render_without_pipeline_imports_no_pillow_scipy_signal_or_colour(t
     modules = set(_loaded_after([*argv, "-o", str(tmp_path / "out"), "-q"]))
     assert "mitsuba" in modules  # it did render
     assert [m for m in NOT_FOR_TINY_RENDER if m in modules] == []
+
+
+def test_tiny_render_leaves_lenssims_lazy_modules_unimported(tmp_path):
+    # The first render may probe the LLVM backend in a subprocess (no cached verdict yet); the
+    # second is the start-up path of every later render.
+    argv = ["render", str(SCENE), "--set", "camera.sensor.resolution=[16,12]", "--set", "render.spp=1", "-q"]
+    _loaded_after([*argv, "-o", str(tmp_path / "warm")])
+    modules = set(_loaded_after([*argv, "-o", str(tmp_path / "out")]))
+    assert "mitsuba" in modules and "lenssim.camera.plugin" in modules  # it did render
+    found = {m: why for m, why in LAZY_FOR_TINY_RENDER.items() if m in modules}
+    print("modules a tiny render imported though it does not need them:", found)
+    assert found == {}
+
+
+def test_independent_sampler_keeps_every_count_so_it_is_not_probed(variant, monkeypatch):
+    """Pass planning skips loading a sampler of ``KEEPS_EVERY_COUNT`` (its count is n): Mitsuba's
+    own ``sample_count()`` says the same for counts from 1 to beyond 2**20, and with Mitsuba's
+    loader disabled the count still comes back."""
+    import mitsuba as mi
+
+    from lenssim.rendering import renderer
+
+    renderer.set_variant(variant)
+    counts = (1, 2, 3, 5, 7, 16, 17, 100, 1000, 4097, 2**20 + 3)
+    assert renderer.KEEPS_EVERY_COUNT  # at least independent
+    for sampler in renderer.KEEPS_EVERY_COUNT:
+        mitsuba = [int(mi.load_dict({"type": sampler, "sample_count": n}).sample_count()) for n in counts]
+        print(f"{sampler}: Mitsuba's sample_count() for {counts}: {mitsuba}")
+        assert mitsuba == list(counts)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("a sampler of KEEPS_EVERY_COUNT was loaded to probe its count")
+
+    monkeypatch.setattr(mi, "load_dict", refuse)
+    probe = renderer._quiet_sample_count.__wrapped__  # not the cache
+    assert [probe("independent", n) for n in counts] == list(counts)
+    assert renderer.rendered_spp("independent", [3, 3, 2]) == 8
+    assert renderer.plan_passes(64, 48, 100, 64 * 48 * 30, "independent") == [25, 25, 25, 25]
+
+
+def _first_match_by_glob(patterns) -> str | None:
+    """What find_good_libllvm returned before it listed each folder once: glob per pattern."""
+    import glob
+
+    for pattern in patterns:
+        hits = sorted(glob.glob(pattern))
+        if hits:
+            return hits[0]
+    return None
+
+
+def test_libllvm_search_finds_what_a_glob_per_pattern_finds(tmp_path, monkeypatch):
+    from lenssim.rendering import variant as variant_mod
+
+    assert variant_mod.find_good_libllvm() == _first_match_by_glob(variant_mod.GOOD_LIBLLVM_GLOBS)
+    for name in ("lib/libLLVM-15.so", "lib/libLLVM.so.19.1", "lib/libLLVM.so.19.0", "lib/.libLLVM.so.21"):
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text("")
+    (tmp_path / "llvm-21" / "lib").mkdir(parents=True)
+    (tmp_path / "llvm-21" / "lib" / "libLLVM.so.1").write_text("")
+    (tmp_path / "llvm-2x").write_text("")  # a file where the pattern expects a folder
+    cases = [
+        (
+            f"{tmp_path}/nowhere/libLLVM.so*",
+            f"{tmp_path}/lib/libLLVM.so.2[0-9]*",
+            f"{tmp_path}/lib/libLLVM.so.19*",
+        ),
+        (f"{tmp_path}/llvm-2[0-9x]/lib/libLLVM.so*", f"{tmp_path}/lib/libLLVM-1[5-8].so*"),
+        (f"{tmp_path}/lib/libLLVM-1[6-8].so*", f"{tmp_path}/lib/libLLVM-15.so*"),
+        (f"{tmp_path}/lib/libLLVM.so.2[0-9]*",),
+    ]
+    found = []
+    for patterns in cases:
+        monkeypatch.setattr(variant_mod, "GOOD_LIBLLVM_GLOBS", patterns)
+        found.append(variant_mod.find_good_libllvm())
+        assert found[-1] == _first_match_by_glob(patterns)
+    print("found:", found)
+    assert found[0].endswith("libLLVM.so.19.0") and found[-1] is None
+
+
+def test_llvm_verdict_key_uses_the_same_drjit_version_as_the_package_metadata():
+    # The probe cache is keyed by drjit's version: read from drjit once it is imported (no
+    # importlib.metadata on a render's path), it must be the string the metadata gave before.
+    from importlib.metadata import version
+
+    import drjit  # noqa: F401
+
+    from lenssim.rendering import variant as variant_mod
+
+    assert variant_mod._drjit_version() == version("drjit")
 
 
 def test_pipeline_chain_does_not_import_diffraction():

@@ -64,7 +64,10 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from lenssim.optics import analytic, lens_trace
+from lenssim.optics import analytic
+
+# lenssim.optics.lens_trace (real lenses, camera.model lens_system) is imported by the methods
+# that trace one: a thin-lens or pinhole render never loads it (tests/test_startup.py).
 from lenssim.optics.aperture import Aperture, load_aperture_mask
 from lenssim.units import MM2_PER_M2, MM_PER_M
 
@@ -157,6 +160,8 @@ def _exit_pupil_bounds_cached(surfaces, index_sets, sensor_z_mm, r_max, scalar):
             scalar=lambda x: dr.opaque(mi.UInt32 if isinstance(x, int) else mi.Float, x),
             chunk=_BOUND_CHUNK,
         )
+    from lenssim.optics import lens_trace
+
     return lens_trace.exit_pupil_bounds(
         surfaces, [list(x) for x in index_sets], sensor_z_mm, r_max, backend=backend
     )
@@ -462,6 +467,8 @@ def _lenssim_camera_class():
             table over wavelength (spectral), and the exit-pupil bounds per film radius traced
             once (pbrt-v4 ``RealisticCamera``). Every variant, scalar ones included: in those the
             tables are Python lists and the per-ray values Python floats."""
+            from lenssim.optics import lens_trace
+
             data = json.loads(str(props.get("lens_json")))
             surfaces = tuple(
                 lens_trace.TraceSurface(
@@ -564,6 +571,8 @@ def _lenssim_camera_class():
             through every surface to the object side; weight cos⁴θ·A_bound/d² (the measurement
             equation, pbrt-v4 ``RealisticCamera::GenerateRay``), times the Fresnel transmittance
             of every surface with ``coating_losses``; 0 for a blocked ray."""
+            from lenssim.optics import lens_trace
+
             u = position_sample.x * self._crop[0] + (self._off[0] - 0.5)
             v = position_sample.y * self._crop[1] + (self._off[1] - 0.5)
             channel = None

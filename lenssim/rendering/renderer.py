@@ -133,12 +133,21 @@ def set_variant(name: str) -> None:
     plugin.register()
 
 
+#: Samplers whose ``sample_count()`` is the count they were given, for every count: nothing to
+#: probe (Mitsuba 3.9's ``independent`` stores ``sample_count`` as given;
+#: ``tests/test_startup.py`` checks it against Mitsuba's own answer).
+KEEPS_EVERY_COUNT = frozenset({"independent"})
+
+
 @functools.cache
 def _quiet_sample_count(sampler: str, n: int) -> int:
     """``sample_count()`` of ``sampler`` loaded with ``n`` samples, Mitsuba's log silenced (a
     rounding sampler warns at load; the render warns once itself). Cached: the rounding depends
     on the sampler type and ``n`` only, and pass planning asks for the same counts again (its
-    binary search, every render of a sweep)."""
+    binary search, every render of a sweep). A sampler of :data:`KEEPS_EVERY_COUNT` is not
+    loaded: its count is ``n``."""
+    if sampler in KEEPS_EVERY_COUNT:
+        return int(n)
     logger = mi.logger() if hasattr(mi, "logger") else mi.Thread.thread().logger()
     level = logger.log_level()
     logger.set_log_level(mi.LogLevel.Error)

@@ -16,15 +16,15 @@ README.
 
 from __future__ import annotations
 
-import glob
-import hashlib
 import json
 import os
-import subprocess
 import sys
 import warnings
 from functools import lru_cache
 from pathlib import Path
+
+# glob, hashlib and subprocess are imported where they are used: a render whose libLLVM verdict is
+# cached needs none of them (the start-up path, docs/sweeps.md; tests/test_startup.py).
 
 #: libLLVM builds known to JIT drjit 1.5 kernels, most preferred first.
 GOOD_LIBLLVM_GLOBS = (
@@ -55,9 +55,34 @@ print(dr.sum(y)[0])
 
 
 def find_good_libllvm() -> str | None:
-    """Path of a libLLVM that drjit can JIT with, or None (no search beyond system paths)."""
+    """Path of a libLLVM that drjit can JIT with, or None (no search beyond system paths).
+
+    The first pattern of :data:`GOOD_LIBLLVM_GLOBS` with a match wins, its first match in sorted
+    order (as ``sorted(glob.glob(pattern))[0]``). A folder is listed once however many patterns
+    name it: ``/usr/lib/x86_64-linux-gnu`` holds a thousand files, and listing it once per pattern
+    was 5 ms of every render's start-up.
+    """
+    from fnmatch import fnmatchcase
+
+    listed: dict[str, list[str]] = {}
+
+    def names(folder: str) -> list[str]:
+        if folder not in listed:
+            try:
+                listed[folder] = [n for n in os.listdir(folder) if n.startswith("libLLVM")]
+            except OSError:
+                listed[folder] = []
+        return listed[folder]
+
     for pattern in GOOD_LIBLLVM_GLOBS:
-        hits = sorted(glob.glob(pattern))
+        folder, name = os.path.split(pattern)
+        if any(c in folder for c in "*?["):
+            import glob
+
+            folders = sorted(glob.glob(folder))
+        else:
+            folders = [folder]
+        hits = sorted(os.path.join(f, n) for f in folders for n in names(f) if fnmatchcase(n, name))
         if hits:
             return hits[0]
     return None
@@ -82,6 +107,15 @@ def _cache_file() -> Path:
 
 
 def _drjit_version() -> str:
+    """drjit's version, as its package metadata gives it (the probe cache's key).
+
+    ``drjit.__version__`` when drjit is already imported (a render: importing
+    :mod:`importlib.metadata` alone costs ~15 ms of start-up); the distribution's metadata
+    otherwise, so that this never imports drjit before :func:`configure_libllvm` has run.
+    """
+    drjit = sys.modules.get("drjit")
+    if isinstance(getattr(drjit, "__version__", None), str):
+        return drjit.__version__
     from importlib.metadata import version
 
     try:
@@ -93,6 +127,8 @@ def _drjit_version() -> str:
 @lru_cache(maxsize=1)
 def llvm_backend_works() -> bool:
     """Whether drjit's LLVM backend JIT-compiles a kernel here (probed once in a subprocess)."""
+    import hashlib
+
     lib = configure_libllvm() or ""
     key = hashlib.sha1(f"{lib}|{_drjit_version()}|{sys.executable}".encode()).hexdigest()
     cache = _cache_file()
@@ -102,6 +138,8 @@ def llvm_backend_works() -> bool:
         verdicts = {}
     if key in verdicts:
         return bool(verdicts[key])
+    import subprocess
+
     try:
         proc = subprocess.run(
             [sys.executable, "-c", _PROBE],
