@@ -28,17 +28,18 @@ import os
 import re
 import shutil
 import signal
-import socket
 import stat
 import sys
 import tempfile
 import threading
 import time
-import uuid
 import warnings
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
+
+# socket (the marker's host) and uuid (staging names) are imported by the functions that write
+# an output: `lenssim info` imports this module through lenssim.io and writes nothing (~4 ms).
 
 __all__ = [
     "MARKER_NAME",
@@ -316,10 +317,14 @@ def _other_machine(owner: object) -> bool:
     (its processes are all gone)."""
     if not isinstance(owner, dict) or "host" not in owner:
         return False  # written before hosts were recorded: judged by PID as before
+    import socket
+
     return owner.get("host") != socket.gethostname()
 
 
 def _owner_record() -> dict:
+    import socket
+
     return {
         "host": socket.gethostname(),
         "pid": os.getpid(),
@@ -847,6 +852,8 @@ def probe_output_dir(final_dir: str | Path, files: str = "image.exr, image.png a
     OutputDirError
         With a one-line reason.
     """
+    import uuid
+
     final = resolve_output_dir(final_dir)
     problem = check_replaceable(final_dir, files)
     if problem:
@@ -1018,6 +1025,8 @@ def atomic_output_dir(
         raise TypeError(
             f"atomic_output_dir: on_installed must be callable or None, not {type(on_installed).__name__}"
         )
+    import uuid
+
     final = resolve_output_dir(final_dir)
     if final.exists() and not final.is_dir():
         raise NotADirectoryError(f"{final} exists and is not a directory")
