@@ -166,10 +166,11 @@ def test_llvm_verdict_key_uses_the_same_drjit_version_as_the_package_metadata():
     assert variant_mod._drjit_version() == version("drjit")
 
 
-def test_atomic_imports_socket_and_uuid_only_to_write_an_output():
+def test_atomic_imports_socket_uuid_and_futures_only_to_write_an_output():
     # `lenssim info` imports lenssim.io.atomic (through lenssim.io) but writes nothing; socket (the
-    # marker's host) and uuid (staging names) belong to the functions that write. (Today other
-    # modules on the info path still import both, so the check is on atomic's own import.)
+    # marker's host), uuid (staging names) and concurrent.futures (the fsync thread) belong to the
+    # functions that write. (Other modules on the info path may still import them, so the check
+    # is on atomic's own module-level imports.)
     import ast
 
     import lenssim.io.atomic as atomic
@@ -178,7 +179,7 @@ def test_atomic_imports_socket_and_uuid_only_to_write_an_output():
     top = {a.name for node in tree.body if isinstance(node, ast.Import) for a in node.names}
     top |= {node.module for node in tree.body if isinstance(node, ast.ImportFrom)}
     print("lenssim.io.atomic's module-level imports:", sorted(top))
-    assert {"socket", "uuid"} & top == set()
+    assert {"socket", "uuid", "concurrent.futures"} & top == set()
 
 
 def test_pipeline_chain_does_not_import_diffraction():

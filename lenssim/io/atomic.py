@@ -35,11 +35,14 @@ import threading
 import time
 import warnings
 from collections.abc import Callable, Iterator
-from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-# socket (the marker's host) and uuid (staging names) are imported by the functions that write
-# an output: `lenssim info` imports this module through lenssim.io and writes nothing (~4 ms).
+# socket (the marker's host), uuid (staging names) and concurrent.futures (the background fsync
+# thread, with logging) are imported by the functions that write an output: `lenssim info`
+# imports this module through lenssim.io and writes nothing (~7 ms; tests/test_startup.py).
+if TYPE_CHECKING:
+    from concurrent.futures import Future, ThreadPoolExecutor
 
 __all__ = [
     "MARKER_NAME",
@@ -385,6 +388,8 @@ def _fsync_behind(path: Path, fd: int, data: bytes) -> Future:
     global _FSYNC_POOL
     with _DIGESTS_LOCK:
         if _FSYNC_POOL is None:
+            from concurrent.futures import ThreadPoolExecutor
+
             _FSYNC_POOL = ThreadPoolExecutor(1, thread_name_prefix="lenssim-fsync")
         try:
             job = _FSYNC_POOL.submit(_fsync_close, fd, data)
