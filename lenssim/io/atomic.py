@@ -430,7 +430,7 @@ def _stat_key(st: os.stat_result) -> tuple[int, ...]:
     return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
 
 
-def _sha256(path: Path, *, written: bool = False) -> str:
+def _sha256(path: Path, *, written: bool = False, recorded: tuple[list[int], str] | None = None) -> str:
     """The SHA-256 of the file at ``path``, read at most once per change within this process.
 
     A digest is reused only while the file's :func:`_stat_key` is the one it was computed under,
@@ -439,12 +439,16 @@ def _sha256(path: Path, *, written: bool = False) -> str:
     opened and ``fstat``'d either way, so a network filesystem revalidates its attributes on open
     (NFS close-to-open) as a read would. ``written``: the file is one :func:`atomic_write_bytes`
     just wrote into a staging folder of this process; the digest of the bytes it wrote is used
-    while the key is the one recorded right after the write.
+    while the key is the one recorded right after the write. ``recorded``: the key and digest
+    the folder's marker holds for a settled file (:func:`_settled_stats`), used while the key is
+    that one.
     """
     with open(path, "rb") as handle:
         now_ns = time.time_ns()
         st = os.fstat(handle.fileno())
         key = _stat_key(st)
+        if recorded is not None and list(key) == recorded[0]:
+            return recorded[1]
         with _DIGESTS_LOCK:
             job = _WRITTEN.pop(key, None) if written else None
             known = _VERIFIED.get(key)
@@ -471,12 +475,15 @@ def _write_marker(
     state: str,
     sha256: dict[str, str] | None = None,
     folders: list[str] | None = None,
+    stats: dict[str, list[int]] | None = None,
 ) -> None:
     # Atomically: a kill mid-write must not leave a truncated marker, which would make the folder
     # unrecognisable and so never cleaned (its temporary name is one a staging folder may hold).
     data = {"lenssim_output": _MARKER_FORMAT, "state": state, "files": files}
     if sha256 is not None:
         data["sha256"] = sha256
+    if stats:
+        data["stat"] = stats
     if folders:
         data["folders"] = folders
     data["owner"] = _owner_record()
@@ -507,6 +514,17 @@ def _read_marker(folder: Path) -> dict | None:
         isinstance(hashes, dict)
         and set(hashes) == set(data["files"])
         and all(isinstance(v, str) and re.fullmatch(r"[0-9a-f]{64}", v) for v in hashes.values())
+    ):
+        return None
+    # Keys of settled files (_settled_stats): a subset of the hashed files, five integers each.
+    stats = data.get("stat")
+    if stats is not None and not (
+        hashes is not None
+        and isinstance(stats, dict)
+        and set(stats) <= set(hashes)
+        and all(
+            isinstance(v, list) and len(v) == 5 and all(type(x) is int for x in v) for v in stats.values()
+        )
     ):
         return None
     folders = data.get("folders")
@@ -611,7 +629,13 @@ def _why_not_lenssims(
         return f"lacks files its {MARKER_NAME} marker lists ({_shown(missing)})"
     changed = [n for n, s in others.items() if s.st_size != listed[n]]
     if not changed and marker.get("sha256") is not None:
-        changed = [n for n in others if _sha256(folder / n) != marker["sha256"][n]]
+        recorded = _recorded_stats(marker)
+        changed = [
+            n
+            for n in others
+            if _sha256(folder / n, recorded=(recorded[n], marker["sha256"][n]) if n in recorded else None)
+            != marker["sha256"][n]
+        ]
     if changed:
         return f"holds files changed since lenssim wrote them ({_shown(changed)})"
     return None
@@ -938,6 +962,48 @@ def _undo_exchange(final_dir: str | Path, final: Path, old: Path, changed: _Chan
     raise changed
 
 
+def _filesystem_now_ns(folder: Path) -> int:
+    """The filesystem's own clock now, as it stamps a change: the ctime of a new empty file."""
+    fd, name = tempfile.mkstemp(prefix=f".{MARKER_NAME}.tmp-", dir=folder)
+    try:
+        return os.fstat(fd).st_ctime_ns
+    finally:
+        os.close(fd)
+        os.unlink(name)
+
+
+def _settled_stats(staging: Path, names: list[str]) -> dict[str, list[int]]:
+    """The :func:`_stat_key` of each file whose last change the filesystem stamped strictly
+    before now, for the marker beside its digest.
+
+    Any later change of such a file, its contents included, is stamped later (its ctime moves;
+    no call can set it back), so a later run of this boot may take the marker's digest while the
+    key is the recorded one instead of reading the file (:func:`_recorded_stats`). A file
+    changed in the current timestamp tick, whose next change could keep its ctime, is left out
+    and read as before. The staging folder is private to this run until the swap.
+    """
+    now_ns = _filesystem_now_ns(staging)
+    stats = {}
+    for name in names:
+        with contextlib.suppress(OSError):
+            st = os.stat(staging / name, follow_symlinks=False)
+            if stat.S_ISREG(st.st_mode) and st.st_ctime_ns < now_ns:
+                stats[name] = list(_stat_key(st))
+    return stats
+
+
+def _recorded_stats(marker: dict) -> dict[str, list[int]]:
+    """The marker's settled keys, where a digest may be taken from it: only in the boot that
+    wrote it (after a restart a crash may have lost a change's timestamps, and device numbers
+    may differ), and only for a marker of this machine."""
+    owner = marker.get("owner")
+    stats = marker.get("stat")
+    if not stats or not isinstance(owner, dict) or _other_machine(owner):
+        return {}
+    boot = _boot_id()
+    return stats if boot is not None and owner.get("boot_id") == boot else {}
+
+
 def _finish_marker(staging: Path) -> None:
     _wait_fsyncs(staging)  # every file's data on disk before the marker calls the set complete
     files, hashes, folders = {}, {}, []
@@ -958,7 +1024,12 @@ def _finish_marker(staging: Path) -> None:
         files[name] = st.st_size
         hashes[name] = _sha256(staging / name, written=True)
     _write_marker(
-        staging, dict(sorted(files.items())), "complete", dict(sorted(hashes.items())), sorted(folders)
+        staging,
+        dict(sorted(files.items())),
+        "complete",
+        dict(sorted(hashes.items())),
+        sorted(folders),
+        _settled_stats(staging, sorted(files)),
     )
     _wait_fsyncs(staging)  # the marker's own
     _fsync_dir(staging)  # once, for every file renamed into it (atomic_write_bytes left it to this)

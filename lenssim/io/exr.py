@@ -1,7 +1,8 @@
 """Linear RGB images as OpenEXR files, with the render's metadata in the header.
 
 The image is the sensor's linear signal, kept at full float32 precision: three separate ``FLOAT``
-channels ``R``, ``G``, ``B``, ZIP compressed where that pays (else uncompressed), scanline storage.
+channels ``R``, ``G``, ``B``, scanline storage, lossless: ZIP compressed where that pays (else
+uncompressed), or as the caller chose (``compression=``; ``docs/outputs.md`` has the measurements).
 Scalars, vectors and the intrinsic matrix go into typed header attributes (``lenssim:K`` as an
 ``m33d``), so that ``exrheader`` or any EXR viewer shows them without lenssim, and :func:`read_exr`
 gives them back as Python values.
@@ -25,7 +26,7 @@ import numpy as np
 from lenssim.io.atomic import atomic_write_bytes
 from lenssim.io.meta import to_jsonable
 
-__all__ = ["JSON_ATTRIBUTES_KEY", "read_exr", "write_exr"]
+__all__ = ["COMPRESSIONS", "JSON_ATTRIBUTES_KEY", "read_exr", "write_exr"]
 
 #: Header attribute (a ``stringvector``) naming the attributes that hold JSON text, so that
 #: :func:`read_exr` decodes exactly those and leaves an ordinary string that happens to look like
@@ -132,6 +133,11 @@ def _decode_attribute(name: str, value: Any, json_names: set[str]) -> Any:
 ZIP_WORTH_IT = 0.9
 _ZIP_BLOCK_ROWS = 16  # OpenEXR's ZIP compresses blocks of 16 scanlines
 
+#: What ``compression=`` of :func:`write_exr` accepts: "auto" (:func:`_compression`'s probe) or
+#: one of OpenEXR's lossless methods by name.
+COMPRESSIONS = ("auto", "none", "rle", "zips", "zip", "piz")
+_METHODS = {name: f"{name.upper()}_COMPRESSION" for name in COMPRESSIONS[2:]} | {"none": "NO_COMPRESSION"}
+
 
 def _compression(OpenEXR, channels: dict[str, np.ndarray]):
     """ZIP where it pays, else none (lossless either way).
@@ -154,7 +160,13 @@ def _compression(OpenEXR, channels: dict[str, np.ndarray]):
     return OpenEXR.ZIP_COMPRESSION if sizes[0] < ZIP_WORTH_IT * sizes[1] else OpenEXR.NO_COMPRESSION
 
 
-def write_exr(path: str | Path, rgb: np.ndarray, attributes: Mapping[str, Any] | None = None) -> None:
+def write_exr(
+    path: str | Path,
+    rgb: np.ndarray,
+    attributes: Mapping[str, Any] | None = None,
+    *,
+    compression: str = "auto",
+) -> None:
     """Write a linear RGB image to an OpenEXR file, atomically.
 
     Parameters
@@ -167,11 +179,16 @@ def write_exr(path: str | Path, rgb: np.ndarray, attributes: Mapping[str, Any] |
     attributes
         Extra header attributes by name, e.g. ``{"lenssim:K": K, "lenssim:pixel_pitch_mm": 0.004}``.
         Names of layout attributes (``channels``, ``compression``, ``dataWindow``, ...) are refused.
+    compression
+        ``"auto"``: ZIP where one 16-row block from the middle of the image shrinks below
+        :data:`ZIP_WORTH_IT` of its size under ZIP, else none; or one of :data:`COMPRESSIONS` by
+        name (all lossless), for a file whose content is known (a raw mosaic's noise).
 
     Raises
     ------
     ValueError
-        If ``rgb`` is not ``(H, W, 3)`` with ``H, W ≥ 1``, or an attribute name is reserved.
+        If ``rgb`` is not ``(H, W, 3)`` with ``H, W ≥ 1``, an attribute name is reserved, or
+        ``compression`` is not one of :data:`COMPRESSIONS`.
     TypeError
         If ``rgb`` is not real-valued, or an attribute value has no EXR or JSON form.
 
@@ -223,13 +240,22 @@ def write_exr(path: str | Path, rgb: np.ndarray, attributes: Mapping[str, Any] |
         raise ValueError(f"rgb must have shape (H, W, 3) or (H, W) with H, W >= 1, got {np.shape(rgb)}")
     if image.dtype.kind not in "biuf":
         raise TypeError(f"rgb must be real-valued, got dtype {image.dtype}")
+    if compression not in COMPRESSIONS:
+        raise ValueError(f"compression must be one of {', '.join(COMPRESSIONS)}, got {compression!r}")
     import OpenEXR  # here: lenssim info and the loader never pay for it
 
-    # Contiguous native float32 copies: the binding reads the raw buffer and ignores strides.
+    # Contiguous native float32 planes: the binding reads the raw buffer and ignores strides. One
+    # (C, H, W) block filled channel by channel: 1.5 ms for a 768×512 float64 image where a
+    # contiguous copy of each strided channel took 2.8 ms.
     names = ("Y",) if single else _CHANNELS
-    channels = {name: np.ascontiguousarray(image[:, :, i], dtype=np.float32) for i, name in enumerate(names)}
+    planes = np.empty((len(names), *image.shape[:2]), dtype=np.float32)
+    for i in range(len(names)):
+        planes[i] = image[:, :, i]
+    channels = dict(zip(names, planes, strict=True))
     header: dict[str, Any] = {
-        "compression": _compression(OpenEXR, channels),
+        "compression": _compression(OpenEXR, channels)
+        if compression == "auto"
+        else getattr(OpenEXR, _METHODS[compression]),
         "type": OpenEXR.scanlineimage,
     }
     add_attributes(header, attributes)

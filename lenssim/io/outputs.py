@@ -19,7 +19,6 @@ import platform
 import shutil
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -35,7 +34,7 @@ from lenssim.io.atomic import (
 )
 from lenssim.io.exr import write_exr
 from lenssim.io.meta import write_meta_json
-from lenssim.io.png import EXPOSURE_RULE, preview_scale, write_png, write_png_pixels
+from lenssim.io.png import EXPOSURE_RULE, preview_scale, write_mosaic_png, write_png, write_png_pixels
 from lenssim.optics import analytic
 from lenssim.units import MM_PER_M
 
@@ -70,6 +69,10 @@ def versions() -> dict[str, str]:
 @functools.cache
 def _versions() -> dict[str, str]:
     # Once per process: each lookup scans the installed distributions (a sweep writes many records).
+    # importlib.metadata is imported here, not with the module: it costs ~15 ms (email, zipfile,
+    # csv, ...) of every command that imports outputs, `lenssim info` included.
+    from importlib.metadata import PackageNotFoundError, version
+
     out = {"python": platform.python_version()}
     for pkg in ("lenssim", "mitsuba", "drjit", "numpy", "colour-science", "OpenEXR", "pydantic"):
         try:
@@ -525,10 +528,20 @@ def write_outputs(
     return out
 
 
+#: How the sensor pipeline's own files are stored, chosen by measurement against the budget of
+#: issue 11 (writing ≤ 25 % of the pipeline's time; benchmarks/bench_startup.py --compression,
+#: docs/outputs.md): on scenes/sensor_noise.yaml at 768×512 ZIP would take raw.exr from 1.58 to
+#: 1.02 MB for 15 ms and demosaiced.exr from 4.73 to 4.53 MB for 57 ms, and zlib raw.png from
+#: 1.18 to 0.50 MB for 10 ms, where the whole pipeline takes about 230 ms; every stored byte
+#: costs about 1.6 ns instead (hashed twice, written, removed), a ninth of zlib's cost. All lossless.
+SENSOR_EXR_COMPRESSION = "none"
+RAW_PNG_ZLIB_LEVEL = 0
+
+
 def _write_sensor_outputs(write: _Writer, sensor, record: dict, header: dict) -> None:
     """raw.exr (Y, DN), raw.png (the mosaic in its filter colours), demosaiced.exr (camera RGB,
     black level subtracted, DN) and image.png (the processed sRGB image)."""
-    from lenssim.pipeline.cfa import cfa_colour_image
+    from lenssim.pipeline.cfa import NO_CFA, pattern_channels
 
     info = record["sensor"]
     black = float(info["noise"]["black_level_dn"])
@@ -540,16 +553,18 @@ def _write_sensor_outputs(write: _Writer, sensor, record: dict, header: dict) ->
     }
 
     def raw_preview(path: Path) -> None:
-        if sensor.raw_dn.ndim == 2:
-            shown = cfa_colour_image(sensor.raw_dn - black, info["cfa"])
+        shown = np.subtract(sensor.raw_dn, black, dtype=np.float64)
+        np.maximum(shown, 0.0, out=shown)
+        if shown.ndim == 2 and info["cfa"] != NO_CFA:
+            # The mosaic in its filter colours (cfa_colour_image), encoded on its H×W sites.
+            write_mosaic_png(path, shown, pattern_channels(info["cfa"]), level=RAW_PNG_ZLIB_LEVEL)
         else:
-            shown = sensor.raw_dn - black
-        write_png(path, np.maximum(shown, 0.0))
+            write_png(path, shown)
 
-    # The slowest first (raw.png: the colour mosaic, its exposure and sRGB table, zlib; raw.exr:
-    # ZIP; image.png: zlib), so that the quick ones fill in beside them.
+    # The slowest first (raw.png: exposure, sRGB table), so that the quick ones fill in beside
+    # it; no probe for the sensor's own files (SENSOR_EXR_COMPRESSION): it would cost 2-3 ms each.
     write("raw.png", raw_preview)
-    write("raw.exr", lambda p: write_exr(p, sensor.raw_dn, raw_header))
+    write("raw.exr", lambda p: write_exr(p, sensor.raw_dn, raw_header, compression=SENSOR_EXR_COMPRESSION))
     png = record["png_exposure"]
     text = {"lenssim:exposure_scale": repr(png["scale"]), "lenssim:exposure_rule": png["png_rule"]}
     write("image.png", lambda p: write_png_pixels(p, sensor.srgb8, text))
@@ -561,4 +576,7 @@ def _write_sensor_outputs(write: _Writer, sensor, record: dict, header: dict) ->
         "lenssim:white_balance_applied": bool(info.get("demosaiced_white_balanced", False)),
         "lenssim:white_balance_gains": [float(g) for g in info["white_balance"]["gains"]],
     }
-    write("demosaiced.exr", lambda p: write_exr(p, sensor.camera_rgb, demosaiced_header))
+    write(
+        "demosaiced.exr",
+        lambda p: write_exr(p, sensor.camera_rgb, demosaiced_header, compression=SENSOR_EXR_COMPRESSION),
+    )

@@ -21,8 +21,10 @@ __all__ = [
     "EXPOSURE_SCALE_KEY",
     "LUMINANCE_WEIGHTS",
     "preview_scale",
+    "mosaic_to_srgb8",
     "to_srgb8",
     "encode_png",
+    "write_mosaic_png",
     "write_png",
     "write_png_pixels",
 ]
@@ -42,6 +44,15 @@ EXPOSURE_RULE_KEY = "lenssim:exposure_rule"
 #: 518 → 494 kB): rendered rows, once PNG-filtered, have few longer repeats to find.
 PNG_COMPRESS_LEVEL = 1
 PNG_COMPRESS_TYPE = zlib.Z_RLE
+
+#: :func:`encode_png` stores the pixels without compression (deflate's "stored" blocks, zlib
+#: level 0) where a probe of its rows keeps more than this fraction of their bytes under
+#: :data:`PNG_COMPRESS_LEVEL`: zlib's Huffman coding costs about 9 ns a byte here whatever it
+#: saves, and the processed sensor_noise preview saved 13 % (1.180 → 1.027 MB) for 12 ms, more
+#: than a fifth of the pipeline's output budget (docs/outputs.md); the raw mosaic (0.42) and a
+#: smooth render's preview still compress.
+PNG_STORE_ABOVE = 0.8
+_PROBE_ROWS = 32  # rows from the middle of the image that the probe compresses
 
 #: Images whose values are all whole numbers in [0, LUT_MAX_VALUE] (a raw mosaic in DN) are
 #: encoded through a table of their possible values (:func:`to_srgb8`): the same arithmetic on
@@ -99,11 +110,18 @@ def preview_scale(rgb: np.ndarray, percentile: float = 99.0) -> float:
     if not 0.0 <= percentile <= 100.0:
         raise ValueError(f"percentile must lie in [0, 100], got {percentile}")
     image = _check_rgb(rgb)
-    luminance = image @ np.asarray(LUMINANCE_WEIGHTS)
-    luminance = luminance[np.isfinite(luminance)]
+    return _scale_of_luminance(image @ np.asarray(LUMINANCE_WEIGHTS), percentile)
+
+
+def _scale_of_luminance(luminance: np.ndarray, percentile: float) -> float:
+    """:func:`preview_scale` from the pixels' luminance (any shape), an array of the caller's
+    own that this reorders (the percentile partitions it in place instead of in a copy)."""
+    finite = np.isfinite(luminance)
+    if not finite.all():  # the copy costs more than the percentile itself: only where needed
+        luminance = luminance[finite]
     if luminance.size == 0:
         return 1.0
-    reference = float(np.percentile(luminance, percentile))
+    reference = float(np.percentile(luminance, percentile, overwrite_input=True))
     if reference <= 0.0:
         reference = float(luminance.max())
     if reference <= 0.0:
@@ -147,13 +165,9 @@ def to_srgb8(rgb: np.ndarray, scale: float | None = None) -> np.ndarray:
     image = _check_rgb(rgb)
     if scale is None:
         scale = preview_scale(image)
-    levels = _whole_number_levels(image)
-    if levels is not None:
-        # Each pixel's code is a function of its value alone: encode every possible value once
-        # (bit-identical, tests/io/test_png_fast_path.py) and look the pixels up.
-        table = _encode_srgb8(np.arange(levels, dtype=np.float64), float(scale))
-        return table[image.astype(np.intp)]
-    return _encode_srgb8(image, float(scale))
+    # Each pixel's code is a function of its value alone: a whole-number image encodes every
+    # possible value once (bit-identical, tests/io/test_png_fast_path.py) and looks pixels up.
+    return _codes(image, float(scale))
 
 
 def _encode_srgb8(image: np.ndarray, scale: float) -> np.ndarray:
@@ -175,6 +189,81 @@ def _whole_number_levels(image: np.ndarray) -> int | None:
     if 4 * (int(top) + 1) > flat.size or not np.array_equal(flat, np.floor(flat)):
         return None
     return int(top) + 1
+
+
+def _codes(values: np.ndarray, scale: float) -> np.ndarray:
+    """:func:`to_srgb8`'s per-value encoding of an array of any shape (a table where it may)."""
+    levels = _whole_number_levels(values)
+    if levels is not None:
+        table = _encode_srgb8(np.arange(levels, dtype=np.float64), scale)
+        return table[values.astype(np.intp)]
+    return _encode_srgb8(values, scale)
+
+
+def _colour_image(values: np.ndarray, tile: np.ndarray) -> np.ndarray:
+    colour = np.zeros((*values.shape, 3), dtype=values.dtype)
+    for i in range(2):
+        for j in range(2):
+            colour[i::2, j::2, tile[i, j]] = values[i::2, j::2]
+    return colour
+
+
+def mosaic_to_srgb8(
+    mosaic: np.ndarray, channels: np.ndarray, scale: float | None = None, *, percentile: float = 99.0
+) -> tuple[np.ndarray, float]:
+    """The 8-bit sRGB preview of a mosaic shown in its filter colours, and its exposure factor.
+
+    Parameters
+    ----------
+    mosaic
+        H×W linear values, one per site (a raw mosaic, black level subtracted).
+    channels
+        2×2 channel indices (0 R, 1 G, 2 B) of the top-left 2×2 block, repeated over the image
+        (:func:`lenssim.pipeline.cfa.pattern_channels`).
+    scale
+        Exposure factor; ``None`` applies :func:`preview_scale` with ``percentile``.
+
+    Returns
+    -------
+    pixels : numpy.ndarray
+        ``uint8``, H×W×3.
+    scale : float
+        The exposure factor used.
+
+    Notes
+    -----
+    The same pixels and factor as :func:`to_srgb8` and :func:`preview_scale` of the H×W×3 colour
+    image that holds each site's value in its own channel and 0 in the other two (what
+    :func:`lenssim.pipeline.cfa.cfa_colour_image` gives), bit for bit
+    (``tests/io/test_png_fast_path.py``), computed on the H×W values: a pixel's luminance is
+    its value times its channel's weight (the two zeros add nothing, exactly), and the two dark
+    channels encode to 0. 768×512: 24 → 5 ms with the exposure. A mosaic holding NaN or
+    infinities is encoded through the colour image itself.
+
+    Examples
+    --------
+    >>> pixels, scale = mosaic_to_srgb8(np.array([[1.0, 2.0], [2.0, 4.0]]), np.array([[0, 1], [1, 2]]), 0.25)
+    >>> pixels[1, 1].tolist(), pixels[0, 1].tolist(), scale
+    ([0, 0, 255], [0, 188, 0], 0.25)
+    """
+    values = np.asarray(mosaic, dtype=np.float64)
+    tile = np.asarray(channels)
+    if values.ndim != 2 or 0 in values.shape:
+        raise ValueError(f"mosaic must have shape (H, W) with H, W >= 1, got {values.shape}")
+    if tile.shape != (2, 2) or not np.isin(tile, (0, 1, 2)).all():
+        raise ValueError(f"channels must be 2×2 channel indices 0, 1, 2, got {tile.tolist()}")
+    if not (np.isfinite(values.min()) and np.isfinite(values.max())):
+        colour = _colour_image(values, tile)
+        scale = preview_scale(colour, percentile) if scale is None else float(scale)
+        return to_srgb8(colour, scale), scale
+    if scale is None:
+        if not 0.0 <= percentile <= 100.0:
+            raise ValueError(f"percentile must lie in [0, 100], got {percentile}")
+        h, w = values.shape
+        weights = np.tile(np.asarray(LUMINANCE_WEIGHTS)[tile], ((h + 1) // 2, (w + 1) // 2))[:h, :w]
+        scale = _scale_of_luminance(values * weights, percentile)
+    scale = float(scale)
+    return _colour_image(_codes(values, scale), tile), scale
 
 
 def srgb_encode(x: np.ndarray) -> np.ndarray:
@@ -257,15 +346,40 @@ def write_png(
     return scale
 
 
-def write_png_pixels(path: str | Path, pixels: np.ndarray, text: dict[str, str] | None = None) -> None:
+def write_mosaic_png(
+    path: str | Path,
+    mosaic: np.ndarray,
+    channels: np.ndarray,
+    *,
+    percentile: float = 99.0,
+    level: int | None = None,
+) -> float:
+    """Write the preview of a mosaic in its filter colours, atomically: :func:`write_png` of the
+    colour image (the same pixels and text, bit for bit) through :func:`mosaic_to_srgb8`;
+    ``level`` as for :func:`encode_png`.
+
+    Returns
+    -------
+    float
+        The exposure factor used (:func:`preview_scale` with ``percentile``).
+    """
+    pixels, scale = mosaic_to_srgb8(mosaic, channels, percentile=percentile)
+    rule = EXPOSURE_RULE.format(percentile=percentile)
+    write_png_pixels(path, pixels, {EXPOSURE_SCALE_KEY: repr(scale), EXPOSURE_RULE_KEY: rule}, level=level)
+    return scale
+
+
+def write_png_pixels(
+    path: str | Path, pixels: np.ndarray, text: dict[str, str] | None = None, *, level: int | None = None
+) -> None:
     """Write already-encoded 8-bit pixels (H×W×3 or H×W uint8) as a PNG, atomically.
 
     RGB and grey images are encoded by :func:`encode_png` (no Pillow import: a small render pays
-    for it otherwise); any other layout goes through Pillow.
+    for it otherwise), with its ``level``; any other layout goes through Pillow.
     """
     array = np.asarray(pixels, dtype=np.uint8)
     if array.ndim == 2 or (array.ndim == 3 and array.shape[2] == 3):
-        atomic_write_bytes(path, encode_png(array, text))
+        atomic_write_bytes(path, encode_png(array, text, level=level))
         return
     from PIL import Image, PngImagePlugin  # here: lenssim info and the loader never pay for Pillow
 
@@ -300,7 +414,26 @@ def _filter_cost(residual: np.ndarray) -> int:
     return int(np.abs(residual.view(np.int8).astype(np.int16)).sum())
 
 
-def encode_png(pixels: np.ndarray, text: dict[str, str] | None = None) -> bytes:
+def _level(rows: np.ndarray, kind: int, bpp: int) -> int:
+    """zlib level for the image's rows under filter ``kind``: 0 (stored) where a probe of
+    :data:`_PROBE_ROWS` rows from the middle, filtered as the image will be, keeps more than
+    :data:`PNG_STORE_ABOVE` of its bytes, else :data:`PNG_COMPRESS_LEVEL`. Images under
+    4 × :data:`_PROBE_ROWS` rows are always compressed (the probe would be most of them)."""
+    height = rows.shape[0]
+    if height < 4 * _PROBE_ROWS:
+        return PNG_COMPRESS_LEVEL
+    mid = height // 2 - _PROBE_ROWS // 2
+    # One row more above the block, so that its first row has the row above that Up needs.
+    filtered = _filtered(rows[mid - 1 : mid + _PROBE_ROWS], kind, bpp)[1:]
+    block = np.empty((_PROBE_ROWS, 1 + rows.shape[1]), dtype=np.uint8)
+    block[:, 0] = kind
+    block[:, 1:] = filtered
+    probe = zlib.compressobj(PNG_COMPRESS_LEVEL, zlib.DEFLATED, 15, 8, PNG_COMPRESS_TYPE)
+    size = len(probe.compress(block)) + len(probe.flush())
+    return 0 if size > PNG_STORE_ABOVE * block.size else PNG_COMPRESS_LEVEL
+
+
+def encode_png(pixels: np.ndarray, text: dict[str, str] | None = None, *, level: int | None = None) -> bytes:
     """An 8-bit RGB (H×W×3) or grey (H×W) image as PNG bytes.
 
     Parameters
@@ -310,6 +443,9 @@ def encode_png(pixels: np.ndarray, text: dict[str, str] | None = None) -> bytes:
     text
         Text chunks: ``tEXt`` where key and value are Latin-1, else ``iTXt`` (UTF-8), as Pillow's
         ``PngInfo.add_text`` writes them, so that ``PIL.Image.open(...).text`` reads them back.
+    level
+        zlib level 0-9 (0: stored, no compression, and the filter None); ``None``: the rule
+        below.
 
     Returns
     -------
@@ -320,7 +456,8 @@ def encode_png(pixels: np.ndarray, text: dict[str, str] | None = None) -> bytes:
     -----
     One row filter for the whole image, the one of :data:`PNG_FILTERS` with the smallest sum of
     signed residuals over every fourth row (libpng's heuristic, per image instead of per row), then
-    zlib at :data:`PNG_COMPRESS_LEVEL` with :data:`PNG_COMPRESS_TYPE`. Measured on the 768×512
+    zlib at :data:`PNG_COMPRESS_LEVEL` with :data:`PNG_COMPRESS_TYPE`, or stored (level 0) where
+    a probe of 32 rows keeps more than :data:`PNG_STORE_ABOVE` of their bytes. Measured on the 768×512
     previews of scenes/sensor_noise.yaml against Pillow (adaptive filters per row, same zlib
     settings): the processed image 14 ms / 1.024 MB against 28 ms / 1.017 MB, the raw mosaic
     10 ms / 493 kB against 20 ms / 494 kB.
@@ -344,33 +481,43 @@ def encode_png(pixels: np.ndarray, text: dict[str, str] | None = None) -> bytes:
     height, width = array.shape[:2]
     if height < 1 or width < 1 or height >= 2**31 or width >= 2**31:
         raise ValueError(f"pixels must have 1 <= H, W < 2**31, got {array.shape}")
+    if level is not None and (isinstance(level, bool) or level not in range(10)):
+        raise ValueError(f"level must be a zlib level 0-9 or None, got {level!r}")
     rows = array.reshape(height, width * bpp)
-    # The cost of each filter on the same rows (every fourth; each with its own row above).
-    step = 4 if height >= 8 else 1
-    sample = rows[step::step] if height > 1 else rows
-    above = rows[step - 1 : -1 : step] if height > 1 else np.zeros_like(rows)
-    costs = [
-        _filter_cost(sample),
-        _filter_cost(_filtered(sample, 1, bpp)),
-        _filter_cost(sample - above),
-    ]
-    kind = PNG_FILTERS[int(np.argmin(costs))]
+    kind = 0
+    if level != 0:
+        # The cost of each filter on the same rows (every fourth; each with its own row above).
+        step = 4 if height >= 8 else 1
+        sample = rows[step::step] if height > 1 else rows
+        above = rows[step - 1 : -1 : step] if height > 1 else np.zeros_like(rows)
+        costs = [
+            _filter_cost(sample),
+            _filter_cost(_filtered(sample, 1, bpp)),
+            _filter_cost(sample - above),
+        ]
+        kind = PNG_FILTERS[int(np.argmin(costs))]
+        if level is None:
+            level = _level(rows, kind, bpp)
+            if level == 0:
+                kind = 0  # stored: every filter gives the same size, and None costs nothing
     data = np.empty((height, 1 + width * bpp), dtype=np.uint8)
     data[:, 0] = kind
     data[:, 1:] = _filtered(rows, kind, bpp)
-    deflate = zlib.compressobj(PNG_COMPRESS_LEVEL, zlib.DEFLATED, 15, 8, PNG_COMPRESS_TYPE)
-    idat = deflate.compress(data.tobytes()) + deflate.flush()
+    deflate = zlib.compressobj(level, zlib.DEFLATED, 15, 8, PNG_COMPRESS_TYPE)
+    idat = deflate.compress(data) + deflate.flush()
 
-    def chunk(kind_: bytes, body: bytes) -> bytes:
-        return len(body).to_bytes(4, "big") + kind_ + body + zlib.crc32(kind_ + body).to_bytes(4, "big")
+    def chunk(kind_: bytes, body: bytes) -> list[bytes]:
+        # Pieces, joined once at the end: a megabyte IDAT is copied once, not three times.
+        crc = zlib.crc32(body, zlib.crc32(kind_))
+        return [len(body).to_bytes(4, "big"), kind_, body, crc.to_bytes(4, "big")]
 
     ihdr = width.to_bytes(4, "big") + height.to_bytes(4, "big") + bytes([8, colour_type, 0, 0, 0])
-    parts = [b"\x89PNG\r\n\x1a\n", chunk(b"IHDR", ihdr)]
+    parts = [b"\x89PNG\r\n\x1a\n", *chunk(b"IHDR", ihdr)]
     for key, value in (text or {}).items():
         name = key.encode("latin-1", "strict")
         try:
-            parts.append(chunk(b"tEXt", name + b"\0" + value.encode("latin-1", "strict")))
+            parts += chunk(b"tEXt", name + b"\0" + value.encode("latin-1", "strict"))
         except UnicodeError:
-            parts.append(chunk(b"iTXt", name + b"\0\0\0\0\0" + value.encode("utf-8", "strict")))
-    parts += [chunk(b"IDAT", idat), chunk(b"IEND", b"")]
+            parts += chunk(b"iTXt", name + b"\0\0\0\0\0" + value.encode("utf-8", "strict"))
+    parts += [*chunk(b"IDAT", idat), *chunk(b"IEND", b"")]
     return b"".join(parts)

@@ -240,3 +240,41 @@ def test_single_channel_image_round_trips_as_Y(tmp_path):
     back, header = read_exr(tmp_path / "raw.exr")
     assert back.shape == (3, 4) and np.array_equal(back, raw)
     assert header["channels"] == ["Y"] and header["lenssim:cfa"] == "RGGB"
+
+
+@pytest.mark.parametrize(
+    "name, method",
+    [
+        ("none", "NO_COMPRESSION"),
+        ("rle", "RLE_COMPRESSION"),
+        ("zips", "ZIPS_COMPRESSION"),
+        ("zip", "ZIP_COMPRESSION"),
+        ("piz", "PIZ_COMPRESSION"),
+    ],
+)
+def test_a_chosen_compression_is_written_and_lossless(tmp_path, rgb, name, method):
+    """compression= overrides the probe (the sensor's own files are stored uncompressed)."""
+    path = tmp_path / f"{name}.exr"
+    write_exr(path, rgb, compression=name)
+    assert OpenEXR.File(str(path)).header()["compression"] == getattr(OpenEXR, method)
+    back, header = read_exr(path)
+    assert header["compression"] == method
+    assert np.array_equal(back.view(np.uint32), rgb.view(np.uint32))
+
+
+def test_auto_compression_zips_a_smooth_image_and_stores_noise(tmp_path):
+    """The probe (one 16-row block under ZIP, kept below ZIP_WORTH_IT = 90 % of its size)."""
+    y, x = np.mgrid[0:128, 0:96].astype(np.float32)
+    smooth = np.dstack([x / 96, y / 128, (x + y) / 224])
+    noise = np.random.default_rng(2).random((128, 96, 3)).astype(np.float32)
+    write_exr(tmp_path / "smooth.exr", smooth)
+    write_exr(tmp_path / "noise.exr", noise)
+    assert read_exr(tmp_path / "smooth.exr")[1]["compression"] == "ZIP_COMPRESSION"
+    assert read_exr(tmp_path / "noise.exr")[1]["compression"] == "NO_COMPRESSION"
+
+
+@pytest.mark.parametrize("name", ["ZIP", "pxr24", "dwaa", "", None])
+def test_an_unknown_or_lossy_compression_is_refused(tmp_path, rgb, name):
+    with pytest.raises(ValueError, match="compression must be one of"):
+        write_exr(tmp_path / "a.exr", rgb, compression=name)
+    assert not (tmp_path / "a.exr").exists()

@@ -1,12 +1,14 @@
 """The marker's SHA-256 checks read each file once per change (lenssim/io/atomic.py ``_sha256``),
-and a same-size edit made at any point between the probe and the swap is still refused, as when
-every check read every file again (docs/outputs.md)."""
+or not at all where the marker recorded the file settled (``_settled_stats``), and a same-size
+edit made at any point between the probe and the swap, or right after the install, is still
+refused, as when every check read every file again (docs/outputs.md)."""
 
 from __future__ import annotations
 
 import hashlib
 import json
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -67,6 +69,27 @@ class _CountingHashlib:
         return Counting()
 
 
+def _count_hashing(monkeypatch) -> _CountingHashlib:
+    """Count what lenssim.io.atomic hashes, whether it imports hashlib with the module or in the
+    functions that hash."""
+    counting = _CountingHashlib()
+    monkeypatch.setattr(atomic, "hashlib", counting, raising=False)
+    monkeypatch.setitem(sys.modules, "hashlib", counting)
+    return counting
+
+
+def _forget(out: Path, *, stat: bool = True, boot_id: str | None = None) -> None:
+    """As a later process sees the folder: no digest known in memory; ``stat=False`` drops the
+    marker's record of settled files, ``boot_id`` rewrites the boot that wrote it."""
+    atomic._VERIFIED.clear()
+    marker = json.loads((out / MARKER_NAME).read_text())
+    if not stat:
+        marker.pop("stat", None)
+    if boot_id is not None:
+        marker["owner"]["boot_id"] = boot_id
+    (out / MARKER_NAME).write_text(json.dumps(marker))
+
+
 def test_a_same_size_edit_before_the_block_is_refused(tmp_path):
     out = tmp_path / "out"
     _write(out, OLD)
@@ -120,11 +143,12 @@ def test_a_same_size_edit_just_before_the_swap_is_not_hidden(tmp_path, monkeypat
 
 
 def test_old_files_are_read_once_and_new_ones_not_read_back(tmp_path, monkeypatch):
+    """A marker without settled keys (written before they were recorded): read once."""
     out = tmp_path / "out"
     _write(out, OLD)
     _settled(out)
-    counting = _CountingHashlib()
-    monkeypatch.setattr(atomic, "hashlib", counting)
+    _forget(out, stat=False)
+    counting = _count_hashing(monkeypatch)
     new = {"image.exr": os.urandom(60_000), "meta.json": b'{"spp": 16}'}
     probe_output_dir(out)  # as `lenssim render` does before rendering
     _write(out, new)
@@ -142,9 +166,76 @@ def test_a_file_just_written_is_read_at_every_check(tmp_path, monkeypatch):
     """Within the racy window an edit may keep size, mtime and ctime: no digest is kept."""
     out = tmp_path / "out"
     _write(out, OLD)
-    counting = _CountingHashlib()
-    monkeypatch.setattr(atomic, "hashlib", counting)
+    _forget(out, stat=False)
+    counting = _count_hashing(monkeypatch)
     monkeypatch.setattr(atomic, "_RACY_NS", 3600 * 10**9)  # every file is "just written"
     assert check_replaceable(out) is None
     assert check_replaceable(out) is None
     assert counting.read_bytes == 2 * sum(map(len, OLD.values()))
+
+
+def test_settled_files_are_not_read_by_a_later_run_of_the_same_boot(tmp_path, monkeypatch):
+    """The marker records each file's key (device, inode, size, mtime, ctime) where the file's
+    ctime is older than the filesystem's clock at the marker: a later change would move it."""
+    out = tmp_path / "out"
+    _write(out, OLD)
+    marker = json.loads((out / MARKER_NAME).read_text())
+    print("settled:", sorted(marker.get("stat", {})))
+    assert set(marker["stat"]) <= set(marker["sha256"])
+    for name in marker["stat"]:
+        st = (out / name).stat()
+        assert marker["stat"][name] == [st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns]
+    _forget(out)
+    counting = _count_hashing(monkeypatch)
+    assert check_replaceable(out) is None
+    unsettled = sum(len(OLD[n]) for n in OLD if n not in marker["stat"])
+    assert counting.read_bytes == unsettled
+
+
+def test_a_marker_of_another_boot_is_read_again(tmp_path, monkeypatch):
+    """After a restart a crash may have lost a change's timestamps (lazytime): every file is read."""
+    out = tmp_path / "out"
+    _write(out, OLD)
+    _forget(out, boot_id="another-boot")
+    counting = _count_hashing(monkeypatch)
+    assert check_replaceable(out) is None
+    assert counting.read_bytes == sum(map(len, OLD.values()))
+
+
+def test_a_file_changed_in_the_markers_tick_is_not_recorded(tmp_path, monkeypatch):
+    """A file whose ctime is not older than the filesystem's clock at the marker could change
+    again with the same ctime: it is left out of ``stat`` and read by the next run."""
+    monkeypatch.setattr(atomic, "_filesystem_now_ns", lambda folder: 0)
+    out = tmp_path / "out"
+    _write(out, OLD)
+    assert "stat" not in json.loads((out / MARKER_NAME).read_text())
+
+
+@pytest.mark.parametrize("round_", range(5))
+def test_a_same_size_edit_right_after_the_install_is_refused(tmp_path, round_):
+    """No wait: the edit lands in the same timestamp tick as the marker, or later; either way
+    after the clock the settled keys were judged by, so the ctime moves and the file is read."""
+    out = tmp_path / "out"
+    _write(out, OLD)
+    (out / "meta.json").write_bytes(b'{"spp": 8}')  # same size as b'{"spp": 4}'
+    atomic._VERIFIED.clear()
+    assert "changed since lenssim wrote them (meta.json)" in check_replaceable(out)
+
+
+@pytest.mark.parametrize(
+    "stat",
+    [
+        {"meta.json": [1, 2, 3, 4]},  # four numbers, not five
+        {"meta.json": [1, 2, 3, 4, "5"]},
+        {"thesis.txt": [1, 2, 3, 4, 5]},  # a file the marker does not hash
+        ["meta.json"],
+    ],
+    ids=["short", "text", "unlisted", "list"],
+)
+def test_a_marker_with_a_malformed_stat_record_is_not_lenssims(tmp_path, stat):
+    out = tmp_path / "out"
+    _write(out, OLD)
+    marker = json.loads((out / MARKER_NAME).read_text())
+    marker["stat"] = stat
+    (out / MARKER_NAME).write_text(json.dumps(marker))
+    assert "no .lenssim marker" in check_replaceable(out)

@@ -141,3 +141,68 @@ def test_encode_png_text_reads_back_as_pillow_writes_it():
 def test_encode_png_refuses_other_layouts():
     with pytest.raises(ValueError, match=r"\(H, W, 3\) or \(H, W\)"):
         png.encode_png(np.zeros((2, 2, 4), dtype=np.uint8))
+
+
+def _colour_path(mosaic: np.ndarray, pattern: str, scale: float | None):
+    """The preview as write_png made it from the colour image (cfa_colour_image), the oracle."""
+    from lenssim.pipeline.cfa import cfa_colour_image
+
+    colour = cfa_colour_image(mosaic, pattern)
+    used = png.preview_scale(colour) if scale is None else scale
+    return png.to_srgb8(colour, used), used
+
+
+@pytest.mark.parametrize("pattern", ["RGGB", "BGGR", "GRBG", "GBRG"])
+@pytest.mark.parametrize("kind", ["whole DN", "fractional", "with negatives"])
+@pytest.mark.parametrize("scale", [None, 1 / 3000])
+def test_mosaic_preview_equals_the_colour_image_path_bit_for_bit(pattern, kind, scale):
+    """mosaic_to_srgb8 works on the H×W sites: the same codes and the same exposure factor
+    (luminance = value × its channel's weight, the two zero channels adding exactly nothing),
+    odd sizes included."""
+    from lenssim.pipeline.cfa import pattern_channels
+
+    rng = np.random.default_rng(len(pattern) + len(kind))
+    mosaic = rng.uniform(0.0, 4095.0, size=(67, 91))
+    if kind == "whole DN":
+        mosaic = np.round(mosaic)
+    elif kind == "with negatives":
+        mosaic -= 300.0
+    expected, expected_scale = _colour_path(mosaic, pattern, scale)
+    got, got_scale = png.mosaic_to_srgb8(mosaic, pattern_channels(pattern), scale)
+    print(f"{pattern} {kind}: scale {got_scale!r} vs {expected_scale!r}")
+    assert got_scale == expected_scale
+    assert got.dtype == np.uint8 and np.array_equal(got, expected)
+
+
+def test_mosaic_preview_with_non_finite_values_goes_through_the_colour_image():
+    mosaic = np.arange(48.0).reshape(6, 8)
+    mosaic[2, 3], mosaic[4, 4] = np.nan, np.inf
+    got, scale = png.mosaic_to_srgb8(mosaic, np.array([[0, 1], [1, 2]]))
+    colour = png._colour_image(mosaic, np.array([[0, 1], [1, 2]]))
+    assert scale == png.preview_scale(colour)
+    assert np.array_equal(got, png.to_srgb8(colour, scale))
+
+
+def test_write_mosaic_png_writes_what_write_png_writes_of_the_colour_image(tmp_path):
+    from lenssim.pipeline.cfa import cfa_colour_image, pattern_channels
+
+    mosaic = np.round(np.random.default_rng(5).uniform(0, 1023, size=(40, 30)))
+    scale = png.write_mosaic_png(tmp_path / "m.png", mosaic, pattern_channels("RGGB"), level=1)
+    used = png.write_png(tmp_path / "c.png", cfa_colour_image(mosaic, "RGGB"))
+    assert scale == used
+    with Image.open(tmp_path / "m.png") as m, Image.open(tmp_path / "c.png") as c:
+        assert np.array_equal(np.asarray(m), np.asarray(c)) and dict(m.text) == dict(c.text)
+
+
+@pytest.mark.parametrize(
+    "mosaic, channels, message",
+    [
+        (np.zeros((4, 4, 3)), [[0, 1], [1, 2]], "mosaic"),
+        (np.zeros((0, 4)), [[0, 1], [1, 2]], "mosaic"),
+        (np.zeros((4, 4)), [[0, 1, 2]], "channels"),
+        (np.zeros((4, 4)), [[0, 1], [1, 3]], "channels"),
+    ],
+)
+def test_mosaic_preview_refuses_other_layouts(mosaic, channels, message):
+    with pytest.raises(ValueError, match=message):
+        png.mosaic_to_srgb8(mosaic, np.array(channels))
