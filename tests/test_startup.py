@@ -192,23 +192,38 @@ def test_pipeline_chain_does_not_import_diffraction():
     assert proc.stdout.split() == ["False", "False"], proc.stdout + proc.stderr
 
 
-def test_importing_the_schema_builds_no_validator_until_a_scene_is_read():
-    # Building all 36 models' pydantic validators at import was a third of `lenssim info`; they are
-    # built on first use (defer_build), and reading a scene builds the ones it needs.
+def test_info_and_the_loader_import_no_pydantic():
+    # pydantic's import (0.06 s) and the build of its validators (0.045 s) were a third of
+    # `lenssim info`; the schema is checked by lenssim.scene._model, plain Python.
+    code = "import sys, lenssim.scene.loader; print(sorted(m for m in sys.modules if 'pydantic' in m))"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"
+    modules = _loaded_after(["info", str(SCENE)])
+    assert [m for m in modules if "pydantic" in m] == []
+
+
+def test_importing_the_schema_makes_no_checker_until_a_scene_is_read():
+    # Importing the schema makes its 36 classes only; each class makes its checker the first time
+    # it validates, so a command pays for the models its scene uses (depth_of_field: no
+    # spectra, textures, meshes, lens prescriptions, motion or pipeline).
     code = (
-        "import inspect, json, pydantic\n"
+        "import inspect, json\n"
         "from lenssim.scene import schema\n"
+        "from lenssim.scene._model import Model\n"
         "models = [m for _, m in inspect.getmembers(schema, inspect.isclass)\n"
-        "          if issubclass(m, pydantic.BaseModel) and m.__module__ == schema.__name__]\n"
-        "built = sorted(m.__name__ for m in models if m.__pydantic_complete__)\n"
+        "          if issubclass(m, Model) and m.__module__ == schema.__name__]\n"
+        "built = sorted(m.__name__ for m in models if m._plan is not None)\n"
         "from lenssim.scene.loader import load_scene\n"
         f"load_scene({str(SCENE)!r})\n"
-        "print(json.dumps([len(models), built, schema.Scene.__pydantic_complete__]))\n"
+        "after = sorted(m.__name__ for m in models if m._plan is not None)\n"
+        "print(json.dumps([len(models), built, after]))\n"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
-    n_models, built_at_import, scene_built_after_load = json.loads(proc.stdout.strip().splitlines()[-1])
-    print(f"{n_models} models, built at import: {built_at_import}")
+    n_models, built_at_import, built_after_load = json.loads(proc.stdout.strip().splitlines()[-1])
+    print(f"{n_models} models, built at import: {built_at_import}, after loading: {built_after_load}")
     assert n_models > 30
     assert built_at_import == []
-    assert scene_built_after_load
+    assert "Scene" in built_after_load and "Camera" in built_after_load
+    assert {"Spectral", "Mesh", "Lens", "Pipeline", "ObjectMotion"}.isdisjoint(built_after_load)

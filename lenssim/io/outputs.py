@@ -74,7 +74,7 @@ def _versions() -> dict[str, str]:
     from importlib.metadata import PackageNotFoundError, version
 
     out = {"python": platform.python_version()}
-    for pkg in ("lenssim", "mitsuba", "drjit", "numpy", "colour-science", "OpenEXR", "pydantic"):
+    for pkg in ("lenssim", "mitsuba", "drjit", "numpy", "colour-science", "OpenEXR"):
         try:
             out[pkg] = version(pkg)
         except PackageNotFoundError:

@@ -15,8 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ValidationError
-
+from lenssim.scene._model import MAX_ERRORS, Model, ValidationError
 from lenssim.scene.checks import check_scene, file_kind_problem
 from lenssim.scene.schema import LIGHT_TYPES, MAX_NAME_LENGTH, OBJECT_TYPES, Scene, resolve_path, shown
 from lenssim.scene.yaml_reader import MAX_DEPTH, MAX_FILE_BYTES, YamlProblem, read_yaml
@@ -282,20 +281,20 @@ def apply_override(data: dict, spec: str, file: str) -> Path_:
     return path
 
 
-# --- pydantic errors → SceneError -------------------------------------------------------------
+# --- validation errors → SceneError -----------------------------------------------------------
 
 
-def _model_types(annotation: Any) -> list[type[BaseModel]]:
-    """All BaseModel classes inside an annotation (through Optional, list, Annotated, unions)."""
-    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+def _model_types(annotation: Any) -> list[type[Model]]:
+    """All model classes inside an annotation (through Optional, list, Annotated, unions)."""
+    if isinstance(annotation, type) and issubclass(annotation, Model):
         return [annotation]
-    out: list[type[BaseModel]] = []
+    out: list[type[Model]] = []
     for arg in typing.get_args(annotation):
         out.extend(_model_types(arg))
     return out
 
 
-def _schema_field_names(model: type[BaseModel] = Scene, seen: set | None = None) -> set[str]:
+def _schema_field_names(model: type[Model] = Scene, seen: set | None = None) -> set[str]:
     seen = set() if seen is None else seen
     names: set[str] = set()
     if model in seen:
@@ -327,13 +326,13 @@ def _schema_keys() -> frozenset[str]:
 
 
 def _clean_loc(loc: tuple, data: Any, known: frozenset[str] | set[str] | None = None) -> Path_:
-    """Turn a pydantic error location into the scene's key path.
+    """Turn a validation error location into the scene's key path.
 
     ``known``: the schema's keys and the data's (:func:`_known_keys`); computed when not given,
     which walks the whole scene, so a caller with many errors passes it once.
     """
-    # pydantic names union branches in loc ('literal[...]', 'constrained-float', 'str', a
-    # model's class name): keep only parts that are keys of the schema or of the data.
+    # Keep only parts that are keys of the schema or of the data (a mapping key that is neither
+    # a string nor an int, e.g. 1.5, is reported at its mapping).
     if known is None:
         known = _known_keys(data)
     path: list[str | int] = []
@@ -377,18 +376,18 @@ def _describe(err: dict, valid_keys: list[str]) -> str:
     return f"got {shown(value)}; expected: {text}" if not isinstance(value, dict | list) else text
 
 
-#: Validation errors turned into located messages (the rest are not looked at).
-MAX_LOCATED = 200
+#: Validation errors turned into located messages (validation stops collecting after these).
+MAX_LOCATED = MAX_ERRORS
 
 
 def _validate(data: dict, loc: _Locator, base_dir: Path) -> Scene:
     try:
-        return Scene.model_validate(data, context={"base_dir": base_dir})
+        return Scene.model_validate(data, context={"base_dir": base_dir}, max_errors=MAX_LOCATED)
     except ValidationError as exc:
-        # A scene with thousands of bad entries gives thousands of errors (more with union
-        # branches): locate the first MAX_LOCATED only, each against keys gathered once, so the
-        # message comes in linear time (it is the first problem in file order that is shown).
-        errors = exc.errors(include_url=False)[:MAX_LOCATED]
+        # A scene with thousands of bad entries would give thousands of errors (more with union
+        # branches): validation stops after MAX_LOCATED, each located against keys gathered
+        # once, so the message comes in linear time (the first problem in file order is shown).
+        errors = exc.errors()[:MAX_LOCATED]
         known = _known_keys(data)
         located = []
         for err in errors:
@@ -404,7 +403,7 @@ def _validate(data: dict, loc: _Locator, base_dir: Path) -> Scene:
 
 
 def _valid_keys_at(path: Path_, data: dict) -> list[str]:
-    model: type[BaseModel] | None = Scene
+    model: type[Model] | None = Scene
     node: Any = data
     for part in path:
         if model is None:
@@ -575,7 +574,7 @@ def _scene_sensor_source(data: dict, base_dir: Path, loc: _Locator) -> None:
         try:
             MitsubaScene.model_validate(xml)
         except ValidationError as exc:
-            err = exc.errors(include_url=False)[0]
+            err = exc.errors()[0]
             path = ("mitsuba_scene", *_clean_loc(err["loc"], xml))
             valid = _valid_keys_at(path[:-1], data) if err["type"] == "extra_forbidden" else []
             raise loc.error(path, _describe(err, valid)) from None

@@ -1,13 +1,12 @@
 """Scene format v1: typed models with unit-suffixed fields.
 
 The key names and meanings here are a contract (documented in ``docs/scene-format.md``). Structure,
-types, ranges and the limits below are checked by pydantic (every float is :data:`Finite`); checks
+types, ranges and the limits below are checked by :mod:`lenssim.scene._model` (in pydantic's
+spelling; every float is :data:`Finite`); checks
 that relate several keys or read files (a focus distance beyond the focal length, an orthonormal
 R, look_at ≠ position, files that are what they claim, derived camera values) live in
 :mod:`lenssim.scene.checks`, where each can name its own key.
 """
-
-from __future__ import annotations
 
 import math
 import os
@@ -15,11 +14,10 @@ import typing
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import (
+from lenssim.scene._model import (
     AfterValidator,
-    BaseModel,
-    ConfigDict,
     Field,
+    Model,
     ValidationInfo,
     field_validator,
     model_serializer,
@@ -70,20 +68,20 @@ def _bounded(v: float) -> float:
     return v
 
 
-#: Every float of the scene: finite and at most :data:`MAX_MAGNITUDE` in magnitude.
-Finite = Annotated[float, Field(allow_inf_nan=False), AfterValidator(_bounded)]
+#: Every float of the scene: finite (the model layer refuses NaN and ±inf in every float) and at
+#: most :data:`MAX_MAGNITUDE` in magnitude.
+Finite = Annotated[float, AfterValidator(_bounded)]
 PositiveFloat = Annotated[Finite, Field(gt=0)]
 NonNegFloat = Annotated[Finite, Field(ge=0)]
 Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
 Vec2 = Annotated[list[Finite], Field(min_length=2, max_length=2)]
 
 
-class _Model(BaseModel):
-    # defer_build: a model's validator is built when it is first used, not at import. Every
-    # command imports this module and most use a fraction of its 36 models; building them all
-    # at import was a third of ``lenssim info`` (benchmarks/bench_startup.py). Defaults that are
-    # models are default factories for the same reason (an instance would build its class).
-    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, defer_build=True)
+class _Model(Model):
+    """Every model of the scene: unknown keys refused, no coercion (``bool`` is not a number, a
+    string is not a number), NaN and ±inf refused (:mod:`lenssim.scene._model`). A model's
+    checker is made when it first validates, so importing the schema costs only the classes;
+    defaults that are models are default factories (each instance its own)."""
 
 
 class Spectral(_Model):
