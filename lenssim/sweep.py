@@ -189,18 +189,29 @@ class SweepStep:
     """Whether the Mitsuba scene was loaded for this step (False: updated in place)."""
 
 
+_UNSET = object()
+
+
 @dataclass
 class SweepResult:
-    """The steps of a sweep, in grid order (the first key outermost)."""
+    """The steps of a sweep, in grid order (the first key outermost).
+
+    The shared preview exposure, the index and the contact sheet are computed from the steps when
+    first read (or when the folder is written), not by :func:`run` itself: a sweep that is not
+    written renders its steps and nothing else (``docs/sweeps.md``)."""
 
     steps: list[SweepStep]
     axes: list[Axis]
     out_dir: Path | None = None
-    index: dict = field(default_factory=dict)
-    sheet: np.ndarray | None = None
-    """The contact sheet (H×W×3 uint8)."""
-    png_scale: float | None = None
-    """The shared preview exposure factor (``png_exposure="shared"`` or a number)."""
+    source: str = "<sweep>"
+    """The scene file as given (``index.json → source``)."""
+    fixed: list[str] = field(default_factory=list)
+    """The overrides of every step (``index.json → fixed_overrides``)."""
+    png_exposure: str | float = "shared"
+    """``"shared"``, ``"auto"`` or the scale itself (:func:`run`)."""
+    _png_scale: Any = field(default=_UNSET, repr=False)
+    _index: Any = field(default=_UNSET, repr=False)
+    _sheet: Any = field(default=_UNSET, repr=False)
 
     @property
     def results(self) -> list:
@@ -210,6 +221,42 @@ class SweepResult:
     @property
     def compiled_kernels(self) -> int:
         return sum(s.kernels.get("compiled", 0) for s in self.steps)
+
+    @property
+    def png_scale(self) -> float | None:
+        """The shared preview exposure factor (``png_exposure="shared"`` or a number); None for
+        ``"auto"`` (each step exposed by itself)."""
+        if self._png_scale is _UNSET:
+            mode = self.png_exposure
+            scale = None if mode == "auto" else mode
+            self._png_scale = _shared_scale(self.steps) if mode == "shared" else scale
+        return self._png_scale
+
+    @png_scale.setter
+    def png_scale(self, value) -> None:
+        self._png_scale = value
+
+    @property
+    def index(self) -> dict:
+        """What ``index.json`` holds (:func:`index_record`)."""
+        if self._index is _UNSET:
+            self._index = index_record(self, self.source, self.fixed)
+        return self._index
+
+    @index.setter
+    def index(self, value: dict) -> None:
+        self._index = value
+
+    @property
+    def sheet(self) -> np.ndarray:
+        """The contact sheet (H×W×3 uint8, :func:`contact_sheet`)."""
+        if self._sheet is _UNSET:
+            self._sheet = contact_sheet(self.steps, self.png_scale)
+        return self._sheet
+
+    @sheet.setter
+    def sheet(self, value: np.ndarray) -> None:
+        self._sheet = value
 
 
 def _step_name(i: int, n: int) -> str:
@@ -275,6 +322,62 @@ def _load(arg, step_overrides: list[str]) -> LoadedScene:
     return loader.scene_from_data(
         copy.deepcopy(data), source=source, base_dir=base_dir, overrides=step_overrides, name=name
     )
+
+
+def _step_loader(arg) -> Callable[[list[str]], LoadedScene]:
+    """Load the steps' scenes in this process, the scene file read and parsed once per sweep.
+
+    The first step is :func:`_load` (``load_scene``: every check of the file itself, located as
+    ``lenssim render`` locates it); each further step validates a copy of the file's parsed data
+    with its overrides, as ``load_scene`` does after parsing (``scene_from_data`` with the same
+    source, folder, lines and name), so only the per-step work is repeated. Scenes given as data,
+    and a file loaded from another working directory, are loaded step by step through
+    :func:`_load`."""
+    from lenssim.scene import loader
+
+    if arg[0] != "path" or not (
+        Path(arg[1]).is_absolute() or os.path.realpath(os.getcwd()) == os.path.realpath(arg[3])
+    ):
+        return lambda step_overrides: _load(arg, step_overrides)
+    _, path, overrides, _ = arg
+    parsed: list = []
+
+    def load(step_overrides: list[str]) -> LoadedScene:
+        if not parsed:
+            first = _load(arg, step_overrides)  # the file's own problems are found here
+            parsed.append(_parse_file(path))
+            return first
+        if parsed[0] is None:
+            return _load(arg, step_overrides)
+        import copy
+
+        data, lines = parsed[0]
+        return loader.scene_from_data(
+            copy.deepcopy(data),
+            source=str(path),
+            base_dir=Path(path).resolve().parent,
+            lines=lines,
+            overrides=[*overrides, *step_overrides],
+            name=Path(path).stem,
+        )
+
+    return load
+
+
+def _parse_file(path: str) -> tuple[dict, dict] | None:
+    """The scene file's data and line numbers (``read_yaml``), or None where anything differs from
+    what ``load_scene`` just accepted (the steps are then loaded from the file one by one)."""
+    from lenssim.scene.yaml_reader import MAX_FILE_BYTES, read_yaml
+
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_FILE_BYTES + 1)
+        if len(raw) > MAX_FILE_BYTES:
+            return None
+        data, lines = read_yaml(raw.decode("utf-8"))
+    except Exception:  # noqa: BLE001 - load_scene reports it, located, at the next step
+        return None
+    return (data, lines) if isinstance(data, dict) else None
 
 
 _WORKER_REUSE = None
@@ -419,7 +522,8 @@ def run(
     ]
     arg = _scene_arg(scene, base)
     # Every step's scene is validated before anything renders: a bad value stops the sweep at once.
-    loaded_steps = [_load(arg, o) for o in step_overrides]
+    load = _step_loader(arg)
+    loaded_steps = [load(o) for o in step_overrides]
     target = None
     if out_dir is not None or write:
         from lenssim.io.atomic import probe_output_dir
@@ -445,10 +549,7 @@ def run(
         steps[i] = step
         if progress is not None:
             progress(done, n, step)
-    out = SweepResult(steps, swept)
-    out.png_scale = _shared_scale(steps) if scale_fixed == "shared" else scale_fixed
-    out.sheet = contact_sheet(steps, out.png_scale)
-    out.index = index_record(out, file, base)
+    out = SweepResult(steps, swept, source=file, fixed=base, png_exposure=scale_fixed)
     if target is not None:
         out.out_dir = write_sweep(out, target)
     return out

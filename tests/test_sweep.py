@@ -190,6 +190,8 @@ def test_a_lens_system_step_equals_a_fresh_render(tmp_path, variant):
     [
         (["--set", "camera.f_number=0,2"], ["--set", "camera.f_number=0"], "sw.yaml:--set camera.f_number=0"),
         (["--set", "camera.fnumber=1,2"], ["--set", "camera.fnumber=1"], "sw.yaml:--set camera.fnumber=1: "),
+        # a later step: validated from the file parsed once (sweep._step_loader), the same line
+        (["--set", "camera.f_number=2,0"], ["--set", "camera.f_number=0"], "sw.yaml:--set camera.f_number=0"),
         (["--set", "camera.f_number=log:-1:2:3"], None, "sw.yaml:--set camera.f_number=log:-1:2:3: "),
         (["--set", "camera.f_number=2,4", "--png-exposure", "x"], None, "sw.yaml:1: --png-exposure: "),
         (["--set", "camera.f_number=2,4", "--jobs", "0"], None, "sw.yaml:1: --jobs: "),
@@ -271,3 +273,107 @@ def test_a_worker_without_the_submitter_s_folder_gives_one_located_line(scene_fi
     assert err.value.file == "sw.yaml" and gone in err.value.message and "\n" not in str(err.value)
     back = pickle.loads(pickle.dumps(err.value))
     assert type(back) is SceneError and str(back) == str(err.value)
+
+
+# Issue 11 §1: every continuous camera, light and material value a sweep can change keeps the one
+# loaded Mitsuba scene and its compiled kernel: the kernels (by hash) of the first step are all the
+# sweep launches (new_kernels_per_step [k, 0, 0, ...], one scene load), and every step equals a
+# fresh render of its parameters bit for bit.
+PINHOLE = ["camera.model=pinhole", "--unset camera.f_number", "--unset camera.focus_distance_m"]
+
+
+@pytest.mark.parametrize(
+    ("key", "values", "fixed"),
+    [
+        ("camera.f_number", [1.4, 4.0, 8.0], []),
+        ("camera.focus_distance_m", [1.0, 3.0, 6.0], []),
+        ("camera.focal_length_mm", [35.0, 50.0, 85.0], []),
+        ("camera.sensor.width_mm", [24.0, 36.0], []),
+        ("camera.aperture.rotation_deg", [0.0, 20.0], ["camera.aperture={blades: 5}"]),
+        ("camera.aperture_diameter_mm", [1.0, 4.0], PINHOLE),
+        ("lights[0].radiance", [0.2, 1.0], []),
+        ("lights[1].intensity", [1.0, 4.0], []),
+        ("objects[0].reflectance", [[0.7, 0.5, 0.3], [0.2, 0.4, 0.6]], []),
+        ("objects[1].reflectance.checkerboard.colors", [[0.8, 0.1], [0.5, 0.2]], []),
+        ("objects[0].emission", [0.5, 2.0], []),
+    ],
+)
+def test_a_value_sweep_loads_once_compiles_for_its_first_step_only_and_equals_fresh_renders(
+    scene_file, variant, key, values, fixed
+):
+    result = sweep.run(scene_file, {key: values}, overrides=fixed, variant=variant)
+    c = result.index["compiles"]
+    print(key, c)
+    assert c["scene_loads"] == 1 and c["new_kernels_per_step"][0] > 0
+    assert c["new_kernels_per_step"][1:] == [0] * (len(values) - 1)
+    assert [s["scene_loaded"] for s in result.index["steps"]] == [True] + [False] * (len(values) - 1)
+    for value, step in zip(values, result.results, strict=True):
+        fresh = api.render(scene_file, [*fixed, f"{key}={json.dumps(value)}"], variant=variant)
+        assert np.array_equal(step.image, fresh.image), value
+    assert not np.array_equal(result.results[0].image, result.results[-1].image)
+
+
+def test_cli_focus_sweep_steps_equal_lenssim_render_of_each_step(scene_file, tmp_path, variant):
+    from lenssim.io.exr import read_exr
+
+    values = ["1.0", "2.5", "6.0"]
+    out = tmp_path / "sweep"
+    spec = f"camera.focus_distance_m={','.join(values)}"
+    assert main(["sweep", str(scene_file), "--set", spec, "-o", str(out), "--variant", variant, "-q"]) == 0
+    index = json.loads((out / "index.json").read_text())
+    print(index["compiles"])
+    assert index["compiles"]["scene_loads"] == 1 and index["compiles"]["new_kernels_per_step"][1:] == [0, 0]
+    for i, v in enumerate(values):
+        single = tmp_path / f"render{i}"
+        argv = ["render", str(scene_file), "--set", f"camera.focus_distance_m={v}", "-o", str(single)]
+        assert main([*argv, "--variant", variant, "-q"]) == 0
+        swept, _ = read_exr(out / f"{i:03d}" / "image.exr")
+        rendered, _ = read_exr(single / "image.exr")
+        assert np.array_equal(swept, rendered), v
+        assert (out / f"{i:03d}" / "image.png").read_bytes() != b""
+
+
+def test_the_sheet_and_shared_exposure_are_computed_when_read_or_written(
+    scene_file, tmp_path, monkeypatch, variant
+):
+    """run() renders the steps; the shared preview exposure, the index and the contact sheet are
+    derived from them once, when read or written (a sweep that is not written does not pay them)."""
+    calls = {"sheet": 0, "scale": 0}
+    real_sheet, real_scale = sweep.contact_sheet, sweep._shared_scale
+
+    def sheet(*args):
+        calls["sheet"] += 1
+        return real_sheet(*args)
+
+    def scale(*args):
+        calls["scale"] += 1
+        return real_scale(*args)
+
+    monkeypatch.setattr(sweep, "contact_sheet", sheet)
+    monkeypatch.setattr(sweep, "_shared_scale", scale)
+    result = sweep.run(scene_file, {"camera.f_number": [2.0, 4.0]}, variant=variant)
+    assert calls == {"sheet": 0, "scale": 0}
+    assert result.sheet is result.sheet and result.index is result.index
+    assert calls == {"sheet": 1, "scale": 1}
+    assert result.sheet.dtype == np.uint8 and result.index["png_exposure"]["scale"] == result.png_scale
+    written = sweep.run(scene_file, {"camera.f_number": [2.0, 4.0]}, tmp_path / "o", variant=variant)
+    assert calls == {"sheet": 2, "scale": 2} and (tmp_path / "o" / "sheet.png").is_file()
+    assert np.array_equal(written.sheet, result.sheet)
+
+
+def test_png_exposure_auto_exposes_each_step_by_itself(scene_file, tmp_path, variant):
+    """``--png-exposure auto`` (docs/sweeps.md): each step's preview scale is the single-render
+    rule over its own pixels, 1 / P99(Y) (lenssim.io.png.preview_scale); it used to fail with
+    float('auto')."""
+    from lenssim.io.png import preview_scale
+
+    out = tmp_path / "o"
+    result = sweep.run(
+        scene_file, {"lights[1].intensity": [1.0, 40.0]}, out, png_exposure="auto", variant=variant
+    )
+    assert result.png_scale is None and result.index["png_exposure"] == {"mode": "auto", "scale": None}
+    metas = [json.loads((out / n / "meta.json").read_text()) for n in ("000", "001")]
+    scales = [m["png_exposure"]["scale"] for m in metas]
+    print(scales)
+    assert scales == [preview_scale(r.image) for r in result.results] and scales[0] != scales[1]
+    assert [s["figures"]["png_exposure_scale"] for s in result.index["steps"]] == scales
