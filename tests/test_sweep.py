@@ -377,3 +377,24 @@ def test_png_exposure_auto_exposes_each_step_by_itself(scene_file, tmp_path, var
     print(scales)
     assert scales == [preview_scale(r.image) for r in result.results] and scales[0] != scales[1]
     assert [s["figures"]["png_exposure_scale"] for s in result.index["steps"]] == scales
+
+
+def test_an_exposure_sweep_runs_the_pipeline_on_one_scene_and_equals_fresh_renders(variant):
+    """camera.exposure_s is the sensor pipeline's (numpy, after the render): the Mitsuba scene and
+    its kernel are kept, and each step's raw mosaic equals a fresh render's (the noise seeded
+    alike)."""
+    from pathlib import Path
+
+    scene = Path(__file__).resolve().parents[1] / "scenes" / "sensor_noise.yaml"
+    fixed = ["camera.sensor.resolution=[32,24]", "render.spp=2"]
+    values = [2e-6, 8e-6]  # well below the full well at 32×24 pixels (ISO 3200: 8 DN/e-)
+    result = sweep.run(scene, {"camera.exposure_s": values}, overrides=fixed, variant=variant)
+    c = result.index["compiles"]
+    print(c)
+    assert c["scene_loads"] == 1 and c["new_kernels_per_step"][1:] == [0]
+    for value, step in zip(values, result.results, strict=True):
+        fresh = api.render(scene, [*fixed, f"camera.exposure_s={value}"], variant=variant)
+        assert np.array_equal(step.image, fresh.image) and np.array_equal(
+            step.sensor.raw_dn, fresh.sensor.raw_dn
+        )
+    assert not np.array_equal(result.results[0].sensor.raw_dn, result.results[1].sensor.raw_dn)
