@@ -860,5 +860,6 @@ class Model:
 
     def __setstate__(self, state) -> None:
         values, given = state
-        object.__setattr__(self, "__dict__", values)
-        object.__setattr__(self, "_fields_set", given)
+        # copies: copy.copy hands over the original's own dict and set
+        object.__setattr__(self, "__dict__", dict(values))
+        object.__setattr__(self, "_fields_set", set(given))

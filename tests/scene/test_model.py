@@ -5,6 +5,7 @@ No ``from __future__ import annotations`` here: the layer reads annotations as o
 string annotations, see the last test).
 """
 
+import copy
 import pickle
 import time
 from typing import Annotated, Any, Literal
@@ -360,6 +361,13 @@ def test_equality_repr_and_construction():
     with pytest.raises(ValidationError):
         Leaf(x="a")
     assert Tree.model_validate({"leaf": Leaf(x=3)}).leaf == Leaf(x=3)  # an instance is taken as is
+
+
+def test_copy_copy_and_deepcopy_do_not_share_the_fields():
+    leaf = Leaf.model_validate({"x": 1})
+    for clone in (copy.copy(leaf), copy.deepcopy(leaf)):
+        clone.n = 5
+        assert clone == Leaf(x=1, n=5) and leaf.n == 1 and leaf.model_fields_set == {"x"}
 
 
 @pytest.mark.parametrize("dumps, loads", [(pickle.dumps, pickle.loads), (cloudpickle.dumps, pickle.loads)])
