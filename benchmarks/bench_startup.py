@@ -11,7 +11,12 @@ of a shared machine falls on every side alike; the order rotates each round):
   marker atomically (fsync'd);
 * ``bare_mitsuba_tiny``: ``benchmarks/bare_mitsuba_tiny.py``: the same geometry, materials, lights,
   integrator and resolution written as a Mitsuba dict by hand, Mitsuba's built-in ``thinlens``,
-  ``mi.render`` at 1 spp and one EXR written by ``mi.Bitmap.write`` (no PNG, no metadata, no fsync).
+  ``mi.render`` at 1 spp and one EXR written by ``mi.Bitmap.write`` (no PNG, no metadata, no fsync);
+* ``bare_mitsuba_tiny+numpy_yaml``: the same script after ``import numpy, yaml`` (then run by
+  ``runpy``): the floor of any lenssim render, which reads YAML and holds its images in numpy
+  (Mitsuba itself imports neither). Reported beside the others as ``floor_over_bare_*`` and
+  ``tiny_over_floor_*``: a target ratio over the bare script below ``floor_over_bare`` cannot be
+  met by lenssim's own code.
 
 Python's bytecode cache is on for every side (``PYTHONDONTWRITEBYTECODE`` removed, the cache in a
 temporary ``PYTHONPYCACHEPREFIX``) as it is for an installed lenssim; drjit's kernel cache
@@ -20,20 +25,25 @@ temporary ``PYTHONPYCACHEPREFIX``) as it is for an installed lenssim; drjit's ke
 
 Output writing (``--writing``): in one process, a 768×512 pipeline scene
 (``scenes/sensor_noise.yaml`` at 4 spp) is rendered once; then the sensor pipeline
-(:func:`lenssim.pipeline.chain.run`) and :func:`lenssim.io.outputs.write_outputs` (five files and
-the marker) alternate ``--repeats`` times, the writing once with ``WRITE_THREADS`` threads and
-once with 2 (order alternating by round); reported: median CPU and wall of each, their ratio,
-and the median of the per-round ratios.
+(:func:`lenssim.pipeline.chain.run`) and :func:`lenssim.io.outputs.write_outputs` (six files and
+the marker, each replacing the output written two rounds before) alternate ``--repeats`` times,
+the writing once with ``WRITE_THREADS`` threads and once with 2 (order alternating by round);
+reported: median CPU and wall of each, their ratio, and the median of the per-round ratios.
 
-Compression (``--compression``): each EXR compression (none, ZIP, PIZ, RLE) on a raw mosaic, a
-demosaiced image and two irradiance images (noisy: sensor_noise at 4 spp; smooth: depth_of_field
-at 64 spp), 768×512, encoded in memory, with the one :mod:`lenssim.io.exr` chooses; and the PNG
-previews by :func:`lenssim.io.png.encode_png` against Pillow (level 1, default and Z_RLE
-strategies; level 6): minimum CPU ms of 5 and size (the table in docs/outputs.md).
+Compression (``--compression``): each lossless EXR compression (none, RLE, ZIPS, ZIP, PIZ) on a
+raw mosaic, a demosaiced image and two irradiance images (noisy: sensor_noise at 4 spp; smooth:
+depth_of_field at 64 spp), 768×512, encoded in memory, with the one lenssim writes (the sensor's
+files: :data:`lenssim.io.outputs.SENSOR_EXR_COMPRESSION`; images: the probe of
+:mod:`lenssim.io.exr`); and the PNG previews (and the depth_of_field preview) by
+:func:`lenssim.io.png.encode_png` (its rule, level 0 stored, level 1) against Pillow (level 1,
+default and Z_RLE strategies; level 6): minimum CPU ms of 5 and size (the tables in
+docs/outputs.md).
 
 ``--baseline-tree DIR`` (a source tree of another commit, e.g. ``git archive COMMIT | tar -x -C
 DIR``) adds ``info@base`` and ``tiny_render@base``: the same commands run from that tree
-(``PYTHONPATH``), interleaved with the others, for before/after figures under the same load.
+(``PYTHONPATH`` and the working directory: ``python -c`` puts the working directory first on
+``sys.path``, ahead of ``PYTHONPATH``, so from this repository's root it would import this tree's
+lenssim), interleaved with the others, for before/after figures under the same load.
 
 Run: ``python benchmarks/bench_startup.py [--rounds 15] [--writing] [--baseline-tree DIR]``;
 results go to ``benchmarks/results_startup.json`` (the sections a run does not measure are kept).
@@ -64,6 +74,14 @@ LENSSIM = str(Path(sys.executable).with_name("lenssim"))
 _ENTRY = "import sys; from lenssim.cli import run; sys.argv[0] = 'lenssim'; sys.exit(run())"
 
 
+#: The bare script after ``import numpy, yaml`` (the floor of a lenssim render; module docstring).
+_FLOOR = (
+    "import sys, runpy, numpy, yaml; "
+    f"sys.argv[0] = {str(ROOT / 'benchmarks' / 'bare_mitsuba_tiny.py')!r}; "
+    "runpy.run_path(sys.argv[0], run_name='__main__')"
+)
+
+
 def _commands(tmp: str, baseline: str | None) -> dict[str, tuple[list[str], str | None]]:
     tiny = ["--set", "camera.sensor.resolution=[64,48]", "--set", "render.spp=1"]
     lenssim = [sys.executable, "-c", _ENTRY]
@@ -75,6 +93,7 @@ def _commands(tmp: str, baseline: str | None) -> dict[str, tuple[list[str], str 
             [sys.executable, str(ROOT / "benchmarks" / "bare_mitsuba_tiny.py"), f"{tmp}/b{{n}}.exr"],
             None,
         ),
+        "bare_mitsuba_tiny+numpy_yaml": ([sys.executable, "-c", _FLOOR, f"{tmp}/f{{n}}.exr"], None),
     }
     if baseline:
         cmds["info@base"] = (cmds["info"][0], baseline)
@@ -88,7 +107,7 @@ def _run(cmd: list[str], n: int, env: dict, tree: str | None) -> tuple[float, fl
         env = {**env, "PYTHONPATH": tree}
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env, cwd=ROOT)
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env, cwd=tree or ROOT)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return wall, after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
@@ -127,6 +146,13 @@ def bench_processes(rounds: int, warmup: int = 2, baseline: str | None = None) -
         t[1] / b[1] for t, b in zip(tiny, bare, strict=True)
     )
     out["tiny_over_bare_wall_min"] = out["tiny_render"]["wall_min_s"] / out["bare_mitsuba_tiny"]["wall_min_s"]
+    floor = samples["bare_mitsuba_tiny+numpy_yaml"]
+    for key, (a, b) in {"floor_over_bare": (floor, bare), "tiny_over_floor": (tiny, floor)}.items():
+        for i, what in enumerate(("wall", "cpu")):
+            out[f"{key}_{what}_median_of_rounds"] = statistics.median(
+                x[i] / y[i] for x, y in zip(a, b, strict=True)
+            )
+    out["floor_over_bare_wall_min"] = min(w for w, _ in floor) / out["bare_mitsuba_tiny"]["wall_min_s"]
     if baseline:
         for name in ("info", "tiny_render"):
             base = samples[f"{name}@base"]
@@ -222,7 +248,7 @@ def bench_compression() -> dict:
     import OpenEXR
     from PIL import Image
 
-    from lenssim.io import exr, png
+    from lenssim.io import exr, outputs, png
     from lenssim.rendering.renderer import render
     from lenssim.scene.loader import load_scene
 
@@ -239,8 +265,11 @@ def bench_compression() -> dict:
     for name, image in images.items():
         names = ("Y",) if image.shape[2] == 1 else ("R", "G", "B")
         channels = {k: np.ascontiguousarray(image[..., i], dtype=np.float32) for i, k in enumerate(names)}
-        row = {"chosen": exr._compression(OpenEXR, dict(channels)).name}
-        for comp in ("NO", "ZIP", "PIZ", "RLE"):
+        sensor_file = name.startswith(("raw", "demosaiced"))
+        probed = exr._compression(OpenEXR, dict(channels)).name.removesuffix("_COMPRESSION").lower()
+        chosen = outputs.SENSOR_EXR_COMPRESSION if sensor_file else probed.replace("no", "none")
+        row = {"chosen": chosen}
+        for comp in ("NO", "RLE", "ZIPS", "ZIP", "PIZ"):
             header = {"compression": getattr(OpenEXR, f"{comp}_COMPRESSION"), "type": OpenEXR.scanlineimage}
 
             def encode(header=header, channels=channels):
@@ -255,6 +284,7 @@ def bench_compression() -> dict:
 
         write_outputs(noisy, load_scene(ROOT / "scenes" / "sensor_noise.yaml", ["render.spp=4"]), tmp + "/o")
         previews = {n: np.asarray(Image.open(f"{tmp}/o/{n}")) for n in ("image.png", "raw.png")}
+    previews["preview (depth_of_field, 64 spp)"] = png.to_srgb8(smooth.image)
     for name, pixels in previews.items():
 
         def pillow(level, strategy, pixels=pixels):
@@ -264,6 +294,8 @@ def bench_compression() -> dict:
 
         encoders = {
             "lenssim encode_png": lambda pixels=pixels: len(png.encode_png(pixels)),
+            "lenssim encode_png level 0": lambda pixels=pixels: len(png.encode_png(pixels, level=0)),
+            "lenssim encode_png level 1": lambda pixels=pixels: len(png.encode_png(pixels, level=1)),
             "Pillow level 1": lambda: pillow(1, -1),
             "Pillow level 1 Z_RLE": lambda: pillow(1, zlib.Z_RLE),
             "Pillow level 6": lambda: pillow(6, -1),
@@ -309,6 +341,13 @@ def main() -> None:
             f"tiny render / bare Mitsuba, median of {args.rounds} rounds: wall "
             f"{s['tiny_over_bare_wall_median_of_rounds']:.2f}x, "
             f"cpu {s['tiny_over_bare_cpu_median_of_rounds']:.2f}x"
+        )
+        r = {k: f"{v:.2f}x" for k, v in s.items() if isinstance(v, float)}
+        print(
+            f"floor (bare + import numpy, yaml) / bare: wall {r['floor_over_bare_wall_median_of_rounds']} "
+            f"(min/min {r['floor_over_bare_wall_min']}), cpu {r['floor_over_bare_cpu_median_of_rounds']}; "
+            f"tiny render / floor: wall {r['tiny_over_floor_wall_median_of_rounds']}, "
+            f"cpu {r['tiny_over_floor_cpu_median_of_rounds']}"
         )
         if args.baseline_tree:
             print(
