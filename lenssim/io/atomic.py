@@ -361,9 +361,16 @@ _RACY_NS = 100_000_000
 _PENDING_FSYNCS: dict[str, list[tuple[Path, Future]]] = {}
 _FSYNC_POOL: ThreadPoolExecutor | None = None
 
+#: Threads that fsync (and hash) staged files side by side. Concurrent fsyncs share the journal
+#: commits they wait for instead of queueing behind each other: on the shared 2-core machine
+#: (load 3-4, other processes writing too), writing a pipeline's folder took a median 27 % of the
+#: pipeline's wall time with 3, 38 % with 1 (7 interleaved runs each, same CPU time:
+#: benchmarks/bench_startup.py --writing, docs/outputs.md).
+FSYNC_THREADS = 3
+
 
 def _forget_fsync_pool() -> None:
-    """In a forked child the pool's thread does not exist (a job submitted there would never run)."""
+    """In a forked child the pool's threads do not exist (a job submitted there would never run)."""
     global _FSYNC_POOL
     _FSYNC_POOL = None
     _PENDING_FSYNCS.clear()
@@ -383,14 +390,14 @@ def _fsync_close(fd: int, data: bytes) -> str:
 
 
 def _fsync_behind(path: Path, fd: int, data: bytes) -> Future:
-    """fsync ``fd`` (then close it) and hash ``data`` in the background thread; the folder's marker
-    waits for it. Returns the job, whose result is the digest."""
+    """fsync ``fd`` (then close it) and hash ``data`` in a background thread (:data:`FSYNC_THREADS`);
+    the folder's marker waits for it. Returns the job, whose result is the digest."""
     global _FSYNC_POOL
     with _DIGESTS_LOCK:
         if _FSYNC_POOL is None:
             from concurrent.futures import ThreadPoolExecutor
 
-            _FSYNC_POOL = ThreadPoolExecutor(1, thread_name_prefix="lenssim-fsync")
+            _FSYNC_POOL = ThreadPoolExecutor(FSYNC_THREADS, thread_name_prefix="lenssim-fsync")
         try:
             job = _FSYNC_POOL.submit(_fsync_close, fd, data)
         except BaseException:

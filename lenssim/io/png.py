@@ -52,7 +52,7 @@ PNG_COMPRESS_TYPE = zlib.Z_RLE
 #: than a fifth of the pipeline's output budget (docs/outputs.md); the raw mosaic (0.42) and a
 #: smooth render's preview still compress.
 PNG_STORE_ABOVE = 0.8
-_PROBE_ROWS = 32  # rows from the middle of the image that the probe compresses
+_PROBE_ROWS = 32  # rows, spread over the image, that the probe compresses
 
 #: Images whose values are all whole numbers in [0, LUT_MAX_VALUE] (a raw mosaic in DN) are
 #: encoded through a table of their possible values (:func:`to_srgb8`): the same arithmetic on
@@ -416,18 +416,21 @@ def _filter_cost(residual: np.ndarray) -> int:
 
 def _level(rows: np.ndarray, kind: int, bpp: int) -> int:
     """zlib level for the image's rows under filter ``kind``: 0 (stored) where a probe of
-    :data:`_PROBE_ROWS` rows from the middle, filtered as the image will be, keeps more than
-    :data:`PNG_STORE_ABOVE` of its bytes, else :data:`PNG_COMPRESS_LEVEL`. Images under
+    :data:`_PROBE_ROWS` rows spread evenly over the image, filtered as the image will be, keeps
+    more than :data:`PNG_STORE_ABOVE` of its bytes, else :data:`PNG_COMPRESS_LEVEL`. Images under
     4 × :data:`_PROBE_ROWS` rows are always compressed (the probe would be most of them)."""
     height = rows.shape[0]
     if height < 4 * _PROBE_ROWS:
         return PNG_COMPRESS_LEVEL
-    mid = height // 2 - _PROBE_ROWS // 2
-    # One row more above the block, so that its first row has the row above that Up needs.
-    filtered = _filtered(rows[mid - 1 : mid + _PROBE_ROWS], kind, bpp)[1:]
+    # Spread, not one block: a render may be smooth at the top and noisy in the middle, and
+    # PNG_COMPRESS_TYPE (run lengths) finds its matches within a row anyway.
+    picked = np.linspace(1, height - 1, _PROBE_ROWS).astype(np.intp)
     block = np.empty((_PROBE_ROWS, 1 + rows.shape[1]), dtype=np.uint8)
     block[:, 0] = kind
-    block[:, 1:] = filtered
+    if kind == 2:  # Up: each picked row less the row above it
+        block[:, 1:] = rows[picked] - rows[picked - 1]
+    else:
+        block[:, 1:] = _filtered(rows[picked], kind, bpp)
     probe = zlib.compressobj(PNG_COMPRESS_LEVEL, zlib.DEFLATED, 15, 8, PNG_COMPRESS_TYPE)
     size = len(probe.compress(block)) + len(probe.flush())
     return 0 if size > PNG_STORE_ABOVE * block.size else PNG_COMPRESS_LEVEL
@@ -457,10 +460,10 @@ def encode_png(pixels: np.ndarray, text: dict[str, str] | None = None, *, level:
     One row filter for the whole image, the one of :data:`PNG_FILTERS` with the smallest sum of
     signed residuals over every fourth row (libpng's heuristic, per image instead of per row), then
     zlib at :data:`PNG_COMPRESS_LEVEL` with :data:`PNG_COMPRESS_TYPE`, or stored (level 0) where
-    a probe of 32 rows keeps more than :data:`PNG_STORE_ABOVE` of their bytes. Measured on the 768×512
-    previews of scenes/sensor_noise.yaml against Pillow (adaptive filters per row, same zlib
-    settings): the processed image 14 ms / 1.024 MB against 28 ms / 1.017 MB, the raw mosaic
-    10 ms / 493 kB against 20 ms / 494 kB.
+    a probe of 32 rows spread over the image keeps more than :data:`PNG_STORE_ABOVE` of their
+    bytes. Measured on the 768×512 previews of scenes/sensor_noise.yaml against Pillow (adaptive
+    filters per row, same zlib settings), compressed: the processed image 14 ms / 1.027 MB against
+    28 ms / 1.017 MB, the raw mosaic 11 ms / 495 kB against 20 ms / 494 kB (docs/outputs.md).
 
     Examples
     --------

@@ -114,6 +114,19 @@ def test_a_smooth_preview_is_still_compressed():
     assert np.array_equal(np.asarray(Image.open(io.BytesIO(data))), ramp)
 
 
+def test_a_preview_noisy_only_in_its_middle_is_still_compressed():
+    """The probe's rows are spread over the image: a render smooth at the top and bottom with a
+    noisy band across the middle (a defocused background at few spp) is not judged by the band
+    alone, as a probe of the 32 middle rows judged depth_of_field at 16 spp (stored, 1.18 MB,
+    where zlib gives 0.80 MB)."""
+    ramp = (np.arange(H)[:, None, None] + np.arange(W)[None, :, None] + np.zeros(3)).astype(np.uint8)
+    band = ramp.copy()
+    band[H // 2 - 24 : H // 2 + 24] = RNG.integers(0, 256, (48, W, 3), dtype=np.uint8)
+    data = png.encode_png(band)
+    print(f"band: {len(_idat(data))} B of {band.nbytes} B")
+    assert len(_idat(data)) < png.PNG_STORE_ABOVE * band.nbytes
+
+
 @pytest.mark.parametrize("level", [0, 1, 9, None])
 def test_every_zlib_level_decodes_to_the_same_pixels(level):
     data = png.encode_png(SENSOR.srgb8, {"k": "v"}, level=level)
