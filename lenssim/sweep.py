@@ -189,7 +189,8 @@ class SweepStep:
     """Whether the Mitsuba scene was loaded for this step (False: updated in place)."""
 
 
-_UNSET = object()
+class _UNSET:
+    """Not computed yet (a class, so that it pickles as itself)."""
 
 
 @dataclass
