@@ -237,7 +237,7 @@ def mosaic_to_srgb8(
     :func:`lenssim.pipeline.cfa.cfa_colour_image` gives), bit for bit
     (``tests/io/test_png_fast_path.py``), computed on the H×W values: a pixel's luminance is
     its value times its channel's weight (the two zeros add nothing, exactly), and the two dark
-    channels encode to 0. 768×512: 24 → 5 ms with the exposure. A mosaic holding NaN or
+    channels encode to 0. 768×512: 21 → 6 ms with the exposure. A mosaic holding NaN or
     infinities is encoded through the colour image itself.
 
     Examples
