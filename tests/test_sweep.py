@@ -294,6 +294,7 @@ PINHOLE = ["camera.model=pinhole", "--unset camera.f_number", "--unset camera.fo
         ("lights[0].radiance", [0.2, 1.0], []),
         ("lights[1].intensity", [1.0, 4.0], []),
         ("objects[0].reflectance", [[0.7, 0.5, 0.3], [0.2, 0.4, 0.6]], []),
+        ("objects[0].reflectance", [0.3, 0.6], []),
         ("objects[1].reflectance.checkerboard.colors", [[0.8, 0.1], [0.5, 0.2]], []),
         ("objects[0].emission", [0.5, 2.0], []),
     ],
@@ -398,3 +399,33 @@ def test_an_exposure_sweep_runs_the_pipeline_on_one_scene_and_equals_fresh_rende
             step.sensor.raw_dn, fresh.sensor.raw_dn
         )
     assert not np.array_equal(result.results[0].sensor.raw_dn, result.results[1].sensor.raw_dn)
+
+
+@pytest.mark.parametrize(
+    ("key", "values"), [("camera.focus_distance_m", [1.0, 3.0]), ("camera.f_number", [4.0, 8.0])]
+)
+def test_a_lens_system_focus_or_f_number_sweep_reloads_and_equals_fresh_renders(
+    tmp_path, variant, key, values
+):
+    """docs/sweeps.md: a lens_system camera reloads for any change of its parameters (its
+    prescription is one property, its exit-pupil table built at load); each step is still a fresh
+    render's image."""
+    path = tmp_path / "swl.yaml"
+    path.write_text(LENS_SCENE)
+    result = sweep.run(path, {key: values}, variant=variant)
+    print(result.index["compiles"])
+    assert result.index["compiles"]["scene_loads"] == 2
+    for value, step in zip(values, result.results, strict=True):
+        assert np.array_equal(step.image, api.render(path, [f"{key}={value}"], variant=variant).image)
+
+
+def test_a_grey_to_coloured_value_reloads_once_and_equals_fresh_renders(scene_file, variant):
+    """A grey colour is a `uniform` texture, a coloured one `rgb` (lenssim/scene/to_mitsuba.py):
+    the switch is structure, the next coloured value is not."""
+    values = [[0.5, 0.5, 0.5], [1.0, 0.2, 0.3], [0.2, 0.3, 1.0]]
+    result = sweep.run(scene_file, {"lights[0].radiance": values}, variant=variant)
+    print(result.index["compiles"])
+    assert [s["scene_loaded"] for s in result.index["steps"]] == [True, True, False]
+    for value, step in zip(values, result.results, strict=True):
+        fresh = api.render(scene_file, [f"lights[0].radiance={json.dumps(value)}"], variant=variant)
+        assert np.array_equal(step.image, fresh.image)
