@@ -931,7 +931,24 @@ def _interrupt_in_chain(exc: BaseException) -> KeyboardInterrupt | None:
     return None
 
 
+#: Environment the ``lenssim`` command sets for itself when the user has not (never when lenssim is
+#: imported as a library). numpy's OpenBLAS starts one thread per core at import; lenssim's numpy
+#: work is per-pixel arithmetic and 3×3 matrices, so the pool only competes with Mitsuba's render
+#: threads: on 2 cores it cost 50–70 ms of CPU and up to 55 ms of wall per command (``lenssim
+#: info`` median 0.30 → 0.23 s under load), and a 12 MP colour-matrix product ran faster on one
+#: thread (docs/sweeps.md, Start-up cost).
+COMMAND_ENVIRONMENT = {"OPENBLAS_NUM_THREADS": "1"}
+
+
+def _command_environment(environ=os.environ) -> None:
+    """Apply :data:`COMMAND_ENVIRONMENT` to ``environ`` for every name the user left unset."""
+    for name, value in COMMAND_ENVIRONMENT.items():
+        if not environ.get(name):
+            environ[name] = value
+
+
 def run() -> None:  # console entry
+    _command_environment()  # before numpy is imported (lenssim.cli itself imports no numpy)
     _quiet_interrupt_hooks()
     try:
         sys.exit(main(exit_process=True))

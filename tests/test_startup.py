@@ -227,3 +227,41 @@ def test_importing_the_schema_makes_no_checker_until_a_scene_is_read():
     assert built_at_import == []
     assert "Scene" in built_after_load and "Camera" in built_after_load
     assert {"Spectral", "Mesh", "Lens", "Pipeline", "ObjectMotion"}.isdisjoint(built_after_load)
+
+
+def _entry_threads(env_value: str | None) -> tuple[str | None, int]:
+    """(OPENBLAS_NUM_THREADS, OS threads) at the exit of a ``lenssim info`` console-entry run."""
+    import os
+
+    code = (
+        "import sys, atexit, os\n"
+        "atexit.register(lambda: print('RESULT', os.environ.get('OPENBLAS_NUM_THREADS'),"
+        " len(os.listdir('/proc/self/task')), file=sys.stderr))\n"
+        "from lenssim.cli import run\n"
+        f"sys.argv = ['lenssim', 'info', {str(SCENE)!r}]\n"
+        "run()\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    if env_value is not None:
+        env["OPENBLAS_NUM_THREADS"] = env_value
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT, env=env
+    )
+    line = [x for x in proc.stderr.splitlines() if x.startswith("RESULT ")][-1].split()
+    return (None if line[1] == "None" else line[1]), int(line[2])
+
+
+def test_command_runs_numpy_blas_on_one_thread_unless_the_user_says_otherwise():
+    # numpy's OpenBLAS pool (one thread per core, started at import) only competed with
+    # Mitsuba's threads; the command sets OPENBLAS_NUM_THREADS=1 for itself (cli.COMMAND_ENVIRONMENT).
+    value, threads = _entry_threads(None)
+    print("unset by the user: OPENBLAS_NUM_THREADS =", value, "threads at exit:", threads)
+    assert (value, threads) == ("1", 1)  # info starts no thread of its own
+    assert _entry_threads("3")[0] == "3"  # the user's own setting wins
+
+
+def test_importing_lenssim_as_a_library_leaves_blas_threads_alone():
+    code = "import os, lenssim.cli, lenssim.api; print(os.environ.get('OPENBLAS_NUM_THREADS'))"
+    env = {k: v for k, v in __import__("os").environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT, env=env)
+    assert proc.stdout.strip() == "None", proc.stdout + proc.stderr
