@@ -10,6 +10,7 @@ themselves are measured by ``benchmarks/bench_sweep.py --startup``, not here.)
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -231,8 +232,6 @@ def test_importing_the_schema_makes_no_checker_until_a_scene_is_read():
 
 def _entry_threads(env_value: str | None) -> tuple[str | None, int]:
     """(OPENBLAS_NUM_THREADS, OS threads) at the exit of a ``lenssim info`` console-entry run."""
-    import os
-
     code = (
         "import sys, atexit, os\n"
         "atexit.register(lambda: print('RESULT', os.environ.get('OPENBLAS_NUM_THREADS'),"
@@ -262,6 +261,8 @@ def test_command_runs_numpy_blas_on_one_thread_unless_the_user_says_otherwise():
 
 def test_importing_lenssim_as_a_library_leaves_blas_threads_alone():
     code = "import os, lenssim.cli, lenssim.api; print(os.environ.get('OPENBLAS_NUM_THREADS'))"
-    env = {k: v for k, v in __import__("os").environ.items() if k != "OPENBLAS_NUM_THREADS"}
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT, env=env)
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT, env=env
+    )
     assert proc.stdout.strip() == "None", proc.stdout + proc.stderr
