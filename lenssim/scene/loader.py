@@ -622,20 +622,17 @@ def _scene_sensor_keys(data: dict, base_dir: Path, source: str) -> dict[Path_, t
     return placed
 
 
-def load_scene(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> LoadedScene:
-    """Read and validate a scene file.
+def read_scene_file(path: str | Path) -> tuple[dict, dict[Path_, int]]:
+    """Read and parse a scene file once: its data (a mapping) and the line of every key path.
 
-    Parameters
-    ----------
-    path : str or Path
-        The YAML scene file (at most :data:`~lenssim.scene.yaml_reader.MAX_FILE_BYTES`).
-    overrides : list of str
-        ``key.path=value`` strings (value parsed as YAML), applied before validation.
+    The file checks and YAML parse of :func:`load_scene`, which validates what this returns
+    (``scene_from_data``); a sweep builds every step from one such read (``lenssim/sweep.py``).
 
     Raises
     ------
     SceneError
-        With ``FILE:LINE: key.path: message`` for any problem.
+        ``FILE:LINE: key.path: message`` for a file that is missing, too large, not UTF-8, not
+        YAML, empty or not a mapping (``FILE`` is ``str(path)``).
     """
     file = str(path)
     p = Path(path)
@@ -661,7 +658,26 @@ def load_scene(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) ->
         text = raw.decode("utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise SceneError(file, 1, "(file)", f"cannot read it ({exc}); expected a UTF-8 YAML file") from None
-    data, lines = _parse_yaml(text, file)
+    return _parse_yaml(text, file)
+
+
+def load_scene(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> LoadedScene:
+    """Read and validate a scene file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The YAML scene file (at most :data:`~lenssim.scene.yaml_reader.MAX_FILE_BYTES`).
+    overrides : list of str
+        ``key.path=value`` strings (value parsed as YAML), applied before validation.
+
+    Raises
+    ------
+    SceneError
+        With ``FILE:LINE: key.path: message`` for any problem.
+    """
+    data, lines = read_scene_file(path)
+    p = Path(path)
     return scene_from_data(
-        data, source=file, base_dir=p.resolve().parent, lines=lines, overrides=overrides, name=p.stem
+        data, source=str(path), base_dir=p.resolve().parent, lines=lines, overrides=overrides, name=p.stem
     )
