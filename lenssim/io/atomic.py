@@ -346,7 +346,8 @@ _STAGING_DIRS: set[str] = set()
 _WRITTEN: dict[tuple[int, ...], Future] = {}
 
 #: Digests this process verified by reading a file, by its :func:`_stat_key`; only entries whose
-#: ctime was older than the read by :data:`_RACY_NS` (see :func:`_sha256`).
+#: ctime was older than the read by :data:`_RACY_NS`, on a filesystem of :data:`CTIME_FILESYSTEMS`
+#: (see :func:`_sha256`).
 _VERIFIED: dict[tuple[int, ...], str] = {}
 _DIGESTS_LOCK = threading.Lock()
 _VERIFIED_MAX = 4096
@@ -433,8 +434,70 @@ def _wait_fsyncs(staging: Path) -> None:
 
 def _stat_key(st: os.stat_result) -> tuple[int, ...]:
     """What must be unchanged for a file to hold the bytes it held: any write, truncation,
-    rename, ``utime`` or ``chmod`` moves the ctime, which no user call can set back."""
+    rename, ``utime`` or ``chmod`` moves the ctime, which no user call can set back, on the
+    filesystems of :data:`CTIME_FILESYSTEMS` (elsewhere no key is trusted: :func:`_ctime_trusted`)."""
     return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
+
+
+#: ``statfs(2)`` ``f_type`` of the local filesystems whose ctime the kernel itself sets to its
+#: clock at every change of a file (data, size, ``utime``, ``chmod``, rename), with no call that
+#: sets it back: only on these is a file's :func:`_stat_key` trusted to stand for its bytes.
+#: Values from Linux's include/uapi/linux/magic.h; ZFS's from OpenZFS (include/sys/fs/zfs.h).
+#: Left out on purpose: vfat/exfat (their "ctime" is the creation time), FUSE (sshfs reports the
+#: mtime; ntfs-3g), NFS, CIFS/SMB (the server's clock, attribute caching), and every other type:
+#: a same-size edit there that restores the mtime (``cp -p``, ``rsync -t --inplace``,
+#: ``touch -r``) could keep the whole key, and the file would then be removed as lenssim's.
+CTIME_FILESYSTEMS = {
+    0xEF53: "ext2/ext3/ext4",
+    0x58465342: "xfs",
+    0x9123683E: "btrfs",
+    0x01021994: "tmpfs",
+    0x2FC12FC1: "zfs",
+    0xF2F52010: "f2fs",
+    0xCA451A4E: "bcachefs",
+    0x794C7630: "overlayfs",  # its files' ctimes are the upper or lower layer's (local filesystems)
+}
+
+_statfs_funcs: tuple | None = None
+
+
+def _filesystem_magic(target: str | Path | int) -> int | None:
+    """The ``f_type`` of the filesystem holding ``target`` (a path, or an open file descriptor,
+    through ``fstatfs``), as ``statfs(2)`` reports it; None where it cannot be told (not Linux,
+    no libc function, the call failed)."""
+    global _statfs_funcs
+    if not sys.platform.startswith("linux"):
+        return None
+    if _statfs_funcs is None:
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            by_path, by_fd = libc.statfs, libc.fstatfs
+        except (OSError, AttributeError):
+            _statfs_funcs = ()
+        else:
+            by_path.argtypes = [ctypes.c_char_p, ctypes.c_void_p]
+            by_fd.argtypes = [ctypes.c_int, ctypes.c_void_p]
+            by_path.restype = by_fd.restype = ctypes.c_int
+            _statfs_funcs = (by_path, by_fd)
+    if not _statfs_funcs:
+        return None
+    # struct statfs is 120 bytes on 64-bit Linux, 64 on 32-bit; its first field is f_type, a
+    # C long (__fsword_t). Where it is narrower (s390x: unsigned int) the value read is not one
+    # of CTIME_FILESYSTEMS, and files are hashed as elsewhere.
+    buffer = ctypes.create_string_buffer(256)
+    if isinstance(target, int):
+        rc = _statfs_funcs[1](target, buffer)
+    else:
+        rc = _statfs_funcs[0](os.fsencode(target), buffer)
+    if rc != 0:
+        return None
+    return ctypes.c_long.from_buffer(buffer).value & 0xFFFFFFFF
+
+
+def _ctime_trusted(target: str | Path | int) -> bool:
+    """Whether the filesystem holding ``target`` is one of :data:`CTIME_FILESYSTEMS`, whose
+    ctimes make a file's :func:`_stat_key` stand for its contents; False where not known."""
+    return _filesystem_magic(target) in CTIME_FILESYSTEMS
 
 
 def _sha256(path: Path, *, written: bool = False, recorded: tuple[list[int], str] | None = None) -> str:
@@ -443,8 +506,9 @@ def _sha256(path: Path, *, written: bool = False, recorded: tuple[list[int], str
     A digest is reused only while the file's :func:`_stat_key` is the one it was computed under,
     and only where the file's ctime was more than :data:`_RACY_NS` older than the read (the racy
     case git's index has: an edit within the same timestamp tick would keep the key). The file is
-    opened and ``fstat``'d either way, so a network filesystem revalidates its attributes on open
-    (NFS close-to-open) as a read would. ``written``: the file is one :func:`atomic_write_bytes`
+    opened and ``fstat``'d either way. On a filesystem outside :data:`CTIME_FILESYSTEMS` no key
+    is trusted (an edit there may keep it): the file is read at every check, ``recorded`` or
+    not. ``written``: the file is one :func:`atomic_write_bytes`
     just wrote into a staging folder of this process; the digest of the bytes it wrote is used
     while the key is the one recorded right after the write. ``recorded``: the key and digest
     the folder's marker holds for a settled file (:func:`_settled_stats`), used while the key is
@@ -454,11 +518,12 @@ def _sha256(path: Path, *, written: bool = False, recorded: tuple[list[int], str
         now_ns = time.time_ns()
         st = os.fstat(handle.fileno())
         key = _stat_key(st)
-        if recorded is not None and list(key) == recorded[0]:
+        trusted = _ctime_trusted(handle.fileno())
+        if trusted and recorded is not None and list(key) == recorded[0]:
             return recorded[1]
         with _DIGESTS_LOCK:
             job = _WRITTEN.pop(key, None) if written else None
-            known = _VERIFIED.get(key)
+            known = _VERIFIED.get(key) if trusted else None
         if job is not None:
             with contextlib.suppress(OSError):  # a failed fsync is reported by _wait_fsyncs
                 return job.result()
@@ -468,7 +533,7 @@ def _sha256(path: Path, *, written: bool = False, recorded: tuple[list[int], str
         for block in iter(lambda: handle.read(1 << 20), b""):
             digest.update(block)
     hexdigest = digest.hexdigest()
-    if st.st_ctime_ns < now_ns - _RACY_NS:
+    if trusted and st.st_ctime_ns < now_ns - _RACY_NS:
         with _DIGESTS_LOCK:
             if len(_VERIFIED) >= _VERIFIED_MAX:
                 _VERIFIED.clear()
@@ -987,8 +1052,11 @@ def _settled_stats(staging: Path, names: list[str]) -> dict[str, list[int]]:
     no call can set it back), so a later run of this boot may take the marker's digest while the
     key is the recorded one instead of reading the file (:func:`_recorded_stats`). A file
     changed in the current timestamp tick, whose next change could keep its ctime, is left out
-    and read as before. The staging folder is private to this run until the swap.
+    and read as before. The staging folder is private to this run until the swap. On a
+    filesystem outside :data:`CTIME_FILESYSTEMS` nothing is recorded.
     """
+    if not _ctime_trusted(staging):
+        return {}
     now_ns = _filesystem_now_ns(staging)
     stats = {}
     for name in names:
@@ -1002,7 +1070,9 @@ def _settled_stats(staging: Path, names: list[str]) -> dict[str, list[int]]:
 def _recorded_stats(marker: dict) -> dict[str, list[int]]:
     """The marker's settled keys, where a digest may be taken from it: only in the boot that
     wrote it (after a restart a crash may have lost a change's timestamps, and device numbers
-    may differ), and only for a marker of this machine."""
+    may differ), and only for a marker of this machine. Each file's filesystem is checked when
+    it is opened (:func:`_sha256`): a folder moved or copied since, to a USB stick or a network
+    share, is read again."""
     owner = marker.get("owner")
     stats = marker.get("stat")
     if not stats or not isinstance(owner, dict) or _other_machine(owner):

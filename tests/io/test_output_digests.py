@@ -8,6 +8,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -33,10 +34,60 @@ def _tree(root: Path) -> dict[str, bytes | None]:
     }
 
 
-def _write(out: Path, files: dict[str, bytes]) -> None:
+#: statfs(2) f_type values (include/uapi/linux/magic.h): one filesystem whose ctime is a
+#: kernel-maintained change time, and ones where it is not.
+EXT4 = 0xEF53
+UNTRUSTED = {
+    "vfat": 0x4D44,  # MSDOS_SUPER_MAGIC: ctime is the creation time
+    "exfat": 0x2011BAB0,
+    "fuse": 0x65735546,  # sshfs: ctime = mtime
+    "nfs": 0x6969,
+    "cifs": 0xFF534D42,
+    "smb2": 0xFE534D42,
+    "unknown": None,  # statfs failed, or not Linux
+}
+
+
+@pytest.fixture(autouse=True)
+def _on_ext4(monkeypatch):
+    """These tests show the fast path where it applies (whatever holds pytest's tmp_path); the
+    ones about other filesystems patch the type again."""
+    monkeypatch.setattr(atomic, "_filesystem_magic", lambda target: EXT4)
+
+
+def _write(out: Path, files: dict[str, bytes], *, settle: bool = False) -> None:
     with atomic_output_dir(out) as staging:
         for name, data in files.items():
             atomic_write_bytes(staging / name, data)
+        if settle:
+            _clock_past_ctimes(staging)
+
+
+def _clock_past_ctimes(staging: Path) -> None:
+    """Wait, before the marker is written, until the filesystem's clock (the ctime of a fresh
+    file, ``_filesystem_now_ns``) is past every staged file's ctime: with coarse timestamps
+    (Linux before 6.13: one jiffy) all of them may otherwise share the marker's tick and none be
+    recorded settled."""
+    newest = max(p.stat().st_ctime_ns for p in staging.iterdir())
+    deadline = time.monotonic() + 5.0
+    while atomic._filesystem_now_ns(staging) <= newest:
+        assert time.monotonic() < deadline, "the filesystem's clock did not move in 5 s"
+        time.sleep(0.002)
+
+
+def _ctime_frozen(monkeypatch) -> None:
+    """As a filesystem shows a file whose "ctime" is not a change time (vfat/exfat: the creation
+    time; sshfs: the mtime): an edit that restores the mtime keeps the whole key."""
+    monkeypatch.setattr(atomic, "_stat_key", lambda st: (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, 0))
+
+
+def _edit_keeping_mtime(path: Path, data: bytes) -> None:
+    """A same-size edit in place, then the old mtime put back (``cp -p``, ``rsync -t --inplace``)."""
+    before = path.stat()
+    assert len(data) == before.st_size
+    with open(path, "r+b") as handle:
+        handle.write(data)
+    os.utime(path, ns=(before.st_atime_ns, before.st_mtime_ns))
 
 
 def _settled(out: Path) -> None:
@@ -178,18 +229,73 @@ def test_settled_files_are_not_read_by_a_later_run_of_the_same_boot(tmp_path, mo
     """The marker records each file's key (device, inode, size, mtime, ctime) where the file's
     ctime is older than the filesystem's clock at the marker: a later change would move it."""
     out = tmp_path / "out"
-    _write(out, OLD)
+    _write(out, OLD, settle=True)
     marker = json.loads((out / MARKER_NAME).read_text())
-    print("settled:", sorted(marker.get("stat", {})))
-    assert set(marker["stat"]) <= set(marker["sha256"])
+    assert set(marker["stat"]) == set(OLD)
     for name in marker["stat"]:
         st = (out / name).stat()
         assert marker["stat"][name] == [st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns]
     _forget(out)
     counting = _count_hashing(monkeypatch)
     assert check_replaceable(out) is None
-    unsettled = sum(len(OLD[n]) for n in OLD if n not in marker["stat"])
-    assert counting.read_bytes == unsettled
+    print(f"read {counting.read_bytes} B of {sum(map(len, OLD.values()))} B")
+    assert counting.read_bytes == 0
+
+
+@pytest.mark.parametrize("magic", UNTRUSTED.values(), ids=UNTRUSTED.keys())
+def test_no_key_is_recorded_where_ctime_is_not_a_change_time(tmp_path, monkeypatch, magic):
+    monkeypatch.setattr(atomic, "_filesystem_magic", lambda target: magic)
+    out = tmp_path / "out"
+    _write(out, OLD, settle=True)
+    assert "stat" not in json.loads((out / MARKER_NAME).read_text())
+
+
+@pytest.mark.parametrize("moved", [False, True], ids=["written-there", "moved-there"])
+@pytest.mark.parametrize("fs", ["vfat", "fuse", "nfs"])
+def test_a_same_size_edit_keeping_the_key_is_refused_where_ctime_is_not_trusted(
+    tmp_path, monkeypatch, fs, moved
+):
+    """On vfat, sshfs or NFS an edit that puts the mtime back can keep (device, inode, size,
+    mtime, ctime): the file must be read, found changed, and kept; ``moved``: the folder was
+    written on ext4 (its marker records the keys), then copied or moved there."""
+    _ctime_frozen(monkeypatch)
+    if not moved:
+        monkeypatch.setattr(atomic, "_filesystem_magic", lambda target: UNTRUSTED[fs])
+    out = tmp_path / "out"
+    _write(out, OLD, settle=True)
+    probe_output_dir(out)  # as `lenssim render` does before rendering: every digest checked
+    if moved:
+        _forget(out)
+        monkeypatch.setattr(atomic, "_filesystem_magic", lambda target: UNTRUSTED[fs])
+    key = atomic._stat_key((out / "meta.json").stat())
+    _edit_keeping_mtime(out / "meta.json", b'{"spp": 8}')
+    assert atomic._stat_key((out / "meta.json").stat()) == key  # what such a filesystem shows
+    with pytest.raises(OutputDirError, match=r"changed since lenssim wrote them \(meta.json\)"):
+        with atomic_output_dir(out):
+            pytest.fail("the block must not run")
+    assert (out / "meta.json").read_bytes() == b'{"spp": 8}'
+    assert (out / "image.exr").read_bytes() == OLD["image.exr"]
+
+
+def test_the_filesystem_type_is_the_one_statfs_reports(tmp_path, monkeypatch):
+    """``_filesystem_magic`` (statfs/fstatfs through ctypes) against coreutils' ``stat -f``."""
+    monkeypatch.undo()  # the real detection, not the autouse fixture's
+    if not sys.platform.startswith("linux"):
+        assert atomic._filesystem_magic(tmp_path) is None
+        return
+    shown = subprocess.run(
+        ["stat", "-f", "-c", "%t", str(tmp_path)], capture_output=True, text=True, check=True
+    ).stdout.strip()
+    print(f"{tmp_path}: f_type 0x{shown}, trusted {atomic._ctime_trusted(tmp_path)}")
+    assert atomic._filesystem_magic(tmp_path) == int(shown, 16)
+    fd = os.open(tmp_path, os.O_RDONLY)
+    try:
+        assert atomic._filesystem_magic(fd) == int(shown, 16)
+    finally:
+        os.close(fd)
+    assert atomic._filesystem_magic(tmp_path / "missing") is None
+    assert atomic._filesystem_magic("/proc") == 0x9FA0  # PROC_SUPER_MAGIC
+    assert not atomic._ctime_trusted("/proc")
 
 
 def test_a_marker_of_another_boot_is_read_again(tmp_path, monkeypatch):
