@@ -199,7 +199,9 @@ class SweepResult:
 
     The shared preview exposure, the index and the contact sheet are computed from the steps when
     first read (or when the folder is written), not by :func:`run` itself: a sweep that is not
-    written renders its steps and nothing else (``docs/sweeps.md``)."""
+    written renders its steps and nothing else (``docs/sweeps.md``). Setting ``png_scale``
+    recomputes the index and the sheet when next read; the steps are not to be changed after
+    :func:`run` (what was derived from them is kept)."""
 
     steps: list[SweepStep]
     axes: list[Axis]
@@ -210,9 +212,10 @@ class SweepResult:
     """The overrides of every step (``index.json → fixed_overrides``)."""
     png_exposure: str | float = "shared"
     """``"shared"``, ``"auto"`` or the scale itself (:func:`run`)."""
-    _png_scale: Any = field(default=_UNSET, repr=False)
-    _index: Any = field(default=_UNSET, repr=False)
-    _sheet: Any = field(default=_UNSET, repr=False)
+    # caches of what is derived from the steps: no part of ``==`` or ``repr``
+    _png_scale: Any = field(default=_UNSET, repr=False, compare=False)
+    _index: Any = field(default=_UNSET, repr=False, compare=False)
+    _sheet: Any = field(default=_UNSET, repr=False, compare=False)
 
     @property
     def results(self) -> list:
@@ -236,6 +239,7 @@ class SweepResult:
     @png_scale.setter
     def png_scale(self, value) -> None:
         self._png_scale = value
+        self._index = self._sheet = _UNSET  # both show the exposure
 
     @property
     def index(self) -> dict:
@@ -269,9 +273,14 @@ def _scene_arg(scene, overrides: Sequence[str]):
     from lenssim import api
 
     if isinstance(scene, str | os.PathLike):
-        # the path as the user gave it (messages name it so, as `lenssim render` does) and the
-        # folder it is relative to, for a worker whose working directory differs (Dask)
-        return ("path", os.fspath(scene), list(overrides), os.getcwd())
+        from lenssim.scene.loader import read_scene_file
+
+        # the path as the user gave it (messages name it so, as `lenssim render` does), the folder
+        # it is relative to, for a worker whose working directory differs (Dask), and the file's
+        # one read: every step, on every worker, is built from it (an edit of the file while the
+        # sweep runs reaches no step)
+        path = os.fspath(scene)
+        return ("path", path, list(overrides), os.getcwd(), read_scene_file(path))
     loaded = api._loaded(scene, list(overrides), "sweep")
     return ("data", api._raw(loaded), loaded.source, str(loaded.base_dir), loaded.name)
 
@@ -301,10 +310,10 @@ def _load(arg, step_overrides: list[str]) -> LoadedScene:
     from lenssim.scene import loader
 
     if arg[0] == "path":
-        _, path, overrides, cwd = arg
+        _, path, overrides, cwd, parsed = arg
         # realpath, not samefile: the submitter's folder need not exist on a Dask worker
         if Path(path).is_absolute() or os.path.realpath(os.getcwd()) == os.path.realpath(cwd):
-            return loader.load_scene(path, [*overrides, *step_overrides])
+            return _from_read(parsed, path, [*overrides, *step_overrides])
         if not os.path.isdir(cwd):
             raise SceneError(
                 path,
@@ -316,7 +325,7 @@ def _load(arg, step_overrides: list[str]) -> LoadedScene:
             )
         # another working directory: load through the absolute path, report the path as given
         with _as_given(arg):
-            return loader.load_scene(os.path.join(cwd, path), [*overrides, *step_overrides])
+            return _from_read(parsed, os.path.join(cwd, path), [*overrides, *step_overrides])
     _, data, source, base_dir, name = arg
     import copy
 
@@ -325,60 +334,24 @@ def _load(arg, step_overrides: list[str]) -> LoadedScene:
     )
 
 
-def _step_loader(arg) -> Callable[[list[str]], LoadedScene]:
-    """Load the steps' scenes in this process, the scene file read and parsed once per sweep.
+def _from_read(parsed: tuple[dict, dict], path: str, overrides: list[str]) -> LoadedScene:
+    """A step's scene from the file's one read (``loader.read_scene_file``), validated as
+    ``load_scene(path, overrides)`` validates it after its own read: the same source, folder,
+    lines and name, so the same scene and the same located errors."""
+    import copy
 
-    The first step is :func:`_load` (``load_scene``: every check of the file itself, located as
-    ``lenssim render`` locates it); each further step validates a copy of the file's parsed data
-    with its overrides, as ``load_scene`` does after parsing (``scene_from_data`` with the same
-    source, folder, lines and name), so only the per-step work is repeated. Scenes given as data,
-    and a file loaded from another working directory, are loaded step by step through
-    :func:`_load`."""
     from lenssim.scene import loader
 
-    if arg[0] != "path" or not (
-        Path(arg[1]).is_absolute() or os.path.realpath(os.getcwd()) == os.path.realpath(arg[3])
-    ):
-        return lambda step_overrides: _load(arg, step_overrides)
-    _, path, overrides, _ = arg
-    parsed: list = []
-
-    def load(step_overrides: list[str]) -> LoadedScene:
-        if not parsed:
-            first = _load(arg, step_overrides)  # the file's own problems are found here
-            parsed.append(_parse_file(path))
-            return first
-        if parsed[0] is None:
-            return _load(arg, step_overrides)
-        import copy
-
-        data, lines = parsed[0]
-        return loader.scene_from_data(
-            copy.deepcopy(data),
-            source=str(path),
-            base_dir=Path(path).resolve().parent,
-            lines=lines,
-            overrides=[*overrides, *step_overrides],
-            name=Path(path).stem,
-        )
-
-    return load
-
-
-def _parse_file(path: str) -> tuple[dict, dict] | None:
-    """The scene file's data and line numbers (``read_yaml``), or None where anything differs from
-    what ``load_scene`` just accepted (the steps are then loaded from the file one by one)."""
-    from lenssim.scene.yaml_reader import MAX_FILE_BYTES, read_yaml
-
-    try:
-        with open(path, "rb") as fh:
-            raw = fh.read(MAX_FILE_BYTES + 1)
-        if len(raw) > MAX_FILE_BYTES:
-            return None
-        data, lines = read_yaml(raw.decode("utf-8"))
-    except Exception:  # noqa: BLE001 - load_scene reports it, located, at the next step
-        return None
-    return (data, lines) if isinstance(data, dict) else None
+    data, lines = parsed
+    p = Path(path)
+    return loader.scene_from_data(
+        copy.deepcopy(data),
+        source=path,
+        base_dir=p.resolve().parent,
+        lines=lines,
+        overrides=overrides,
+        name=p.stem,
+    )
 
 
 _WORKER_REUSE = None
@@ -523,8 +496,7 @@ def run(
     ]
     arg = _scene_arg(scene, base)
     # Every step's scene is validated before anything renders: a bad value stops the sweep at once.
-    load = _step_loader(arg)
-    loaded_steps = [load(o) for o in step_overrides]
+    loaded_steps = [_load(arg, o) for o in step_overrides]
     target = None
     if out_dir is not None or write:
         from lenssim.io.atomic import probe_output_dir

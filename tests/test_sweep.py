@@ -190,7 +190,7 @@ def test_a_lens_system_step_equals_a_fresh_render(tmp_path, variant):
     [
         (["--set", "camera.f_number=0,2"], ["--set", "camera.f_number=0"], "sw.yaml:--set camera.f_number=0"),
         (["--set", "camera.fnumber=1,2"], ["--set", "camera.fnumber=1"], "sw.yaml:--set camera.fnumber=1: "),
-        # a later step: validated from the file parsed once (sweep._step_loader), the same line
+        # a later step: validated from the file's one read (sweep._from_read), the same line
         (["--set", "camera.f_number=2,0"], ["--set", "camera.f_number=0"], "sw.yaml:--set camera.f_number=0"),
         (["--set", "camera.f_number=log:-1:2:3"], None, "sw.yaml:--set camera.f_number=log:-1:2:3: "),
         (["--set", "camera.f_number=2,4", "--png-exposure", "x"], None, "sw.yaml:1: --png-exposure: "),
@@ -266,7 +266,7 @@ def test_a_worker_without_the_submitter_s_folder_gives_one_located_line(scene_fi
     monkeypatch.chdir(tmp_path)
     arg = sweep._scene_arg("sw.yaml", [])
     gone = str(tmp_path / "not-on-this-worker")
-    arg = (*arg[:3], gone)
+    arg = (*arg[:3], gone, *arg[4:])
     with pytest.raises(SceneError) as err:
         sweep._load(arg, ["camera.f_number=4"])
     print(err.value)
@@ -429,3 +429,89 @@ def test_a_grey_to_coloured_value_reloads_once_and_equals_fresh_renders(scene_fi
     for value, step in zip(values, result.results, strict=True):
         fresh = api.render(scene_file, [f"lights[0].radiance={json.dumps(value)}"], variant=variant)
         assert np.array_equal(step.image, fresh.image)
+
+
+# Review 5 (sweep): one read of the scene file for every step; the cached outputs of a result.
+def test_every_step_is_built_from_one_read_of_the_scene_file(scene_file, monkeypatch, variant):
+    """The file is read and parsed once, before any step is validated: an edit of the file while
+    the sweep validates its steps (here: during step 0's validation) reaches no step, so the
+    steps never split between two versions of the file."""
+    from lenssim.scene import loader
+
+    real = loader.scene_from_data
+    edited = SCENE.replace("name: sw", "name: edited").replace("radius: 0.3", "radius: 0.5")
+
+    def edit_then_validate(*args, **kwargs):
+        scene_file.write_text(edited)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(loader, "scene_from_data", edit_then_validate)
+    result = sweep.run(scene_file, {"camera.focus_distance_m": [1.0, 3.0, 6.0]}, variant=variant)
+    seen = [(s.loaded.name, s.loaded.scene.objects[0].radius) for s in result.steps]
+    print(seen)
+    assert seen == [("sw", 0.3)] * 3
+
+
+def test_a_step_is_loaded_from_the_submitter_s_read_not_the_file(scene_file, tmp_path, monkeypatch):
+    """What a step loads from (`_load`: this process, a --jobs worker, a Dask worker) carries the
+    one parse of the file: a step loads, and its errors read as before, with the file gone."""
+    (tmp_path / "sub").mkdir()
+    monkeypatch.chdir(tmp_path)
+    arg = sweep._scene_arg("sw.yaml", [])
+    scene_file.unlink()
+    assert sweep._load(arg, ["camera.f_number=4"]).scene.camera.f_number == 4.0
+    monkeypatch.chdir(tmp_path / "sub")  # a worker in another working directory
+    assert sweep._load(arg, ["camera.f_number=8"]).scene.camera.f_number == 8.0
+    with pytest.raises(SceneError) as err:
+        sweep._load(arg, ["camera.f_number=0"])
+    print(err.value)
+    assert err.value.file == "sw.yaml" and err.value.key == "camera.f_number"
+
+
+@pytest.fixture(scope="module")
+def two_steps(tmp_path_factory, variant):
+    path = tmp_path_factory.mktemp("two") / "sw.yaml"
+    path.write_text(SCENE)
+    return sweep.run(path, {"camera.f_number": [2.0, 4.0]}, variant=variant)
+
+
+def test_setting_png_scale_recomputes_the_sheet_and_index(two_steps):
+    import copy
+
+    result = copy.copy(two_steps)  # the module's result stays as run() left it
+    old_sheet, old_index = result.sheet, result.index
+    scale = result.png_scale
+    print("shared scale", scale)
+    result.png_scale = 4.0 * scale
+    assert result.index is not old_index and result.index["png_exposure"]["scale"] == 4.0 * scale
+    assert np.array_equal(result.sheet, sweep.contact_sheet(result.steps, 4.0 * scale))
+    assert not np.array_equal(result.sheet, old_sheet)
+
+
+def test_the_cached_outputs_take_no_part_in_equality_or_repr(two_steps):
+    import copy
+
+    read = copy.copy(two_steps)
+    fresh = copy.copy(two_steps)
+    assert read.sheet.size and read.index and read.png_scale is not None
+    assert read == fresh and repr(read) == repr(fresh)
+    assert "_sheet" not in repr(read) and "_index" not in repr(read)
+
+
+@pytest.mark.parametrize("filled", [False, True])
+def test_a_sweep_result_and_step_pickle_with_and_without_their_caches(two_steps, filled):
+    import copy
+    import pickle
+
+    result = copy.copy(two_steps)
+    if filled:
+        result.sheet, result.index  # noqa: B018 - fills the caches
+    back = pickle.loads(pickle.dumps(result))
+    if not filled:
+        assert back._index is sweep._UNSET and back._sheet is sweep._UNSET
+        assert back._png_scale is sweep._UNSET
+    assert back.index == result.index and np.array_equal(back.sheet, result.sheet)
+    assert back.png_scale == result.png_scale
+    step = pickle.loads(pickle.dumps(result.steps[1]))
+    assert step.name == "001" and step.params == {"camera.f_number": 4.0}
+    assert np.array_equal(step.result.image, result.steps[1].result.image)
