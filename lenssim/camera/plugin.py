@@ -482,6 +482,9 @@ def _lenssim_camera_class():
                 for s in data["surfaces"]
             )
             self._lens_surfaces = surfaces
+            # bound once: _lens_ray runs per ray in the scalar variants (an import there costs
+            # ~0.6 µs a call); lens_trace stays unloaded by thin-lens and pinhole renders
+            self._trace_real = lens_trace.trace_real
             self._sensor_z_mm = float(data["sensor_z_mm"])
             self._ep_z_mm = float(data["entrance_pupil_z_mm"])
             self._rear_z_mm = surfaces[-1].z_mm
@@ -571,8 +574,6 @@ def _lenssim_camera_class():
             through every surface to the object side; weight cos⁴θ·A_bound/d² (the measurement
             equation, pbrt-v4 ``RealisticCamera::GenerateRay``), times the Fresnel transmittance
             of every surface with ``coating_losses``; 0 for a blocked ray."""
-            from lenssim.optics import lens_trace
-
             u = position_sample.x * self._crop[0] + (self._off[0] - 0.5)
             v = position_sample.y * self._crop[1] + (self._off[1] - 0.5)
             channel = None
@@ -611,7 +612,7 @@ def _lenssim_camera_class():
             wz = self._rear_z_mm - self._sensor_z_mm
             wx, wy = rx - xf, ry - yf
             inv = dr.rsqrt(dr.fma(wx, wx, dr.fma(wy, wy, wz * wz)))
-            traced = lens_trace.trace_real(
+            traced = self._trace_real(
                 _DRJIT_OPS,
                 self._lens_surfaces,
                 None,
