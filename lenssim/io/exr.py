@@ -129,9 +129,10 @@ def _decode_attribute(name: str, value: Any, json_names: set[str]) -> Any:
     return str(value)
 
 
-#: Keep ZIP compression only where a sample block shrinks below this fraction of its raw size.
+#: Keep ZIP compression only where the probe's blocks shrink below this fraction of their raw size.
 ZIP_WORTH_IT = 0.9
 _ZIP_BLOCK_ROWS = 16  # OpenEXR's ZIP compresses blocks of 16 scanlines
+_PROBE_BLOCKS = 4  # 16-row blocks, spread over the image, that the probe compresses
 
 #: What ``compression=`` of :func:`write_exr` accepts: "auto" (:func:`_compression`'s probe) or
 #: one of OpenEXR's lossless methods by name.
@@ -144,14 +145,29 @@ def _compression(OpenEXR, channels: dict[str, np.ndarray]):
 
     A smooth render halves under ZIP (about 50 ns a pixel); sensor noise, a raw mosaic's or a
     noisy irradiance image's, does not compress (ZIP saved 4-5 % of a 768×512 pipeline image's
-    4.7 MB in 120 ms, more than the pipeline's own output budget). One 16-row block from the middle
-    of the image is compressed to decide (``benchmarks/bench_sweep.py`` reports the write times).
+    4.7 MB in 120 ms, more than the pipeline's own output budget). :data:`_PROBE_BLOCKS` of
+    OpenEXR's 16-row blocks, centred at evenly spaced heights, are compressed together to decide:
+    spread, not one middle block, as for the PNG probe (``png._level``), since a render may be
+    noisy across its middle only, or flat there alone. Each block is 16 of the file's rows (aligned
+    as its ZIP blocks are) and a quarter of its width, the quarters in turn. Images under 4 × 16
+    rows are always compressed (``benchmarks/bench_sweep.py`` reports the write times).
     """
     height = next(iter(channels.values())).shape[0]
     if height < 4 * _ZIP_BLOCK_ROWS:
         return OpenEXR.ZIP_COMPRESSION
-    mid = height // 2 - height // 2 % _ZIP_BLOCK_ROWS
-    block = {k: np.ascontiguousarray(v[mid : mid + _ZIP_BLOCK_ROWS]) for k, v in channels.items()}
+    n_blocks = height // _ZIP_BLOCK_ROWS
+    picked = (np.arange(_PROBE_BLOCKS) + 0.5) * n_blocks / _PROBE_BLOCKS
+    starts = picked.astype(np.intp) * _ZIP_BLOCK_ROWS
+    # Each block a quarter of the width, the quarters in turn (a diagonal): as many pixels as one
+    # full-width block, so the probe costs what the middle block's did (zlib's time per byte is
+    # what it is on noise), and the columns are spread too.
+    width = next(iter(channels.values())).shape[1]
+    step = width // _PROBE_BLOCKS if width >= _PROBE_BLOCKS * _ZIP_BLOCK_ROWS else 0
+    columns = [slice(i * step, (i + 1) * step) if step else slice(None) for i in range(_PROBE_BLOCKS)]
+    block = {
+        k: np.concatenate([v[r : r + _ZIP_BLOCK_ROWS, c] for r, c in zip(starts, columns, strict=True)])
+        for k, v in channels.items()
+    }
     sizes = []
     for c in (OpenEXR.ZIP_COMPRESSION, OpenEXR.NO_COMPRESSION):
         buffer = io.BytesIO()
@@ -180,8 +196,8 @@ def write_exr(
         Extra header attributes by name, e.g. ``{"lenssim:K": K, "lenssim:pixel_pitch_mm": 0.004}``.
         Names of layout attributes (``channels``, ``compression``, ``dataWindow``, ...) are refused.
     compression
-        ``"auto"``: ZIP where one 16-row block from the middle of the image shrinks below
-        :data:`ZIP_WORTH_IT` of its size under ZIP, else none; or one of :data:`COMPRESSIONS` by
+        ``"auto"``: ZIP where four 16-row blocks spread over the image's height shrink below
+        :data:`ZIP_WORTH_IT` of their size under ZIP, else none; or one of :data:`COMPRESSIONS` by
         name (all lossless), for a file whose content is known (a raw mosaic's noise).
 
     Raises

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import OpenEXR
 import pytest
 
-from lenssim.io.exr import JSON_ATTRIBUTES_KEY, read_exr, write_exr
+from lenssim.io.exr import JSON_ATTRIBUTES_KEY, ZIP_WORTH_IT, read_exr, write_exr
 
 
 @pytest.fixture
@@ -263,7 +264,7 @@ def test_a_chosen_compression_is_written_and_lossless(tmp_path, rgb, name, metho
 
 
 def test_auto_compression_zips_a_smooth_image_and_stores_noise(tmp_path):
-    """The probe (one 16-row block under ZIP, kept below ZIP_WORTH_IT = 90 % of its size)."""
+    """The probe (four spread 16-row blocks under ZIP, kept below ZIP_WORTH_IT = 90 % of their size)."""
     y, x = np.mgrid[0:128, 0:96].astype(np.float32)
     smooth = np.dstack([x / 96, y / 128, (x + y) / 224])
     noise = np.random.default_rng(2).random((128, 96, 3)).astype(np.float32)
@@ -271,6 +272,36 @@ def test_auto_compression_zips_a_smooth_image_and_stores_noise(tmp_path):
     write_exr(tmp_path / "noise.exr", noise)
     assert read_exr(tmp_path / "smooth.exr")[1]["compression"] == "ZIP_COMPRESSION"
     assert read_exr(tmp_path / "noise.exr")[1]["compression"] == "NO_COMPRESSION"
+
+
+def _zip_ratio(tmp_path: Path, image: np.ndarray) -> float:
+    """The whole file's size under ZIP over its size stored: what the probe predicts."""
+    write_exr(tmp_path / "zip.exr", image, compression="zip")
+    write_exr(tmp_path / "none.exr", image, compression="none")
+    return (tmp_path / "zip.exr").stat().st_size / (tmp_path / "none.exr").stat().st_size
+
+
+@pytest.mark.parametrize("middle", ["noisy", "flat"])
+def test_auto_compression_judges_the_whole_image_not_its_middle(tmp_path, middle):
+    """An image whose middle is unlike the rest (a render noisy across its middle only, or flat
+    there alone) gets the compression the whole file calls for: ZIP where the whole file under
+    ZIP is below ZIP_WORTH_IT of its stored size, else none. One middle block decided the
+    opposite for both images."""
+    height, width = 1024, 128
+    rng = np.random.default_rng(5)
+    y, x = np.mgrid[0:height, 0:width].astype(np.float32)
+    if middle == "noisy":  # smooth, with a noisy band (6 %) across the middle
+        image = np.dstack([x / width, y / height, (x + y) / (width + height)])
+        image[height // 2 - 32 : height // 2 + 32] = rng.random((64, width, 3))
+    else:  # noise, with one flat 16-row block (1.6 %) in the middle
+        image = rng.random((height, width, 3)).astype(np.float32)
+        image[height // 2 : height // 2 + 16] = 0.25
+    ratio = _zip_ratio(tmp_path, image)
+    write_exr(tmp_path / "auto.exr", image)
+    chosen = read_exr(tmp_path / "auto.exr")[1]["compression"]
+    print(f"{middle} middle: whole file under ZIP {ratio:.3f} of stored; chosen {chosen}")
+    assert abs(ratio - ZIP_WORTH_IT) > 0.03  # the image is not a borderline case
+    assert chosen == ("ZIP_COMPRESSION" if ratio < ZIP_WORTH_IT else "NO_COMPRESSION")
 
 
 @pytest.mark.parametrize("name", ["ZIP", "pxr24", "dwaa", "", None])
