@@ -80,7 +80,8 @@ def _to_jsonable(obj: Any, where: str) -> Any:
         return _to_jsonable(dataclasses.asdict(obj), where)
     model_dump = getattr(obj, "model_dump", None)
     if callable(model_dump):
-        # pydantic v2 models (the scene schema): their own JSON view of the fields.
+        # Models with ``model_dump`` (the scene schema, lenssim.scene._model): their own JSON view
+        # of the fields.
         return _to_jsonable(model_dump(mode="json"), where)
     raise TypeError(f"{where}: value of type {type(obj).__name__} is not JSON-able: {obj!r}")
 
@@ -92,7 +93,7 @@ def to_jsonable(obj: Any) -> Any:
     ----------
     obj
         Any nesting of dicts, lists, tuples, sets, numpy arrays and scalars, paths, enums,
-        dataclasses, pydantic models, dates, and Python scalars.
+        dataclasses, models with ``model_dump`` (lenssim.scene._model), dates, and Python scalars.
 
     Returns
     -------
@@ -119,7 +120,7 @@ def to_jsonable(obj: Any) -> Any:
     tuple, list                     list; a set becomes a sorted list when its items sort
     ``pathlib`` path                ``str(path)``
     ``enum.Enum``                   its ``value``
-    dataclass, pydantic model       dict of its fields (``model_dump(mode="json")``)
+    dataclass, scene model          dict of its fields (``model_dump(mode="json")``)
     date, time, datetime            ISO 8601 string
     non-string dict key             spelled as ``json.dumps`` spells it (``1`` → ``"1"``)
     ==============================  ==========================================================

@@ -531,9 +531,11 @@ def write_outputs(
 #: How the sensor pipeline's own files are stored, chosen by measurement against the budget of
 #: issue 11 (writing ≤ 25 % of the pipeline's time; benchmarks/bench_startup.py --compression,
 #: docs/outputs.md): on scenes/sensor_noise.yaml at 768×512 ZIP would take raw.exr from 1.58 to
-#: 1.02 MB for 15 ms and demosaiced.exr from 4.73 to 4.53 MB for 57 ms, and zlib raw.png from
-#: 1.18 to 0.50 MB for 10 ms, where the whole pipeline takes about 230 ms; a stored byte costs
-#: 1-1.6 ns instead (hashed for the marker, written, removed), a sixth of zlib's cost or less.
+#: 1.02 MB for 16 ms more than storing it and demosaiced.exr from 4.73 to 4.53 MB for 58 ms more,
+#: and zlib raw.png from 1.18 to 0.50 MB for 10 ms more (benchmarks/results_startup.json,
+#: "compression": 16.8 - 1.0, 59.5 - 1.9, 11.1 - 1.0 ms), where the whole pipeline takes about
+#: 230 ms; a stored byte costs 1-1.6 ns instead (hashed for the marker, written, removed), a sixth
+#: of zlib's cost or less.
 #: All lossless.
 SENSOR_EXR_COMPRESSION = "none"
 RAW_PNG_ZLIB_LEVEL = 0
