@@ -11,10 +11,15 @@ class validates something (``docs/scene-format.md``, "How the schema is checked"
 Rules, the same for every model (pydantic's ``extra="forbid", strict=True, allow_inf_nan=False``):
 
 * an unknown key is an error (``extra_forbidden``), and so is a key that is not a string;
-* no coercion: ``bool`` is never a number, a string never a number, a tuple never a list; an
-  ``int`` (or any number that is not a ``bool`` or a string) is accepted for a ``float`` field
-  and stored as ``float``; NaN and ±inf are refused;
-* defaults are not checked, and mutable ones are copied for each instance;
+* no coercion: ``bool`` is never a number, a string never a number, a tuple never a list. A
+  ``float`` field takes a ``float`` (subclasses such as ``numpy.float64`` included), an ``int``
+  that is not a ``bool``, or a numpy integer or floating scalar (``numpy.float32``,
+  ``numpy.int64``), stored as ``float``; ``numpy.bool_``, ``Decimal`` and ``Fraction`` are
+  refused (pydantic 2.14 strict takes any ``__float__`` but a Python ``bool``: here no bool is a
+  number). An ``int`` field takes an ``int`` that is not a ``bool`` (numpy integers refused, as
+  pydantic strict does). NaN and ±inf are refused;
+* defaults are not checked; any default that is not an immutable scalar (a list, a dict, a
+  model instance, ...) is deep-copied for each instance;
 * ``X | Y`` tries the members in order and takes the first that accepts the value; when none
   does, the errors of every member are reported (the loader shows the deepest);
   ``Annotated[A | B, Field(discriminator="type")]`` picks the member by the value's ``type``.
@@ -188,10 +193,11 @@ class AfterValidator:
 class FieldInfo:
     """A model field: its annotation and default (``Model.model_fields[name]``)."""
 
-    __slots__ = ("annotation", "default", "default_factory")
+    __slots__ = ("annotation", "default", "default_factory", "_checked")
 
     def __init__(self, annotation: Any, default: Any = REQUIRED, default_factory: Any = None):
         self.annotation, self.default, self.default_factory = annotation, default, default_factory
+        self._checked = annotation  # what is compiled: the annotation and an `= Field(...)`'s bounds
 
     def is_required(self) -> bool:
         return self.default is REQUIRED and self.default_factory is None
@@ -211,13 +217,27 @@ class FieldInfo:
         return f"FieldInfo(annotation={self.annotation!r}, {default})"
 
 
+_IMMUTABLE = frozenset({int, float, str, bool, type(None), bytes, complex})
+
+
 def _fresh(value: Any) -> Any:
-    # mutable defaults are never shared between instances
-    if type(value) is list:
+    # a default is never shared between instances: immutable scalars (and tuples of them) as
+    # they are, lists and dicts rebuilt, models and anything else deep-copied (as pydantic's
+    # smart_deepcopy)
+    t = type(value)
+    if t in _IMMUTABLE or value is REQUIRED:
+        return value
+    if t is list:
         return [_fresh(v) for v in value]
-    if type(value) is dict:
+    if t is dict:
         return {k: _fresh(v) for k, v in value.items()}
-    return value
+    if t is tuple and all(type(v) in _IMMUTABLE for v in value):
+        return value
+    if isinstance(value, Model):
+        return value.model_copy(deep=True)
+    import copy  # only for an unusual default: keeps the layer's import light
+
+    return copy.deepcopy(value)
 
 
 class _FieldValidator:
@@ -312,17 +332,23 @@ def _check_int(v, loc, errs, ctx):
     return errs.add(loc, "int_type", "Input should be a valid integer", v)
 
 
+def _numpy_number(v) -> bool:
+    # a numpy integer or floating scalar (not numpy.bool_, not complex), without importing numpy
+    t = type(v)
+    return t.__module__ == "numpy" and getattr(getattr(v, "dtype", None), "kind", None) in ("i", "u", "f")
+
+
 def _check_float(v, loc, errs, ctx):
     t = type(v)
     if t is float:
         f = v
-    elif t is bool or t is str or not (hasattr(t, "__float__") or hasattr(t, "__index__")):
-        return errs.add(loc, "float_type", "Input should be a valid number", v)
-    else:
+    elif isinstance(v, float) or (isinstance(v, int) and t is not bool) or _numpy_number(v):
         try:
-            f = float(v)  # an int, a numpy scalar, a Decimal: stored as a Python float
-        except (TypeError, ValueError, OverflowError):
+            f = float(v)  # an int, numpy.float64 or numpy.int64, ...: stored as a Python float
+        except OverflowError:  # an int beyond a double's range
             return errs.add(loc, "float_type", "Input should be a valid number", v)
+    else:  # bool, str, numpy.bool_, Decimal, Fraction, ...
+        return errs.add(loc, "float_type", "Input should be a valid number", v)
     if f - f != 0.0:  # NaN or ±inf
         return errs.add(loc, "finite_number", "Input should be a finite number", v)
     return f
@@ -382,20 +408,25 @@ def _literal(values: tuple):
     return check
 
 
+def _length_error(errs: _Errors, loc: tuple, v: list, kind: str, words: str, name: str, bound: int):
+    # a too_long / too_short record, in pydantic's wording
+    n = len(v)
+    return errs.add(
+        loc,
+        kind,
+        f"List should have {words} {bound} item{'s' if bound != 1 else ''} after validation, not {n}",
+        v,
+        {"field_type": "List", name: bound, "actual_length": n},
+    )
+
+
 def _list(item, min_length: int | None = None, max_length: int | None = None):
     def check(v, loc, errs, ctx):
         if not isinstance(v, list):
             return errs.add(loc, "list_type", "Input should be a valid list", v)
         n = len(v)
         if max_length is not None and n > max_length:
-            return errs.add(
-                loc,
-                "too_long",
-                f"List should have at most {max_length} item{'s' if max_length != 1 else ''} "
-                f"after validation, not {n}",
-                v,
-                {"field_type": "List", "max_length": max_length, "actual_length": n},
-            )
+            return _length_error(errs, loc, v, "too_long", "at most", "max_length", max_length)
         out, ok = [], True
         for i, x in enumerate(v):
             r = item(x, (*loc, i), errs, ctx)
@@ -406,14 +437,7 @@ def _list(item, min_length: int | None = None, max_length: int | None = None):
         if not ok:
             return _FAIL
         if min_length is not None and n < min_length:
-            return errs.add(
-                loc,
-                "too_short",
-                f"List should have at least {min_length} item{'s' if min_length != 1 else ''} "
-                f"after validation, not {n}",
-                v,
-                {"field_type": "List", "min_length": min_length, "actual_length": n},
-            )
+            return _length_error(errs, loc, v, "too_short", "at least", "min_length", min_length)
         return out
 
     return check
@@ -463,14 +487,25 @@ def _nullable(inner):
     return check
 
 
-def _tagged(members: tuple, key: str):
+def _tagged(base: Any, key: str):
+    # Annotated[A | B (| None), Field(discriminator=key)]: each member a model whose field `key`
+    # is a Literal of its tags
+    if typing.get_origin(base) not in (Union, types.UnionType):
+        raise TypeError(f"discriminator={key!r} needs a union of models, not {base!r}")
+    args = typing.get_args(base)
+    members = tuple(a for a in args if a is not type(None))
     by_tag = {}
     for m in members:
-        for tag in typing.get_args(m.model_fields[key].annotation):
+        field = m.model_fields.get(key) if isinstance(m, type) and issubclass(m, Model) else None
+        if field is None or typing.get_origin(field.annotation) is not Literal:
+            raise TypeError(f"discriminator={key!r}: {m!r} is not a model with a Literal field {key!r}")
+        for tag in typing.get_args(field.annotation):
             by_tag[tag] = m
     expected = ", ".join(repr(t) for t in by_tag)
 
     def check(v, loc, errs, ctx):
+        if isinstance(v, members):  # an instance of a member: taken as is (like a model field)
+            return v
         if not isinstance(v, dict):
             return errs.add(
                 loc,
@@ -498,7 +533,7 @@ def _tagged(members: tuple, key: str):
             )
         return model._check(v, loc, errs, ctx)
 
-    return check
+    return _nullable(check) if len(members) < len(args) else check
 
 
 def _bound(name: str, limit: Any):
@@ -539,18 +574,30 @@ def _chain(first, steps: list):
 
 _SIMPLE = {Any: _check_any, int: _check_int, float: _check_float, str: _check_str, bool: _check_bool}
 _SIMPLE[type(None)] = _check_none
+#: Checkers by annotation. Thread-safe without a lock: an entry is a finished checker, stored by
+#: one dict assignment (atomic); two threads compiling one annotation at once each build an
+#: equivalent checker and one store wins, which costs only the duplicate build.
 _compiled: dict = {}
+
+
+def _cache_key(ann: Any) -> Any:
+    # typing's Union and Literal compare regardless of order (int | float == float | int), but
+    # a union's order is its first-match order and a Literal's is its message: key by the
+    # annotation and, recursively, its arguments in order
+    args = typing.get_args(ann)
+    return (ann, tuple(_cache_key(a) for a in args)) if args else ann
 
 
 def _compile(ann: Any):
     """The checker of an annotation: ``checker(value, loc, errors, context)`` → value or _FAIL."""
+    key = _cache_key(ann)
     try:
-        return _compiled[ann]
+        return _compiled[key]
     except (KeyError, TypeError):
         pass
     checker = _compile_new(ann)
     try:
-        _compiled[ann] = checker
+        _compiled[key] = checker
     except TypeError:
         pass
     return checker
@@ -585,9 +632,17 @@ def _compile_new(ann: Any):
 
 def _compile_annotated(base: Any, metadata: tuple):
     fields = [m for m in metadata if isinstance(m, Field)]
+    for f in fields:
+        if f.default is not REQUIRED or f.default_factory is not None:
+            raise TypeError(f"{f!r} inside Annotated: give a default after `=`, not in Annotated")
     tag = next((f.discriminator for f in fields if f.discriminator), None)
     if tag is not None:
-        return _tagged(typing.get_args(base), tag)
+        if len(metadata) != 1 or _constraints(fields[0]) != ["discriminator"]:
+            raise TypeError(
+                f"Annotated[{base!r}, ...]: Field(discriminator=...) cannot be combined with other "
+                f"metadata or constraints ({', '.join(map(repr, metadata))})"
+            )
+        return _tagged(base, tag)
     lengths = [
         (f.min_length, f.max_length) for f in fields if f.min_length is not None or f.max_length is not None
     ]
@@ -612,6 +667,11 @@ def _compile_annotated(base: Any, metadata: tuple):
         else:
             raise TypeError(f"unsupported metadata {m!r} in Annotated")
     return _chain(first, steps) if steps else first
+
+
+def _constraints(f: Field) -> list[str]:
+    # the names of a Field's arguments other than its default
+    return [k for k in Field.__slots__[2:] if getattr(f, k) is not None]
 
 
 # --- models -----------------------------------------------------------------------------------
@@ -659,12 +719,25 @@ class Model:
                 validators.update(base.__dict__.get("_validators", {}))
                 serializer = base.__dict__.get("_serializer", serializer)
         ns = cls.__dict__
-        for name, ann in ns.get("__annotations__", {}).items():
+        # the class's own annotations: `cls.__annotations__` (not `ns["__annotations__"]`, which
+        # Python 3.14 no longer fills, PEP 649/749; on 3.10+ it never returns a base's). No
+        # inspect.get_annotations: importing inspect costs ~6 ms, this layer ~1 ms.
+        own = cls.__annotations__
+        for name, ann in own.items():
             if name.startswith("_") or typing.get_origin(ann) is typing.ClassVar or ann is typing.ClassVar:
                 continue
             default = ns.get(name, REQUIRED)
             if isinstance(default, Field):
-                fields[name] = FieldInfo(ann, default.default, default.default_factory)
+                constraints = _constraints(default)
+                if constraints:
+                    # `x: float = Field(1.0, gt=0)` checks as `x: Annotated[float, Field(gt=0)] = 1.0`;
+                    # model_fields keeps the annotation as written, as pydantic's does
+                    kept = Field(**{k: getattr(default, k) for k in constraints})
+                    fields[name] = FieldInfo(ann, default.default, default.default_factory)
+                    fields[name]._checked = Annotated[ann, kept]
+                    _compile(fields[name]._checked)  # a misplaced constraint fails here, now
+                else:
+                    fields[name] = FieldInfo(ann, default.default, default.default_factory)
             else:
                 fields[name] = FieldInfo(ann, default)
             if name in ns:
@@ -676,6 +749,13 @@ class Model:
             elif isinstance(value, _Serializer):
                 serializer = value.func
                 delattr(cls, name)
+        for name, v in validators.items():
+            unknown = [f for f in v.fields if f not in fields]
+            if unknown:
+                raise TypeError(
+                    f"{cls.__name__}.{name}: field_validator names no field of the model: "
+                    f"{', '.join(map(repr, unknown))} (fields: {', '.join(fields) or 'none'})"
+                )
         cls.model_fields = fields
         cls._validators = validators
         cls._serializer = serializer
@@ -683,13 +763,20 @@ class Model:
 
     @classmethod
     def _build(cls) -> list:
-        """Each field's checker and validators, made once (on the first validation)."""
+        """Each field's checker and validators, made once (on the first validation).
+
+        Thread-safe without a lock: the plan is built in a local list and published by one
+        attribute assignment (atomic), and nothing mutates it afterwards; threads that validate a
+        class for the first time at once (the CLI's loader thread, the sweep pool, the output
+        writers) at worst each build an equal plan and the last store wins. Keep it so: filling
+        ``cls._plan`` in place would let another thread read a half-built plan.
+        """
         plan = []
         for name, info in cls.model_fields.items():
             before = [v.func for v in cls._validators.values() if name in v.fields and v.mode == "before"]
             after = [v.func for v in cls._validators.values() if name in v.fields and v.mode == "after"]
             with_info = [f.__code__.co_argcount > 2 for f in before + after]
-            plan.append((name, _compile(info.annotation), before, after, with_info, info))
+            plan.append((name, _compile(info._checked), before, after, with_info, info))
         cls._plan = plan
         return plan
 

@@ -7,10 +7,14 @@ string annotations, see the last test).
 
 import copy
 import pickle
-import time
+import threading
+import types
+from decimal import Decimal
+from fractions import Fraction
 from typing import Annotated, Any, Literal
 
 import cloudpickle
+import numpy as np
 import pytest
 
 from lenssim.scene._model import (
@@ -389,16 +393,31 @@ def test_a_loaded_scene_round_trips_through_pickle_and_cloudpickle(dumps, loads)
 
 
 def test_errors_stop_at_the_bound_so_a_huge_bad_input_stays_cheap():
-    bad = {"leaves": [{"x": "a"}] * 200_000}
-    t0 = time.perf_counter()
+    # no wall-clock bound (the machine is shared): count the entries the check looks at
+    examined = []
+
+    class Counted(Model):
+        x: float
+
+        @field_validator("x", mode="before")
+        @classmethod
+        def _count(cls, v):
+            examined.append(1)
+            return v
+
+    class Many(Model):
+        items: list[Counted]
+
+    bad = {"items": [{"x": "a"}] * 200_000}
     with pytest.raises(ValidationError) as info:
-        Tree.model_validate(bad)
-    elapsed_s = time.perf_counter() - t0
-    print(f"{info.value.error_count()} errors in {elapsed_s * 1e3:.1f} ms")
+        Many.model_validate(bad)
+    print(f"{info.value.error_count()} errors, {len(examined)} of {len(bad['items'])} entries examined")
     assert info.value.error_count() == MAX_ERRORS
+    assert info.value.errors()[-1]["loc"] == ("items", MAX_ERRORS - 1, "x")
+    assert len(examined) == MAX_ERRORS  # one record per bad entry, then it stops
+    with pytest.raises(ValidationError) as info:
+        Tree.model_validate({"leaves": [{"x": "a"}] * 200_000})
     assert info.value.errors()[-1]["loc"] == ("leaves", MAX_ERRORS - 1, "x")
-    # 200 000 entries checked would take ~0.5 s; stopping after MAX_ERRORS takes ~1 ms
-    assert elapsed_s < 0.1
     assert len(_errors(Tree, {"vec": ["a", "b", "c"]}, max_errors=2)) == 2
 
 
@@ -408,3 +427,285 @@ def test_string_annotations_are_refused():
 
     with pytest.raises(TypeError, match="from __future__ import annotations"):
         Later.model_validate({"x": 1})
+
+
+# --- class definition: annotations, Field() defaults, validators (review 5) ---------------------
+
+
+class _LazyAnnotations:
+    """An ``__annotations__`` computed on access, as Python 3.14 does (PEP 649): the class dict
+    holds no plain dict of annotations."""
+
+    def __init__(self, annotations: dict):
+        self.annotations = annotations
+
+    def __get__(self, obj, cls=None):
+        return self.annotations
+
+
+def test_fields_come_from_the_class_annotations_even_when_computed_lazily():
+    lazy = types.new_class(
+        "Lazy", (Model,), exec_body=lambda ns: ns.update(__annotations__=_LazyAnnotations({"x": float}))
+    )
+    assert list(lazy.model_fields) == ["x"]
+    assert lazy.model_validate({"x": 2}).x == 2.0
+
+
+def test_fields_come_from_the_model_s_own_annotations_and_its_bases_only():
+    class Same(Leaf):  # no annotation of its own: Leaf's fields, once
+        def twice(self) -> float:
+            return 2 * self.x
+
+    class More(Same):
+        y: int = 0
+
+    assert list(Same.model_fields) == ["x", "n", "on", "label"]
+    assert list(More.model_fields) == ["x", "n", "on", "label", "y"]
+    assert list(Leaf.model_fields) == ["x", "n", "on", "label"]  # the subclass's y is not Leaf's
+    assert More.model_validate({"x": 1, "y": 2}).twice() == 2.0
+    assert _errors(Same, {"x": 1, "y": 2}) == [("extra_forbidden", ("y",), "Extra inputs are not permitted")]
+
+
+def test_model_list_and_nested_defaults_are_copied_per_instance():
+    class Holder(Model):
+        leaf: Leaf = Leaf(x=1.0)
+        leaves: list[Leaf] = [Leaf(x=1.0)]
+        table: dict[str, list[float]] = {"a": [1.0]}
+
+    a, b = Holder.model_validate({}), Holder.model_validate({})
+    a.leaf.x, a.leaves[0].x = 5.0, 6.0
+    a.table["a"].append(2.0)
+    assert (b.leaf.x, b.leaves[0].x, b.table) == (1.0, 1.0, {"a": [1.0]})
+    assert Holder.model_fields["leaf"].default == Leaf(x=1.0)  # the declared default untouched
+    assert Holder.model_fields["leaves"].get_default() is not Holder.model_fields["leaves"].default
+
+
+def test_a_bound_given_in_an_assigned_field_is_applied():
+    class Lamp(Model):
+        power_w: float = Field(1.0, gt=0)
+        names: list[str] = Field(default_factory=list, max_length=2)
+
+    assert Lamp.model_validate({}).power_w == 1.0
+    assert _errors(Lamp, {"power_w": -5, "names": ["a", "b", "c"]}) == [
+        ("greater_than", ("power_w",), "Input should be greater than 0"),
+        ("too_long", ("names",), "List should have at most 2 items after validation, not 3"),
+    ]
+    assert Lamp.model_fields["power_w"].annotation is float  # as written
+
+
+def test_field_arguments_the_layer_cannot_apply_are_refused_when_the_class_is_made():
+    with pytest.raises(TypeError):
+        Field(1.0, alias="power")
+    with pytest.raises(TypeError, match="min_length/max_length apply to lists"):
+
+        class Bad(Model):
+            x: float = Field(1.0, min_length=1)
+
+    class DefaultInside(Model):
+        x: Annotated[float, Field(1.0)]
+
+    with pytest.raises(TypeError, match="give a default after"):
+        DefaultInside._build()
+
+
+def test_a_field_validator_naming_no_field_is_refused_when_the_class_is_made():
+    with pytest.raises(TypeError, match=r"names no field of the model: 'y'"):
+
+        class Typo(Model):
+            x: float = 0.0
+
+            @field_validator("y")
+            @classmethod
+            def _positive(cls, v):
+                return v
+
+
+# --- the checker cache keeps a union's order (review 5) ----------------------------------------
+
+
+class _KA(Model):
+    k: int = 0
+
+
+class _KB(Model):
+    k: int = 0
+
+
+def test_reordered_unions_and_literals_keep_their_own_order():
+    class U1(Model):
+        u: _KA | _KB
+        m: Literal["a", "b"] = "a"
+
+    class U2(Model):
+        u: _KB | _KA
+        m: Literal["b", "a"] = "b"
+
+    assert type(U1.model_validate({"u": {"k": 1}}).u) is _KA
+    assert type(U2.model_validate({"u": {"k": 1}}).u) is _KB
+    assert _errors(U2, {"u": {}, "m": "c"}) == [("literal_error", ("m",), "Input should be 'b' or 'a'")]
+    assert _errors(U1, {"u": {}, "m": "c"}) == [("literal_error", ("m",), "Input should be 'a' or 'b'")]
+
+    class L1(Model):
+        u: list[_KA | _KB]
+
+    class L2(Model):
+        u: list[_KB | _KA]
+
+    assert type(L2.model_validate({"u": [{"k": 1}]}).u[0]) is _KB
+    assert type(L1.model_validate({"u": [{"k": 1}]}).u[0]) is _KA
+
+
+# --- strict numbers (review 5): pydantic 2.14 strict, except that no bool is a number ----------
+
+
+@pytest.mark.parametrize("value", [np.float64(1.5), np.float32(1.5), np.int64(2), np.uint8(2), 2, 1.5])
+def test_float_fields_take_python_and_numpy_numbers_as_float(value):
+    x = Leaf.model_validate({"x": value}).x
+    assert type(x) is float and x == float(value)
+
+
+@pytest.mark.parametrize(
+    "value", [np.bool_(True), np.bool_(False), Decimal("1.5"), Fraction(1, 2), True, 1j, "1"]
+)
+def test_float_fields_refuse_bools_decimals_fractions_and_complex(value):
+    assert _errors(Leaf, {"x": value}) == [("float_type", ("x",), "Input should be a valid number")]
+
+
+@pytest.mark.parametrize("value", [np.int64(2), np.bool_(True), True, 2.0, np.float64(2.0)])
+def test_int_fields_take_only_python_ints_that_are_not_bools(value):
+    assert _errors(Leaf, {"x": 1, "n": value}) == [("int_type", ("n",), "Input should be a valid integer")]
+
+
+def test_numpy_nan_and_inf_are_refused():
+    assert _errors(Leaf, {"x": np.float32("inf")})[0][0] == "finite_number"
+    assert _errors(Leaf, {"x": np.float64("nan")})[0][0] == "finite_number"
+
+
+# --- tagged unions (review 5) --------------------------------------------------------------------
+
+
+class Kennel(Model):
+    pet: Annotated[Cat | Dog | None, Field(discriminator="type")] = None
+    pets: list[Pet] = []
+
+
+def test_an_optional_tagged_union_takes_none_and_picks_by_tag():
+    assert Kennel.model_validate({"pet": None}).pet is None
+    assert type(Kennel.model_validate({"pet": {"type": "dog"}}).pet) is Dog
+    assert _errors(Kennel, {"pet": {"type": "cow"}})[0][:2] == ("union_tag_invalid", ("pet",))
+
+
+def test_a_tagged_union_takes_an_instance_of_a_member_as_is():
+    cat = Cat(type="cat", lives=3)
+    kennel = Kennel.model_validate({"pet": cat, "pets": [cat, {"type": "dog"}]})
+    assert kennel.pet is cat and kennel.pets[0] is cat and type(kennel.pets[1]) is Dog
+    assert _errors(Kennel, {"pet": Leaf(x=1)})[0][0] == "model_attributes_type"
+
+
+def test_a_discriminator_with_other_metadata_or_a_non_model_union_is_refused():
+    class WithBound(Model):
+        pet: Annotated[Cat | Dog, Field(discriminator="type"), AfterValidator(lambda v: v)]
+
+    class BoundInField(Model):
+        pet: Annotated[Cat | Dog, Field(discriminator="type", gt=0)]
+
+    class NotModels(Model):
+        pet: Annotated[int | str, Field(discriminator="type")]
+
+    with pytest.raises(TypeError, match="cannot be combined"):
+        WithBound._build()
+    with pytest.raises(TypeError, match="cannot be combined"):
+        BoundInField._build()
+    with pytest.raises(TypeError, match="not a model with a Literal field 'type'"):
+        NotModels._build()
+
+
+# --- every schema model builds and validates (review 5) ------------------------------------------
+
+
+def _schema_models() -> list[type[Model]]:
+    from lenssim.scene import schema
+
+    found = {
+        id(v): v
+        for v in vars(schema).values()
+        if isinstance(v, type) and issubclass(v, Model) and v is not Model
+    }
+    return sorted(found.values(), key=lambda c: c.__name__)
+
+
+def test_every_schema_model_builds_its_checker():
+    models = _schema_models()
+    print(f"{len(models)} schema models built")
+    assert len(models) >= 30
+    for cls in models:
+        plan = cls._build()
+        assert [p[0] for p in plan] == list(cls.model_fields), cls.__name__
+
+
+#: Minimal data of the schema models that have a required field and appear in no shipped scene.
+_MINIMAL = {
+    "ColourCorrection": {"matrix": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]},
+    "PoseTo": {"position": [0, 0, 1], "look_at": [0, 0, 0]},
+    "MitsubaScene": {"file": "xml/cornell_box.xml", "parameters": {"spp": 4}},
+}
+
+
+def test_every_schema_model_validates_a_minimal_instance():
+    # a model with no required field validates {}; every other one validates _MINIMAL's data or
+    # appears in a shipped scene (its YAML validated, without the loader's physics checks:
+    # they read lens files) and re-validates from its own dump
+    from pathlib import Path
+
+    import yaml
+
+    from lenssim.scene.schema import Scene
+
+    folder = Path(__file__).resolve().parents[2] / "scenes"
+    seen: dict[type, Model] = {}
+    for path in sorted(folder.glob("*.yaml")):
+        try:  # a scene the loader completes first (e.g. camera.match_scene_sensor) is not used
+            stack = [Scene.model_validate(yaml.safe_load(path.read_text()), context={"base_dir": folder})]
+        except ValidationError:
+            continue
+        while stack:
+            v = stack.pop()
+            if isinstance(v, Model):
+                seen.setdefault(type(v), v)
+                stack.extend(v.__dict__.values())
+            elif isinstance(v, (list, tuple)):
+                stack.extend(v)
+            elif isinstance(v, dict):
+                stack.extend(v.values())
+    missing = []
+    for cls in _schema_models():
+        if all(not f.is_required() for f in cls.model_fields.values()):
+            assert isinstance(cls.model_validate({}), cls)
+        elif cls.__name__ in _MINIMAL:
+            assert isinstance(cls.model_validate(_MINIMAL[cls.__name__]), cls)
+        elif cls in seen:
+            data = seen[cls].model_dump(exclude_unset=True)
+            assert cls.model_validate(data, context={"base_dir": folder}) == seen[cls], cls.__name__
+        else:
+            missing.append(cls.__name__)
+    print(f"{len(_schema_models())} models; required fields and in no shipped scene: {missing}")
+    assert missing == []
+
+
+def test_threads_building_one_class_at_once_get_equal_results():
+    class Fresh(Model):
+        a: list[Annotated[float, Field(gt=0)]] = []
+        b: Literal["x", "y"] = "x"
+
+    results, barrier = [], threading.Barrier(4)
+
+    def work():
+        barrier.wait()
+        results.append(Fresh.model_validate({"a": [1, 2], "b": "y"}))
+
+    threads = [threading.Thread(target=work) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert results == [Fresh(a=[1.0, 2.0], b="y")] * 4
