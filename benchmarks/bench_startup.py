@@ -74,9 +74,13 @@ LENSSIM = str(Path(sys.executable).with_name("lenssim"))
 _ENTRY = "import sys; from lenssim.cli import run; sys.argv[0] = 'lenssim'; sys.exit(run())"
 
 
-#: The bare script after ``import numpy, yaml`` (the floor of a lenssim render; module docstring).
+#: The bare script after ``import numpy, yaml`` (the floor of a lenssim render; module docstring),
+#: numpy imported under the environment the ``lenssim`` command sets for itself
+#: (``lenssim.cli.COMMAND_ENVIRONMENT``: one OpenBLAS thread unless the user chose otherwise).
 _FLOOR = (
-    "import sys, runpy, numpy, yaml; "
+    "import os, sys, runpy; "
+    "os.environ['OPENBLAS_NUM_THREADS'] = os.environ.get('OPENBLAS_NUM_THREADS') or '1'; "
+    "import numpy, yaml; "
     f"sys.argv[0] = {str(ROOT / 'benchmarks' / 'bare_mitsuba_tiny.py')!r}; "
     "runpy.run_path(sys.argv[0], run_name='__main__')"
 )
