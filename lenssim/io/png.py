@@ -8,6 +8,7 @@ by one exposure factor, clipped, and sRGB-encoded. The factor follows one docume
 from __future__ import annotations
 
 import io
+import math
 import zlib
 from pathlib import Path
 
@@ -20,6 +21,7 @@ __all__ = [
     "EXPOSURE_RULE_KEY",
     "EXPOSURE_SCALE_KEY",
     "LUMINANCE_WEIGHTS",
+    "percentile_linear",
     "preview_scale",
     "mosaic_to_srgb8",
     "to_srgb8",
@@ -121,12 +123,68 @@ def _scale_of_luminance(luminance: np.ndarray, percentile: float) -> float:
         luminance = luminance[finite]
     if luminance.size == 0:
         return 1.0
-    reference = float(np.percentile(luminance, percentile, overwrite_input=True))
+    reference = percentile_linear(luminance, percentile)
     if reference <= 0.0:
         reference = float(luminance.max())
     if reference <= 0.0:
         return 1.0
     return 1.0 / reference
+
+
+def percentile_linear(values: np.ndarray, percentile: float) -> float:
+    r"""``float(np.percentile(values, percentile, overwrite_input=True))``, bit for bit, without
+    the module numpy's percentile imports on its first call (numpy.ma, 7-12 ms of a small render).
+
+    Parameters
+    ----------
+    values
+        Finite numbers, any shape; reordered in place where they are a C-contiguous float64 array
+        (as ``overwrite_input=True`` would).
+    percentile
+        In [0, 100].
+
+    Returns
+    -------
+    float
+        numpy's default ('linear', Hyndman & Fan's method 7) percentile.
+
+    Notes
+    -----
+    numpy's own steps for a float64 array and a Python ``float`` or ``int`` percentile
+    (numpy/lib/_function_base_impl.py, ``_quantile``): the virtual index
+    :math:`v = (n - 1)\,p/100`, its neighbours :math:`i = \lfloor v \rfloor` and :math:`i + 1`
+    (both the last element where :math:`v \ge n - 1`, both the first where :math:`v < 0`), a
+    partition at the same sorted, de-duplicated indices ``[-1, 0, i, i + 1]``, and with
+    :math:`\gamma = v - i` (the index ``-1`` included), :math:`d = b - a`, the value
+    :math:`a + d\gamma`, or :math:`b - d(1 - \gamma)` where :math:`\gamma \ge 0.5`.
+    Anything else (another dtype, a numpy scalar percentile) goes to ``np.percentile`` itself.
+    ``tests/io/test_png_percentile.py`` compares the two on many arrays.
+    """
+    arr = values.ravel() if isinstance(values, np.ndarray) else None
+    if (
+        arr is None
+        or arr.dtype != np.float64
+        or type(percentile) not in (int, float)
+        or arr.size == 0
+        or not arr.flags.c_contiguous
+    ):
+        return float(np.percentile(values, percentile, overwrite_input=True))
+    n = arr.size
+    virtual = (n - 1) * (percentile / 100)
+    if virtual >= n - 1:
+        below = above = -1
+    elif virtual < 0:
+        below = above = 0
+    else:
+        below = math.floor(virtual)
+        above = below + 1
+    arr.partition(np.array(sorted({0, -1, below, above}), dtype=np.intp))
+    a, b = arr[below], arr[above]
+    gamma = float(virtual - below)
+    diff = b - a
+    if gamma >= 0.5:
+        return float(b - diff * (1 - gamma))
+    return float(a + diff * gamma)
 
 
 def to_srgb8(rgb: np.ndarray, scale: float | None = None) -> np.ndarray:
