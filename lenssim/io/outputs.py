@@ -15,8 +15,10 @@ from __future__ import annotations
 
 import errno
 import functools
+import os
 import platform
 import shutil
+import sys
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
@@ -66,20 +68,66 @@ def versions() -> dict[str, str]:
     return dict(_versions())
 
 
+#: The distributions whose versions a record holds, each with the module whose ``__version__``
+#: is that distribution's version (tests/io/test_versions.py checks each against
+#: importlib.metadata).
+VERSION_MODULES = {
+    "lenssim": "lenssim",
+    "mitsuba": "mitsuba",
+    "drjit": "drjit",
+    "numpy": "numpy",
+    "colour-science": "colour",
+    "OpenEXR": "OpenEXR",
+}
+
+
 @functools.cache
 def _versions() -> dict[str, str]:
-    # Once per process: each lookup scans the installed distributions (a sweep writes many records).
-    # importlib.metadata is imported here, not with the module: it costs ~15 ms (email, zipfile,
-    # csv, ...) of every command that imports outputs, `lenssim info` included.
+    # Once per process (a sweep writes many records), and without importlib.metadata where it
+    # can: its import (email, zipfile, csv, ...) and six lookups cost 25-40 ms of a small render.
+    # An imported module says its own version; one not imported (colour-science in a render
+    # without spectra or pipeline) is read from the name of its installed .dist-info folder.
+    out = {"python": platform.python_version()}
+    for dist, module in VERSION_MODULES.items():
+        mod = sys.modules.get(module)
+        found = getattr(mod, "__version__", None) if mod is not None else None
+        out[dist] = found if isinstance(found, str) else None
+    missing = [dist for dist, found in out.items() if found is None]
+    found_in_folders = _dist_info_versions(missing) if missing else {}
+    for dist in missing:
+        found = found_in_folders.get(dist)
+        out[dist] = found if found is not None else _metadata_version(dist)
+    return out
+
+
+def _dist_info_versions(dists: list[str]) -> dict[str, str]:
+    """The version in the name of each distribution's ``<name>-<version>.dist-info`` folder, the
+    first on ``sys.path`` (as importlib.metadata finds it); those without one are left out."""
+    stems = {dist.replace("-", "_").replace(".", "_").lower() + "-": dist for dist in dists}
+    found: dict[str, str] = {}
+    for entry in sys.path:
+        try:
+            names = os.listdir(entry or ".")
+        except OSError:  # a zip file or a missing folder on sys.path
+            continue
+        for name in names:
+            if name.endswith(".dist-info"):
+                stem = name.lower().split("-", 1)[0] + "-"
+                if stem in stems and stems[stem] not in found:
+                    found[stems[stem]] = name[len(stem) : -len(".dist-info")]
+        if len(found) == len(stems):
+            break
+    return found
+
+
+def _metadata_version(dist: str) -> str:
+    """importlib.metadata's answer (an egg or zip install), or "unknown"."""
     from importlib.metadata import PackageNotFoundError, version
 
-    out = {"python": platform.python_version()}
-    for pkg in ("lenssim", "mitsuba", "drjit", "numpy", "colour-science", "OpenEXR"):
-        try:
-            out[pkg] = version(pkg)
-        except PackageNotFoundError:
-            out[pkg] = "unknown"
-    return out
+    try:
+        return version(dist)
+    except PackageNotFoundError:
+        return "unknown"
 
 
 def fisheye_circle_record(geom: CameraGeometry) -> dict | None:
