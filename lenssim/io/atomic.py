@@ -624,12 +624,49 @@ def _is_staging_name(name: str) -> bool:
     return any(name.startswith(f".{f}.tmp-") for f in (*OUTPUT_FILES, MARKER_NAME))
 
 
+#: The temporary name :func:`_write_marker` gives the marker before its rename (``mkstemp``'s).
+_MARKER_TMP_RE = re.compile(rf"^{re.escape(f'.{MARKER_NAME}.tmp-')}[A-Za-z0-9_]+$")
+#: The name :func:`atomic_output_dir` (or :func:`probe_output_dir`) gives a staging folder.
+_STAGING_DIR_RE = re.compile(r"^\..+\.tmp-\d+\.\d+-[0-9a-z]+$")
+
+
+def _unmarked_staging_leftover(folder: Path, entries: dict[str, os.stat_result]) -> bool:
+    """Whether a stale staging folder with no marker holds only what a run killed while writing
+    its first marker leaves: the marker's temporary file, empty (killed after ``mkstemp``) or
+    holding that very 'staging' marker (killed before the rename), nothing else.
+
+    Such a folder is lenssim's by its content, not by its name alone: any other entry, a
+    temporary file with other bytes, or one too large to be that marker, and it is not.
+    """
+    if not entries or not _STAGING_DIR_RE.match(folder.name):
+        return False
+    for name, st in entries.items():
+        if not (_MARKER_TMP_RE.match(name) and stat.S_ISREG(st.st_mode) and st.st_size <= 4096):
+            return False
+        if st.st_size == 0:
+            continue  # no data to lose
+        try:
+            data = json.loads((folder / name).read_bytes().decode("utf-8"))
+        except (OSError, ValueError):
+            return False
+        if not (
+            isinstance(data, dict)
+            and data.get("lenssim_output") == _MARKER_FORMAT
+            and data.get("state") == "staging"
+            and data.get("files") == {}
+            and set(data) <= {"lenssim_output", "state", "files", "owner"}
+        ):
+            return False
+    return True
+
+
 def _why_not_lenssims(
     folder: Path,
     *,
     allow_staging: bool = False,
     entries: dict[str, os.stat_result] | None = None,
     nested: bool = False,
+    stale: bool = False,
 ) -> str | None:
     """Why ``folder`` is not (entirely) lenssim's to delete; None if it is empty or it is.
 
@@ -643,12 +680,19 @@ def _why_not_lenssims(
     A sweep folder also holds step folders (:data:`STEP_FOLDER_RE`), one level deep: those its
     marker lists under ``folders`` (or, staging, any step folder or a step's own staging folder)
     are lenssim's when they are, by these same rules; any other sub-folder is not.
+
+    ``stale``: ``folder`` is a staging folder of a run that is gone (judged by its name and owner
+    before this call, or a step's staging folder inside one): without a marker it is lenssim's
+    too when it holds only the marker's temporary file (:func:`_unmarked_staging_leftover`, a
+    run killed while it wrote its first marker).
     """
     entries = _listing(folder) if entries is None else entries
     if not entries:
         return None
     marker = _read_marker(folder)
     if marker is None:
+        if stale and _unmarked_staging_leftover(folder, entries):
+            return None
         return f"holds files lenssim did not write ({_shown(entries)}; no {MARKER_NAME} marker)"
     others = {n: s for n, s in entries.items() if n != MARKER_NAME}
     dirs = {n for n, s in others.items() if stat.S_ISDIR(s.st_mode)}
@@ -674,7 +718,11 @@ def _why_not_lenssims(
     if not_files:
         return f"holds entries that are not files lenssim wrote ({_shown(not_files)})"
     for n in sorted(dirs):
-        why = _why_not_lenssims(folder / n, allow_staging=allow_staging or staging, nested=True)
+        # A step's staging folder inside a staging folder being removed: its run is gone too.
+        step_stale = (stale or (staging and allow_staging)) and bool(_STAGING_STEP_RE.match(n))
+        why = _why_not_lenssims(
+            folder / n, allow_staging=allow_staging or staging, nested=True, stale=step_stale
+        )
         if why is None and not (staging or allow_staging):
             sub = _read_marker(folder / n)
             why = None if sub is not None and sub["state"] == "complete" else "is unfinished"
@@ -873,17 +921,20 @@ def _renameat2(src: Path, dst: Path, flags: int) -> bool:
     raise OSError(err, os.strerror(err), str(src), None, str(dst))
 
 
-def _remove_lenssims(folder: Path) -> None:
-    """Delete a folder lenssim owns, file by file; leave it (with a warning) if it holds others."""
+def _remove_lenssims(folder: Path, *, stale: bool = False) -> None:
+    """Delete a folder lenssim owns, file by file; leave it (with a warning) if it holds others.
+
+    ``stale``: a staging folder of a run that is gone (see :func:`_why_not_lenssims`)."""
     try:
         # Judge one listing and delete exactly the names it approved: a file that appears after
         # the check is not in it, so it is never deleted (the final rmdir then fails: warn).
         approved = _listing(folder)
-        why = _why_not_lenssims(folder, allow_staging=True, entries=approved)
+        why = _why_not_lenssims(folder, allow_staging=True, entries=approved, stale=stale)
         if why is None:
+            staging = stale or (_read_marker(folder) or {}).get("state") == "staging"
             for name, st in approved.items():
                 if stat.S_ISDIR(st.st_mode):  # a step folder of a sweep, judged above
-                    _remove_lenssims(folder / name)
+                    _remove_lenssims(folder / name, stale=staging and bool(_STAGING_STEP_RE.match(name)))
             for name, st in approved.items():
                 # Only lenssim's own names, whatever a marker says (a forged one may list others).
                 if name != MARKER_NAME and stat.S_ISREG(st.st_mode) and _is_staging_name(name):
@@ -931,9 +982,9 @@ def _recover_and_clean(final: Path) -> None:
                 os.rename(path, final)
                 stale.remove((path, kind))
                 break
-    for path, _kind in stale:
-        if _why_not_lenssims(path, allow_staging=True) is None:
-            _remove_lenssims(path)
+    for path, kind in stale:
+        if _why_not_lenssims(path, allow_staging=True, stale=kind == "tmp") is None:
+            _remove_lenssims(path, stale=kind == "tmp")
 
 
 def probe_output_dir(final_dir: str | Path, files: str = "image.exr, image.png and meta.json") -> Path:

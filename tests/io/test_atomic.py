@@ -274,3 +274,85 @@ def test_a_failing_on_installed_still_removes_the_old_set(tmp_path):
         (staging / "image.exr").write_bytes(b"new")
     assert _files(final) == {"image.exr": b"new"}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def _dead_owner() -> str:
+    """``PID.START`` of a process that has exited (a child reaped just now)."""
+    import subprocess
+    import sys
+
+    proc = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True
+    )
+    return f"{int(proc.stdout)}.12345"
+
+
+def _first_marker_bytes(tmp_path: Path) -> bytes:
+    """The exact bytes of the 'staging' marker a run writes first (by lenssim's own writer)."""
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    atomic._write_marker(scratch, {}, "staging")
+    data = (scratch / MARKER_NAME).read_bytes()
+    (scratch / MARKER_NAME).unlink()
+    scratch.rmdir()
+    return data
+
+
+def test_staging_folder_killed_while_writing_its_first_marker_is_cleaned(tmp_path):
+    """attack5 #3: SIGKILL between ``staging.mkdir`` and the rename of the first marker leaves the
+    staging folder with only the marker's ``mkstemp`` file (empty: killed right after mkstemp; or
+    holding the whole marker: killed before ``os.replace``). The next run into the folder removes
+    both; an unmarked staging folder holding anything else (other bytes under the same temporary
+    name, or another file beside it) is left untouched, as before."""
+    out = tmp_path / "out"
+    marker_bytes = _first_marker_bytes(tmp_path)
+    owner = _dead_owner()
+    after_mkstemp = tmp_path / f".out.tmp-{owner}-deadbeef"
+    after_mkstemp.mkdir()
+    (after_mkstemp / f".{MARKER_NAME}.tmp-abcd1234").write_bytes(b"")
+    before_rename = tmp_path / f".out.tmp-{owner}-cafebabe"
+    before_rename.mkdir()
+    (before_rename / f".{MARKER_NAME}.tmp-x_9Qz0k1").write_bytes(marker_bytes)
+    probe = tmp_path / f".out.tmp-{owner}-probe1a2b3c"  # probe_output_dir's folder, same window
+    probe.mkdir()
+    (probe / f".{MARKER_NAME}.tmp-p0p0p0p0").write_bytes(b"")
+    # Not provably lenssim's: kept, whatever their names say.
+    other_bytes = tmp_path / f".out.tmp-{owner}-0000aaaa"
+    other_bytes.mkdir()
+    (other_bytes / f".{MARKER_NAME}.tmp-abcd1234").write_bytes(b"my notes\n")
+    extra_file = tmp_path / f".out.tmp-{owner}-0000bbbb"
+    extra_file.mkdir()
+    (extra_file / f".{MARKER_NAME}.tmp-abcd1234").write_bytes(b"")
+    (extra_file / "notes.txt").write_bytes(b"")
+    complete_marker = tmp_path / f".out.tmp-{owner}-0000cccc"  # a 'complete' marker: not the first
+    complete_marker.mkdir()
+    (complete_marker / f".{MARKER_NAME}.tmp-abcd1234").write_bytes(
+        marker_bytes.replace(b'"staging"', b'"complete"')
+    )
+    not_staging_name = tmp_path / ".out.tmp-notanowner"  # no PID.START: never a staging folder
+    not_staging_name.mkdir()
+    (not_staging_name / f".{MARKER_NAME}.tmp-abcd1234").write_bytes(b"")
+    kept = [other_bytes, extra_file, complete_marker, not_staging_name]
+    kept_before = {p.name: _snapshot(p) for p in kept}
+
+    with atomic_output_dir(out) as staging:
+        (staging / "image.exr").write_bytes(b"new")
+
+    left = sorted(p.name for p in tmp_path.iterdir())
+    assert left == sorted(["out", *(p.name for p in kept)]), left
+    assert {p.name: _snapshot(p) for p in kept} == kept_before
+    assert (out / "image.exr").read_bytes() == b"new"
+
+
+def test_sweep_step_staging_folder_killed_while_writing_its_first_marker_is_cleaned(tmp_path):
+    """The same window inside a killed sweep's staging folder (a step's ``.NNN.tmp-*`` folder)."""
+    owner = _dead_owner()
+    sweep_staging = tmp_path / f".sw.tmp-{owner}-deadbeef"
+    sweep_staging.mkdir()
+    atomic._write_marker(sweep_staging, {}, "staging")
+    step = sweep_staging / f".000.tmp-{owner}-0a1b2c3d"
+    step.mkdir()
+    (step / f".{MARKER_NAME}.tmp-abcd1234").write_bytes(b"")
+    with atomic_output_dir(tmp_path / "sw") as staging:
+        (staging / "index.json").write_bytes(b"{}")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sw"]
