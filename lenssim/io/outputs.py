@@ -20,7 +20,6 @@ import platform
 import shutil
 import sys
 from collections.abc import Callable
-from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -41,6 +40,8 @@ from lenssim.optics import analytic
 from lenssim.units import MM_PER_M
 
 if TYPE_CHECKING:
+    from concurrent.futures import Future
+
     from lenssim.camera.geometry import CameraGeometry
     from lenssim.scene.loader import LoadedScene
 
@@ -408,7 +409,11 @@ class _Writer:
     def __init__(self, staging: Path, shown: Path, needed: int, threads: int | None = None):
         self.staging, self.shown, self.needed = staging, shown, needed
         threads = WRITE_THREADS if threads is None else threads
-        self._pool = ThreadPoolExecutor(threads, thread_name_prefix="lenssim-write") if threads > 1 else None
+        self._pool = None
+        if threads > 1:  # concurrent.futures (and logging) only where files are written side by side
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._pool = ThreadPoolExecutor(threads, thread_name_prefix="lenssim-write")
         self._jobs: list[tuple[str, Future]] = []
 
     def __call__(self, name: str, write: Callable[[Path], Any]) -> None:
