@@ -32,6 +32,8 @@ NOT_FOR_INFO = {
     "cv2": "lenssim calibrate",
     "dask": "lenssim sweep --dask",
     "distributed": "lenssim sweep --dask",
+    "concurrent.futures": "writing an output folder (io.atomic's fsync thread, io.outputs' writers)",
+    "importlib.metadata": "versions() of a record (io.outputs), and only where a module says none",
 }
 #: Modules a small render without a sensor pipeline or diffraction must not import.
 NOT_FOR_TINY_RENDER = ("PIL", "scipy.signal", "colour", "colour_demosaicing", "matplotlib", "cv2", "dask")
@@ -45,6 +47,9 @@ LAZY_FOR_TINY_RENDER = {
     "lenssim.rendering.aovs": "render.aovs",
     "lenssim.pipeline.chain": "a scene with a sensor pipeline",
     "lenssim.optics.diffraction": "camera.diffraction",
+    # Not lenssim's own, but imported only through calls lenssim no longer makes on this path:
+    "importlib.metadata": "versions() of a record: modules' __version__, .dist-info names (io.outputs)",
+    "numpy.ma": "np.percentile's first call: the preview's exposure is png.percentile_linear",
 }
 
 
