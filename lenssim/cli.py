@@ -250,9 +250,8 @@ def _sweep(args) -> int:
         if problem:
             print(f"{where}: {problem}", file=sys.stderr)
             return EXIT_BAD_INPUT
-    unsets = [o for o in args.overrides if o.startswith(UNSET_PREFIX)]
-    axes = [o for o in args.overrides if not o.startswith(UNSET_PREFIX)]
-    if not axes:
+    # --set and --unset in the order given (sweep.run applies them so, as render does)
+    if all(o.startswith(UNSET_PREFIX) for o in args.overrides):
         print(f"{where}: --set: a sweep needs at least one --set KEY=VALUES", file=sys.stderr)
         return EXIT_BAD_INPUT
 
@@ -277,9 +276,8 @@ def _sweep(args) -> int:
     try:
         result = sweep.run(
             args.scene,
-            axes,
+            args.overrides,
             args.output,
-            overrides=unsets,
             png_exposure=args.png_exposure,
             variant=args.variant,
             jobs=args.jobs,

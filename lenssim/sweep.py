@@ -451,12 +451,16 @@ def run(
         A scene file path, a :class:`LoadedScene` or a mapping (as :func:`lenssim.render`).
     axes
         ``{"camera.f_number": [1.4, 2, 2.8]}`` (values, or a string such as ``"0.5:4:8"``), or
-        ``--set`` strings (``["camera.f_number=1.4,2,2.8"]``). Several keys make a grid.
+        ``--set`` strings (``["camera.f_number=1.4,2,2.8"]``). Several keys make a grid. The
+        strings may include ``--unset KEY`` entries (:data:`lenssim.scene.loader.UNSET_PREFIX`,
+        as the ``lenssim sweep`` command passes them): every step applies the fixed values, its
+        axis values and the removals in the order given, as ``lenssim render`` applies its
+        ``--set`` and ``--unset``.
     out_dir
         Where to write the sweep folder; ``None`` with ``write=True`` writes
         ``renders/<name>-sweep/``; with neither, nothing is written.
     overrides
-        Fixed ``key=value`` overrides of every step.
+        Fixed ``key=value`` overrides of every step, applied before ``axes``.
     png_exposure
         ``"shared"`` (one preview exposure for all steps: the 99th-percentile luminance over the
         whole sweep, so that exposure differences stay visible), ``"auto"`` (per image, as a single
@@ -469,8 +473,19 @@ def run(
     SweepResult
         With the per-step RenderResults (``result.results``), the index and the contact sheet.
     """
+    from lenssim.scene.loader import UNSET_PREFIX
+
     file = str(scene) if isinstance(scene, str | os.PathLike) else getattr(scene, "source", "<dict>")
-    parsed = _axes(axes, file)
+    # --set and --unset in command-line order: each step applies them in that order, an axis's
+    # value where its --set was given, as `lenssim render` with the step's values would.
+    given = [] if isinstance(axes, Mapping) else list(axes)
+    unsets = {i: o for i, o in enumerate(given) if isinstance(o, str) and o.startswith(UNSET_PREFIX)}
+    parsed = _axes(
+        axes if isinstance(axes, Mapping) else [o for o in given if o not in unsets.values()], file
+    )
+    order: list[Axis | str] = list(parsed)
+    for i in sorted(unsets):
+        order.insert(i, unsets[i])
     seen: set[str] = set()
     for a in parsed:  # a key given twice would silently replace the first axis
         if a.key in seen:
@@ -489,14 +504,30 @@ def run(
             f"expected at most {MAX_STEPS}",
         )
     scale_fixed = _png_mode(png_exposure, file)
-    base = [*overrides, *(f"{a.key}={a.texts[0]}" for a in fixed)]
+    fixed_ids = {id(a) for a in fixed}
+    base = [
+        *overrides,
+        *(
+            o if isinstance(o, str) else f"{o.key}={o.texts[0]}"
+            for o in order
+            if isinstance(o, str) or id(o) in fixed_ids
+        ),
+    ]
     combos = list(itertools.product(*(range(len(a.values)) for a in swept)))
     step_overrides = [
         [f"{a.key}={a.texts[i]}" for a, i in zip(swept, combo, strict=True)] for combo in combos
     ]
-    arg = _scene_arg(scene, base)
+
+    def in_order(combo) -> list[str]:
+        """The step's fixed and swept overrides in the order they were given."""
+        text = {id(a): a.texts[i] for a, i in zip(swept, combo, strict=True)}
+        text.update((id(a), a.texts[0]) for a in fixed)
+        return [o if isinstance(o, str) else f"{o.key}={text[id(o)]}" for o in order]
+
+    ordered = [in_order(combo) for combo in combos]
+    arg = _scene_arg(scene, list(overrides))
     # Every step's scene is validated before anything renders: a bad value stops the sweep at once.
-    loaded_steps = [_load(arg, o) for o in step_overrides]
+    loaded_steps = [_load(arg, o) for o in ordered]
     target = None
     if out_dir is not None or write:
         from lenssim.io.atomic import probe_output_dir
@@ -508,7 +539,7 @@ def run(
 
     steps: list[SweepStep | None] = [None] * n
     for done, (i, (result, kernels, seconds, fresh)) in enumerate(
-        _run_steps(arg, step_overrides, variant, int(jobs), dask, loaded_steps)
+        _run_steps(arg, ordered, variant, int(jobs), dask, loaded_steps)
     ):
         params = {a.key: a.values[j] for a, j in zip(swept, combos[i], strict=True)}
         problem = non_finite_render_problem(result, loaded_steps[i])

@@ -515,3 +515,59 @@ def test_a_sweep_result_and_step_pickle_with_and_without_their_caches(two_steps,
     step = pickle.loads(pickle.dumps(result.steps[1]))
     assert step.name == "001" and step.params == {"camera.f_number": 4.0}
     assert np.array_equal(step.result.image, result.steps[1].result.image)
+
+
+def test_sweep_applies_set_and_unset_in_command_line_order_as_render_refuses(
+    scene_file, tmp_path, monkeypatch, capsys
+):
+    """attack5 #5: `--set camera.f_number=2 --unset camera.f_number` leaves the thin lens without
+    its f-number; render refuses it, so every step of the sweep must be refused the same way
+    (the sweep used to apply every --unset first, then the --set, and accepted it)."""
+    monkeypatch.chdir(tmp_path)
+    given = ["--set", "camera.f_number=2", "--unset", "camera.f_number"]
+    assert main(["sweep", "sw.yaml", *given, "--set", "lights[0].radiance=1,2", "-o", "never"]) == 2
+    err = capsys.readouterr().err.strip()
+    print(err)
+    for value in ("1", "2"):
+        argv = ["render", "sw.yaml", *given, "--set", f"lights[0].radiance={value}", "-o", "never"]
+        assert main(argv) == 2
+        assert capsys.readouterr().err.strip() == err
+    assert "\n" not in err and "f_number" in err
+    assert not (tmp_path / "never").exists()
+
+
+def test_sweep_step_with_an_axis_before_an_unset_equals_render_of_the_step(scene_file, tmp_path, variant):
+    """attack5 #5, the other way round: `--set objects[0].radius=0.3,0.5 --unset objects[0]`
+    sets the sphere's radius, then removes the sphere; render accepts that, and each sweep step
+    must be that render (same image, same recorded overrides in order), not an error about
+    `objects[0].radius` on the rectangle that moved up."""
+    from lenssim.io.exr import read_exr
+
+    out = tmp_path / "sweep"
+    tail = ["--unset", "objects[0]", "--set", "camera.f_number=4", "--variant", variant, "-q"]
+    argv = ["sweep", str(scene_file), "--set", "objects[0].radius=0.3,0.5", *tail, "-o", str(out)]
+    assert main(argv) == 0
+    index = json.loads((out / "index.json").read_text())
+    assert index["fixed_overrides"] == ["--unset objects[0]", "camera.f_number=4"]
+    for i, v in enumerate(["0.3", "0.5"]):
+        single = tmp_path / f"render{i}"
+        assert (
+            main(["render", str(scene_file), "--set", f"objects[0].radius={v}", *tail, "-o", str(single)])
+            == 0
+        )
+        step_meta = json.loads((out / f"{i:03d}" / "meta.json").read_text())
+        single_meta = json.loads((single / "meta.json").read_text())
+        print(step_meta["overrides"])
+        assert (
+            step_meta["overrides"]
+            == single_meta["overrides"]
+            == [
+                f"objects[0].radius={v}",
+                "--unset objects[0]",
+                "camera.f_number=4",
+            ]
+        )
+        assert len(step_meta["scene"]["objects"]) == 1
+        swept, _ = read_exr(out / f"{i:03d}" / "image.exr")
+        rendered, _ = read_exr(single / "image.exr")
+        assert np.array_equal(swept, rendered), v
