@@ -47,6 +47,8 @@ LAZY_FOR_TINY_RENDER = {
     "lenssim.rendering.aovs": "render.aovs",
     "lenssim.pipeline.chain": "a scene with a sensor pipeline",
     "lenssim.optics.diffraction": "camera.diffraction",
+    "lenssim.optics.prescription": "camera.model lens_system (scene.checks.check_lens, past its guard)",
+    "lenssim.scene.mitsuba_xml": "a mitsuba_scene base XML, bsdf names (scene.checks)",
     # Not lenssim's own, but imported only through calls lenssim no longer makes on this path:
     "importlib.metadata": "versions() of a record: modules' __version__, .dist-info names (io.outputs)",
     "numpy.ma": "np.percentile's first call: the preview's exposure is png.percentile_linear",

@@ -151,8 +151,6 @@ def check_render(scene: Scene, loc: _Locator) -> None:
 def check_mitsuba_scene(scene: Scene, loc: _Locator, base_dir: Path) -> None:
     """The base XML exists and Mitsuba loads it (its errors at the XML's own FILE:LINE);
     ``camera.match_scene_sensor`` needs one."""
-    from lenssim.scene.mitsuba_xml import XmlProblem, check_base_scene
-
     xml = scene.mitsuba_scene
     if xml is None:
         if scene.camera.match_scene_sensor:
@@ -161,6 +159,8 @@ def check_mitsuba_scene(scene: Scene, loc: _Locator, base_dir: Path) -> None:
                 "there is no mitsuba_scene to match; expected mitsuba_scene: {file: scene.xml} beside it",
             )
         return
+    from lenssim.scene.mitsuba_xml import XmlProblem, check_base_scene  # only with a base XML
+
     path = resolve_path(base_dir, xml.file)
     what = file_kind_problem(path)
     if what is not None:
@@ -303,16 +303,17 @@ def check_lens(scene: Scene, loc: _Locator, base_dir: Path) -> None:
     """A lens_system camera's prescription loads, its stop scales and it focuses: a LensError
     from an inline surface is reported at that surface's key, one from a lens file at the file's
     own line (``LENSFILE:LINE: camera.lens.file: ...``)."""
-    from lenssim.camera.geometry import lens_camera_from_scene
-    from lenssim.optics.prescription import LensError
-    from lenssim.scene.loader import SceneError, format_key
-
     cam = scene.camera
     if cam.model != "lens_system":
         for key in ("lens", "sensor_distance_mm"):
             if _given(cam, key):
                 raise loc.error(("camera", key), "applies to model lens_system only")
         return
+    # Only for a real lens: optics.prescription's import is 1.5-2 ms of every other scene's load.
+    from lenssim.camera.geometry import lens_camera_from_scene
+    from lenssim.optics.prescription import LensError
+    from lenssim.scene.loader import SceneError, format_key
+
     try:
         with np.errstate(all="ignore"):
             lens = lens_camera_from_scene(cam, lambda p: resolve_path(base_dir, p))
@@ -1575,6 +1576,20 @@ def check_spectra(scene: Scene, loc: _Locator) -> None:
                 f"unknown ColorChecker patch {shown(cc)}; expected an index 0–{len(patches) - 1} or "
                 "one of: " + ", ".join(patches),
             )
+        if path[-1] == "reflectance" and spec.spectrum is None:
+            # an albedo is at most 1, as an RGB one (the schema caps a tabulated spectrum); an
+            # illuminant is normalised to 1 at 560 nm, as lenssim.scene.to_mitsuba renders it
+            if spec.illuminant is not None:
+                sd = colour.SDS_ILLUMINANTS[spec.illuminant]
+                peak = float(max(sd.values)) / float(sd[560.0]) * spec.scale
+            else:
+                sd = colour.SDS_COLOURCHECKERS[COLORCHECKER][patches[cc] if isinstance(cc, int) else cc]
+                peak = float(max(sd.values)) * spec.scale
+            if peak > 1.0:
+                raise loc.error(
+                    path,
+                    f"expected a reflectance in [0, 1], got a spectrum whose values × scale reach {peak:.4g}",
+                )
 
 
 def check_pipeline(scene: Scene, loc: _Locator) -> None:
