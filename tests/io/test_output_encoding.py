@@ -157,10 +157,11 @@ def test_the_same_inputs_give_the_same_bytes(folder, tmp_path):
 
 
 def test_importing_outputs_does_not_import_importlib_metadata():
-    """importlib.metadata (~15 ms) is imported when a record's versions are first asked for."""
+    """importlib.metadata (~15 ms, more with its lookups) is not imported by outputs, nor by a
+    record's versions where the modules and their .dist-info folders say them (tests/io/test_versions.py)."""
     code = (
         "import sys, lenssim.io.outputs as o; print('importlib.metadata' in sys.modules); "
         "v = o.versions(); print('importlib.metadata' in sys.modules, v['numpy'] != 'unknown')"
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert result.stdout.split() == ["False", "True", "True"]
+    assert result.stdout.split() == ["False", "False", "True"]
