@@ -1685,3 +1685,138 @@ def test_bad_unit_m_in_a_sweep_axis_names_the_step(tmp_path, capsys):
     assert code == 2 and m and err.count("\n") == 0, err
     assert (m["line"], m["key"]) == ("--set mitsuba_scene.unit_m=0", "mitsuba_scene.unit_m"), err
     assert "greater than 0" in m["msg"] and not (tmp_path / "out").exists()
+
+
+# --- attack5: huge integers in colours, hints for the indexed item, non-string keys ---------------
+
+BIG = "1" + "0" * 400  # an int beyond a double's range: math.isfinite(int) raised OverflowError
+
+BIG_INT_CASES = [
+    ("reflectance", GOOD.replace("emission: 1.0}", f"reflectance: {BIG}}}"), 10, "objects[0].reflectance"),
+    ("emission-rgb", GOOD.replace("emission: 1.0}", f"emission: [1, {BIG}, 1]}}"), 10, "objects[0].emission"),
+    (
+        "checkerboard-colour",
+        GOOD.replace(
+            "emission: 1.0}", f"reflectance: {{checkerboard: {{squares: [2, 2], colors: [{BIG}, 0]}}}}}}"
+        ),
+        10,
+        "objects[0].reflectance.checkerboard.colors",
+    ),
+    ("radiance", GOOD + f"lights:\n  - {{type: constant, radiance: {BIG}}}\n", 12, "lights[0].radiance"),
+    (
+        "intensity",
+        GOOD + f"lights:\n  - {{type: point, position: [0, 0, 0], intensity: {BIG}}}\n",
+        12,
+        "lights[0].intensity",
+    ),
+    (
+        "irradiance",
+        GOOD + f"lights:\n  - {{type: directional, direction: [0, 0, 1], irradiance: -{BIG}}}\n",
+        12,
+        "lights[0].irradiance",
+    ),
+]
+
+
+@pytest.mark.parametrize("case", BIG_INT_CASES, ids=[c[0] for c in BIG_INT_CASES])
+def test_a_huge_integer_colour_is_one_located_line_and_exit_2(tmp_path, capsys, case):
+    """A 401-digit integer colour was an internal error (OverflowError, exit 1)."""
+    _, text, line, key = case
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(text)
+    code = main(["info", str(scene)])
+    err = capsys.readouterr().err.strip()
+    print(err)
+    m = MESSAGE.match(err)
+    assert code == 2 and m and err.count("\n") == 0, err
+    assert (m["file"], int(m["line"]), m["key"]) == (str(scene), line, key), err
+    assert "of finite numbers at most 1e+18" in m["msg"], m["msg"]
+
+
+def test_a_huge_integer_colour_by_set_and_through_the_api_is_a_scene_error(tmp_path, capsys):
+    from lenssim import api
+    from lenssim.scene.loader import SceneError
+
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(GOOD)
+    code = main(["info", str(scene), "--set", f"objects[0].emission=[1, 1, {BIG}]"])
+    err = capsys.readouterr().err.strip()
+    m = MESSAGE.match(err)
+    assert code == 2 and m and err.count("\n") == 0, err
+    assert m["line"].startswith("--set objects[0].emission=") and m["key"] == "objects[0].emission", err
+    scene.write_text(GOOD.replace("emission: 1.0}", f"reflectance: {BIG}}}"))
+    with pytest.raises(SceneError, match=r"objects\[0\]\.reflectance: .*finite numbers at most 1e\+18"):
+        api.load_scene(scene)
+
+
+def test_unknown_key_hint_uses_the_indexed_item_type(tmp_path, capsys):
+    """objects[1] is a rectangle: the keys offered are the rectangle's, not objects[0]'s sphere's."""
+    text = GOOD + "  - {type: rectangle, center: [0, 0, 5], size: [6, 6], normal: [0, 0, -1], radius: 1}\n"
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(text)
+    code = main(["info", str(scene)])
+    err = capsys.readouterr().err.strip()
+    print(err)
+    m = MESSAGE.match(err)
+    assert code == 2 and m and (int(m["line"]), m["key"]) == (11, "objects[1].radius"), err
+    offered = m["msg"].split("expected one of: ")[1].split(", ")
+    assert "size" in offered and "normal" in offered and "radius" not in offered, m["msg"]
+    assert "did you mean" not in m["msg"], m["msg"]
+
+
+@pytest.mark.parametrize(
+    "text, line, key",
+    [
+        (GOOD + "\nnull: x\n", 12, "null"),
+        (GOOD + "\n1.5: x\n", 12, "1.5"),
+        (GOOD + "\ntrue: x\n", 12, "true"),
+        (GOOD + "\n3: x\n", 12, "3"),
+        (GOOD.replace("  f_number: 2.0\n", "  f_number: 2.0\n  ~: 4\n"), 8, "camera.null"),
+        (GOOD.replace("  f_number: 2.0\n", "  f_number: 2.0\n  7: 4\n"), 8, "camera.7"),
+        (GOOD.replace("radius: 0.2,", "radius: 0.2, true: 1,"), 10, "objects[0].true"),
+    ],
+    ids=["top-null", "top-float", "top-true", "top-int", "camera-null", "camera-int", "object-true"],
+)
+def test_a_key_that_is_not_a_string_is_named_as_written_at_its_line(tmp_path, capsys, text, line, key):
+    """Was `(scene)` at line 1 (null, 1.5), `camera` (camera: {~: 4}), `[True]` / `[3]` (read as
+    list indexes)."""
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(text)
+    code = main(["info", str(scene)])
+    err = capsys.readouterr().err.strip()
+    print(err)
+    m = MESSAGE.match(err)
+    assert code == 2 and m and err.count("\n") == 0, err
+    assert (int(m["line"]), m["key"]) == (line, key), err
+    assert "expected a string key" in m["msg"], m["msg"]
+
+
+def test_a_reflectance_spectrum_above_1_is_refused_like_an_rgb_one(tmp_path, capsys):
+    scene = tmp_path / "scene.yaml"
+    cases = [
+        ("{spectrum: [[400, 5], [500, 0.5]]}", "reach 5"),
+        ("{spectrum: [[400, 0.5], [500, 0.6]], scale: 2}", "reach 1.2"),
+        ("{illuminant: D65}", "reach 1.178"),  # D65 / D65(560 nm) peaks at 117.8/100 (460 nm)
+        ("{colorchecker: 18, scale: 2}", "reach 1.78"),  # the white patch peaks near 0.89
+        ("{checkerboard: {squares: [2, 2], colors: [{spectrum: [[400, 2], [500, 1]]}, 0]}}", "reach 2"),
+    ]
+    for value, words in cases:
+        scene.write_text(GOOD.replace("emission: 1.0}", f"reflectance: {value}}}"))
+        code = main(["info", str(scene)])
+        err = capsys.readouterr().err.strip()
+        print(err)
+        m = MESSAGE.match(err)
+        assert code == 2 and m and err.count("\n") == 0, err
+        assert m["key"].startswith("objects[0].reflectance"), err
+        assert "expected a reflectance in [0, 1]" in m["msg"] and words in m["msg"], m["msg"]
+    # at 1, and any emission or light spectrum, accepted
+    for value in (
+        "{spectrum: [[400, 1], [500, 0.5]]}",
+        "{colorchecker: 18}",
+        "{illuminant: D65, scale: 0.8}",
+    ):
+        scene.write_text(GOOD.replace("emission: 1.0}", f"emission: 1.0, reflectance: {value}}}"))
+        assert main(["info", str(scene)]) == 0, capsys.readouterr().err
+    scene.write_text(GOOD.replace("emission: 1.0}", "emission: {spectrum: [[400, 50], [500, 5]]}}"))
+    assert main(["info", str(scene)]) == 0, capsys.readouterr().err
+    capsys.readouterr()

@@ -17,7 +17,8 @@ Rules, the same for every model (pydantic's ``extra="forbid", strict=True, allow
   ``numpy.int64``), stored as ``float``; ``numpy.bool_``, ``Decimal`` and ``Fraction`` are
   refused (pydantic 2.14 strict takes any ``__float__`` but a Python ``bool``: here no bool is a
   number). An ``int`` field takes an ``int`` that is not a ``bool`` (numpy integers refused, as
-  pydantic strict does). NaN and ±inf are refused;
+  pydantic strict does), stored as a plain ``int``; a ``Literal`` value is stored as the
+  Literal's own object. NaN and ±inf are refused;
 * defaults are not checked; any default that is not an immutable scalar (a list, a dict, a
   model instance, ...) is deep-copied for each instance;
 * ``X | Y`` tries the members in order and takes the first that accepts the value; when none
@@ -327,8 +328,10 @@ def _check_any(v, loc, errs, ctx):
 
 
 def _check_int(v, loc, errs, ctx):
-    if type(v) is int or (isinstance(v, int) and not isinstance(v, bool)):
+    if type(v) is int:
         return v
+    if isinstance(v, int) and not isinstance(v, bool):
+        return int.__int__(v)  # a subclass (an IntEnum, ...): stored as a plain int, as pydantic did
     return errs.add(loc, "int_type", "Input should be a valid integer", v)
 
 
@@ -390,11 +393,14 @@ def _literal(values: tuple):
     expected = shown[0] if len(shown) == 1 else ", ".join(shown[:-1]) + " or " + shown[-1]
     msg, ctx = f"Input should be {expected}", {"expected": expected}
     if all(type(x) is str for x in values):
-        allowed = frozenset(values)
+        # the value found is returned as the Literal's own object (as pydantic does): equal
+        # names in a model share one string, so later comparisons of them are identity checks
+        canonical = {x: x for x in values}
 
         def check(v, loc, errs, c):
-            if isinstance(v, str) and v in allowed:
-                return v
+            x = canonical.get(v) if isinstance(v, str) else None
+            if x is not None:
+                return x
             return errs.add(loc, "literal_error", msg, v, ctx)
 
     else:

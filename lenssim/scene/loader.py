@@ -111,11 +111,50 @@ def _at_set(spec: str) -> str:
     return shown_spec if spec.startswith(UNSET_PREFIX) else f"--set {shown_spec}"
 
 
+class MappingKey:
+    """A mapping key that is not a string (YAML ``null:``, ``1.5:``, ``true:``, ``3:``) in a key
+    path, shown as YAML writes it (``camera.null``), never as a list index (``camera[3]``).
+
+    Equal to, and hashed as, the key itself, so a path holding it finds the key's line in the
+    YAML reader's line map."""
+
+    __slots__ = ("raw",)
+
+    def __init__(self, raw: Any):
+        self.raw = raw
+
+    def __eq__(self, other: Any) -> bool:
+        return (other.raw if isinstance(other, MappingKey) else other) == self.raw
+
+    def __hash__(self) -> int:
+        return hash(self.raw)
+
+    def __repr__(self) -> str:
+        return f"MappingKey({self.raw!r})"
+
+    def __str__(self) -> str:
+        raw = self.raw
+        if raw is None:
+            return "null"
+        if isinstance(raw, bool):
+            return "true" if raw else "false"
+        if isinstance(raw, float):
+            if raw != raw:
+                return ".nan"
+            if raw in (float("inf"), float("-inf")):
+                return ".inf" if raw > 0 else "-.inf"
+        return str(raw)
+
+
 def format_key(path: Path_) -> str:
-    """``("objects", 0, "radius")`` → ``objects[0].radius``."""
+    """``("objects", 0, "radius")`` → ``objects[0].radius``; a :class:`MappingKey` is a name
+    (``("camera", MappingKey(None))`` → ``camera.null``)."""
     out = ""
     for part in path:
-        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+        if isinstance(part, int) and not isinstance(part, bool):
+            out += f"[{part}]"
+        else:
+            out += f".{part}" if out else str(part)
     return out or "(scene)"
 
 
@@ -335,9 +374,13 @@ def _clean_loc(loc: tuple, data: Any, known: frozenset[str] | set[str] | None = 
     # a string nor an int, e.g. 1.5, is reported at its mapping).
     if known is None:
         known = _known_keys(data)
-    path: list[str | int] = []
+    path: list[str | int | MappingKey] = []
     node = data
     for part in loc:
+        if isinstance(node, dict) and not isinstance(part, str) and _has_key(node, part):
+            path.append(MappingKey(part))  # a key that is not a string: named as YAML writes it
+            node = node[part]
+            continue
         if not (isinstance(part, int) or part in known):
             continue
         if isinstance(node, dict) and part not in node and node.get("type") == part:
@@ -352,8 +395,22 @@ def _clean_loc(loc: tuple, data: Any, known: frozenset[str] | set[str] | None = 
     return tuple(path)
 
 
+#: What YAML made of a key that is not a string.
+_KEY_KINDS = {type(None): "null", bool: "a boolean", int: "an integer", float: "a number"}
+
+
+def _has_key(node: dict, key: Any) -> bool:
+    try:
+        return key in node
+    except TypeError:  # an unhashable location part
+        return False
+
+
 def _describe(err: dict, valid_keys: list[str]) -> str:
     kind, msg, value = err["type"], err["msg"], err.get("input")
+    if kind == "invalid_key":
+        kind_read = _KEY_KINDS.get(type(value), f"a {type(value).__name__}")
+        return f"got the key {MappingKey(value)}, which YAML reads as {kind_read}; expected a string key"
     if kind == "extra_forbidden":
         key = str(err["loc"][-1])
         close = difflib.get_close_matches(key, valid_keys, n=1, cutoff=0.6)
@@ -403,26 +460,33 @@ def _validate(data: dict, loc: _Locator, base_dir: Path) -> Scene:
 
 
 def _valid_keys_at(path: Path_, data: dict) -> list[str]:
-    model: type[Model] | None = Scene
+    """The keys the model at ``path`` takes (``objects[1]``: the model of that item's ``type``)."""
+    candidates: list[type[Model]] = [Scene]
     node: Any = data
     for part in path:
-        if model is None:
-            return []
-        if isinstance(part, int):
+        if isinstance(part, int) and not isinstance(part, bool):
             node = node[part] if isinstance(node, list) and part < len(node) else None
             continue
+        model = _model_of(candidates, node)
+        if model is None or not isinstance(part, str):
+            return []
         fld = model.model_fields.get(part)
         node = node.get(part) if isinstance(node, dict) else None
-        item = node[0] if isinstance(node, list) and node else node
         candidates = _model_types(fld.annotation) if fld else []
-        model = None
-        for c in candidates:
-            tf = c.model_fields.get("type")
-            tag = typing.get_args(tf.annotation)[0] if tf is not None else None
-            if len(candidates) == 1 or (isinstance(item, dict) and item.get("type") == tag):
-                model = c
-                break
+    model = _model_of(candidates, node)
     return sorted(model.model_fields) if model is not None else []
+
+
+def _model_of(candidates: list[type[Model]], node: Any) -> type[Model] | None:
+    """The one candidate model, or the one whose ``type`` tag the node (a mapping) gives."""
+    if len(candidates) == 1:
+        return candidates[0]
+    for c in candidates:
+        tf = c.model_fields.get("type")
+        tag = typing.get_args(tf.annotation)[0] if tf is not None else None
+        if isinstance(node, dict) and node.get("type") == tag:
+            return c
+    return None
 
 
 # --- public -----------------------------------------------------------------------------------

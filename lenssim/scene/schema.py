@@ -8,6 +8,7 @@ R, look_at ≠ position, files that are what they claim, derived camera values) 
 :mod:`lenssim.scene.checks`, where each can name its own key.
 """
 
+import collections
 import math
 import os
 import typing
@@ -99,7 +100,10 @@ class Spectral(_Model):
     scale: NonNegFloat = 1.0
 
 
-def _spectral(value: dict, what: str) -> Spectral:
+def _spectral(value: dict, what: str, upper: float | None = None) -> Spectral:
+    """A :class:`Spectral` from a mapping; a tabulated one's values × scale at most ``upper``
+    (a reflectance: 1, as an RGB reflectance; a named patch or illuminant is capped in
+    :func:`lenssim.scene.checks.check_spectra`, which reads its data)."""
     spec = Spectral.model_validate(value)
     given = [k for k in ("spectrum", "illuminant", "colorchecker") if getattr(spec, k) is not None]
     if len(given) != 1:
@@ -112,7 +116,20 @@ def _spectral(value: dict, what: str) -> Spectral:
             )
         if any(p[1] < 0 for p in spec.spectrum):
             raise ValueError("expected non-negative spectrum values")
+        peak = max(p[1] for p in spec.spectrum) * spec.scale
+        if upper is not None and peak > upper:
+            raise ValueError(
+                f"expected {what} in [0, {upper:g}], got a spectrum whose values × scale reach {peak:g}"
+            )
     return spec
+
+
+def _finite_number(c: int | float) -> bool:
+    """``c`` is finite and at most :data:`MAX_MAGNITUDE` in magnitude; an int of any size is
+    compared exactly (``math.isfinite`` of an int beyond a double's range raises OverflowError)."""
+    if isinstance(c, int):
+        return -MAX_MAGNITUDE <= c <= MAX_MAGNITUDE
+    return math.isfinite(c) and abs(c) <= MAX_MAGNITUDE
 
 
 def _color(value: Any, *, what: str, upper: float | None = None) -> list[float] | Spectral:
@@ -120,13 +137,13 @@ def _color(value: Any, *, what: str, upper: float | None = None) -> list[float] 
 
     A mapping is a :class:`Spectral` (tabulated, illuminant or ColorChecker patch)."""
     if isinstance(value, dict) and set(value) & {"spectrum", "illuminant", "colorchecker"}:
-        return _spectral(value, what)
+        return _spectral(value, what, upper)
     if isinstance(value, bool) or not isinstance(value, int | float | list):
         raise ValueError(f"expected {what}: a number or a list [r, g, b], got {shown(value)}")
     rgb = [value] * 3 if isinstance(value, int | float) else value
     if len(rgb) != 3 or any(isinstance(c, bool) or not isinstance(c, int | float) for c in rgb):
         raise ValueError(f"expected {what}: a number or a list of 3 numbers [r, g, b], got {shown(value)}")
-    if not all(math.isfinite(c) and abs(c) <= MAX_MAGNITUDE for c in rgb):
+    if not all(_finite_number(c) for c in rgb):
         raise ValueError(f"got {shown(value)}; expected {what} of finite numbers at most {MAX_MAGNITUDE:g}")
     if any(c < 0 for c in rgb) or (upper is not None and any(c > upper for c in rgb)):
         bound = f"in [0, {upper:g}]" if upper is not None else "≥ 0"
@@ -160,7 +177,8 @@ class RenderSettings(_Model):
     @field_validator("aovs")
     @classmethod
     def _aovs_once(cls, v: list[str]) -> list[str]:
-        twice = sorted({a for a in v if v.count(a) > 1})
+        # linear in the list's length (a 10⁵-entry list is checked in milliseconds)
+        twice = sorted(a for a, n in collections.Counter(v).items() if n > 1)
         if twice:
             raise ValueError(f"expected each AOV at most once, got {', '.join(twice)} twice")
         return v
@@ -474,7 +492,7 @@ class _Object(_Model):
             return None
         if isinstance(v, dict):
             if set(v) & {"spectrum", "illuminant", "colorchecker"}:
-                return _spectral(v, "a reflectance")
+                return _spectral(v, "a reflectance", upper=1.0)
             if "checkerboard" in v:
                 return CheckerboardTexture.model_validate(v)
             if "image" in v:
