@@ -28,6 +28,12 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}; see {self.prog} --help\n")
 
 
+def warning_line(message, category, filename, lineno, line=None) -> str:
+    """A warning as the command prints it: its message alone, one line (``lenssim: ...``), not
+    Python's ``FILE:LINE: UserWarning: ...`` and source line (a :data:`warnings.formatwarning`)."""
+    return f"{message}\n"
+
+
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="lenssim",
@@ -661,7 +667,11 @@ def main(argv: list[str] | None = None, *, exit_process: bool = False) -> int:
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, _raise_terminated)
     try:
-        return _main(args)
+        # A warning is its one `lenssim: ...` line, in every command (sweep and calibrate
+        # render too; their warnings came out as Python's two-line `FILE:LINE: UserWarning`).
+        with warnings.catch_warnings():
+            warnings.formatwarning = warning_line
+            return _main(args)
     except _StopNow as stop:
         if exit_process:
             sys.stdout.flush()

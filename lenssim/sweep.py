@@ -30,6 +30,7 @@ import math
 import os
 import re
 import time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -370,14 +371,23 @@ def render_steps(arg, steps: list, variant: str | None = None, reuse=None) -> li
         if _WORKER_REUSE is None:
             _WORKER_REUSE = renderer.SceneReuse()
         reuse = _WORKER_REUSE
+        # a worker's warnings reach the terminal as the command's own do: one `lenssim: ...` line
+        with warnings.catch_warnings():
+            from lenssim.cli import warning_line
+
+            warnings.formatwarning = warning_line
+            return render_steps(arg, steps, variant, reuse)
     out = []
     for step in steps:  # override lists, or (in this process) the loaded scenes themselves
         loaded = step if isinstance(step, LoadedScene) else _load(arg, step)
         renderer.count_kernels(start=True)
         loads = reuse.loads
         t0 = time.perf_counter()
-        with _as_given(arg):  # a problem only the render reveals (a black image under gray_world)
-            result = renderer.render(loaded, variant=variant, reuse=reuse)
+        # each step's warnings once per step, as from its own render: a new catch_warnings
+        # block resets Python's once-per-location record (a clipping warning of the same text
+        # at every step was printed for the first step only)
+        with warnings.catch_warnings(), _as_given(arg):  # _as_given: a problem only the render
+            result = renderer.render(loaded, variant=variant, reuse=reuse)  # reveals (gray_world)
         seconds = time.perf_counter() - t0
         out.append((result, renderer.count_kernels(), seconds, reuse.loads > loads))
     return out

@@ -571,3 +571,61 @@ def test_sweep_step_with_an_axis_before_an_unset_equals_render_of_the_step(scene
         swept, _ = read_exr(out / f"{i:03d}" / "image.exr")
         rendered, _ = read_exr(single / "image.exr")
         assert np.array_equal(swept, rendered), v
+
+
+CLIPPING_SCENE = """\
+name: clip
+render: {spp: 2, seed: 1}
+camera:
+  model: thin_lens
+  sensor: {width_mm: 36.0, resolution: [32, 24]}
+  focal_length_mm: 50.0
+  f_number: 2.0
+  focus_distance_m: 2.0
+objects:
+  - {type: sphere, center: [0, 0, 3], radius: 0.4, reflectance: [0.8, 0.3, 0.2]}
+lights:
+  - {type: constant, radiance: 1.0}
+pipeline: {}
+"""
+
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_a_step_s_warning_is_render_s_one_line(tmp_path, jobs):
+    """attack5 #7: a step whose sensor clips warns (lenssim/pipeline/chain.py, raised from the
+    renderer's ``chain.run`` line): the sweep's stderr must be the `lenssim: ...` line `lenssim
+    render` of that step prints, one per step in step order (the same text too), not Python's
+    ``renderer.py:LINE: UserWarning: ...`` plus a source line; in this process and in workers
+    (--jobs 2). -q keeps it, as render's -q does. Run as the command (a subprocess): pytest's own
+    warning capture would swallow it in-process."""
+    import os
+    import subprocess
+    import sys
+
+    (tmp_path / "clip.yaml").write_text(CLIPPING_SCENE)
+    env = {**os.environ, "LENSSIM_QUIET": "1"}
+
+    def stderr(*args):
+        proc = subprocess.run(
+            [sys.executable, "-m", "lenssim", *args, "-q"],
+            cwd=tmp_path,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert proc.returncode == 0, proc.stderr
+        return proc.stderr.splitlines()
+
+    values = ["0.002", "0.004"]  # the same line twice: once per step, as two renders print it
+    rendered = [
+        line
+        for i, v in enumerate(values)
+        for line in stderr("render", "clip.yaml", "--set", f"camera.exposure_s={v}", "-o", f"r{i}")
+    ]
+    swept = stderr(
+        "sweep", "clip.yaml", "--set", f"camera.exposure_s={','.join(values)}", "-o", "s", "--jobs", jobs
+    )
+    print(swept)
+    assert len(rendered) == 2 and all(line.startswith("lenssim: ") and "clipped" in line for line in rendered)
+    assert swept == rendered
