@@ -123,6 +123,10 @@ class Material(Protocol):
 def _finite(value: Any, key: str) -> float:
     try:
         out = float(value)
+    except OverflowError:  # an int beyond float's range (``float(10**400)``)
+        raise LensError(
+            f"expected a finite number, got an integer of {len(str(abs(value)))} digits", key=key
+        ) from None
     except (TypeError, ValueError):
         raise LensError(f"expected a number, got {value!r}", key=key) from None
     if not math.isfinite(out):

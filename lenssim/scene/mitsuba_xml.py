@@ -710,17 +710,32 @@ def bsdf_plugin_dict(spec: dict) -> dict:
     return out
 
 
+def _finite_number(value: int | float) -> bool:
+    """Finite and at most the scene's MAX_MAGNITUDE (an int of any size is compared exactly: a
+    401-digit integer overflows ``math.isfinite``)."""
+    from lenssim.scene.schema import MAX_MAGNITUDE
+
+    if isinstance(value, int):
+        return abs(value) <= MAX_MAGNITUDE
+    return math.isfinite(value) and abs(value) <= MAX_MAGNITUDE
+
+
 def _value_problem(value: Any) -> str | None:
     if isinstance(value, bool | str | dict):
         return None
     if isinstance(value, int | float):
-        return None if math.isfinite(value) else f"got {value!r}; expected a finite number"
+        if _finite_number(value):
+            return None
+        shown_value = (
+            f"an integer of {len(str(abs(value)))} digits" if isinstance(value, int) else repr(value)
+        )
+        return f"got {shown_value}; expected a finite number of magnitude at most 1e18"
     if isinstance(value, list):
         if len(value) == 3 and all(
-            isinstance(c, int | float) and not isinstance(c, bool) and math.isfinite(c) for c in value
+            isinstance(c, int | float) and not isinstance(c, bool) and _finite_number(c) for c in value
         ):
             return None
-        return f"got a list of {len(value)}; expected [r, g, b] (3 finite numbers)"
+        return f"got a list of {len(value)}; expected [r, g, b] (3 finite numbers, magnitude at most 1e18)"
     return f"got {type(value).__name__}; expected a number, [r, g, b], a string, a boolean or {{type: ...}}"
 
 

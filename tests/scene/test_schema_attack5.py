@@ -103,3 +103,75 @@ def test_non_string_key_paths_through_the_api(data, key):
         scene_from_data(data)
     print(exc.value)
     assert exc.value.key == key
+
+
+HUGE = 10**400  # beyond float's range: math.isfinite(HUGE) and float(HUGE) raise OverflowError
+
+
+@pytest.mark.parametrize(
+    "camera, objects, key, words",
+    [
+        (
+            {"model": "pinhole", "focal_length_mm": 20.0},
+            [
+                {
+                    "type": "sphere",
+                    "center": [0, 0, 3],
+                    "radius": 0.5,
+                    "bsdf": {"type": "roughconductor", "alpha": HUGE},
+                }
+            ],
+            "objects[0].bsdf.alpha",
+            "integer of 401 digits",
+        ),
+        (
+            {"model": "pinhole", "focal_length_mm": 20.0},
+            [
+                {
+                    "type": "sphere",
+                    "center": [0, 0, 3],
+                    "radius": 0.5,
+                    "bsdf": {"type": "diffuse", "reflectance": [0.5, HUGE, 0.5]},
+                }
+            ],
+            "objects[0].bsdf.reflectance",
+            "3 finite numbers",
+        ),
+        (
+            {
+                "model": "lens_system",
+                "focus_distance_m": 2.0,
+                "f_number": 8.0,
+                "sensor": {"width_mm": 10.0, "resolution": [16, 12]},
+                "lens": {
+                    "surfaces": [
+                        {"radius_mm": HUGE, "thickness_mm": 5, "semi_diameter_mm": 10, "material": "N-BK7"},
+                        {
+                            "radius_mm": -50,
+                            "thickness_mm": 45,
+                            "semi_diameter_mm": 10,
+                            "material": "air",
+                            "stop": True,
+                        },
+                    ]
+                },
+            },
+            [],
+            "camera.lens.surfaces[0].radius_mm",
+            "integer of 401 digits",
+        ),
+    ],
+    ids=["bsdf-number", "bsdf-rgb", "lens-surface"],
+)
+def test_a_huge_integer_in_a_bsdf_or_lens_surface_is_a_located_message(tmp_path, camera, objects, key, words):
+    # Was an internal error (OverflowError from math.isfinite / float) with exit 1.
+    data = {
+        "render": {"spp": 1},
+        "camera": camera,
+        "objects": objects,
+        "lights": [{"type": "constant", "radiance": 1}],
+    }
+    with pytest.raises(SceneError) as err:
+        scene_from_data(data, source=str(tmp_path / "s.yaml"), base_dir=tmp_path)
+    print(err.value)
+    assert err.value.key == key and words in str(err.value)
