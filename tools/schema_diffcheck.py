@@ -32,6 +32,11 @@ Last run (2026-12-16, new tree at d696b4a, pydantic 2.14.4, Python 3.11.7): the 
 variants (the same bytes as the first, uncommitted run's), 12 398 run, 1 467 valid and 10 931
 refused by the old tree; 1 differs, in the message only: ``probe:bool_key`` (a YAML key
 ``true``) is located ``camera[True]`` where pydantic's tree wrote ``camera[1]``.
+
+After the attack5 fixes (863ea89): 22 differ, in the message only, all intended: 16 "did you
+mean" lists now name the keys of the list item the path indexes (both trees used item 0), 5
+non-string keys are named as YAML writes them (``camera[1]`` → ``camera.true``), and one scene
+with both a top-level integer key and no ``camera`` now reports the missing camera first.
 """
 
 import argparse
