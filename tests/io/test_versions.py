@@ -35,7 +35,9 @@ def test_each_dist_info_folder_names_its_distributions_version():
     found = outputs._dist_info_versions(list(outputs.VERSION_MODULES))
     print(".dist-info versions:", found)
     assert found == {d: version(d) for d in outputs.VERSION_MODULES}
-    assert outputs._dist_info_versions(["no-such-distribution-lenssim", "numpy"]) == {"numpy": version("numpy")}
+    assert outputs._dist_info_versions(["no-such-distribution-lenssim", "numpy"]) == {
+        "numpy": version("numpy")
+    }
     assert outputs._metadata_version("no-such-distribution-lenssim") == "unknown"
 
 
