@@ -710,32 +710,23 @@ def bsdf_plugin_dict(spec: dict) -> dict:
     return out
 
 
-def _finite_number(value: int | float) -> bool:
-    """Finite and at most the scene's MAX_MAGNITUDE (an int of any size is compared exactly: a
-    401-digit integer overflows ``math.isfinite``)."""
-    from lenssim.scene.schema import MAX_MAGNITUDE
-
-    if isinstance(value, int):
-        return abs(value) <= MAX_MAGNITUDE
-    return math.isfinite(value) and abs(value) <= MAX_MAGNITUDE
+def _finite(value: int | float) -> bool:
+    """Not NaN or infinite (an int of any size is finite: ``math.isfinite`` overflows on a
+    401-digit integer, so ints are not passed to it)."""
+    return isinstance(value, int) or math.isfinite(value)
 
 
 def _value_problem(value: Any) -> str | None:
     if isinstance(value, bool | str | dict):
         return None
     if isinstance(value, int | float):
-        if _finite_number(value):
-            return None
-        shown_value = (
-            f"an integer of {len(str(abs(value)))} digits" if isinstance(value, int) else repr(value)
-        )
-        return f"got {shown_value}; expected a finite number of magnitude at most 1e18"
+        return None if _finite(value) else f"got {value!r}; expected a finite number"
     if isinstance(value, list):
         if len(value) == 3 and all(
-            isinstance(c, int | float) and not isinstance(c, bool) and _finite_number(c) for c in value
+            isinstance(c, int | float) and not isinstance(c, bool) and _finite(c) for c in value
         ):
             return None
-        return f"got a list of {len(value)}; expected [r, g, b] (3 finite numbers, magnitude at most 1e18)"
+        return f"got a list of {len(value)}; expected [r, g, b] (3 finite numbers)"
     return f"got {type(value).__name__}; expected a number, [r, g, b], a string, a boolean or {{type: ...}}"
 
 
@@ -746,6 +737,23 @@ _UNIT_RANGE = (
     "metallic", "specular", "spec_tint", "anisotropic", "sheen", "sheen_tint", "clearcoat",
     "clearcoat_gloss", "spec_trans", "flatness", "opacity", "weight", "base_color",
 )  # fmt: skip
+
+
+def _magnitude_problem(value: Any) -> str | None:
+    """A number (or an RGB entry) beyond the scene's MAX_MAGNITUDE, checked after the range (whose
+    message, e.g. "in [0, 1]", says more where a parameter has one)."""
+    from lenssim.scene.schema import MAX_MAGNITUDE
+
+    numbers = value if isinstance(value, list) else [value]
+    big = [
+        c
+        for c in numbers
+        if isinstance(c, int | float) and not isinstance(c, bool) and abs(c) > MAX_MAGNITUDE
+    ]
+    if not big:
+        return None
+    shown_value = f"an integer of {len(str(abs(big[0])))} digits" if isinstance(big[0], int) else repr(big[0])
+    return f"got {shown_value}; expected a number of magnitude at most {MAX_MAGNITUDE:g}"
 
 
 def _range_problem(name: str, value: Any) -> str | None:
@@ -793,7 +801,7 @@ def bsdf_names_problem(spec: dict, key: Key = ()) -> tuple[Key, str] | None:
                 if problem:
                     return problem
             continue
-        problem = _value_problem(value) or _range_problem(name, value)
+        problem = _value_problem(value) or _range_problem(name, value) or _magnitude_problem(value)
         if problem:
             return key + (name,), problem
     return None

@@ -131,11 +131,11 @@ HUGE = 10**400  # beyond float's range: math.isfinite(HUGE) and float(HUGE) rais
                     "type": "sphere",
                     "center": [0, 0, 3],
                     "radius": 0.5,
-                    "bsdf": {"type": "diffuse", "reflectance": [0.5, HUGE, 0.5]},
+                    "bsdf": {"type": "roughconductor", "eta": [1.5, HUGE, 1.5]},
                 }
             ],
-            "objects[0].bsdf.reflectance",
-            "3 finite numbers",
+            "objects[0].bsdf.eta",
+            "magnitude at most 1e+18",
         ),
         (
             {
