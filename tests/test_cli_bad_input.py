@@ -1799,6 +1799,9 @@ def test_a_reflectance_spectrum_above_1_is_refused_like_an_rgb_one(tmp_path, cap
         ("{illuminant: D65}", "reach 1.178"),  # D65 / D65(560 nm) peaks at 117.8/100 (460 nm)
         ("{colorchecker: 18, scale: 2}", "reach 1.78"),  # the white patch peaks near 0.89
         ("{checkerboard: {squares: [2, 2], colors: [{spectrum: [[400, 2], [500, 1]]}, 0]}}", "reach 2"),
+        # just above 1: the value is shown unrounded (":g" printed "reach 1")
+        ("{spectrum: [[400, 1.0], [500, 1.0]], scale: 1.0000000001}", "reach 1.0000000001"),
+        ("{colorchecker: 18, scale: 1.1249}", "reach 1.00"),
     ]
     for value, words in cases:
         scene.write_text(GOOD.replace("emission: 1.0}", f"reflectance: {value}}}"))

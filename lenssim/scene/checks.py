@@ -1588,7 +1588,8 @@ def check_spectra(scene: Scene, loc: _Locator) -> None:
             if peak > 1.0:
                 raise loc.error(
                     path,
-                    f"expected a reflectance in [0, 1], got a spectrum whose values × scale reach {peak:.4g}",
+                    "expected a reflectance in [0, 1], got a spectrum whose values × scale reach "
+                    f"{peak:.15g}",
                 )
 
 

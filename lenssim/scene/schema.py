@@ -119,7 +119,7 @@ def _spectral(value: dict, what: str, upper: float | None = None) -> Spectral:
         peak = max(p[1] for p in spec.spectrum) * spec.scale
         if upper is not None and peak > upper:
             raise ValueError(
-                f"expected {what} in [0, {upper:g}], got a spectrum whose values × scale reach {peak:g}"
+                f"expected {what} in [0, {upper:g}], got a spectrum whose values × scale reach {peak:.15g}"
             )
     return spec
 
