@@ -314,7 +314,7 @@ def _load(arg, step_overrides: list[str]) -> LoadedScene:
         _, path, overrides, cwd, parsed = arg
         # realpath, not samefile: the submitter's folder need not exist on a Dask worker
         if Path(path).is_absolute() or os.path.realpath(os.getcwd()) == os.path.realpath(cwd):
-            return _from_read(parsed, path, [*overrides, *step_overrides])
+            return loader.scene_from_read(parsed, path, [*overrides, *step_overrides])
         if not os.path.isdir(cwd):
             raise SceneError(
                 path,
@@ -326,32 +326,12 @@ def _load(arg, step_overrides: list[str]) -> LoadedScene:
             )
         # another working directory: load through the absolute path, report the path as given
         with _as_given(arg):
-            return _from_read(parsed, os.path.join(cwd, path), [*overrides, *step_overrides])
+            return loader.scene_from_read(parsed, os.path.join(cwd, path), [*overrides, *step_overrides])
     _, data, source, base_dir, name = arg
     import copy
 
     return loader.scene_from_data(
         copy.deepcopy(data), source=source, base_dir=base_dir, overrides=step_overrides, name=name
-    )
-
-
-def _from_read(parsed: tuple[dict, dict], path: str, overrides: list[str]) -> LoadedScene:
-    """A step's scene from the file's one read (``loader.read_scene_file``), validated as
-    ``load_scene(path, overrides)`` validates it after its own read: the same source, folder,
-    lines and name, so the same scene and the same located errors."""
-    import copy
-
-    from lenssim.scene import loader
-
-    data, lines = parsed
-    p = Path(path)
-    return loader.scene_from_data(
-        copy.deepcopy(data),
-        source=path,
-        base_dir=p.resolve().parent,
-        lines=lines,
-        overrides=overrides,
-        name=p.stem,
     )
 
 

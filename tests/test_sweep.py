@@ -190,7 +190,7 @@ def test_a_lens_system_step_equals_a_fresh_render(tmp_path, variant):
     [
         (["--set", "camera.f_number=0,2"], ["--set", "camera.f_number=0"], "sw.yaml:--set camera.f_number=0"),
         (["--set", "camera.fnumber=1,2"], ["--set", "camera.fnumber=1"], "sw.yaml:--set camera.fnumber=1: "),
-        # a later step: validated from the file's one read (sweep._from_read), the same line
+        # a later step: validated from the file's one read (loader.scene_from_read), the same line
         (["--set", "camera.f_number=2,0"], ["--set", "camera.f_number=0"], "sw.yaml:--set camera.f_number=0"),
         (["--set", "camera.f_number=log:-1:2:3"], None, "sw.yaml:--set camera.f_number=log:-1:2:3: "),
         (["--set", "camera.f_number=2,4", "--png-exposure", "x"], None, "sw.yaml:1: --png-exposure: "),

@@ -690,7 +690,7 @@ def read_scene_file(path: str | Path) -> tuple[dict, dict[Path_, int]]:
     """Read and parse a scene file once: its data (a mapping) and the line of every key path.
 
     The file checks and YAML parse of :func:`load_scene`, which validates what this returns
-    (``scene_from_data``); a sweep builds every step from one such read (``lenssim/sweep.py``).
+    (:func:`scene_from_read`); a sweep builds every step from one such read (``lenssim/sweep.py``).
 
     Raises
     ------
@@ -740,7 +740,17 @@ def load_scene(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) ->
     SceneError
         With ``FILE:LINE: key.path: message`` for any problem.
     """
-    data, lines = read_scene_file(path)
+    return scene_from_read(read_scene_file(path), path, overrides)
+
+
+def scene_from_read(
+    read: tuple[dict, dict[Path_, int]], path: str | Path, overrides: list[str] | tuple[str, ...] = ()
+) -> LoadedScene:
+    """The scene :func:`load_scene` gives for ``path`` and ``overrides``, from a
+    :func:`read_scene_file` of ``path`` (its source, folder, lines and name; the same located
+    errors). ``read`` is left as it was (:func:`scene_from_data` validates a copy), so one read
+    serves every step of a sweep (``lenssim/sweep.py``)."""
+    data, lines = read
     p = Path(path)
     return scene_from_data(
         data, source=str(path), base_dir=p.resolve().parent, lines=lines, overrides=overrides, name=p.stem
