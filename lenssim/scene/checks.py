@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from lenssim.scene.schema import MAX_MAGNITUDE, Scene, Spectral, resolve_path, shown
+from lenssim.scene.schema import MAX_MAGNITUDE, Scene, Spectral, resolve_path, shown, spectral_values
 from lenssim.units import MM2_PER_M2, MM_PER_M
 
 if TYPE_CHECKING:
@@ -1577,14 +1577,9 @@ def check_spectra(scene: Scene, loc: _Locator) -> None:
                 "one of: " + ", ".join(patches),
             )
         if path[-1] == "reflectance" and spec.spectrum is None:
-            # an albedo is at most 1, as an RGB one (the schema caps a tabulated spectrum); an
-            # illuminant is normalised to 1 at 560 nm, as lenssim.scene.to_mitsuba renders it
-            if spec.illuminant is not None:
-                sd = colour.SDS_ILLUMINANTS[spec.illuminant]
-                peak = float(max(sd.values)) / float(sd[560.0]) * spec.scale
-            else:
-                sd = colour.SDS_COLOURCHECKERS[COLORCHECKER][patches[cc] if isinstance(cc, int) else cc]
-                peak = float(max(sd.values)) * spec.scale
+            # an albedo is at most 1, as an RGB one (the schema caps a tabulated spectrum), in
+            # the values the render gets (an illuminant normalised to 1 at 560 nm)
+            peak = max(v for _, v in spectral_values(spec))
             if peak > 1.0:
                 raise loc.error(
                     path,

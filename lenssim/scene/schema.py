@@ -100,6 +100,28 @@ class Spectral(_Model):
     scale: NonNegFloat = 1.0
 
 
+def spectral_values(spec) -> list[tuple[float, float]]:
+    """(wavelength_nm, value) pairs of a :class:`Spectral`, as the render gets them
+    (:mod:`lenssim.scene.to_mitsuba`) and :func:`lenssim.scene.checks.check_spectra` bounds them."""
+    if spec.spectrum is not None:
+        return [(float(w), float(v) * spec.scale) for w, v in spec.spectrum]
+    import colour  # only scenes that name an illuminant or a ColorChecker patch pay for it
+
+    if spec.illuminant is not None:
+        sd = colour.SDS_ILLUMINANTS[spec.illuminant]
+        norm = float(sd[560.0])
+        return [
+            (float(w), float(v) / norm * spec.scale) for w, v in zip(sd.wavelengths, sd.values, strict=True)
+        ]
+    from lenssim.pipeline.spectra import COLORCHECKER
+
+    checker = colour.SDS_COLOURCHECKERS[COLORCHECKER]
+    names = list(checker)
+    name = names[spec.colorchecker] if isinstance(spec.colorchecker, int) else spec.colorchecker
+    sd = checker[name]
+    return [(float(w), float(v) * spec.scale) for w, v in zip(sd.wavelengths, sd.values, strict=True)]
+
+
 def _spectral(value: dict, what: str, upper: float | None = None) -> Spectral:
     """A :class:`Spectral` from a mapping; a tabulated one's values × scale at most ``upper``
     (a reflectance: 1, as an RGB reflectance; a named patch or illuminant is capped in

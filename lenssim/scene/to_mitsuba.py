@@ -10,6 +10,7 @@ from lenssim.camera.geometry import CameraGeometry
 from lenssim.camera.plugin import PLUGIN_NAME
 from lenssim.optics.analytic import DISTORTION_KEYS
 from lenssim.scene.loader import LoadedScene
+from lenssim.scene.schema import spectral_values
 from lenssim.units import MM2_PER_M2, MM_PER_M
 
 
@@ -17,27 +18,6 @@ def _mi():
     import mitsuba as mi
 
     return mi
-
-
-def spectral_values(spec) -> list[tuple[float, float]]:
-    """(wavelength_nm, value) pairs of a :class:`~lenssim.scene.schema.Spectral`."""
-    if spec.spectrum is not None:
-        return [(float(w), float(v) * spec.scale) for w, v in spec.spectrum]
-    import colour  # only scenes that name an illuminant or a ColorChecker patch pay for it
-
-    if spec.illuminant is not None:
-        sd = colour.SDS_ILLUMINANTS[spec.illuminant]
-        norm = float(sd[560.0])
-        return [
-            (float(w), float(v) / norm * spec.scale) for w, v in zip(sd.wavelengths, sd.values, strict=True)
-        ]
-    from lenssim.pipeline.spectra import COLORCHECKER
-
-    checker = colour.SDS_COLOURCHECKERS[COLORCHECKER]
-    names = list(checker)
-    name = names[spec.colorchecker] if isinstance(spec.colorchecker, int) else spec.colorchecker
-    sd = checker[name]
-    return [(float(w), float(v) * spec.scale) for w, v in zip(sd.wavelengths, sd.values, strict=True)]
 
 
 def _spectrum(rgb) -> dict:
