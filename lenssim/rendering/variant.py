@@ -23,8 +23,10 @@ import warnings
 from functools import lru_cache
 from pathlib import Path
 
-# glob, hashlib and subprocess are imported where they are used: a render whose libLLVM verdict is
-# cached needs none of them (the start-up path, docs/sweeps.md; tests/test_startup.py).
+# subprocess is imported where it is used: a render whose libLLVM verdict is cached needs it not
+# (the start-up path, docs/sweeps.md; tests/test_startup.py). glob (a pattern's wildcard folder,
+# llvm-2[0-9]) and hashlib (the verdict's key; lenssim.io.atomic imports it anyway) are imported
+# where they are used too, but every render reaches both.
 
 #: libLLVM builds known to JIT drjit 1.5 kernels, most preferred first.
 GOOD_LIBLLVM_GLOBS = (
